@@ -1,0 +1,13 @@
+"""Typed errors of the toolkit's base package; every package's errors derive from ``Hoap2Error``."""
+
+
+class Hoap2Error(Exception):
+    """Root of every error this toolkit raises on purpose."""
+
+
+class InvalidTrajectoryError(Hoap2Error, ValueError):
+    """A joint trajectory whose arrays, names or rate are inconsistent or not finite."""
+
+
+class FileFormatError(Hoap2Error, ValueError):
+    """A file that is not in the documented format; the message names the file and the field."""

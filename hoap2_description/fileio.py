@@ -1,0 +1,111 @@
+"""One on-disk format for every typed result of the toolkit: a NumPy ``.npz`` archive.
+
+Each archive holds the dataclass's arrays under their field names, plus ``__kind__`` (the type's
+name), ``__format_version__`` and ``__metadata__`` (a JSON document: parameters, software
+versions, free-form provenance). Writing goes to a temporary file in the same folder which is
+then renamed, so a crash or a bad input never leaves a half-written file behind.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hoap2_description.exceptions import FileFormatError
+
+FORMAT_VERSION = 1
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as out:
+            out.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def save_archive(path: str | os.PathLike, kind: str, arrays: Mapping[str, np.ndarray],
+                 metadata: Mapping[str, Any] | None = None) -> Path:
+    """Save ``arrays`` and JSON ``metadata`` as one ``kind`` archive at ``path`` (atomically)."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise FileFormatError(f"{path}: expected a file name ending in .npz")
+    buffer = io.BytesIO()
+    np.savez_compressed(
+        buffer,
+        __kind__=np.array(kind),
+        __format_version__=np.array(FORMAT_VERSION),
+        __metadata__=np.array(json.dumps(dict(metadata or {}), default=_json_default)),
+        **{name: np.asarray(value) for name, value in arrays.items()},
+    )
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def load_archive(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarray], dict]:
+    """Load a ``kind`` archive: (arrays by name, metadata). Errors name the file and the field."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            contents = {name: archive[name] for name in archive.files}
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # zipfile, pickle and format errors all mean "not our archive"
+        raise FileFormatError(f"{path}: not a readable .npz archive ({exc})") from exc
+    for field in ("__kind__", "__format_version__", "__metadata__"):
+        if field not in contents:
+            raise FileFormatError(f"{path}: missing field '{field}'; not a hoap2 archive")
+    found = str(contents.pop("__kind__"))
+    if found != kind:
+        raise FileFormatError(f"{path}: field '__kind__' is '{found}', expected '{kind}'")
+    version = int(contents.pop("__format_version__"))
+    if version > FORMAT_VERSION:
+        raise FileFormatError(
+            f"{path}: field '__format_version__' is {version}, this toolkit reads up to "
+            f"{FORMAT_VERSION}"
+        )
+    metadata = json.loads(str(contents.pop("__metadata__")))
+    return contents, metadata
+
+
+def require(arrays: Mapping[str, np.ndarray], path: str | os.PathLike, *fields: str) -> None:
+    """Raise ``FileFormatError`` naming the first of ``fields`` missing from a loaded archive."""
+    for field in fields:
+        if field not in arrays:
+            raise FileFormatError(f"{path}: missing field '{field}'")
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of the packages that shape results, for recording in outputs."""
+    from importlib import metadata as importlib_metadata
+
+    versions = {}
+    for dist in ("hoap2-eigenpose", "numpy", "scipy", "pin", "placo", "mujoco", "casadi"):
+        try:
+            versions[dist] = importlib_metadata.version(dist)
+        except importlib_metadata.PackageNotFoundError:
+            versions[dist] = "not installed"
+    return versions
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot store {type(value).__name__} in metadata")
