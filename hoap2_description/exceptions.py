@@ -11,3 +11,7 @@ class InvalidTrajectoryError(Hoap2Error, ValueError):
 
 class FileFormatError(Hoap2Error, ValueError):
     """A file that is not in the documented format; the message names the file and the field."""
+
+
+class InvalidConfigurationError(Hoap2Error, ValueError):
+    """A joint vector, base pose or model that does not fit HOAP-2's joint space."""

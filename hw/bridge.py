@@ -1,0 +1,423 @@
+"""The robot-side end of the UDP link: takes commands, applies its own safety, drives an adapter.
+
+Run it on the robot's control PC (``python -m hw.bridge --vendor mypkg.hoap2:Driver``) or in
+front of the MuJoCo emulation (``python -m hw.bridge --emulated``). Its rules hold whatever the
+host does (``hw/README.md`` lists them with their parameters):
+
+- only packets that decode, belong to the bound host session and are newer than the last one
+  and not stale are acted on; every datagram is counted as accepted or under one rejection reason;
+- joint targets are followed only in TRACK mode, never while the emergency stop is latched,
+  and only through the position and speed limits (per servo tick);
+- no valid command for ``watchdog_timeout`` while tracking: hold; for ``ramp_after``: ramp to
+  the adapter's safe pose at ``ramp_velocity``; the next valid command resumes tracking from
+  wherever the hold or the ramp left the joints, under the speed limits;
+- ESTOP latches until CLEAR_ESTOP: the servos hold the pose measured when it arrived.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import secrets
+import select
+import signal
+import socket
+import sys
+import threading
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from hw.adapter import RobotAdapter
+from hw.exceptions import AdapterError, PacketError
+from hw.protocol import (
+    BRIDGE_COUNTERS,
+    Mode,
+    Packet,
+    PacketType,
+    SequenceFilter,
+    Status,
+    decode,
+    encode,
+    sensor_payload,
+)
+
+RECEIVE_BUFFER = 65536  # bytes: read whole datagrams, however long, to refuse them as oversized
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """The bridge's safety parameters.
+
+    watchdog_timeout: s without a valid command, while tracking, before holding.
+    ramp_after: s without a valid command before ramping to the safe pose.
+    ramp_velocity: rad/s, speed cap of that ramp (the joints' own limits apply too).
+    max_age: s; commands older than this (see ``SequenceFilter``) are stale.
+    report_every: real-time adapters: send a SENSORS frame every this many servo ticks.
+    """
+
+    watchdog_timeout: float = 0.05
+    ramp_after: float = 0.5
+    ramp_velocity: float = 0.5
+    max_age: float = 0.05
+    report_every: int = 1
+
+    def __post_init__(self):
+        if not 0 < self.watchdog_timeout < self.ramp_after:
+            raise ValueError("BridgeConfig: need 0 < watchdog_timeout < ramp_after")
+        if self.ramp_velocity <= 0 or self.max_age <= 0 or self.report_every < 1:
+            raise ValueError("BridgeConfig: ramp_velocity, max_age > 0 and report_every >= 1")
+
+
+class BridgeServer:
+    """Serves one host at a time on a UDP port, driving ``adapter`` (opened by the caller).
+
+    host, port: address to bind (port 0: any free port; see ``address``).
+    The caller opens and closes the adapter, so that a bridge can be restarted in front of a
+    robot that keeps running.
+    """
+
+    def __init__(self, adapter: RobotAdapter, host: str = "127.0.0.1", port: int = 0,
+                 config: BridgeConfig = BridgeConfig()):
+        self.adapter = adapter
+        self.config = config
+        self.limits = adapter.limits
+        self._ramp_limits = replace(self.limits, velocity=np.minimum(self.limits.velocity,
+                                                                     config.ramp_velocity))
+        self.session = secrets.randbits(32) or 1
+        self.counters = dict.fromkeys(BRIDGE_COUNTERS, 0)
+        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._socket.bind((host, port))
+        self._socket.setblocking(False)
+        self._seq = 0
+        self._host_session = 0
+        self._host_address = None
+        self._filter: SequenceFilter | None = None
+        self._ack_seq = 0
+        self._mode = Mode.HOLD
+        self._estopped = False
+        self._holding = False
+        self._ramping = False
+        self._clamped = Status(0)
+        self._frame = adapter.read()
+        self._target = self._measured_pose()
+        self._desired = self._target
+        self._estop_pose = self._target
+        now = time.monotonic_ns()
+        self._last_command_ns = now
+        self._last_packet_ns = now
+        self._last_tick_ns = now
+        self._ticks = 0
+        self._fresh_command = False
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def address(self) -> tuple[str, int]:
+        return self._socket.getsockname()
+
+    @property
+    def status(self) -> Status:
+        flags = self._clamped
+        if self._estopped:
+            flags |= Status.ESTOP
+        if self._holding:
+            flags |= Status.WATCHDOG_HOLD
+        if self._ramping:
+            flags |= Status.WATCHDOG_RAMP
+        return flags
+
+    @property
+    def mode(self) -> Mode:
+        return self._mode
+
+    def serve(self, duration: float | None = None) -> None:
+        """Run until ``stop()`` (or for ``duration`` s)."""
+        end = None if duration is None else time.monotonic() + duration
+        while not self._stop.is_set() and (end is None or time.monotonic() < end):
+            if self.adapter.lockstep:
+                self._serve_lockstep_once()
+            else:
+                self._drain()
+                self._tick()
+                if self._ticks % self.config.report_every == 0:
+                    self._report()
+
+    def start(self) -> BridgeServer:
+        """Serve in a background thread."""
+        self._thread = threading.Thread(target=self.serve, name="hw-bridge", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop serving and release the port (the adapter stays open)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self._socket.close()
+
+    def __enter__(self) -> BridgeServer:
+        return self.start()
+
+    def __exit__(self, *exc_info) -> None:
+        self.stop()
+
+    def handle(self, data: bytes, address, receive_ns: int) -> None:
+        """Act on one datagram, or file it under one rejection reason. Never raises on bad bytes."""
+        self.counters["received"] += 1
+        try:
+            packet = decode(data)
+            if packet.type is PacketType.SENSORS:
+                raise PacketError("unknown_type", "SENSORS frames go from the bridge to a host")
+            self._check_session(packet, address, receive_ns)
+            self._filter.check(packet, receive_ns)
+        except PacketError as error:
+            self.counters[error.reason] += 1
+            return
+        self._ack_seq = packet.seq
+        self._last_packet_ns = receive_ns
+        self._host_address = address
+        try:
+            self._apply(packet, receive_ns)
+        except PacketError as error:
+            self.counters[error.reason] += 1
+        else:
+            self.counters["accepted"] += 1
+        if packet.type is PacketType.COMMAND and self.adapter.lockstep and self._fresh_command:
+            self._fresh_command = False
+            self._tick()
+        self._report()
+
+    # -- packets ---------------------------------------------------------------------------
+
+    def _check_session(self, packet: Packet, address, receive_ns: int) -> None:
+        if packet.session == self._host_session and self._host_session:
+            return
+        if packet.type is not PacketType.CONNECT:
+            raise PacketError("wrong_session", f"session {packet.session:08x} is not bound")
+        if packet.body != len(self.adapter.joint_names):
+            raise PacketError("bad_length", f"CONNECT for {packet.body} joints, the robot has "
+                                            f"{len(self.adapter.joint_names)}")
+        # A second host may take over only once the bound one has gone quiet.
+        quiet = receive_ns - self._last_packet_ns > self.config.watchdog_timeout * 1e9
+        if self._host_session and not quiet:
+            raise PacketError("wrong_session", f"host session {self._host_session:08x} is active")
+        self._host_session = packet.session
+        self._filter = SequenceFilter(self.config.max_age)
+        self._mode = Mode.HOLD
+        self._desired = self._target
+
+    def _apply(self, packet: Packet, receive_ns: int) -> None:
+        kind = packet.type
+        if kind is PacketType.COMMAND:
+            if self._estopped:
+                raise PacketError("refused_estop", "emergency stop latched")
+            if self._mode is not Mode.TRACK:
+                raise PacketError("refused_mode", "joint targets need TRACK mode")
+            q = packet.body
+            if q.shape != self._target.shape or not np.all(np.isfinite(q)):
+                raise PacketError("unsafe_command", "wrong joint count, NaN or inf")
+            self._desired = q
+            self._last_command_ns = receive_ns
+            self._holding = self._ramping = False
+            self._fresh_command = True
+        elif kind is PacketType.ESTOP:
+            if not self._estopped:
+                self._estop_pose = self._measured_pose()
+            self._estopped = True
+            self._enter_hold()
+        elif kind is PacketType.CLEAR_ESTOP:
+            self._estopped = False
+            self._enter_hold()
+        elif kind is PacketType.SET_MODE:
+            if self._estopped and packet.body is Mode.TRACK:
+                raise PacketError("refused_estop", "clear the emergency stop before tracking")
+            if packet.body is Mode.TRACK and self._mode is not Mode.TRACK:
+                self._desired = self._target
+                self._last_command_ns = receive_ns
+                self._ramping = False
+            self._mode = packet.body
+            if self._mode is Mode.HOLD:
+                self._enter_hold()
+
+    def _enter_hold(self) -> None:
+        self._mode = Mode.HOLD
+        self._holding = self._ramping = False
+        self._desired = self._target
+
+    # -- servo ticks -----------------------------------------------------------------------
+
+    def _tick(self) -> None:
+        now = time.monotonic_ns()
+        limits = self.limits
+        silent = (now - self._last_command_ns) / 1e9
+        if self._estopped:
+            desired = self._estop_pose
+        elif self._mode is Mode.TRACK and silent > self.config.ramp_after:
+            if not self._ramping:
+                self._ramping, self._holding = True, False
+                self.counters["watchdog_ramps"] += 1
+            desired, limits = self.adapter.safe_pose, self._ramp_limits
+        elif self._mode is Mode.TRACK:
+            if silent > self.config.watchdog_timeout and not self._holding:
+                self._holding = True
+                self.counters["watchdog_holds"] += 1
+                self._desired = self._target
+            desired = self._desired
+        else:
+            desired = self._target
+        result = limits.limit(desired, self._target, self.adapter.servo_period)
+        self.counters["position_clamps"] += result.position_clamped
+        self.counters["velocity_clamps"] += result.velocity_clamped and not self._ramping
+        self._clamped = ((Status.POSITION_CLAMPED if result.position_clamped else Status(0))
+                         | (Status.VELOCITY_CLAMPED if result.velocity_clamped else Status(0)))
+        self._target = result.q
+        self.adapter.write(self._target)
+        self.adapter.step()
+        self._frame = self.adapter.read()
+        self._ticks += 1
+        self._last_tick_ns = now
+
+    def _acting_alone(self, now: int) -> bool:
+        """Lockstep: True when the bridge, not the host, drives the robot (it ticks by itself)."""
+        silent = now - self._last_command_ns > self.config.watchdog_timeout * 1e9
+        return self._estopped or (self._mode is Mode.TRACK and silent)
+
+    def _serve_lockstep_once(self) -> None:
+        period_ns = int(self.adapter.servo_period * 1e9)
+        now = time.monotonic_ns()
+        if self._acting_alone(now):
+            timeout = max(0.0, (self._last_tick_ns + period_ns - now) / 1e9)
+        elif self._mode is Mode.TRACK:
+            timeout = max(0.0, (self._last_command_ns - now) / 1e9 + self.config.watchdog_timeout)
+        else:
+            timeout = 0.05  # only to notice stop()
+        readable, _, _ = select.select([self._socket], [], [], timeout)
+        if readable:
+            self._drain()
+        now = time.monotonic_ns()
+        if self._acting_alone(now) and now >= self._last_tick_ns + period_ns:
+            self._tick()
+            self._report()
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                data, address = self._socket.recvfrom(RECEIVE_BUFFER)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:  # e.g. an ICMP error queued on the socket: not a datagram
+                continue
+            self.handle(data, address, time.monotonic_ns())
+
+    def _report(self) -> None:
+        if self._host_address is None:
+            return
+        self._seq += 1
+        self.counters["frames_sent"] += 1
+        payload = sensor_payload(self._host_session, self._ack_seq, self.status, self._mode,
+                                 self._frame, self.counters)
+        try:
+            self._socket.sendto(encode(PacketType.SENSORS, self.session, self._seq,
+                                       time.monotonic_ns(), payload), self._host_address)
+        except OSError:
+            pass  # the host is unreachable for now; the next frame will try again
+
+    def _measured_pose(self) -> np.ndarray:
+        """The measured pose clamped into range; an unreadable joint keeps its last target."""
+        q = np.asarray(self._frame.q, dtype=float)
+        previous = getattr(self, "_target", None)
+        fallback = previous if previous is not None else self.adapter.safe_pose
+        return self.limits.clip(np.where(np.isfinite(q), q, fallback))
+
+
+# -- command line -------------------------------------------------------------------------
+
+def load_vendor(spec: str):
+    """``package.module:ClassName`` → an instance of that ``VendorInterface`` subclass."""
+    from hw.vendor import VendorInterface
+
+    module_name, _, class_name = spec.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError, ValueError) as error:
+        raise AdapterError(f"--vendor {spec}: cannot load it ({error})") from error
+    if not (isinstance(cls, type) and issubclass(cls, VendorInterface)):
+        raise AdapterError(f"--vendor {spec}: not a hw.vendor.VendorInterface subclass")
+    return cls()
+
+
+def make_adapter(args) -> RobotAdapter:
+    if args.emulated:
+        from hw.emulated import EmulatedRobot
+
+        return EmulatedRobot(servo_period=args.period, physics_dt=args.physics_dt, seed=args.seed)
+    from hw.vendor import EncoderScale, VendorAdapter
+
+    offsets = None
+    if args.encoder_offsets:
+        path = Path(args.encoder_offsets)
+        try:
+            offsets = json.loads(path.read_text())["offsets"]
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise AdapterError(f"{path}: expected JSON {{\"offsets\": [25 tick counts]}} "
+                               f"({error})") from error
+    return VendorAdapter(load_vendor(args.vendor), EncoderScale.hoap2(offsets))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hw.bridge", description=__doc__.split("\n")[0])
+    robot = parser.add_mutually_exclusive_group(required=True)
+    robot.add_argument("--emulated", action="store_true", help="drive the MuJoCo emulation")
+    robot.add_argument("--vendor", metavar="MODULE:CLASS",
+                       help="drive the HOAP-2 through this hw.vendor.VendorInterface subclass")
+    parser.add_argument("--encoder-offsets", metavar="JSON",
+                        help='vendor: file {"offsets": [25 ticks at q = 0]} (default all 0)')
+    parser.add_argument("--bind", default="127.0.0.1", help="address to listen on")
+    parser.add_argument("--port", type=int, default=15000)
+    parser.add_argument("--period", type=float, default=0.01,
+                        help="emulated: s simulated per command (default 0.01)")
+    parser.add_argument("--physics-dt", type=float, default=0.001)
+    parser.add_argument("--seed", type=int, default=0)
+    defaults = BridgeConfig()
+    parser.add_argument("--watchdog-ms", type=float, default=defaults.watchdog_timeout * 1e3)
+    parser.add_argument("--ramp-after-ms", type=float, default=defaults.ramp_after * 1e3)
+    parser.add_argument("--ramp-velocity", type=float, default=defaults.ramp_velocity,
+                        help="rad/s")
+    parser.add_argument("--max-age-ms", type=float, default=defaults.max_age * 1e3)
+    parser.add_argument("--report-every", type=int, default=defaults.report_every)
+    parser.add_argument("--duration", type=float, help="stop after this many seconds")
+    args = parser.parse_args(argv)
+    try:
+        config = BridgeConfig(args.watchdog_ms / 1e3, args.ramp_after_ms / 1e3,
+                              args.ramp_velocity, args.max_age_ms / 1e3, args.report_every)
+        adapter = make_adapter(args)
+        adapter.open()
+    except (ValueError, AdapterError) as error:
+        print(f"hw.bridge: {error}", file=sys.stderr)
+        return 2
+    try:
+        server = BridgeServer(adapter, args.bind, args.port, config)
+    except OSError as error:
+        adapter.close()
+        print(f"hw.bridge: cannot listen on {args.bind}:{args.port}: {error}", file=sys.stderr)
+        return 1
+    signal.signal(signal.SIGTERM, lambda *_: server._stop.set())
+    host, port = server.address
+    print(f"hw.bridge: listening on {host}:{port}, session {server.session:08x}", flush=True)
+    try:
+        server.serve(args.duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+        adapter.close()
+        print(f"hw.bridge: stopped; counters {json.dumps(server.counters)}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

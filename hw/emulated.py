@@ -1,0 +1,65 @@
+"""An emulated HOAP-2 for the bridge: the MuJoCo simulation behind the robot side of the link.
+
+``sim`` is imported when an ``EmulatedRobot`` is created, never when ``hw`` is imported
+(``sim`` itself depends on ``hw``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hw.adapter import RobotAdapter
+from hw.sensors import SensorFrame
+
+
+class EmulatedRobot(RobotAdapter):
+    """``sim.Simulation`` as a lockstep ``RobotAdapter``.
+
+    servo_period: s simulated per ``step`` (the simulation's command period).
+    physics_dt, seed: passed to ``sim.Simulation``.
+    q0: (J,) rad initial pose; default the simulation's home pose, which is also ``safe_pose``.
+    record_targets: keep every target written, (J,) rad each, in ``written_targets``.
+    """
+
+    lockstep = True
+
+    def __init__(self, servo_period: float = 0.01, physics_dt: float = 0.001, seed: int = 0,
+                 q0: np.ndarray | None = None, record_targets: bool = False):
+        import sim
+
+        self.simulation = sim.Simulation(command_period=servo_period, physics_dt=physics_dt,
+                                         seed=seed)
+        self.servo_period = servo_period
+        self.joint_names = tuple(self.simulation.joint_names)
+        self._q0 = q0
+        self._frame: SensorFrame | None = None
+        self._target: np.ndarray | None = None
+        self._safe_pose: np.ndarray | None = None
+        self.written_targets: list[np.ndarray] | None = [] if record_targets else None
+
+    @property
+    def safe_pose(self) -> np.ndarray:
+        return self._safe_pose
+
+    @property
+    def fallen(self) -> bool:
+        return bool(self.simulation.fallen)
+
+    def open(self) -> None:
+        self._frame = self.simulation.reset(self._q0)
+        self._safe_pose = self.limits.clip(self._frame.q)
+        self._target = self._safe_pose.copy()
+
+    def close(self) -> None:
+        """The simulation stays as it is: a restarted bridge finds the robot where it was."""
+
+    def read(self) -> SensorFrame:
+        return self._frame
+
+    def write(self, q_target: np.ndarray) -> None:
+        self._target = np.array(q_target, dtype=float)
+        if self.written_targets is not None:
+            self.written_targets.append(self._target.copy())
+
+    def step(self) -> None:
+        self._frame = self.simulation.step(self._target)

@@ -1,0 +1,31 @@
+"""Typed errors of the planner; all derive from ``Hoap2Error``."""
+
+from hoap2_description.exceptions import Hoap2Error
+
+
+class PlannerError(Hoap2Error):
+    """Root of the planner's errors."""
+
+
+class InvalidEpisodeError(PlannerError, ValueError):
+    """Episode arrays with the wrong shape, length or non-finite values."""
+
+
+class NotFittedError(PlannerError, RuntimeError):
+    """A predictor used before ``fit`` (or loaded from an archive without weights)."""
+
+
+class ShapeError(PlannerError, ValueError):
+    """An array handed to a predictor, objective or optimiser has the wrong shape."""
+
+
+class SearchSpaceError(PlannerError, ValueError):
+    """An impossible search box or optimiser setting (e.g. ε_φ outside (0, 2π))."""
+
+
+class OutOfRangeWarning(Hoap2Error, UserWarning):
+    """A predictor was asked about inputs outside its training data's range (plus a margin)."""
+
+
+class GaitError(PlannerError, ValueError):
+    """Reference-gait parameters that cannot work, or a gait the IK could not follow."""

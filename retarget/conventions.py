@@ -1,0 +1,168 @@
+"""Units and axes: bring a reader's raw points into metres, z up, x forward.
+
+Rules (see retarget/README.md):
+- Units: the file's declared unit (C3D POINT:UNITS, TRC Units) unless the caller passes
+  ``units``, which overrides it (reported). With neither (BVH, headerless files) the unit is
+  inferred from the body's size: the one of m, cm, mm that makes the subject 0.5-2.5 m tall.
+- Up axis: ``up`` if given ("x", "+y", "-z", ...); else what the file says (C3D POINT:Y_SCREEN);
+  else detected as the axis of the largest extent of a mid-clip frame (a standing or walking
+  body is taller than it is wide or deep), signed so that head landmarks lie above foot ones.
+- Heading: rotate about z so that the subject faces +x. The facing direction is the
+  horizontal normal of the mean left-minus-right vector of left/right marker pairs; without
+  pairs it is the direction of travel (if the clip moves more than 0.5 m); else the file's.
+  Only pairs whose width stays constant (one rigid segment) count. A heading within 5 degrees of a multiple of 90 degrees is snapped to it (lab walkways are
+  laid along an axis; the residual few degrees are the subject's, not the lab's).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from retarget.exceptions import UnitsError
+
+UNIT_FACTORS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "dm": 0.1, "in": 0.0254}
+"""Length unit -> metres per unit."""
+
+PLAUSIBLE_HEIGHT = (0.5, 2.5)  # m: a subject's vertical extent, child to tall adult
+SNAP_DEGREES = 5.0
+RIGID_SPREAD = 0.03  # width std / mean of a left/right pair on one rigid segment
+MIN_TRAVEL = 0.5  # m: below this a clip's displacement says nothing about heading
+
+_HEAD = re.compile(r"head|hd|c7", re.IGNORECASE)
+_FOOT = re.compile(r"toe|hee|heel|ank|foot|mt\d|cal|mal", re.IGNORECASE)
+_SIDE_PATTERNS = (("Left", "Right"), ("left", "right"), ("_L_", "_R_"), ("L_", "R_"),
+                  ("l_", "r_"))
+
+
+def unit_factor(unit: str, source: str, field: str) -> float:
+    """Metres per ``unit``; raises ``UnitsError`` naming ``source`` and ``field``."""
+    key = unit.strip().lower().replace("millimeters", "mm").replace("meters", "m")
+    if key not in UNIT_FACTORS:
+        raise UnitsError(f"{source}: {field} is '{unit}', expected one of "
+                         f"{', '.join(UNIT_FACTORS)}")
+    return UNIT_FACTORS[key]
+
+
+def choose_units(declared: str, requested: str | None, raw: np.ndarray, source: str,
+                 field: str, issues: list[str]) -> tuple[float, str]:
+    """(metres per file unit, description) by the module's unit rule. raw: (T, M, 3)."""
+    if requested is not None:
+        factor = unit_factor(requested, source, "units argument")
+        if declared and declared.strip().lower() != requested.strip().lower():
+            issues.append(f"units: file declares '{declared}' in {field}, overridden by the "
+                          f"caller to '{requested}'")
+        return factor, f"{requested} (given by the caller)"
+    if declared:
+        return unit_factor(declared, source, field), f"{declared} ({field})"
+    extent = body_extent(raw)
+    for unit in ("m", "cm", "mm"):
+        if PLAUSIBLE_HEIGHT[0] <= extent * UNIT_FACTORS[unit] <= PLAUSIBLE_HEIGHT[1]:
+            issues.append(f"units: none declared; inferred '{unit}' from a body extent of "
+                          f"{extent:.4g} file units")
+            return UNIT_FACTORS[unit], f"{unit} (inferred from body size)"
+    raise UnitsError(f"{source}: no length unit declared and a body extent of {extent:.4g} "
+                     "fits none of m, cm, mm; pass units=")
+
+
+def body_extent(points: np.ndarray) -> float:
+    """Largest axis extent of the mid-clip frame with the most valid points. points: (T, M, 3)."""
+    frame = _reference_frame(points)
+    finite = points[frame][np.all(np.isfinite(points[frame]), axis=1)]
+    return float(np.max(np.ptp(finite, axis=0))) if len(finite) else 0.0
+
+
+def parse_up(up: str, source: str) -> tuple[int, int]:
+    """("x" | "+y" | "-z" ...) -> (axis index, sign)."""
+    text = up.strip().lower()
+    sign = -1 if text.startswith("-") else 1
+    axis = text.lstrip("+-")
+    if axis not in ("x", "y", "z"):
+        raise UnitsError(f"{source}: up axis '{up}', expected x, y or z with an optional sign")
+    return "xyz".index(axis), sign
+
+
+def detect_up(names: tuple[str, ...], points: np.ndarray) -> tuple[int, int]:
+    """(axis, sign) of 'up' in the file, from the body's shape (see module rules)."""
+    frame = points[_reference_frame(points)]
+    finite = np.all(np.isfinite(frame), axis=1)
+    axis = int(np.argmax(np.ptp(frame[finite], axis=0)))
+    heads = [i for i, n in enumerate(names) if _HEAD.search(n) and finite[i]]
+    feet = [i for i, n in enumerate(names) if _FOOT.search(n) and finite[i]]
+    if heads and feet:
+        sign = 1 if frame[heads, axis].mean() > frame[feet, axis].mean() else -1
+    else:
+        values = frame[finite, axis]
+        sign = 1 if np.median(values) > (values.min() + values.max()) / 2 else -1
+    return axis, sign
+
+
+def up_to_z(axis: int, sign: int) -> np.ndarray:
+    """(3, 3) proper rotation taking the file's up axis to +z (cyclic permutation of axes)."""
+    rotation = np.zeros((3, 3))
+    rotation[2, axis] = sign
+    rotation[0, (axis + 1) % 3] = sign
+    rotation[1, (axis + 2) % 3] = 1.0
+    return rotation
+
+
+def left_right_pairs(names: tuple[str, ...]) -> list[tuple[int, int]]:
+    """(left index, right index) of names that differ only by a left/right token."""
+    index = {n: i for i, n in enumerate(names)}
+    pairs = []
+    for name, i in index.items():
+        candidates = [name.replace(a, b, 1) for a, b in _SIDE_PATTERNS if a in name]
+        if name.startswith("L") and len(name) > 1 and name[1].isupper():
+            candidates.append("R" + name[1:])
+        for other in candidates:
+            if other != name and other in index:
+                pairs.append((i, index[other]))
+                break
+    return pairs
+
+
+def heading(names: tuple[str, ...], positions: np.ndarray) -> tuple[float | None, str]:
+    """Facing direction (rad about z, from +x) and how it was found. positions: (T, M, 3), z up."""
+    pairs = left_right_pairs(names)
+    angles, spreads = [], []
+    for a, b in pairs:
+        left = positions[:, a, :2] - positions[:, b, :2]
+        width = np.linalg.norm(left, axis=1)
+        if np.isfinite(width).sum() >= 2 and np.nanmean(width) > 0:
+            angles.append(np.nanmedian(np.arctan2(-left[:, 0], left[:, 1])))
+            spreads.append(np.nanstd(width) / np.nanmean(width))
+    if angles:
+        # Pairs on one rigid segment (pelvis, shoulders, head) keep their width; limb pairs
+        # swing fore and aft with the gait and would tilt the estimate.
+        spreads = np.array(spreads)
+        rigid = spreads <= max(RIGID_SPREAD, np.quantile(spreads, 0.25))
+        facing = float(np.median(np.array(angles)[rigid]))
+        return facing, f"from {int(rigid.sum())} rigid left/right pairs"
+    centre = np.nanmean(positions[:, :, :2], axis=1)
+    seen = np.flatnonzero(np.all(np.isfinite(centre), axis=1))
+    if len(seen) >= 2:
+        travel = centre[seen[-1]] - centre[seen[0]]
+        if np.linalg.norm(travel) > MIN_TRAVEL:
+            return float(np.arctan2(travel[1], travel[0])), "from the direction of travel"
+    return None, "not detectable; kept the file's"
+
+
+def yaw(angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` rad about z."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def snapped(angle: float) -> float:
+    """``angle`` snapped to the nearest multiple of 90 degrees when within SNAP_DEGREES of it."""
+    quarter = np.pi / 2
+    nearest = round(angle / quarter) * quarter
+    return nearest if abs(angle - nearest) <= np.radians(SNAP_DEGREES) else angle
+
+
+def _reference_frame(points: np.ndarray) -> int:
+    """Index of the frame nearest mid-clip among those with the most valid points."""
+    count = np.all(np.isfinite(points), axis=2).sum(axis=1)
+    best = np.flatnonzero(count == count.max())
+    return int(best[np.argmin(np.abs(best - len(points) // 2))])

@@ -1,0 +1,31 @@
+"""Typed errors of the retargeting stage; each message names the file (or input) and the problem."""
+
+from hoap2_description.exceptions import FileFormatError, Hoap2Error
+
+
+class RetargetError(Hoap2Error):
+    """Root of the errors ``retarget`` raises on purpose."""
+
+
+class MocapFormatError(RetargetError, FileFormatError):
+    """A motion file that cannot be read: wrong format, truncated, unknown BVH channel, ..."""
+
+
+class UnitsError(RetargetError, ValueError):
+    """A length unit that is unknown, or missing where it cannot be inferred."""
+
+
+class InvalidMarkerTrajectoryError(RetargetError, ValueError):
+    """A ``MarkerTrajectory`` whose arrays, names or rate are inconsistent."""
+
+
+class NoValidDataError(RetargetError, ValueError):
+    """A clip (or a selection of it) with no valid sample of the landmarks needed."""
+
+
+class MarkerSetError(RetargetError, ValueError):
+    """A marker-set definition (preset or TOML file) that is malformed or names unknown entries."""
+
+
+class MissingMarkersError(MarkerSetError):
+    """A clip lacking the markers a marker set needs."""

@@ -1,0 +1,447 @@
+"""Marker inverse kinematics on placo: robot-scale target points → HOAP-2 joint angles, per frame.
+
+Each target is a point fixed on a robot link (a frame name and an offset in that frame); the
+solver moves the floating base and the free joints so that the points follow their targets in
+the weighted least-squares sense, one frame at a time, warm-started from the previous frame:
+
+- joint position limits are hard constraints of every QP step;
+- joint speed limits are hard too: before each frame the position bounds are narrowed to what the
+  servos can reach from the previous frame in one frame period;
+- a weak joint-space task pulls toward the previous frame (regularisation, it damps jitter);
+- a foot in stance (detected from the data, see ``stance``) is locked flat on the floor where it
+  touched down; a sole corner that would go below the floor is pushed back onto it (an active
+  set of z-only tasks, re-solved until no corner is below);
+- the waist, neck and grippers stay at home unless a target lies beyond them.
+
+Targets are solved at robot scale; what cannot be followed is left as a residual, reported per
+target and frame (see ``quality``).
+"""
+
+from __future__ import annotations
+
+import functools
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from hoap2_description.build_urdf import SOLE_SIZE, URDF_PATH
+from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
+from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
+from retarget.exceptions import RetargetError
+from retarget.stance import StanceThresholds, detect_stance
+
+SIDES = ("left", "right")
+SOLE_FRAMES = {side: f"{side}_foot" for side in SIDES}
+ANKLE_ROLL_JOINTS = {side: f"{side}_ankle_roll" for side in SIDES}
+_TARGET_LINK = "retarget_target_{}"
+_CORNER_LINK = "retarget_{}_sole_corner_{}"
+SOLE_CORNERS = np.array([[sx * SOLE_SIZE[0] / 2, sy * SOLE_SIZE[1] / 2, 0.0]
+                         for sx in (1, -1) for sy in (1, -1)])
+"""(4, 3) sole corners in the sole frame, m."""
+
+
+@dataclass(frozen=True)
+class IKOptions:
+    """Solver settings; every field can be passed by name to ``retarget_file(**ik_options)``.
+
+    max_iterations: QP steps per frame at most (warm-started, so 1-3 are usually enough).
+    first_frame_iterations: QP steps for the first frame, which starts from the home pose.
+    tolerance: a frame has converged when no joint moves more than this in one step, rad (m for
+        the base).
+    posture_weight: weight of the pull toward the previous frame's joint angles (per rad²,
+        against 1 per m² of robot-scale target error times the target's weight).
+    damping: placo regularisation of each step.
+    velocity_limits: enforce the joints' speed limits (joints.py) between frames.
+    stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks.
+    stance_height, stance_speed, stance_min_duration: stance detection (see ``stance``), robot
+        scale, m, m/s, s.
+    free_joints: the joints the solver may move; ``None``: the 20 walking joints plus any joint a
+        target lies beyond.
+    """
+
+    max_iterations: int = 6
+    first_frame_iterations: int = 100
+    tolerance: float = 1e-5
+    posture_weight: float = 1e-4
+    damping: float = 1e-6
+    velocity_limits: bool = True
+    stance_weight: float = 100.0
+    floor_weight: float = 100.0
+    stance_height: float = StanceThresholds.height
+    stance_speed: float = StanceThresholds.speed
+    stance_min_duration: float = StanceThresholds.min_duration
+    free_joints: tuple[str, ...] | None = None
+
+    @classmethod
+    def from_kwargs(cls, **options) -> IKOptions:
+        """Options from keyword arguments; an unknown name raises ``RetargetError``."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise RetargetError(f"unknown IK option(s) {', '.join(unknown)}; "
+                                f"expected some of {', '.join(sorted(known))}")
+        if options.get("free_joints") is not None:
+            options["free_joints"] = tuple(options["free_joints"])
+        return cls(**options)
+
+    @property
+    def stance_thresholds(self) -> StanceThresholds:
+        return StanceThresholds(self.stance_height, self.stance_speed, self.stance_min_duration)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class IKSolution:
+    """What the solver produced for a clip of T frames with K targets.
+
+    joint_names: the 25 joints, canonical order (columns of ``q``).
+    q: (T, 25) joint angles, rad.
+    base_pose: (T, 7) pose of ``trunk``: x, y, z (m), qx, qy, qz, qw.
+    residuals: (T, K) distance between each target and its robot point, m at robot scale;
+        NaN where the target was missing.
+    stance: (T, 2) bool, left and right foot locked in stance.
+    sole_positions: (T, 2, 3) left and right sole frame positions, m.
+    corner_heights: (T, 2, 4) heights of the four sole corners of each foot above the floor, m.
+    iterations: (T,) QP steps used per frame.
+    free_joints: the joints the solver moved.
+    held: (T,) bool, frames without any valid target (the previous pose is held).
+    """
+
+    joint_names: tuple[str, ...]
+    q: np.ndarray
+    base_pose: np.ndarray
+    residuals: np.ndarray
+    stance: np.ndarray
+    sole_positions: np.ndarray
+    corner_heights: np.ndarray
+    iterations: np.ndarray
+    free_joints: tuple[str, ...]
+    held: np.ndarray
+
+
+def urdf_with_points(urdf_text: str, points: dict[str, tuple[str, np.ndarray]]) -> str:
+    """URDF text with one massless link per named point, fixed to its parent link at an offset.
+
+    points: link name -> (parent link name, (3,) offset in the parent frame, m). A parent that is
+    not a link of the URDF raises ``RetargetError`` naming it.
+    """
+    robot = ET.fromstring(urdf_text)
+    links = {link.get("name") for link in robot.iter("link")}
+    for name, (parent, offset) in points.items():
+        if parent not in links:
+            raise RetargetError(f"target frame '{parent}' is not a link of the robot; "
+                                f"expected one of {', '.join(sorted(links))}")
+        ET.SubElement(robot, "link", name=name)
+        joint = ET.SubElement(robot, "joint", name=f"{name}_joint", type="fixed")
+        ET.SubElement(joint, "parent", link=parent)
+        ET.SubElement(joint, "child", link=name)
+        ET.SubElement(joint, "origin", xyz=" ".join(f"{v:.9g}" for v in offset), rpy="0 0 0")
+    return ET.tostring(robot, encoding="unicode")
+
+
+class MarkerIK:
+    """Per-frame marker IK for HOAP-2.
+
+    frames: (K,) robot link each target is fixed to.
+    offsets: (K, 3) target point in its link frame, m (robot scale).
+    weights: (K,) relative weight of each target (0 ignores it).
+    """
+
+    def __init__(self, frames: Sequence[str], offsets: np.ndarray, weights: np.ndarray,
+                 options: IKOptions = IKOptions(), urdf_path: Path = URDF_PATH):
+        import placo
+
+        self.frames = tuple(frames)
+        self.offsets = np.asarray(offsets, dtype=float).reshape(len(self.frames), 3)
+        self.weights = np.asarray(weights, dtype=float).reshape(len(self.frames))
+        self.options = options
+        points = {_TARGET_LINK.format(k): (frame, offset)
+                  for k, (frame, offset) in enumerate(zip(self.frames, self.offsets, strict=True))}
+        for side in SIDES:
+            for c, corner in enumerate(SOLE_CORNERS):
+                points[_CORNER_LINK.format(side, c)] = (SOLE_FRAMES[side], corner)
+        self._urdf_text = urdf_with_points(Path(urdf_path).read_text(), points)
+        self.robot = placo.RobotWrapper(str(urdf_path), placo.Flags.ignore_collisions,
+                                        self._urdf_text)
+        self.joint_names = JOINT_NAMES
+        self._q_index = np.array([self.robot.get_joint_offset(n) for n in self.joint_names])
+        self._lower, self._upper, self._speed = LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
+        self.free_joints = options.free_joints or self._default_free_joints()
+        unknown = sorted(set(self.free_joints) - set(self.joint_names))
+        if unknown:
+            raise RetargetError(f"free_joints has unknown joint(s) {', '.join(unknown)}")
+        self._free = np.array([n in self.free_joints for n in self.joint_names])
+        self.foot_targets = {side: self._targets_beyond(ANKLE_ROLL_JOINTS[side]) for side in SIDES}
+        self._build_solver()
+
+    # -- set-up ---------------------------------------------------------------------------------
+
+    def _joints_above(self, link: str) -> set[str]:
+        """Names of the actuated joints between the root and ``link``."""
+        model = self.robot.model
+        joint_id = model.frames[model.getFrameId(link)].parentJoint
+        names = set()
+        while joint_id > 1:  # 0 is the universe, 1 the floating base
+            names.add(model.names[joint_id])
+            joint_id = model.parents[joint_id]
+        return names
+
+    def joints_above(self, target: int) -> set[str]:
+        """Names of the actuated joints that move target number ``target``."""
+        return self._joints_above(_TARGET_LINK.format(target))
+
+    def _default_free_joints(self) -> tuple[str, ...]:
+        driven = set(WALKING_JOINTS)
+        for k, weight in enumerate(self.weights):
+            if weight > 0:
+                driven |= self.joints_above(k)
+        return tuple(n for n in self.joint_names if n in driven)
+
+    def _targets_beyond(self, joint: str) -> np.ndarray:
+        """Indices of the targets on links that ``joint`` moves."""
+        return np.array([k for k in range(len(self.frames))
+                         if joint in self.joints_above(k)], dtype=int)
+
+    def _build_solver(self) -> None:
+        import placo
+
+        solver = placo.KinematicsSolver(self.robot)
+        solver.enable_joint_limits(True)
+        # Speed limits are applied as per-frame position bounds (see ``_bound_joint_speeds``),
+        # which hold over all the QP steps of a frame, not per step as placo's would.
+        solver.enable_velocity_limits(False)
+        for name, free in zip(self.joint_names, self._free, strict=True):
+            if not free:
+                solver.mask_dof(name)
+        # Tasks that come and go (missing targets, stance locks, floor contacts) are added and
+        # removed rather than weighted 0: placo builds every task's Jacobian at each step.
+        # A removed task is freed by placo, so it is never reused.
+        self.target_tasks: list = [None] * len(self.frames)
+        self.stance_tasks: dict = dict.fromkeys(SIDES)
+        self.floor_tasks: dict = {}
+        self.posture_task = solver.add_joints_task()
+        self.posture_task.configure("posture", "soft", self.options.posture_weight)
+        solver.add_regularization_task(self.options.damping)
+        self.solver = solver
+
+    # -- solving --------------------------------------------------------------------------------
+
+    def solve(self, positions: np.ndarray, valid: np.ndarray, rate: float,
+              home: np.ndarray) -> IKSolution:
+        """Solve a clip.
+
+        positions: (T, K, 3) robot-scale target positions, m.
+        valid: (T, K) bool, False where a target is missing.
+        rate: frames per second, Hz.
+        home: (25,) canonical joint angles to start from and to hold the joints that stay, rad.
+        """
+        positions = np.asarray(positions, dtype=float)
+        valid = np.asarray(valid, dtype=bool) & np.all(np.isfinite(positions), axis=-1)
+        valid &= self.weights > 0
+        n_frames, n_targets = valid.shape
+        if positions.shape != (n_frames, n_targets, 3) or n_targets != len(self.frames):
+            raise RetargetError(f"targets have shape {positions.shape}, expected "
+                                f"(T, {len(self.frames)}, 3) for the frames given")
+        held = ~valid.any(axis=1)
+        if held.all():
+            raise RetargetError("no frame has any valid target: nothing to retarget")
+        stance = np.stack([
+            detect_stance(positions[:, self.foot_targets[side]],
+                          valid[:, self.foot_targets[side]], rate, self.options.stance_thresholds)
+            for side in SIDES], axis=1)
+        states = np.empty((n_frames, self.robot.model.nq))
+        iterations = np.zeros(n_frames, dtype=int)
+        first = int(np.argmax(~held))
+        self._start(positions[first], valid[first], home)
+        try:
+            for t in range(first, n_frames):
+                if not held[t]:
+                    self._set_targets(positions[t], valid[t])
+                    if t > first:
+                        self._bound_joint_speeds(states[t - 1], 1.0 / rate)
+                    budget = (self.options.max_iterations if t > first
+                              else self.options.first_frame_iterations)
+                    iterations[t] = self._solve_frame(stance[t], budget)
+                states[t] = self.robot.state.q
+        finally:
+            self._reset_tasks()
+        states[:first] = states[first]  # frames before the first valid one take its pose
+        residuals, soles, corners = self._measure(states, positions, valid)
+        return IKSolution(self.joint_names, states[:, self._q_index], states[:, :7].copy(),
+                          residuals, stance, soles, corners, iterations, tuple(self.free_joints),
+                          held)
+
+    def _measure(self, states: np.ndarray, positions: np.ndarray, valid: np.ndarray):
+        """Residuals (T, K), sole positions (T, 2, 3) and corner heights (T, 2, 4) of a solve."""
+        import pinocchio
+
+        model, data = self._pinocchio
+        target_ids = [model.getFrameId(_TARGET_LINK.format(k)) for k in range(len(self.frames))]
+        sole_ids = [model.getFrameId(SOLE_FRAMES[side]) for side in SIDES]
+        points = np.empty(positions.shape)
+        soles = np.empty((len(states), 2, 3))
+        corners = np.empty((len(states), 2, len(SOLE_CORNERS)))
+        for t, q in enumerate(states):
+            pinocchio.framesForwardKinematics(model, data, q)
+            points[t] = [data.oMf[i].translation for i in target_ids]
+            for s, i in enumerate(sole_ids):
+                soles[t, s] = data.oMf[i].translation
+                corners[t, s] = data.oMf[i].rotation[2] @ SOLE_CORNERS.T + soles[t, s, 2]
+        residuals = np.where(valid, np.linalg.norm(points - positions, axis=-1), np.nan)
+        return residuals, soles, corners
+
+    @functools.cached_property
+    def _pinocchio(self):
+        import pinocchio
+
+        model = pinocchio.buildModelFromXML(self._urdf_text, pinocchio.JointModelFreeFlyer())
+        return model, model.createData()
+
+    def _start(self, targets: np.ndarray, valid: np.ndarray, home: np.ndarray) -> None:
+        """Home pose, turned about z and moved so that its target points best fit ``targets``."""
+        robot = self.robot
+        robot.reset()
+        self._restore_joint_limits()
+        state_q = robot.state.q
+        state_q[self._q_index] = home
+        robot.state.q = state_q
+        robot.update_kinematics()
+        model_points = np.array([self._position(_TARGET_LINK.format(k))
+                                 for k in np.flatnonzero(valid)])
+        yaw, shift = _yaw_fit(model_points, targets[valid])
+        state_q[:3] = shift
+        state_q[3:7] = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
+        robot.state.q = state_q
+        robot.update_kinematics()
+        self.posture_task.set_joints(dict(zip(self.joint_names, home, strict=True)))
+
+    def _position(self, frame: str) -> np.ndarray:
+        return self.robot.get_T_world_frame(frame)[:3, 3]
+
+    def _set_targets(self, targets: np.ndarray, valid: np.ndarray) -> None:
+        """Point the target tasks at this frame's targets; drop the missing ones."""
+        for k, task in enumerate(self.target_tasks):
+            if valid[k]:
+                if task is None:
+                    task = self.solver.add_position_task(_TARGET_LINK.format(k), targets[k])
+                    task.configure(f"target_{k}", "soft", float(self.weights[k]))
+                    self.target_tasks[k] = task
+                else:
+                    task.target_world = targets[k]
+            elif task is not None:
+                self.solver.remove_task(task)
+                self.target_tasks[k] = None
+
+    def _bound_joint_speeds(self, previous_state: np.ndarray, period: float) -> None:
+        """Position bounds for this frame: the joint limits, narrowed to one period of speed."""
+        previous = previous_state[self._q_index]
+        self.posture_task.set_joints(dict(zip(self.joint_names, previous, strict=True)))
+        if not self.options.velocity_limits:
+            return
+        reach = self._speed * period
+        lower = np.maximum(self._lower, np.minimum(previous, self._upper) - reach)
+        upper = np.minimum(self._upper, np.maximum(previous, self._lower) + reach)
+        for name, lo, hi, free in zip(self.joint_names, lower, upper, self._free, strict=True):
+            if free:
+                self.robot.set_joint_limits(name, lo, hi)
+
+    def _restore_joint_limits(self) -> None:
+        for name, lo, hi in zip(self.joint_names, self._lower, self._upper, strict=True):
+            self.robot.set_joint_limits(name, lo, hi)
+
+    def _reset_tasks(self) -> None:
+        """Remove every per-frame task, so that the next clip starts clean."""
+        for k, task in enumerate(self.target_tasks):
+            if task is not None:
+                self.solver.remove_task(task)
+                self.target_tasks[k] = None
+        for side in SIDES:
+            self._release_foot(side)
+        self._clear_floor()
+        self._restore_joint_limits()
+
+    def _solve_frame(self, stance: np.ndarray, max_steps: int) -> int:
+        """QP steps until converged (or out of budget); returns how many were taken."""
+        for side, in_stance in zip(SIDES, stance, strict=True):
+            if not in_stance:
+                self._release_foot(side)
+        touching_down = [side for side, in_stance in zip(SIDES, stance, strict=True)
+                         if in_stance and self.stance_tasks[side] is None]
+        self._clear_floor()
+        budget, steps = max_steps, 0
+        while True:
+            self.robot.update_kinematics()
+            step = self.solver.solve(True)
+            steps += 1
+            self.robot.update_kinematics()
+            pushed = self._push_corners_up()
+            converged = np.max(np.abs(step)) < self.options.tolerance
+            if touching_down and (converged or steps >= budget):
+                for side in touching_down:
+                    self._lock_foot(side)
+                touching_down = []
+                budget = steps + max_steps
+            elif pushed:
+                continue  # a new floor task needs at least one more step
+            elif converged or steps >= budget:
+                return steps
+
+    def _push_corners_up(self) -> bool:
+        """Add a floor task for every sole corner below the floor; True if any was added."""
+        pushed = False
+        for side in SIDES:
+            if self.stance_tasks[side] is not None:
+                continue  # a locked foot is flat on the floor
+            pose = self.robot.get_T_world_frame(SOLE_FRAMES[side])
+            heights = pose[2, :3] @ SOLE_CORNERS.T + pose[2, 3]
+            for c in np.flatnonzero(heights < 0.0):
+                if (side, c) not in self.floor_tasks:
+                    task = self.solver.add_position_task(_CORNER_LINK.format(side, c),
+                                                         np.zeros(3))
+                    task.mask.set_axises("z")
+                    task.configure(f"{side}_floor_{c}", "soft", self.options.floor_weight)
+                    self.floor_tasks[side, c] = task
+                    pushed = True
+        return pushed
+
+    def _clear_floor(self) -> None:
+        for task in self.floor_tasks.values():
+            self.solver.remove_task(task)
+        self.floor_tasks = {}
+
+    def _lock_foot(self, side: str) -> None:
+        """Hold the sole where it landed: on the floor, flat, at its yaw."""
+        pose = self.robot.get_T_world_frame(SOLE_FRAMES[side])
+        yaw = np.arctan2(pose[1, 0], pose[0, 0])
+        lock = np.eye(4)
+        lock[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+        lock[:2, 3] = pose[:2, 3]
+        task = self.solver.add_frame_task(SOLE_FRAMES[side], lock)
+        weight = self.options.stance_weight
+        task.configure(f"{side}_stance", "soft", weight, weight)
+        self.stance_tasks[side] = task
+
+    def _release_foot(self, side: str) -> None:
+        task = self.stance_tasks[side]
+        if task is not None:
+            self.solver.remove_task(task.position())
+            self.solver.remove_task(task.orientation())
+            self.stance_tasks[side] = None
+
+
+def _yaw_fit(model: np.ndarray, data: np.ndarray) -> tuple[float, np.ndarray]:
+    """Rotation about z and translation taking ``model`` (N, 3) points best onto ``data``."""
+    if len(model) == 0:
+        return 0.0, np.zeros(3)
+    model_centre, data_centre = model.mean(axis=0), data.mean(axis=0)
+    a, b = model[:, :2] - model_centre[:2], data[:, :2] - data_centre[:2]
+    yaw = float(np.arctan2(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]),
+                           np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])))
+    rotation = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0],
+                         [0.0, 0.0, 1.0]])
+    return yaw, data_centre - rotation @ model_centre

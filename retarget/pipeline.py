@@ -1,0 +1,103 @@
+"""``retarget_file``: a motion file in, a HOAP-2 ``JointTrajectory`` and its quality report out.
+
+Read (``reader``) → marker set (preset, TOML file, or detected) → robot-scale targets
+(``scaling``) → marker IK (``ik``) → quality report (``quality``). The trajectory's metadata
+records the source, the marker set, every IK option, the scaling figures, the quality report
+and the software versions, so a result can be traced back and reproduced.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hoap2_description.fileio import software_versions
+from hoap2_description.joints import LEG_JOINTS
+from hoap2_description.poses import home_pose
+from hoap2_description.trajectory import JointTrajectory
+from retarget.ik import IKOptions, MarkerIK
+from retarget.markers import MarkerTrajectory
+from retarget.markerset import MarkerSet, load_markerset
+from retarget.presets import PRESETS, detect_markerset, preset
+from retarget.quality import QualityReport, assess
+from retarget.reader import read_motion
+from retarget.scaling import RobotTargets
+
+
+def choose_markerset(traj: MarkerTrajectory, markerset: str | os.PathLike | MarkerSet | None
+                     ) -> MarkerSet:
+    """A ``MarkerSet``: given, a preset name, a TOML file, or (``None``) the best preset."""
+    if isinstance(markerset, MarkerSet):
+        return markerset
+    if markerset is None:
+        return detect_markerset(traj)
+    if str(markerset) in PRESETS:
+        return preset(str(markerset))
+    return load_markerset(markerset)
+
+
+def solve_targets(targets: RobotTargets, options: IKOptions = IKOptions(),
+                  source: str = "") -> tuple[JointTrajectory, QualityReport]:
+    """Marker IK on robot-scale ``targets``; the trajectory carries human-scale residuals."""
+    ik = MarkerIK(targets.frames, targets.offsets, targets.weights, options)
+    started = time.perf_counter()
+    solution = ik.solve(targets.positions, targets.valid, targets.rate, home_pose())
+    seconds = time.perf_counter() - started
+    residuals_human = solution.residuals * targets.human_scale
+    leg_joints = set(LEG_JOINTS)
+    lower_body = np.array([ik.joints_above(k) <= leg_joints for k in range(len(targets.names))])
+    moving = np.array([name in solution.free_joints for name in solution.joint_names])
+    issues = list(targets.issues)
+    if solution.held.any():
+        issues.append(f"{int(solution.held.sum())} frame(s) without any valid target: "
+                      "the previous pose is held")
+    report = assess(source or targets.metadata.get("source", ""), targets.rate, targets.names,
+                    residuals_human, lower_body, solution.q, moving, solution.stance,
+                    solution.sole_positions, solution.corner_heights, solution.iterations,
+                    solution.held, issues)
+    metadata = {
+        "kind": "retargeted mocap",
+        "source": report.source,
+        "ik_options": options.to_dict(),
+        "free_joints": list(solution.free_joints),
+        "targets": {"names": list(targets.names), "frames": list(targets.frames),
+                    "weights": targets.weights.tolist(),
+                    "human_scale": targets.human_scale.tolist(),
+                    "segment_scales": targets.segment_scales()},
+        "scaling": targets.metadata,
+        "stance": solution.stance.tolist(),
+        "solve_seconds": seconds,
+        "frames_per_second": len(solution.q) / seconds if seconds > 0 else None,
+        "quality": report.to_dict(),
+        "software": software_versions(),
+    }
+    trajectory = JointTrajectory(solution.joint_names, targets.rate, solution.q,
+                                 solution.base_pose, targets.names, residuals_human, metadata)
+    return trajectory, report
+
+
+def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | MarkerSet | None = None,
+                  units: str | None = None, up: str | None = None, start: float | None = None,
+                  end: float | None = None, rate: float | None = None,
+                  **ik_options) -> tuple[JointTrajectory, QualityReport]:
+    """Retarget one C3D, TRC or BVH file to HOAP-2.
+
+    markerset: a preset name (``retarget.presets.PRESETS``), a TOML marker-set file, a
+    ``MarkerSet``, or None to pick the preset that fits the file's markers. units, up, start,
+    end, rate: as ``read_motion``. ik_options: fields of ``IKOptions``.
+    Raises a ``RetargetError`` subclass (message names the file and the problem) on bad input.
+    """
+    options = IKOptions.from_kwargs(**ik_options)
+    traj = read_motion(path, units=units, up=up, start=start, end=end, rate=rate)
+    chosen = choose_markerset(traj, markerset)
+    targets = RobotTargets.from_markers(traj, chosen)
+    trajectory, report = solve_targets(targets, options, source=str(Path(path)))
+    trajectory.metadata["reader"] = {
+        "units_in_file": traj.units_in_file, "units_applied": traj.units_applied,
+        "axes_in_file": traj.axes_in_file, "axes_applied": traj.axes_applied,
+        "start": start, "end": end, "rate": rate, "markerset": chosen.name,
+    }
+    return trajectory, report

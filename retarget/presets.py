@@ -1,0 +1,137 @@
+"""Marker-set presets and their auto-detection from a clip's marker names.
+
+- ``vicon_pig``: Vicon Plug-in Gait full body (39 markers); uses the Plug-in Gait model's
+  joint centres (bone outputs ``LFEP`` = hip, ``LFEO`` = knee, ``LTIO`` = ankle, ``LHUP`` =
+  shoulder, ``LHUO`` = elbow, ``LRAO`` = wrist, ``PELO`` = mid-hips) when the file has them,
+  else marker-based estimates (hip from the pelvis markers, lateral knee/ankle/elbow markers).
+- ``opensim_gait``: the OpenSim gait set of walking2 (thigh/shank clusters, epicondyles,
+  malleoli, metatarsals, calcaneus, virtual joint centres ``LHJC/LKJC/LAJC``); no arm markers.
+- ``cmu_bvh``: the skeleton naming of the CMU BVH conversions (Hips, LeftUpLeg, LeftLeg,
+  LeftFoot, LeftToeBase, Spine, Neck, Head, LeftArm, LeftForeArm, LeftHand ...).
+- ``iclone_cc``: iClone Character Creator ``CC_Base_*`` rigs (the CMU iClone conversions).
+"""
+
+from __future__ import annotations
+
+from retarget.exceptions import MissingMarkersError
+from retarget.markers import MarkerTrajectory
+from retarget.markerset import HipCentre, Landmark, MarkerMean, MarkerSet, make_target
+
+SIDES = (("left", "L"), ("right", "R"))
+
+
+def _mean(*markers: str) -> MarkerMean:
+    return MarkerMean(markers)
+
+
+def _build(name: str, description: str, landmarks: dict[str, list[Landmark]],
+           weights: dict[str, float] | None = None) -> MarkerSet:
+    weights = weights or {}
+    return MarkerSet(name, description, tuple(
+        make_target(target, options, weights.get(target, 1.0))
+        for target, options in landmarks.items()))
+
+
+def _pelvis_hips(asis: tuple[str, str], psis: tuple[str, str]) -> dict[str, HipCentre]:
+    return {side: HipCentre(side, asis, psis) for side in ("left", "right", "mid")}
+
+
+def vicon_pig() -> MarkerSet:
+    hips = _pelvis_hips(("LASI", "RASI"), ("LPSI", "RPSI"))
+    landmarks: dict[str, list[Landmark]] = {
+        "pelvis": [_mean("PELO"), hips["mid"]],
+        "torso": [_mean("C7", "CLAV", "T10", "STRN")],
+        "head": [_mean("LFHD", "RFHD", "LBHD", "RBHD")],
+    }
+    for side, s in SIDES:
+        landmarks |= {
+            f"{side}_hip": [_mean(f"{s}FEP"), hips[side]],
+            f"{side}_knee": [_mean(f"{s}FEO"), _mean(f"{s}KNE")],
+            f"{side}_ankle": [_mean(f"{s}TIO"), _mean(f"{s}ANK")],
+            f"{side}_toe": [_mean(f"{s}TOE")],
+            f"{side}_heel": [_mean(f"{s}HEE")],
+            f"{side}_shoulder": [_mean(f"{s}HUP"), _mean(f"{s}SHO")],
+            f"{side}_elbow": [_mean(f"{s}HUO"), _mean(f"{s}ELB")],
+            f"{side}_wrist": [_mean(f"{s}RAO"), _mean(f"{s}WRA", f"{s}WRB")],
+        }
+    return _build("vicon_pig", "Vicon Plug-in Gait full body", landmarks)
+
+
+def opensim_gait() -> MarkerSet:
+    hips = _pelvis_hips(("LASI", "RASI"), ("LPSI", "RPSI"))
+    landmarks: dict[str, list[Landmark]] = {
+        "pelvis": [_mean("LHJC", "RHJC"), hips["mid"]],
+        "torso": [_mean("C7", "CLAV", "T10", "STRN")],
+        "head": [_mean("LFHD", "RFHD", "LBHD", "RBHD")],
+    }
+    for side, s in SIDES:
+        landmarks |= {
+            f"{side}_hip": [_mean(f"{s}HJC"), hips[side]],
+            f"{side}_knee": [_mean(f"{s}KJC"), _mean(f"{s}LFC", f"{s}MFC")],
+            f"{side}_ankle": [_mean(f"{s}AJC"), _mean(f"{s}LMAL", f"{s}MMAL")],
+            f"{side}_toe": [_mean(f"{s}MT1", f"{s}MT2")],
+            f"{side}_heel": [_mean(f"{s}CAL")],
+        }
+    return _build("opensim_gait", "OpenSim gait markers (walking2) with virtual joint centres",
+                  landmarks)
+
+
+def cmu_bvh() -> MarkerSet:
+    landmarks: dict[str, list[Landmark]] = {
+        "pelvis": [_mean("LeftUpLeg", "RightUpLeg"), _mean("Hips")],
+        "torso": [_mean("Neck"), _mean("Spine1")],
+        "head": [_mean("Head")],
+    }
+    for side, s in (("left", "Left"), ("right", "Right")):
+        landmarks |= {
+            f"{side}_hip": [_mean(f"{s}UpLeg")],
+            f"{side}_knee": [_mean(f"{s}Leg")],
+            f"{side}_ankle": [_mean(f"{s}Foot")],
+            f"{side}_toe": [_mean(f"{s}ToeBase")],
+            f"{side}_shoulder": [_mean(f"{s}Arm")],
+            f"{side}_elbow": [_mean(f"{s}ForeArm")],
+            f"{side}_wrist": [_mean(f"{s}Hand")],
+        }
+    return _build("cmu_bvh", "CMU BVH conversions (Hips, LeftUpLeg, LeftLeg, ...)", landmarks)
+
+
+def iclone_cc() -> MarkerSet:
+    base = "CC_Base_"
+    landmarks: dict[str, list[Landmark]] = {
+        "pelvis": [_mean(f"{base}L_Thigh", f"{base}R_Thigh")],
+        "torso": [_mean(f"{base}NeckTwist01")],
+        "head": [_mean(f"{base}Head")],
+    }
+    for side, s in SIDES:
+        landmarks |= {
+            f"{side}_hip": [_mean(f"{base}{s}_Thigh")],
+            f"{side}_knee": [_mean(f"{base}{s}_Calf")],
+            f"{side}_ankle": [_mean(f"{base}{s}_Foot")],
+            f"{side}_toe": [_mean(f"{base}{s}_ToeBase")],
+            f"{side}_shoulder": [_mean(f"{base}{s}_Upperarm")],
+            f"{side}_elbow": [_mean(f"{base}{s}_Forearm")],
+            f"{side}_wrist": [_mean(f"{base}{s}_Hand")],
+        }
+    return _build("iclone_cc", "iClone Character Creator CC_Base_* skeleton", landmarks)
+
+
+PRESETS = {"vicon_pig": vicon_pig, "opensim_gait": opensim_gait, "cmu_bvh": cmu_bvh,
+           "iclone_cc": iclone_cc}
+
+
+def preset(name: str) -> MarkerSet:
+    """The preset called ``name``."""
+    if name not in PRESETS:
+        raise MissingMarkersError(f"unknown marker-set preset '{name}'; presets are "
+                                  f"{', '.join(PRESETS)}")
+    return PRESETS[name]()
+
+
+def detect_markerset(traj: MarkerTrajectory) -> MarkerSet:
+    """The preset whose targets the clip's names cover best (ties: the first listed)."""
+    scored = [(builder().coverage(traj.names), name) for name, builder in PRESETS.items()]
+    best, name = max(scored, key=lambda s: s[0])
+    if best == 0.0:
+        raise MissingMarkersError(f"{traj.source}: no marker-set preset matches its markers "
+                                  f"({', '.join(traj.names[:8])}...); give a TOML marker set")
+    return preset(name)

@@ -1,0 +1,204 @@
+"""Quality report of a retargeting run: how well the robot followed, and what it could not do.
+
+Marker errors are in human-scale millimetres, so that they compare with the usual gait-lab
+figures (OpenSim's inverse-kinematics guidance: RMS under 2 cm and maximum under 4 cm on good
+data). Foot sliding and floor penetration are at robot scale (they are the robot's own
+behaviour). The report is a dataclass that prints as a table and converts to a JSON-ready dict,
+which the pipeline stores in the trajectory's metadata.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
+from hoap2_description.joints import JOINT_NAMES
+
+GOOD_RMS_MM = 20.0  # OpenSim IK guidance for good data, human scale
+GOOD_MAX_MM = 40.0
+LIMIT_CONTACT_TOLERANCE = np.radians(0.5)  # a joint this close to a limit is "on" it
+SPEED_CONTACT_SHARE = 0.99  # a joint moving at 99 % of its speed limit is "on" it
+KNEES = {"left": "left_knee", "right": "right_knee"}
+
+
+@dataclass
+class MarkerError:
+    """Error of one target over the frames where it was seen, mm at human scale."""
+
+    name: str
+    rms_mm: float
+    max_mm: float
+    seen: float  # share of frames with a valid target
+    lower_body: bool
+
+
+@dataclass
+class QualityReport:
+    """Figures of one run (see the module docstring for units and scales).
+
+    markers: per-target errors. overall_*/lower_body_*: over all samples of all (lower-body)
+    targets. joint_limit_contacts / speed_limit_contacts: joint -> frames on a position / speed
+    limit (joints that never touch one are left out). stance_sliding_mm_s: per foot, the largest
+    horizontal speed of its sole while locked in stance (robot scale). floor_penetration_mm:
+    deepest sole corner below the floor (robot scale). jerk_rms / jerk_max: third derivative of
+    the moving joints, rad/s³. swing_knee_deg: per foot, the peak knee flexion of each complete
+    swing phase, degrees. issues: lines from reading, mapping and solving that a user should see.
+    """
+
+    source: str
+    frames: int
+    rate: float
+    markers: list[MarkerError]
+    overall_rms_mm: float
+    overall_max_mm: float
+    lower_body_rms_mm: float
+    lower_body_max_mm: float
+    joint_limit_contacts: dict[str, int]
+    speed_limit_contacts: dict[str, int]
+    stance_share: dict[str, float]
+    stance_sliding_mm_s: dict[str, float]
+    floor_penetration_mm: float
+    jerk_rms: float
+    jerk_max: float
+    swing_knee_deg: dict[str, list[float]]
+    mean_iterations: float
+    held_frames: int
+    issues: list[str] = field(default_factory=list)
+
+    @property
+    def max_sliding_mm_s(self) -> float:
+        return max(self.stance_sliding_mm_s.values(), default=0.0)
+
+    @property
+    def good_fit(self) -> bool:
+        """True when the lower body meets OpenSim's good-data figures."""
+        return self.lower_body_rms_mm < GOOD_RMS_MM and self.lower_body_max_mm < GOOD_MAX_MM
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def table(self) -> str:
+        """A printable report."""
+        lines = [f"Retargeting quality: {self.source}",
+                 f"  {self.frames} frames at {self.rate:g} Hz; mean QP steps per frame "
+                 f"{self.mean_iterations:.2f}; frames held (no target) {self.held_frames}",
+                 "",
+                 f"  {'target':<16}{'RMS mm':>9}{'max mm':>9}{'seen':>7}  (human scale)"]
+        for marker in self.markers:
+            body = "" if marker.lower_body else "  upper body"
+            lines.append(f"  {marker.name:<16}{marker.rms_mm:9.1f}{marker.max_mm:9.1f}"
+                         f"{marker.seen:7.0%}{body}")
+        verdict = "meets" if self.good_fit else "misses"
+        lines += [
+            f"  {'lower body':<16}{self.lower_body_rms_mm:9.1f}{self.lower_body_max_mm:9.1f}"
+            f"         {verdict} RMS < {GOOD_RMS_MM:g} / max < {GOOD_MAX_MM:g} mm",
+            f"  {'all targets':<16}{self.overall_rms_mm:9.1f}{self.overall_max_mm:9.1f}",
+            "",
+            "  stance share (L/R)          "
+            + " / ".join(f"{v:.0%}" for v in self.stance_share.values()),
+            "  stance-foot sliding, max    "
+            + " / ".join(f"{v:.1f}" for v in self.stance_sliding_mm_s.values())
+            + " mm/s (robot scale)",
+            f"  floor penetration, max      {self.floor_penetration_mm:.2f} mm (robot scale)",
+            f"  joint jerk RMS / max        {self.jerk_rms:.3g} / {self.jerk_max:.3g} rad/s³",
+        ]
+        for side, peaks in self.swing_knee_deg.items():
+            shown = ", ".join(f"{p:.0f}" for p in peaks) or "no complete swing"
+            lines.append(f"  {side} knee peak in swing     {shown} deg")
+        for title, contacts in (("joint-limit contacts", self.joint_limit_contacts),
+                                ("speed-limit contacts", self.speed_limit_contacts)):
+            shown = ", ".join(f"{name} {n}" for name, n in contacts.items()) or "none"
+            lines.append(f"  {title:<28}{shown} (frames)")
+        lines += [f"  ! {issue}" for issue in self.issues]
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.table()
+
+
+def assess(source: str, rate: float, target_names: tuple[str, ...], residuals_human: np.ndarray,
+           lower_body: np.ndarray, q: np.ndarray, moving: np.ndarray, stance: np.ndarray,
+           sole_positions: np.ndarray, corner_heights: np.ndarray, iterations: np.ndarray,
+           held: np.ndarray, issues: list[str] = ()) -> QualityReport:
+    """Build the report of one run.
+
+    residuals_human: (T, K) target errors, m at human scale, NaN where missing.
+    lower_body: (K,) bool, targets on the pelvis or the legs.
+    q: (T, 25) joint angles in canonical order, rad. moving: (25,) bool, joints the solver moved.
+    stance: (T, 2) bool, left/right foot locked. sole_positions: (T, 2, 3) m.
+    corner_heights: (T, 2, 4) m above the floor. iterations, held: (T,) per-frame solver figures.
+    """
+    markers = [MarkerError(name, *_rms_max_mm(residuals_human[:, k]),
+                           float(np.mean(np.isfinite(residuals_human[:, k]))), bool(lower_body[k]))
+               for k, name in enumerate(target_names)]
+    overall = _rms_max_mm(residuals_human)
+    lower = _rms_max_mm(residuals_human[:, np.asarray(lower_body, dtype=bool)])
+    sides = ("left", "right")
+    return QualityReport(
+        source=source, frames=len(q), rate=float(rate), markers=markers,
+        overall_rms_mm=overall[0], overall_max_mm=overall[1],
+        lower_body_rms_mm=lower[0], lower_body_max_mm=lower[1],
+        joint_limit_contacts=_limit_contacts(q, moving),
+        speed_limit_contacts=_speed_contacts(q, moving, rate),
+        stance_share={side: float(np.mean(stance[:, s])) for s, side in enumerate(sides)},
+        stance_sliding_mm_s={side: _sliding(sole_positions[:, s], stance[:, s], rate)
+                             for s, side in enumerate(sides)},
+        floor_penetration_mm=float(max(0.0, -np.min(corner_heights)) * 1e3),
+        jerk_rms=_jerk(q[:, moving], rate)[0], jerk_max=_jerk(q[:, moving], rate)[1],
+        swing_knee_deg={side: _swing_peaks(q[:, JOINT_NAMES.index(KNEES[side])], stance[:, s])
+                        for s, side in enumerate(sides)},
+        mean_iterations=float(np.mean(iterations[~held])) if (~held).any() else 0.0,
+        held_frames=int(np.sum(held)),
+        issues=list(issues),
+    )
+
+
+def _rms_max_mm(residuals: np.ndarray) -> tuple[float, float]:
+    seen = residuals[np.isfinite(residuals)]
+    if seen.size == 0:
+        return float("nan"), float("nan")
+    return float(np.sqrt(np.mean(seen**2)) * 1e3), float(np.max(seen) * 1e3)
+
+
+def _limit_contacts(q: np.ndarray, moving: np.ndarray) -> dict[str, int]:
+    on_limit = ((q - LOWER_LIMITS < LIMIT_CONTACT_TOLERANCE)
+                | (UPPER_LIMITS - q < LIMIT_CONTACT_TOLERANCE))
+    return {name: int(n) for name, n, m in zip(JOINT_NAMES, on_limit.sum(axis=0), moving,
+                                               strict=True) if m and n}
+
+
+def _speed_contacts(q: np.ndarray, moving: np.ndarray, rate: float) -> dict[str, int]:
+    if len(q) < 2:
+        return {}
+    speed = np.abs(np.diff(q, axis=0)) * rate
+    at_limit = speed >= SPEED_CONTACT_SHARE * VELOCITY_LIMITS
+    return {name: int(n) for name, n, m in zip(JOINT_NAMES, at_limit.sum(axis=0), moving,
+                                               strict=True) if m and n}
+
+
+def _sliding(sole: np.ndarray, stance: np.ndarray, rate: float) -> float:
+    """Largest horizontal sole speed between two consecutive stance frames, mm/s."""
+    both = stance[1:] & stance[:-1]
+    if not both.any():
+        return 0.0
+    speed = np.linalg.norm(np.diff(sole[:, :2], axis=0), axis=1) * rate
+    return float(np.max(speed[both]) * 1e3)
+
+
+def _jerk(q: np.ndarray, rate: float) -> tuple[float, float]:
+    if len(q) < 4 or q.shape[1] == 0:
+        return 0.0, 0.0
+    jerk = np.diff(q, n=3, axis=0) * rate**3
+    return float(np.sqrt(np.mean(jerk**2))), float(np.max(np.abs(jerk)))
+
+
+def _swing_peaks(knee: np.ndarray, stance: np.ndarray) -> list[float]:
+    """Peak knee flexion (deg) of every swing phase that starts and ends in stance."""
+    edges = np.flatnonzero(np.diff(stance.astype(np.int8)))
+    peaks = []
+    for lift, land in zip(edges[:-1], edges[1:], strict=True):
+        if stance[lift] and not stance[lift + 1]:  # a stance -> swing edge
+            peaks.append(float(np.degrees(np.max(knee[lift + 1:land + 1]))))
+    return peaks

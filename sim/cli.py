@@ -1,0 +1,107 @@
+"""``hoap2-sim``: replay a joint trajectory on the simulated HOAP-2 and summarise what it felt.
+
+    hoap2-sim                         # hold the home pose for 10 s
+    hoap2-sim walk.npz --log out.npz  # replay a JointTrajectory, save the SensorLog
+
+The trajectory is resampled (linearly) to the command rate; joints it lacks hold the home pose;
+the robot starts in its first frame with the soles on the floor, settled for ``--settle`` s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hoap2_description.exceptions import Hoap2Error
+from hoap2_description.poses import home_pose
+from hoap2_description.trajectory import JointTrajectory
+from hw.sensors import SensorLog
+from sim.model import ServoGains
+from sim.simulation import Simulation, trunk_down
+
+
+def command_targets(trajectory: JointTrajectory, command_period: float) -> np.ndarray:
+    """(T, 25) targets, rad, one per command period over the trajectory's duration."""
+    q = trajectory.full(fill=home_pose())
+    times = np.arange(0.0, trajectory.duration + 1e-9, command_period)
+    return np.column_stack([np.interp(times, trajectory.time, column) for column in q.T])
+
+
+def summary(log: SensorLog) -> dict[str, float | bool | list[float]]:
+    """What a replay did: duration s, fall and its time s (NaN if none), base drift m (horizontal)
+    and yaw drift deg from the first frame to the last, gyro RMS per axis rad/s, mean summed
+    foot force left/right N."""
+    down = np.flatnonzero([trunk_down(pose) for pose in log.base_pose])
+    start, end = log.base_pose[0], log.base_pose[-1]
+    yaw = Rotation.from_quat([start[3:], end[3:]]).as_euler("ZYX")[:, 0]
+    return {
+        "duration": float(log.time[-1] - log.time[0] + log.metadata.get("command_period", 0.0)),
+        "fell": bool(len(down)),
+        "fall_time": float(log.time[down[0]]) if len(down) else float("nan"),
+        "base_drift": float(np.linalg.norm(end[:2] - start[:2])),
+        "yaw_drift_deg": float(np.degrees(np.angle(np.exp(1j * (yaw[1] - yaw[0]))))),
+        "gyro_rms": log.gyro_rms().tolist(),
+        "mean_foot_force": log.foot_force_totals.mean(axis=0).tolist(),
+    }
+
+
+def format_summary(values: dict) -> str:
+    fell = f"yes, at {values['fall_time']:.2f} s" if values["fell"] else "no"
+    gyro = " / ".join(f"{v:.3f}" for v in values["gyro_rms"])
+    left, right = values["mean_foot_force"]
+    return "\n".join([
+        f"duration        {values['duration']:.2f} s",
+        f"fell            {fell}",
+        f"base drift      {values['base_drift'] * 1000:.1f} mm, "
+        f"yaw {values['yaw_drift_deg']:+.2f}°",
+        f"gyro RMS x/y/z  {gyro} rad/s",
+        f"foot force L/R  {left:.1f} / {right:.1f} N (mean)",
+    ])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="hoap2-sim", description=__doc__.split("\n")[0])
+    parser.add_argument("trajectory", nargs="?",
+                        help="JointTrajectory .npz to replay (default: hold the home pose)")
+    parser.add_argument("--hold", type=float, default=10.0,
+                        help="seconds to hold the home pose when no trajectory is given")
+    parser.add_argument("--log", help="save the SensorLog to this .npz file")
+    parser.add_argument("--kp", type=float, default=ServoGains.kp, help="servo stiffness, N·m/rad")
+    parser.add_argument("--kv", type=float, default=ServoGains.kv, help="servo damping, N·m·s/rad")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--settle", type=float, default=0.5,
+                        help="seconds to settle in the first pose before the clock starts")
+    args = parser.parse_args(argv)
+    try:
+        simulation = Simulation(seed=args.seed, gains=ServoGains(kp=args.kp, kv=args.kv))
+        if args.trajectory is None:
+            if not args.hold > 0:
+                raise ValueError(f"--hold is {args.hold}, expected a positive number of seconds")
+            steps = round(args.hold / simulation.command_period)
+            targets = np.tile(home_pose(), (steps, 1))
+            source = "home pose"
+        else:
+            targets = command_targets(JointTrajectory.load(args.trajectory),
+                                      simulation.command_period)
+            source = args.trajectory
+        simulation.reset(targets[0], settle=args.settle)
+        log = simulation.run(targets, {"source": str(source)}, progress=sys.stderr.isatty())
+        print(f"hoap2-sim: {source}, kp {args.kp:g} kv {args.kv:g}")
+        print(format_summary(summary(log)))
+        if args.log:
+            print(f"log saved to {log.save(args.log)}")
+    except (Hoap2Error, ValueError, OSError) as exc:
+        print(f"hoap2-sim: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("hoap2-sim: interrupted, nothing saved", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,251 @@
+"""``Simulation``: HOAP-2 in MuJoCo, driven one command period at a time.
+
+Each ``step`` takes (25,) joint targets in the canonical order, runs the physics for one command
+period in a single batched ``mj_step`` call and returns the sensor frame read at its end. Given
+the same seed and inputs, a simulation produces the same frames bit for bit (MuJoCo is
+deterministic on one thread; the optional sensor noise comes from a seeded generator).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from hoap2_description.configuration import (
+    LOWER_LIMITS,
+    UPPER_LIMITS,
+    VELOCITY_LIMITS,
+    to_mujoco_qpos,
+)
+from hoap2_description.exceptions import InvalidConfigurationError
+from hoap2_description.fileio import software_versions
+from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.models import ROOT_LINK
+from hoap2_description.poses import base_pose_on_floor, home_pose
+from hw.sensors import FOOT_SENSOR_NAMES, SensorFrame, SensorLog
+from sim.exceptions import InvalidCommandError
+from sim.model import (
+    ACCEL_SENSOR,
+    BASE_POSITION_SENSOR,
+    BASE_QUATERNION_SENSOR,
+    DEFAULT_GAINS,
+    FRICTION,
+    GYRO_SENSOR,
+    JOINT_SENSOR_PREFIX,
+    ServoGains,
+    build_model,
+)
+
+FALL_HEIGHT = 0.12
+"""m: the trunk (pelvis) origin below this height means a fall. It stands at 0.22 m at the home
+pose and about 0.17 m in the deepest walking crouch; lying on the floor it is below 0.06 m."""
+FALL_TILT = np.radians(45)
+"""rad: the trunk's z axis tilted further than this from vertical means a fall. Walking tilts it
+under 0.2 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
+
+
+def trunk_down(base_pose: np.ndarray) -> bool:
+    """Whether a (7,) trunk pose (x, y, z m; qx, qy, qz, qw) is fallen: below ``FALL_HEIGHT`` or
+    tilted past ``FALL_TILT``."""
+    qx, qy = base_pose[3], base_pose[4]
+    cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)  # z component of the trunk's z axis
+    return bool(base_pose[2] < FALL_HEIGHT or cos_tilt < np.cos(FALL_TILT))
+
+
+def checked_joint_vector(q: np.ndarray, what: str) -> np.ndarray:
+    """``q`` as a (25,) float array; ``InvalidCommandError`` naming ``what`` if it is not one or
+    not finite."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (len(JOINT_NAMES),):
+        raise InvalidCommandError(
+            f"{what} has shape {q.shape}, expected ({len(JOINT_NAMES)},) rad, canonical order")
+    if not np.all(np.isfinite(q)):
+        i = int(np.flatnonzero(~np.isfinite(q))[0])
+        raise InvalidCommandError(f"{what}: joint '{JOINT_NAMES[i]}' is {q[i]}")
+    return q
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Standard deviations of white Gaussian noise added to the readings (0 = exact).
+
+    gyro: rad/s.   accel: m/s².   foot_force: N (readings stay >= 0).
+    """
+
+    gyro: float = 0.0
+    accel: float = 0.0
+    foot_force: float = 0.0
+
+
+NO_NOISE = SensorNoise()
+
+
+class Simulation:
+    """HOAP-2 standing on a flat floor in MuJoCo.
+
+    command_period: s between two ``step`` calls (one command); a whole number of physics steps.
+    physics_dt: MuJoCo timestep, s.
+    seed: seeds the sensor noise (the physics itself has no randomness).
+    gains: servo gains and joint dynamics (``ServoGains``).
+    friction: sliding friction between the soles (and the body) and the floor.
+    noise: sensor noise (``SensorNoise``); none by default.
+    """
+
+    joint_names: tuple[str, ...] = JOINT_NAMES
+
+    def __init__(self, command_period: float = 0.01, physics_dt: float = 0.001, seed: int = 0,
+                 gains: ServoGains = DEFAULT_GAINS, friction: float = FRICTION,
+                 noise: SensorNoise = NO_NOISE) -> None:
+        steps = command_period / physics_dt if physics_dt > 0 else np.nan
+        if not (np.isfinite(steps) and steps >= 1 and abs(steps - round(steps)) < 1e-9):
+            raise ValueError(f"command_period {command_period} s is not a whole number (>= 1) of "
+                             f"physics_dt {physics_dt} s")
+        self.command_period = float(command_period)
+        self.physics_dt = float(physics_dt)
+        self.steps_per_command = round(steps)
+        self.seed = seed
+        self.gains = gains
+        self.friction = friction
+        self.noise = noise
+        self.model = build_model(gains, physics_dt, friction)
+        self.data = mujoco.MjData(self.model)
+        self._trunk = self.model.body(ROOT_LINK).id
+        self._slices = {name: self._sensor_indices([name]) for name in
+                        (GYRO_SENSOR, ACCEL_SENSOR, BASE_POSITION_SENSOR, BASE_QUATERNION_SENSOR)}
+        self._joint_sensors = self._sensor_indices([JOINT_SENSOR_PREFIX + n for n in JOINT_NAMES])
+        self._foot_sensors = self._sensor_indices(FOOT_SENSOR_NAMES)
+        self.reset()
+
+    def _sensor_indices(self, names) -> np.ndarray:
+        """Indices in ``sensordata`` of the named sensors' values, in the order of ``names``."""
+        sensors = [self.model.sensor(name) for name in names]
+        return np.concatenate([np.arange(s.adr[0], s.adr[0] + s.dim[0]) for s in sensors])
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last ``reset``, s."""
+        return float(self.data.time)
+
+    @property
+    def fallen(self) -> bool:
+        """True once the trunk went below ``FALL_HEIGHT`` or tilted past ``FALL_TILT`` since the
+        last ``reset`` (it stays true: a robot that fell and bounced still fell)."""
+        return self._fallen
+
+    @property
+    def metadata(self) -> dict:
+        """Parameters of this simulation, for the logs it produces."""
+        return {
+            "backend": "mujoco", "command_period": self.command_period,
+            "physics_dt": self.physics_dt, "seed": self.seed, "gains": self.gains.as_dict(),
+            "friction": self.friction, "noise": asdict(self.noise),
+            "fall_height": FALL_HEIGHT, "fall_tilt": float(FALL_TILT),
+            "software": software_versions(),
+        }
+
+    def reset(self, q: np.ndarray | None = None, base: np.ndarray | None = None,
+              settle: float = 0.0) -> SensorFrame:
+        """Start again at rest at joints ``q`` ((25,) rad, canonical order; home pose when
+        omitted) with the trunk at ``base`` ((7,) x, y, z m; qx, qy, qz, qw; when omitted, the
+        pose that puts both soles flat on the floor). Returns the frame at time 0.
+
+        settle: s of physics holding ``q`` before the clock starts, so the robot begins in its
+        loaded equilibrium (servos sagged under its weight, contacts compressed) instead of
+        dropping into it; the settling steps are not logged and ``time`` restarts at 0."""
+        q = home_pose() if q is None else checked_joint_vector(q, "reset q")
+        outside = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
+        if len(outside):
+            i = outside[0]
+            raise InvalidCommandError(
+                f"reset q: joint '{JOINT_NAMES[i]}' is {q[i]:.4f} rad, outside its limits "
+                f"[{LOWER_LIMITS[i]:.4f}, {UPPER_LIMITS[i]:.4f}]")
+        if base is None:
+            base = base_pose_on_floor(q)
+        try:
+            qpos = to_mujoco_qpos(self.model, q, base)
+        except InvalidConfigurationError as exc:
+            raise InvalidCommandError(f"reset base: {exc}") from None
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = qpos
+        self.data.act[:] = q  # the servo setpoints start where the joints are
+        mujoco.mj_forward(self.model, self.data)
+        if settle > 0:
+            mujoco.mj_step(self.model, self.data, nstep=round(settle / self.physics_dt))
+            self.data.time = 0.0
+        self._rng = np.random.default_rng(self.seed)
+        self._push = np.zeros(3)
+        self._push_steps = 0
+        self._fallen = False
+        self._frame = self._read_sensors()
+        return self._frame
+
+    def step(self, q_target: np.ndarray) -> SensorFrame:
+        """Command (25,) joint targets, rad, canonical order, and advance one command period.
+
+        Targets are clamped to the joint limits; each servo's setpoint ramps from where it was to
+        its target over the period, no faster than the joint's speed limit (5 rad/s)."""
+        target = np.clip(checked_joint_vector(q_target, "q_target"), LOWER_LIMITS, UPPER_LIMITS)
+        self.data.ctrl[:] = np.clip((target - self.data.act) / self.command_period,
+                                    -VELOCITY_LIMITS, VELOCITY_LIMITS)
+        remaining = self.steps_per_command
+        if self._push_steps:
+            pushed = min(self._push_steps, remaining)
+            self.data.xfrc_applied[self._trunk, :3] = self._push
+            mujoco.mj_step(self.model, self.data, nstep=pushed)
+            self.data.xfrc_applied[self._trunk, :3] = 0.0
+            self._push_steps -= pushed
+            remaining -= pushed
+        if remaining:
+            mujoco.mj_step(self.model, self.data, nstep=remaining)
+        self._frame = self._read_sensors()
+        self._fallen = self._fallen or trunk_down(self._frame.base_pose)
+        return self._frame
+
+    def read(self) -> SensorFrame:
+        """The frame read at the end of the last ``step`` (or at the ``reset``)."""
+        return self._frame
+
+    def apply_push(self, force: np.ndarray, duration: float) -> None:
+        """Push the trunk at its centre of mass with ``force`` ((3,) N, world frame) for
+        ``duration`` s, from the next ``step`` on (rounded to whole physics steps)."""
+        force = np.asarray(force, dtype=float)
+        if force.shape != (3,) or not np.all(np.isfinite(force)):
+            raise InvalidCommandError(f"push force {force!r}: expected 3 finite numbers, N")
+        if not (np.isfinite(duration) and duration >= 0):
+            raise InvalidCommandError(f"push duration {duration}: expected seconds >= 0")
+        self._push = force
+        self._push_steps = round(duration / self.physics_dt)
+
+    def run(self, q_targets: np.ndarray, metadata: dict | None = None,
+            progress: bool = False) -> SensorLog:
+        """``step`` through (T, 25) targets, one per command period, and return their log
+        (``q_cmd`` = the targets as given)."""
+        q_targets = np.asarray(q_targets, dtype=float)
+        if q_targets.ndim != 2 or q_targets.shape[1] != len(JOINT_NAMES):
+            raise InvalidCommandError(
+                f"q_targets has shape {q_targets.shape}, expected (T, {len(JOINT_NAMES)})")
+        frames = [self.step(q) for q in tqdm(q_targets, disable=not progress, unit="cmd",
+                                             desc="simulating")]
+        return SensorLog.from_frames(JOINT_NAMES, q_targets, frames,
+                                     {**self.metadata, "fallen": self.fallen, **(metadata or {})})
+
+    def _read_sensors(self) -> SensorFrame:
+        """The frame from ``sensordata``, which ``mj_step`` computes at the start of its last
+        physics step: the readings lag the period's end by one physics step (1 ms)."""
+        data = self.data.sensordata
+        gyro = data[self._slices[GYRO_SENSOR]].copy()
+        accel = data[self._slices[ACCEL_SENSOR]].copy()
+        forces = data[self._foot_sensors].copy()
+        if self.noise.gyro:
+            gyro += self._rng.normal(0.0, self.noise.gyro, 3)
+        if self.noise.accel:
+            accel += self._rng.normal(0.0, self.noise.accel, 3)
+        if self.noise.foot_force:
+            forces = np.maximum(forces + self._rng.normal(0.0, self.noise.foot_force, 8), 0.0)
+        quat_wxyz = data[self._slices[BASE_QUATERNION_SENSOR]]
+        base = np.concatenate([data[self._slices[BASE_POSITION_SENSOR]], quat_wxyz[[1, 2, 3, 0]]])
+        return SensorFrame(time=self.time, q=data[self._joint_sensors].copy(), gyro=gyro,
+                           accel=accel, foot_forces=forces, base_pose=base)

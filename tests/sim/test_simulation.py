@@ -1,0 +1,210 @@
+import mujoco
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hoap2_description.joints import JOINT_NAMES, index_of
+from hoap2_description.poses import home_pose
+from hw.sensors import FOOT_SENSOR_NAMES, SensorLog
+from sim.exceptions import InvalidCommandError
+from sim.model import IMU_FRAME, pad_name
+from sim.simulation import FALL_HEIGHT, SensorNoise, Simulation
+
+GRAVITY = 9.81
+
+
+def weight(simulation):
+    return simulation.model.body_subtreemass[1] * -simulation.model.opt.gravity[2]
+
+
+def hold(q, seconds, period=0.01):
+    return np.tile(q, (round(seconds / period), 1))
+
+
+def weight_shift_and_lift(lean=0.26, lift=0.4):
+    """(400, 25) targets: lean the pelvis over the left foot in 1.5 s (hip roll -lean, ankle
+    roll +lean, feet flat), hold, lift the right foot with knee flexion from 2.0 s to 2.8 s."""
+    q0 = home_pose()
+    rolls = index_of(["left_hip_roll", "right_hip_roll", "left_ankle_roll", "right_ankle_roll"])
+    pitches = index_of(["right_hip_pitch", "right_knee", "right_ankle_pitch"])
+    ramp = lambda x: 0.5 - 0.5 * np.cos(np.pi * np.clip(x, 0.0, 1.0))  # noqa: E731
+    targets = []
+    for t in np.arange(400) * 0.01:
+        q = q0.copy()
+        q[rolls] += lean * ramp(t / 1.5) * np.array([-1, -1, 1, 1])
+        q[pitches] += lift * ramp((t - 2.0) / 0.8) * np.array([-1, 2, -1])
+        targets.append(q)
+    return np.array(targets)
+
+
+@pytest.fixture(scope="module")
+def standing():
+    simulation = Simulation()
+    log = simulation.run(hold(home_pose(), 10.0))
+    return simulation, log
+
+
+def test_standing_at_home_for_10_s_stays_put(standing):
+    simulation, log = standing
+    assert not simulation.fallen
+    assert len(log) == 1000 and log.time[-1] == pytest.approx(10.0)
+    start = simulation.reset().base_pose
+    drift = np.linalg.norm(log.base_pose[-1, :3] - start[:3])
+    assert drift < 0.01
+    np.testing.assert_allclose(log.foot_force_totals[-100:].sum(axis=1), weight(simulation),
+                               rtol=0.01)
+    np.testing.assert_allclose(log.q[-1], home_pose(), atol=0.02)  # servo sag under load
+    assert np.all(np.abs(log.gyro[-100:]) < 1e-3)
+
+
+def test_weight_shift_and_lift_show_in_foot_forces_and_gyro():
+    simulation = Simulation()
+    log = simulation.run(weight_shift_and_lift())
+    assert not simulation.fallen
+    left, right = log.foot_force_totals.T
+    mg = weight(simulation)
+    before = log.time < 0.5
+    np.testing.assert_allclose(left[before][-1], mg / 2, rtol=0.1)
+    leaning = (log.time > 1.6) & (log.time < 2.0)
+    assert np.all(left[leaning] > 0.75 * mg)  # the weight went over the left foot
+    lifted = log.time > 2.8
+    assert np.all(right[lifted] < 0.5)
+    np.testing.assert_allclose(left[lifted], mg, rtol=0.03)
+    # Lifting the foot rocks the robot about x (roll): it shows in gyro x, not before.
+    gyro_x_rms = lambda mask: np.sqrt(np.mean(log.gyro[mask, 0] ** 2))  # noqa: E731
+    assert gyro_x_rms(log.time > 2.0) > 0.02
+    assert gyro_x_rms(log.time > 2.0) > 5 * gyro_x_rms(leaning)
+
+
+def test_a_strong_push_makes_it_fall_and_the_fall_is_detected():
+    simulation = Simulation()
+    simulation.run(hold(home_pose(), 0.2))
+    simulation.apply_push([40.0, 0.0, 0.0], 0.2)
+    log = simulation.run(hold(home_pose(), 2.0))
+    assert simulation.fallen and log.metadata["fallen"]
+    assert log.base_pose[-1, 2] < FALL_HEIGHT
+    simulation.reset()
+    assert not simulation.fallen
+
+
+def test_a_light_push_is_absorbed():
+    simulation = Simulation()
+    simulation.apply_push([15.0, 0.0, 0.0], 0.1)
+    log = simulation.run(hold(home_pose(), 2.0))
+    assert not simulation.fallen
+    assert np.abs(log.gyro[:, 1]).max() > 0.2  # it did rock
+
+
+@pytest.mark.parametrize(("force", "axis", "sign"), [
+    ([30.0, 0.0, 0.0], 1, +1),   # pushed forward: pitches forward, +y rotation
+    ([-30.0, 0.0, 0.0], 1, -1),
+    ([0.0, 30.0, 0.0], 0, -1),   # pushed left: rolls left, -x rotation
+])
+def test_gyro_sign_follows_the_trunk_rotation(force, axis, sign):
+    simulation = Simulation()
+    simulation.apply_push(force, 0.1)
+    log = simulation.run(hold(home_pose(), 0.1))
+    assert sign * log.gyro[-1, axis] > 0.3
+    assert np.abs(log.gyro[-1, axis]) > 3 * np.abs(np.delete(log.gyro[-1], axis)).max()
+
+
+def test_gyro_matches_the_finite_difference_of_the_trunk_orientation():
+    """Falling (fast, 3-D rotation) at a 1 ms command period: the imu's angular velocity,
+    expressed in the trunk frame, equals the rotation between consecutive trunk poses / dt."""
+    simulation = Simulation(command_period=0.001)
+    simulation.apply_push([0.0, 40.0, 0.0], 0.1)
+    log = simulation.run(hold(home_pose(), 0.6, period=0.001))
+    data = simulation.data
+    imu_in_trunk = (data.xmat[simulation.model.body("trunk").id].reshape(3, 3).T
+                    @ data.site_xmat[simulation.model.site(IMU_FRAME).id].reshape(3, 3))
+    rotations = Rotation.from_quat(log.base_pose[:, 3:])
+    finite_difference = (rotations[:-1].inv() * rotations[1:]).as_rotvec() / 0.001
+    gyro_in_trunk = log.gyro @ imu_in_trunk.T
+    midpoint = (gyro_in_trunk[:-1] + gyro_in_trunk[1:]) / 2
+    assert np.abs(finite_difference).max() > 2.0  # a real rotation was tested
+    np.testing.assert_allclose(midpoint, finite_difference, atol=0.02)
+
+
+def test_accelerometer_reads_gravity_in_the_imu_frame(standing):
+    simulation, log = standing
+    world_to_imu = simulation.data.site_xmat[simulation.model.site(IMU_FRAME).id].reshape(3, 3).T
+    np.testing.assert_allclose(log.accel[-1], world_to_imu @ [0, 0, GRAVITY], atol=0.01)
+    assert log.accel[-1, 0] < -0.5  # the home pose leans forward: gravity shows on -x
+
+
+def test_corner_forces_sum_to_the_foot_contact_force(standing):
+    simulation, log = standing
+    model, data = simulation.model, simulation.data
+    for side in ("left", "right"):
+        pads = {model.geom(pad_name(s)).id for s in FOOT_SENSOR_NAMES if s.startswith(side)}
+        normal = 0.0
+        wrench = np.zeros(6)
+        for i, contact in enumerate(data.contact):
+            if {contact.geom1, contact.geom2} & pads:
+                mujoco.mj_contactForce(model, data, i, wrench)
+                normal += wrench[0]
+        # mj_contactForce is evaluated at the last state, sensors one physics step earlier.
+        total = simulation.read().foot_forces.reshape(2, 4)[0 if side == "left" else 1].sum()
+        np.testing.assert_allclose(total, normal, rtol=1e-3)
+    np.testing.assert_allclose(log.foot_force_totals[-1].sum(), weight(simulation), rtol=1e-3)
+    assert np.all(log.foot_forces[-1] > 0)  # all four corners of both feet bear load
+
+
+def test_same_inputs_give_the_same_log_bit_for_bit():
+    noise = SensorNoise(gyro=0.01, accel=0.05, foot_force=0.5)
+    targets = weight_shift_and_lift()[:150]
+    logs = [Simulation(seed=seed, noise=noise).run(targets) for seed in (7, 7, 8)]
+    for name in SensorLog.ARRAYS:
+        np.testing.assert_array_equal(getattr(logs[0], name), getattr(logs[1], name))
+    assert not np.array_equal(logs[0].gyro, logs[2].gyro)  # the seed drives the noise
+
+
+def test_log_round_trips_through_its_file(standing, tmp_path):
+    _, log = standing
+    loaded = SensorLog.load(log.save(tmp_path / "standing.npz"))
+    assert loaded.joint_names == JOINT_NAMES
+    for name in SensorLog.ARRAYS:
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(log, name))
+    assert loaded.metadata["gains"] == log.metadata["gains"]
+    assert loaded.metadata["software"]["mujoco"] == mujoco.__version__
+
+
+def test_servo_setpoints_respect_the_speed_limit():
+    simulation = Simulation()
+    elbow = JOINT_NAMES.index("right_elbow")
+    target = home_pose()
+    target[elbow] -= 1.0
+    first = simulation.step(target)
+    assert simulation.data.act[elbow] == pytest.approx(home_pose()[elbow] - 0.05)
+    assert abs(first.q[elbow] - home_pose()[elbow]) < 0.05
+    log = simulation.run(hold(target, 0.5))
+    assert log.q[-1, elbow] == pytest.approx(target[elbow], abs=0.01)
+
+
+def test_targets_are_clamped_to_the_joint_limits():
+    simulation = Simulation()
+    knee = JOINT_NAMES.index("left_elbow")
+    target = home_pose()
+    target[knee] = 10.0
+    simulation.run(hold(target, 0.5))
+    assert simulation.data.act[knee] == pytest.approx(np.radians(1.0))
+
+
+def test_bad_inputs_raise_typed_errors_naming_the_problem():
+    simulation = Simulation()
+    with pytest.raises(InvalidCommandError, match=r"shape \(3,\)"):
+        simulation.step(np.zeros(3))
+    bad = home_pose()
+    bad[JOINT_NAMES.index("head_yaw")] = np.nan
+    with pytest.raises(InvalidCommandError, match="head_yaw"):
+        simulation.step(bad)
+    too_far = home_pose()
+    too_far[JOINT_NAMES.index("left_knee")] = 3.0
+    with pytest.raises(InvalidCommandError, match="left_knee.*outside its limits"):
+        simulation.reset(too_far)
+    with pytest.raises(InvalidCommandError, match="reset base"):
+        simulation.reset(base=np.zeros(7))
+    with pytest.raises(InvalidCommandError, match="push force"):
+        simulation.apply_push([1.0, 2.0], 0.1)
+    with pytest.raises(ValueError, match="whole number"):
+        Simulation(command_period=0.0015)
