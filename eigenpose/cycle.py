@@ -36,6 +36,7 @@ class Cycle:
     bounds: (K, 2) [start, stop) of every whole cycle cut at the chosen phase, frames.
     q: (L, m) the representative cycle's joint angles, rad (L = stop − start).
     method: "best", "average" or "manual".
+    joint_names: names of the columns of ``q`` when the clip was a ``JointTrajectory``, else ().
     """
 
     start: int
@@ -45,11 +46,19 @@ class Cycle:
     bounds: np.ndarray
     q: np.ndarray
     method: str
+    joint_names: tuple[str, ...] = ()
 
     @property
     def period(self) -> float:
         """Period, s."""
         return self.period_frames / self.rate
+
+    def to_trajectory(self) -> JointTrajectory:
+        """The representative cycle as a ``JointTrajectory`` (needs ``joint_names``)."""
+        if not self.joint_names:
+            raise CycleNotFoundError("the cycle came from an array: it has no joint names")
+        return JointTrajectory(self.joint_names, self.rate, self.q,
+                               metadata={"cycle": [self.start, self.stop], "method": self.method})
 
     def __iter__(self):
         # Lets callers write ``start, stop = extract_cycle(...)``.
@@ -64,9 +73,10 @@ def extract_cycle(data, rate: float | None = None, frame_range: tuple[int, int] 
     rate: Hz (taken from the trajectory when omitted). min_period, max_period: the period search
     range, s. frame_range: [start, stop) chosen by hand; skips the search.
     """
+    names: tuple[str, ...] = ()
     if isinstance(data, JointTrajectory):
         rate = data.rate if rate is None else rate
-        data = data.q
+        names, data = tuple(data.joint_names), data.q
     if rate is None or not np.isfinite(rate) or rate <= 0:
         raise CycleNotFoundError(f"rate is {rate}, expected a positive number of Hz")
     theta = frames_matrix(data, "joint angles", min_rows=2)
@@ -76,7 +86,7 @@ def extract_cycle(data, rate: float | None = None, frame_range: tuple[int, int] 
             raise CycleNotFoundError(
                 f"frame_range {frame_range} is not inside the clip's {len(theta)} frames")
         return Cycle(start, stop, float(rate), float(stop - start),
-                     np.array([[start, stop]]), theta[start:stop].copy(), "manual")
+                     np.array([[start, stop]]), theta[start:stop].copy(), "manual", names)
     if method not in ("best", "average"):
         raise CycleNotFoundError(f"method is '{method}', expected 'best' or 'average'")
 
@@ -103,7 +113,7 @@ def extract_cycle(data, rate: float | None = None, frame_range: tuple[int, int] 
         phase = np.arange(lag) / lag
         cycle_q = np.mean([_resample(theta, s, period, phase) for s in starts[: len(bounds)]],
                           axis=0)
-    return Cycle(start, stop, float(rate), float(period), bounds, cycle_q, method)
+    return Cycle(start, stop, float(rate), float(period), bounds, cycle_q, method, names)
 
 
 def _period_frames(q: np.ndarray, rate: float, min_period: float, max_period: float,

@@ -6,7 +6,7 @@ replaces the feature layer by a pair of nodes whose activations (p₀, q₀) are
 unit circle, p = p₀/r, q = q₀/r (eq 2.2–2.3); the pair acts as one angle θ = atan2(p, q) (eq 2.4),
 so the decoder traces a closed curve as θ runs over [0, 2π).
 
-Training: mean squared error plus a small weight decay, minimised by scipy's BFGS with the
+Training: mean squared error plus a small weight decay, minimised by scipy's BFGS (L-BFGS-B for large networks) with the
 gradient from back-propagation (checked against finite differences in the tests). Inputs are
 centred and divided by one overall scale (the shape of the data is kept), so the same settings
 suit data in any unit; ``mse`` is reported in the input's units². Seeded initial weights.
@@ -21,6 +21,8 @@ from scipy.optimize import minimize
 
 from eigenpose.arrays import frames_matrix
 from eigenpose.exceptions import InsufficientDataError
+
+DENSE_BFGS_LIMIT = 400  # weights
 
 
 @dataclass(frozen=True)
@@ -68,9 +70,10 @@ class NLPCA:
             return loss, np.concatenate([g.ravel() for g in grads])
 
         start = np.concatenate([w.ravel() for w in self.weights])
-        # BFGS, not L-BFGS-B: these networks have tens to a few thousand weights, and scipy's
-        # L-BFGS-B measured 10× slower per iteration here.
-        result = minimize(objective, start, jac=True, method="BFGS",
+        # Small networks (CNLPCA, tens of weights): dense BFGS, measured several times faster per
+        # iteration than scipy's L-BFGS-B there; its O(k³) update rules it out for NLPCA's 10³.
+        method = "BFGS" if len(start) <= DENSE_BFGS_LIMIT else "L-BFGS-B"
+        result = minimize(objective, start, jac=True, method=method,
                           options={"maxiter": max_iter, "gtol": 1e-8})
         return replace(self, weights=unpack(result.x))
 

@@ -21,6 +21,7 @@ with s the RMS distance of the features from their mean.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,7 @@ from tqdm import tqdm
 from eigenpose.arrays import frames_matrix
 from eigenpose.exceptions import ConstantDataError, InsufficientDataError
 from eigenpose.nlpca import CNLPCA, NLPCA
+from hoap2_description.fileio import save_archive, software_versions
 
 
 @dataclass(frozen=True)
@@ -182,3 +184,24 @@ def segment(data, parameters: SegmentationParameters | None = None,
     merged = [Segment(s.start, s.stop, label[k]) for k, s in enumerate(raw)]
     return Segmentation(features, merged, raw, patterns, table, float(threshold),
                         {**p.__dict__, "threshold": float(threshold)})
+
+
+def concatenate(clips: list[np.ndarray]) -> tuple[np.ndarray, list[int]]:
+    """Clips (T_k, D) joined end to end: ((ΣT_k, D) data, frames where clips 2, 3 … start)."""
+    if not clips:
+        raise InsufficientDataError("no clips to join")
+    arrays = [frames_matrix(c, f"clip {k}", columns=np.shape(clips[0])[-1])
+              for k, c in enumerate(clips)]
+    return np.vstack(arrays), [int(v) for v in np.cumsum([len(a) for a in arrays])[:-1]]
+
+
+def save_segmentation(result: Segmentation, path) -> Path:
+    """Write a ``Segmentation`` archive (networks are not stored; ``segment`` re-creates them)."""
+    def table(segments):
+        return np.array([[s.start, s.stop, s.pattern] for s in segments], dtype=int)
+
+    return save_archive(path, "Segmentation",
+                        {"features": result.features, "segments": table(result.segments),
+                         "raw_segments": table(result.raw_segments),
+                         "redundancy": result.redundancy},
+                        {"parameters": result.parameters, "software": software_versions()})

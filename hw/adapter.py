@@ -56,6 +56,11 @@ class RobotAdapter(ABC):
     def write(self, q_target: np.ndarray) -> None:
         """Set the (J,) servo targets, rad, for the next tick (already checked by the bridge)."""
 
+    def servo_targets(self) -> np.ndarray | None:
+        """(J,) rad the servos hold now, if the robot can tell: a restarted bridge starts there.
+        None (the default): it starts from the measured pose."""
+        return None
+
     @abstractmethod
     def step(self) -> None:
         """End this servo tick: wait for the next one (real robot) or simulate it (lockstep)."""

@@ -103,7 +103,8 @@ class BridgeServer:
         self._ramping = False
         self._clamped = Status(0)
         self._frame = adapter.read()
-        self._target = self._measured_pose()
+        held = adapter.servo_targets()
+        self._target = self._measured_pose() if held is None else self.limits.clip(held)
         self._desired = self._target
         self._estop_pose = self._target
         now = time.monotonic_ns()

@@ -61,5 +61,8 @@ class EmulatedRobot(RobotAdapter):
         if self.written_targets is not None:
             self.written_targets.append(self._target.copy())
 
+    def servo_targets(self) -> np.ndarray | None:
+        return None if self._target is None else self._target.copy()
+
     def step(self) -> None:
         self._frame = self.simulation.step(self._target)

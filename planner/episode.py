@@ -91,7 +91,8 @@ def as_episodes(episodes: Sequence[Episode | tuple[np.ndarray, np.ndarray]]) -> 
         raise InvalidEpisodeError("no episodes given")
     first = out[0]
     for i, e in enumerate(out[1:], start=1):
-        if e.states.shape[1] != first.states.shape[1] or e.actions.shape[1] != first.actions.shape[1]:
+        if (e.states.shape[1], e.actions.shape[1]) != (first.states.shape[1],
+                                                        first.actions.shape[1]):
             raise InvalidEpisodeError(
                 f"episode {i} has state/action widths {e.states.shape[1]}/{e.actions.shape[1]}, "
                 f"episode 0 has {first.states.shape[1]}/{first.actions.shape[1]}")

@@ -29,3 +29,15 @@ class OutOfRangeWarning(Hoap2Error, UserWarning):
 
 class GaitError(PlannerError, ValueError):
     """Reference-gait parameters that cannot work, or a gait the IK could not follow."""
+
+
+class InvalidLogError(PlannerError, ValueError):
+    """A sensor log too short or too inconsistent to measure."""
+
+
+class InvalidPlanError(PlannerError, ValueError):
+    """A ``Plan`` whose arrays, names or timing are inconsistent or not finite."""
+
+
+class IncompleteCycleWarning(Hoap2Error, UserWarning):
+    """The generator hit its step limit before the phase completed a cycle."""

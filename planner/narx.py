@@ -28,7 +28,7 @@ class NARX(Predictor):
     weight_fields = ("hidden_weights", "hidden_bias", "output_weights", "output_bias")
 
     def __init__(self, order: int = 2, *, hidden: int = 5, weight_decay: float = 1e-4,
-                 max_iterations: int = 2000, restarts: int = 2, **base: Any) -> None:
+                 max_iterations: int = 1000, restarts: int = 1, **base: Any) -> None:
         super().__init__(order, **base)
         self.hidden = int(hidden)
         self.weight_decay = float(weight_decay)

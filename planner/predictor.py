@@ -36,9 +36,9 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from hoap2_description.exceptions import FileFormatError
 from hoap2_description.fileio import load_archive, require, save_archive, software_versions
 from planner.episode import Episode, as_episodes
-from hoap2_description.exceptions import FileFormatError
 from planner.exceptions import (
     InvalidEpisodeError,
     NotFittedError,
@@ -131,7 +131,7 @@ class Predictor:
         candidate_actions: (K, A) candidates for a_t.
         Returns (K, S), or a ``Prediction`` with the out-of-range counts.
         """
-        self._require_fitted()
+        self.require_fitted()
         states = self._as_2d(state_history, (self.order, self.state_dim), "state_history")
         past = self._as_2d(action_history, (self.order - 1, self.action_dim), "action_history")
         candidates = self._as_2d(candidate_actions, (None, self.action_dim), "candidate_actions")
@@ -153,7 +153,7 @@ class Predictor:
         state_histories: (K, order, S) oldest first.  action_histories: (K, order, A) oldest
         first, the last row being a_t.  Returns (K, S) (or a ``Prediction``).
         """
-        self._require_fitted()
+        self.require_fitted()
         states = np.asarray(state_histories, dtype=float)
         actions = np.asarray(action_histories, dtype=float)
         if states.ndim != 3 or states.shape[1:] != (self.order, self.state_dim):
@@ -199,7 +199,7 @@ class Predictor:
     def one_step(self, episode: Episode) -> Prediction:
         """Series-parallel predictions of ``episode.states[order:]`` from the recorded history:
         states (T − order, S)."""
-        self._require_fitted()
+        self.require_fitted()
         inputs, current, _, _ = self._rows([episode])
         scaled = (inputs - self.scaling["input_mean"]) / self.scaling["input_std"]
         return self._finish(current, self._predict_scaled(scaled),
@@ -212,7 +212,7 @@ class Predictor:
                 "seed": self.seed, "parameters": self._parameters(), "fit": dict(self.fit_info)}
 
     def save(self, path: str | os.PathLike) -> Path:
-        self._require_fitted()
+        self.require_fitted()
         arrays = {**self.scaling, **self._weights(), "state_names": np.array(self.state_names)}
         metadata = {**self.describe(), "action_dim": self.action_dim,
                     "software_versions": software_versions()}
@@ -363,7 +363,8 @@ class Predictor:
                 f"inputs outside the training range (+{self.range_margin:.0%} margin)"),
                 stacklevel=3)
 
-    def _require_fitted(self) -> None:
+    def require_fitted(self) -> None:
+        """Raise ``NotFittedError`` unless ``fit`` (or ``load``) has run."""
         if not self.is_fitted:
             raise NotFittedError(f"{self.kind or type(self).__name__} is not fitted; call fit()")
 

@@ -49,7 +49,7 @@ class TimeDelayRBF(Predictor):
     weight_fields = ("centres", "widths", "weights")
 
     def __init__(self, order: int = 2, *, n_kernels: int | None = None, max_kernels: int = 3000,
-                 rows_per_kernel: int = 4, width_scale: float = 1.0, ridge: float | None = None,
+                 rows_per_kernel: int = 4, width_scale: float = 2.0, ridge: float | None = None,
                  lloyd_iterations: int = 3, chunk_size: int = 2048, **base: Any) -> None:
         super().__init__(order, **base)
         self.n_kernels = n_kernels

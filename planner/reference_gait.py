@@ -42,6 +42,9 @@ PLANNER_TIMESTEPS_PER_SINGLE_SUPPORT = 10
 PREVIEW_TIMESTEPS = 100
 """Planner timesteps the ZMP preview looks ahead (placo's default: ten single supports)."""
 
+INITIAL_POSE_ITERATIONS = 100
+"""IK iterations that settle the legs in the initial walking pose (converged well before)."""
+
 FOOT_TRACKING_TOLERANCE = 1e-3
 """m: largest distance allowed between a sole and its planned pose after the IK."""
 
@@ -190,6 +193,15 @@ def generate_reference_gait(parameters: GaitParameters | None = None) -> JointTr
     T_world_left = np.eye(4)
     T_world_left[1, 3] = p.step_width / 2
     tasks.reach_initial_pose(T_world_left, p.step_width, p.com_height, p.trunk_pitch)
+    # reach_initial_pose moves the masked joints too: put them back and let the legs converge
+    # on the same targets.
+    for name, value in zip(JOINT_NAMES, home, strict=True):
+        if name not in LEG_JOINTS:
+            robot.set_joint(name, value)
+    for _ in range(INITIAL_POSE_ITERATIONS):
+        robot.update_kinematics()
+        solver.solve(True)
+    robot.update_kinematics()
 
     hp = p.humanoid_parameters()
     footsteps_planner = placo.FootstepsPlannerRepetitive(hp)
@@ -197,15 +209,15 @@ def generate_reference_gait(parameters: GaitParameters | None = None) -> JointTr
     footsteps = footsteps_planner.plan(placo.HumanoidRobot_Side.left,
                                        placo.flatten_on_floor(robot.get_T_world_left()),
                                        placo.flatten_on_floor(robot.get_T_world_right()))
+    advance = footsteps[-1].frame[0, 3] - footsteps[0].frame[0, 3]
+    if abs(advance - p.planned_distance) > 1e-4:
+        raise GaitError(f"placo's footstep planner advanced {advance:.4f} m instead of "
+                        f"{p.planned_distance:.4f} m: it clipped the steps")
     supports = placo.FootstepsPlanner.make_supports(footsteps, 0.0, True,
                                                     hp.has_double_support(), True)
     plan = placo.WalkPatternGenerator(robot, hp).plan(supports, robot.com_world(), 0.0)
 
     walk_q, walk_base, foot_error = _solve_walk(robot, solver, tasks, plan, dt, p.ik_substeps)
-    if foot_error > FOOT_TRACKING_TOLERANCE:
-        raise GaitError(f"the IK left a sole {foot_error * 1e3:.1f} mm from its planned pose "
-                        "(reachability or joint limits): lower com_height or shorten the steps")
-
     start = _blend(robot, home, walk_q[0], walk_base[0], p, rising=False)
     end = _blend(robot, walk_q[-1], home, walk_base[-1], p, rising=True)
     q = np.vstack([start[0], walk_q, end[0]])
@@ -221,6 +233,10 @@ def generate_reference_gait(parameters: GaitParameters | None = None) -> JointTr
             f"{limits[peak_joint]} rad/s at t = {peak_frame * dt:.2f} s: the IK clipped it and "
             "the walk no longer follows the plan; lengthen the support durations or the "
             "transition, or shorten the steps")
+    if foot_error > FOOT_TRACKING_TOLERANCE:
+        raise GaitError(f"the IK left a sole {foot_error * 1e3:.1f} mm from its planned pose "
+                        "(out of reach or at a joint limit): lower com_height or shorten the "
+                        "steps")
     walk_start = len(start[0]) * dt
     metadata = {
         "generator": "planner.reference_gait",

@@ -10,8 +10,9 @@ Rules (see retarget/README.md):
 - Heading: rotate about z so that the subject faces +x. The facing direction is the
   horizontal normal of the mean left-minus-right vector of left/right marker pairs; without
   pairs it is the direction of travel (if the clip moves more than 0.5 m); else the file's.
-  Only pairs whose width stays constant (one rigid segment) count. A heading within 5 degrees of a multiple of 90 degrees is snapped to it (lab walkways are
-  laid along an axis; the residual few degrees are the subject's, not the lab's).
+  Only pairs whose width stays constant (one rigid segment) count. A heading within 5 degrees
+  of a multiple of 90 degrees is snapped to it (lab walkways are laid along an axis; the
+  residual few degrees are the subject's, not the lab's).
 """
 
 from __future__ import annotations

@@ -210,10 +210,13 @@ def load_markerset(path: str | os.PathLike) -> MarkerSet:
         raise MarkerSetError(f"{path}: unknown top-level key(s) {', '.join(sorted(unknown))}")
     if not isinstance(document.get("targets"), dict) or not document["targets"]:
         raise MarkerSetError(f"{path}: missing table [targets.<name>]")
+    if "pelvis" not in document["targets"]:
+        raise MarkerSetError(f"{path}: needs a 'pelvis' target (the root every chain hangs "
+                             "from)")
     targets = [_target_from_toml(name, entry, path)
                for name, entry in document["targets"].items()]
     return MarkerSet(str(document.get("name", path.stem)), str(document.get("description", "")),
-                     tuple(_parent_first(targets)))
+                     tuple(_parent_first(targets, path)))
 
 
 TARGET_KEYS = {"human", "alternatives", "weight", "frame", "offset", "parent", "segment"}
@@ -273,15 +276,15 @@ def _landmark(expr: object, where: str) -> Landmark:
                          "a {name = weight} table or a hip_centre table")
 
 
-def _parent_first(targets: list[Target]) -> list[Target]:
+def _parent_first(targets: list[Target], path: Path) -> list[Target]:
     """Targets ordered so that each comes after its parent."""
     placed: list[Target] = []
     pending = list(targets)
     while pending:
         ready = [t for t in pending if t.parent is None or t.parent in {p.name for p in placed}]
         if not ready:
-            raise MarkerSetError(f"targets {', '.join(t.name for t in pending)}: parents form "
-                                 "a cycle or are missing")
+            raise MarkerSetError(f"{path}: target(s) {', '.join(t.name for t in pending)}: "
+                                 "parents form a cycle or are missing")
         placed += ready
         pending = [t for t in pending if t not in ready]
     return placed

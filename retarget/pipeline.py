@@ -18,6 +18,7 @@ from hoap2_description.fileio import software_versions
 from hoap2_description.joints import LEG_JOINTS
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
+from retarget.calibration import calibrate_feet as calibrate_feet_of
 from retarget.ik import IKOptions, MarkerIK
 from retarget.markers import MarkerTrajectory
 from retarget.markerset import MarkerSet, load_markerset
@@ -39,9 +40,10 @@ def choose_markerset(traj: MarkerTrajectory, markerset: str | os.PathLike | Mark
     return load_markerset(markerset)
 
 
-def solve_targets(targets: RobotTargets, options: IKOptions = IKOptions(),
+def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
                   source: str = "") -> tuple[JointTrajectory, QualityReport]:
     """Marker IK on robot-scale ``targets``; the trajectory carries human-scale residuals."""
+    options = options or IKOptions()
     ik = MarkerIK(targets.frames, targets.offsets, targets.weights, options)
     started = time.perf_counter()
     solution = ik.solve(targets.positions, targets.valid, targets.rate, home_pose())
@@ -81,18 +83,23 @@ def solve_targets(targets: RobotTargets, options: IKOptions = IKOptions(),
 
 def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | MarkerSet | None = None,
                   units: str | None = None, up: str | None = None, start: float | None = None,
-                  end: float | None = None, rate: float | None = None,
+                  end: float | None = None, rate: float | None = None, *,
+                  calibrate_feet: bool = True,
                   **ik_options) -> tuple[JointTrajectory, QualityReport]:
     """Retarget one C3D, TRC or BVH file to HOAP-2.
 
     markerset: a preset name (``retarget.presets.PRESETS``), a TOML marker-set file, a
     ``MarkerSet``, or None to pick the preset that fits the file's markers. units, up, start,
-    end, rate: as ``read_motion``. ik_options: fields of ``IKOptions``.
+    end, rate: as ``read_motion``. calibrate_feet: fit the foot targets' heights to the
+    subject's stance phases first (``calibration``). ik_options: fields of ``IKOptions``.
     Raises a ``RetargetError`` subclass (message names the file and the problem) on bad input.
     """
     options = IKOptions.from_kwargs(**ik_options)
     traj = read_motion(path, units=units, up=up, start=start, end=end, rate=rate)
     chosen = choose_markerset(traj, markerset)
+    foot_calibration = {}
+    if calibrate_feet:
+        chosen, foot_calibration = calibrate_feet_of(traj, chosen, options.stance_thresholds)
     targets = RobotTargets.from_markers(traj, chosen)
     trajectory, report = solve_targets(targets, options, source=str(Path(path)))
     trajectory.metadata["reader"] = {
@@ -100,4 +107,5 @@ def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | Marker
         "axes_in_file": traj.axes_in_file, "axes_applied": traj.axes_applied,
         "start": start, "end": end, "rate": rate, "markerset": chosen.name,
     }
+    trajectory.metadata["foot_calibration"] = foot_calibration
     return trajectory, report

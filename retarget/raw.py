@@ -74,15 +74,15 @@ def to_trajectory(raw: RawPoints, units: str | None = None, up: str | None = Non
         axes_in_file = f"{'+-'[sign < 0]}{'xyz'[axis]} up (detected from the body)"
     rotation = conventions.up_to_z(axis, sign)
 
-    first = 0 if start is None else max(0, int(round(start * clip_rate)))
-    last = len(points) if end is None else min(len(points), int(round(end * clip_rate)) + 1)
+    first = 0 if start is None else max(0, round(start * clip_rate))
+    last = len(points) if end is None else min(len(points), round(end * clip_rate) + 1)
     if last <= first:
         raise NoValidDataError(f"{raw.source}: time window {start}..{end} s holds no frame "
                                f"of the {len(points) / clip_rate:.2f} s clip")
     points = points[first:last] @ rotation.T
 
     facing, how = conventions.heading(raw.names, points)
-    turn = 0.0 if facing is None else -conventions.snapped(facing)
+    turn = 0.0 if facing is None else -conventions.snapped(facing) + 0.0  # no "-0.0"
     points = points @ conventions.yaw(turn).T
     facing_text = "" if facing is None else f" facing {np.degrees(facing):.1f} deg,"
     axes_applied = (f"rotated {axes_in_file.split(' ')[0]} to +z; heading {how}:{facing_text} "

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from hoap2_description.fileio import load_archive, require, save_archive, software_versions
-from retarget.exceptions import NoValidDataError
+from retarget.exceptions import InvalidMarkerTrajectoryError, NoValidDataError
 from retarget.markers import MarkerTrajectory
 from retarget.markerset import MarkerSet
 
@@ -86,6 +86,23 @@ class RobotTargets:
     rate: float
     issues: list[str] = field(default_factory=list)
     metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        count = len(self.names)
+        shapes = {"frames": (len(self.frames),), "offsets": self.offsets.shape,
+                  "weights": self.weights.shape, "human_scale": self.human_scale.shape,
+                  "parents": (len(self.parents),), "segments": (len(self.segments),),
+                  "rest_positions": self.rest_positions.shape}
+        expected = {"offsets": (count, 3), "rest_positions": (count, 3)}
+        for name, shape in shapes.items():
+            if shape != expected.get(name, (count,)):
+                raise InvalidMarkerTrajectoryError(
+                    f"RobotTargets: {name} has shape {shape}, expected "
+                    f"{expected.get(name, (count,))} for {count} targets")
+        if self.positions.shape[1:] != (count, 3) or self.valid.shape != self.positions.shape[:2]:
+            raise InvalidMarkerTrajectoryError(
+                f"RobotTargets: positions {self.positions.shape} / valid {self.valid.shape}, "
+                f"expected (T, {count}, 3) / (T, {count})")
 
     @property
     def n_frames(self) -> int:

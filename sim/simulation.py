@@ -47,6 +47,21 @@ FALL_TILT = np.radians(45)
 under 0.2 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
 
 
+SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def advance(model: mujoco.MjModel, data: mujoco.MjData, nstep: int) -> None:
+    """``nstep`` physics steps, evaluating the sensors only in the last one (the only one read):
+    the sensors' acceleration stage costs about 14 % of a step."""
+    if nstep > 1:
+        model.opt.disableflags |= SENSORS_OFF
+        try:
+            mujoco.mj_step(model, data, nstep=nstep - 1)
+        finally:
+            model.opt.disableflags &= ~SENSORS_OFF
+    mujoco.mj_step(model, data)
+
+
 def trunk_down(base_pose: np.ndarray) -> bool:
     """Whether a (7,) trunk pose (x, y, z m; qx, qy, qz, qw) is fallen: below ``FALL_HEIGHT`` or
     tilted past ``FALL_TILT``."""
@@ -194,12 +209,12 @@ class Simulation:
         if self._push_steps:
             pushed = min(self._push_steps, remaining)
             self.data.xfrc_applied[self._trunk, :3] = self._push
-            mujoco.mj_step(self.model, self.data, nstep=pushed)
+            advance(self.model, self.data, pushed)
             self.data.xfrc_applied[self._trunk, :3] = 0.0
             self._push_steps -= pushed
             remaining -= pushed
         if remaining:
-            mujoco.mj_step(self.model, self.data, nstep=remaining)
+            advance(self.model, self.data, remaining)
         self._frame = self._read_sensors()
         self._fallen = self._fallen or trunk_down(self._frame.base_pose)
         return self._frame

@@ -50,3 +50,17 @@ def test_non_c3d_file_raises(tmp_path):
     fake.write_text("Frame,Time,LASI\n1,0,0\n")
     with pytest.raises(MocapFormatError, match=r"fake\.c3d: not a C3D file"):
         read_c3d(fake)
+
+
+def test_opensim_walks_along_plus_x(mocap):
+    traj = read_c3d(mocap / "opensim_walking2.c3d")
+    pelvis, seen = traj.marker("LHJC")
+    frames = np.flatnonzero(seen)
+    travel = pelvis[frames[-1]] - pelvis[frames[0]]
+    assert travel[0] > 1.0 and abs(travel[1]) < 0.1 * travel[0]
+
+
+def test_units_override_is_reported_and_implausible_size_flagged(mocap):
+    traj = read_c3d(mocap / "vicon_pig_fullbody_walk.c3d", units="m")
+    assert any("overridden by the caller to 'm'" in i for i in traj.issues)
+    assert any("outside 0.5-2.5 m; check the units" in i for i in traj.issues)

@@ -27,7 +27,7 @@ def test_trc_matches_the_c3d_of_the_same_trial(mocap):
 def test_truncated_trc_raises(mocap, tmp_path):
     lines = (mocap / "opensim_walking2_markers.trc").read_text().splitlines()
     cut = tmp_path / "cut.trc"
-    cut.write_text("\n".join(lines[:60] + [lines[60][:300]]))
+    cut.write_text("\n".join([*lines[:60], lines[60][:300]]))
     with pytest.raises(MocapFormatError, match=r"cut\.trc: line 61 has"):
         read_trc(cut)
 

@@ -39,16 +39,17 @@ def weight_shift_and_lift(lean=0.26, lift=0.4):
 
 @pytest.fixture(scope="module")
 def standing():
+    """(simulation after 10 s at the home pose, the frame at its reset, the log)."""
     simulation = Simulation()
+    start = simulation.read()
     log = simulation.run(hold(home_pose(), 10.0))
-    return simulation, log
+    return simulation, start.base_pose, log
 
 
 def test_standing_at_home_for_10_s_stays_put(standing):
-    simulation, log = standing
+    simulation, start, log = standing
     assert not simulation.fallen
     assert len(log) == 1000 and log.time[-1] == pytest.approx(10.0)
-    start = simulation.reset().base_pose
     drift = np.linalg.norm(log.base_pose[-1, :3] - start[:3])
     assert drift < 0.01
     np.testing.assert_allclose(log.foot_force_totals[-100:].sum(axis=1), weight(simulation),
@@ -59,12 +60,12 @@ def test_standing_at_home_for_10_s_stays_put(standing):
 
 def test_weight_shift_and_lift_show_in_foot_forces_and_gyro():
     simulation = Simulation()
+    simulation.reset(settle=0.5)
     log = simulation.run(weight_shift_and_lift())
     assert not simulation.fallen
     left, right = log.foot_force_totals.T
     mg = weight(simulation)
-    before = log.time < 0.5
-    np.testing.assert_allclose(left[before][-1], mg / 2, rtol=0.1)
+    np.testing.assert_allclose(log.foot_force_totals[0], mg / 2, rtol=0.01)
     leaning = (log.time > 1.6) & (log.time < 2.0)
     assert np.all(left[leaning] > 0.75 * mg)  # the weight went over the left foot
     lifted = log.time > 2.8
@@ -109,31 +110,34 @@ def test_gyro_sign_follows_the_trunk_rotation(force, axis, sign):
 
 
 def test_gyro_matches_the_finite_difference_of_the_trunk_orientation():
-    """Falling (fast, 3-D rotation) at a 1 ms command period: the imu's angular velocity,
-    expressed in the trunk frame, equals the rotation between consecutive trunk poses / dt."""
+    """Falling (fast, 3-D rotation) at a 1 ms command period. MuJoCo integrates positions with
+    the new velocity, so the rotation between consecutive trunk poses / dt is exactly the
+    angular velocity of the later frame; the imu (on the torso) adds the waist's own rate."""
     simulation = Simulation(command_period=0.001)
     simulation.apply_push([0.0, 40.0, 0.0], 0.1)
     log = simulation.run(hold(home_pose(), 0.6, period=0.001))
-    data = simulation.data
-    imu_in_trunk = (data.xmat[simulation.model.body("trunk").id].reshape(3, 3).T
-                    @ data.site_xmat[simulation.model.site(IMU_FRAME).id].reshape(3, 3))
-    rotations = Rotation.from_quat(log.base_pose[:, 3:])
-    finite_difference = (rotations[:-1].inv() * rotations[1:]).as_rotvec() / 0.001
-    gyro_in_trunk = log.gyro @ imu_in_trunk.T
-    midpoint = (gyro_in_trunk[:-1] + gyro_in_trunk[1:]) / 2
-    assert np.abs(finite_difference).max() > 2.0  # a real rotation was tested
-    np.testing.assert_allclose(midpoint, finite_difference, atol=0.02)
+    model = simulation.model
+    waist_axis = model.jnt_axis[model.joint("waist_pitch").id]
+    imu_in_torso = Rotation.from_quat(model.body(IMU_FRAME).quat, scalar_first=True)
+    waist = log.q[:, JOINT_NAMES.index("waist_pitch")]
+    trunk = Rotation.from_quat(log.base_pose[:, 3:])
+    trunk_rate = (trunk[:-1].inv() * trunk[1:]).as_rotvec() / 0.001  # in the trunk frame
+    torso_in_trunk = Rotation.from_rotvec(waist[1:, None] * waist_axis)
+    waist_rate = np.diff(waist)[:, None] / 0.001 * waist_axis
+    torso_rate = torso_in_trunk.inv().apply(trunk_rate) + waist_rate
+    assert np.abs(trunk_rate).max() > 2.0  # a real rotation was tested
+    np.testing.assert_allclose(log.gyro[1:], imu_in_torso.inv().apply(torso_rate), atol=1e-9)
 
 
 def test_accelerometer_reads_gravity_in_the_imu_frame(standing):
-    simulation, log = standing
+    simulation, _, log = standing
     world_to_imu = simulation.data.site_xmat[simulation.model.site(IMU_FRAME).id].reshape(3, 3).T
     np.testing.assert_allclose(log.accel[-1], world_to_imu @ [0, 0, GRAVITY], atol=0.01)
     assert log.accel[-1, 0] < -0.5  # the home pose leans forward: gravity shows on -x
 
 
 def test_corner_forces_sum_to_the_foot_contact_force(standing):
-    simulation, log = standing
+    simulation, _, log = standing
     model, data = simulation.model, simulation.data
     for side in ("left", "right"):
         pads = {model.geom(pad_name(s)).id for s in FOOT_SENSOR_NAMES if s.startswith(side)}
@@ -160,7 +164,7 @@ def test_same_inputs_give_the_same_log_bit_for_bit():
 
 
 def test_log_round_trips_through_its_file(standing, tmp_path):
-    _, log = standing
+    _, _, log = standing
     loaded = SensorLog.load(log.save(tmp_path / "standing.npz"))
     assert loaded.joint_names == JOINT_NAMES
     for name in SensorLog.ARRAYS:
@@ -183,11 +187,11 @@ def test_servo_setpoints_respect_the_speed_limit():
 
 def test_targets_are_clamped_to_the_joint_limits():
     simulation = Simulation()
-    knee = JOINT_NAMES.index("left_elbow")
+    elbow = JOINT_NAMES.index("left_elbow")
     target = home_pose()
-    target[knee] = 10.0
+    target[elbow] = 10.0
     simulation.run(hold(target, 0.5))
-    assert simulation.data.act[knee] == pytest.approx(np.radians(1.0))
+    assert simulation.data.act[elbow] == pytest.approx(np.radians(1.0))  # its upper limit
 
 
 def test_bad_inputs_raise_typed_errors_naming_the_problem():
@@ -200,7 +204,7 @@ def test_bad_inputs_raise_typed_errors_naming_the_problem():
         simulation.step(bad)
     too_far = home_pose()
     too_far[JOINT_NAMES.index("left_knee")] = 3.0
-    with pytest.raises(InvalidCommandError, match="left_knee.*outside its limits"):
+    with pytest.raises(InvalidCommandError, match=r"left_knee.*outside its limits"):
         simulation.reset(too_far)
     with pytest.raises(InvalidCommandError, match="reset base"):
         simulation.reset(base=np.zeros(7))

@@ -1,0 +1,79 @@
+"""Fit the robot-side height of foot targets to the subject's own foot, from its stance phases.
+
+A marker set places toe and heel targets at fixed heights on the robot's sole. The human
+markers they follow sit wherever the subject's shoes and the lab put them: seen from the
+ankle, the toe marker of a flat foot may point 7° below horizontal in one lab and 23° in
+another, while a point on the robot's sole 46 mm ahead of and 40 mm below the ankle points 41°
+down. Segment scaling keeps the human directions, so with such a mismatch a flat robot foot
+can never reach its targets: the IK either tilts the stance foot or leaves errors of several
+centimetres (human scale).
+
+This module measures, over the frames where the foot is in stance (flat, see ``stance``), the
+median elevation of each foot target seen from its parent (the ankle), and moves the target's
+robot point up or down in the sole frame (keeping its horizontal place) so that a flat robot
+foot sees the same elevation. It is the robot counterpart of placing model markers from a
+static trial in OpenSim's scaling step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from hoap2_description.poses import SOLE_FRAMES
+from retarget.markers import MarkerTrajectory
+from retarget.markerset import MarkerSet
+from retarget.scaling import RobotTargets, robot_rest_points
+from retarget.stance import StanceThresholds, detect_stance
+
+MIN_STANCE_FRAMES = 5  # fewer stance frames than this: leave the foot as the marker set has it
+
+
+def calibrate_feet(traj: MarkerTrajectory, markerset: MarkerSet,
+                   thresholds: StanceThresholds = StanceThresholds()
+                   ) -> tuple[MarkerSet, dict[str, dict]]:
+    """``markerset`` with the sole-frame height of every foot target fitted to ``traj``.
+
+    Returns the new marker set and, per adjusted target, the elevation measured (degrees below
+    horizontal, from its parent) and the offsets before and after (m, robot scale).
+    """
+    targets = RobotTargets.from_markers(traj, markerset)
+    names = targets.names
+    offsets: dict[str, np.ndarray] = {}
+    report: dict[str, dict] = {}
+    for sole in SOLE_FRAMES.values():
+        points = [k for k, frame in enumerate(targets.frames)
+                  if frame == sole and targets.parents[k] in names]
+        if not points:
+            continue
+        parents = [names.index(targets.parents[k]) for k in points]
+        chain = sorted(set(points) | set(parents))
+        stance = detect_stance(targets.positions[:, chain], targets.valid[:, chain],
+                               targets.rate, thresholds)
+        sole_rest = _sole_rest_position(targets, sole)
+        for k, p in zip(points, parents, strict=True):
+            seen = stance & targets.valid[:, k] & targets.valid[:, p]
+            if seen.sum() < MIN_STANCE_FRAMES:
+                continue
+            vector = targets.positions[seen, k] - targets.positions[seen, p]
+            elevation = float(np.median(np.arctan2(-vector[:, 2],
+                                                   np.linalg.norm(vector[:, :2], axis=1))))
+            parent_in_sole = targets.rest_positions[p] - sole_rest
+            offset = targets.offsets[k].copy()
+            reach = np.linalg.norm(offset[:2] - parent_in_sole[:2])
+            offset[2] = max(0.0, parent_in_sole[2] - reach * np.tan(elevation))
+            offsets[names[k]] = offset
+            report[names[k]] = {"elevation_deg": np.degrees(elevation),
+                                "offset_before": targets.offsets[k].tolist(),
+                                "offset_after": offset.tolist(),
+                                "stance_frames": int(seen.sum())}
+    calibrated = tuple(replace(t, offset=tuple(float(v) for v in offsets[t.name]))
+                       if t.name in offsets else t for t in markerset.targets)
+    return MarkerSet(markerset.name, markerset.description, calibrated), report
+
+
+def _sole_rest_position(targets: RobotTargets, sole: str) -> np.ndarray:
+    """(3,) the sole frame's position at the robot's zero pose (its rotation is the identity
+    there: legs straight, soles level), in the frame of ``rest_positions``."""
+    return robot_rest_points([sole], np.zeros((1, 3)))[0]

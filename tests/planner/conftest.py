@@ -1,0 +1,103 @@
+"""Synthetic stand-ins shared by the planner tests: a closed-curve embedding with the
+``ActionSubspace`` API, and two dynamical "gyro" systems driven by embedding coordinates."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hoap2_description.joints import WALKING_JOINTS
+from planner.episode import Episode
+
+TWO_PI = 2 * np.pi
+
+
+class ClosedCurve:
+    """coords [φ, r, h]: r = 1 + 0.3 cos 2φ, h = 0.2 sin φ; joints = a fixed linear map of the
+    cylindrical point (r cos φ, r sin φ, h), rad."""
+
+    joint_names = tuple(WALKING_JOINTS[:4])
+    scale = 1.0
+    mixing = np.array([[0.2, 0.0, 0.1], [0.0, 0.3, 0.0], [0.1, 0.1, 0.4], [-0.2, 0.1, 0.0]])
+
+    def g(self, phi: np.ndarray) -> np.ndarray:
+        phi = np.asarray(phi, dtype=float)
+        return np.column_stack([1 + 0.3 * np.cos(2 * phi), 0.2 * np.sin(phi)])
+
+    def to_joints(self, coords: np.ndarray) -> np.ndarray:
+        phi, r, h = coords[:, 0], coords[:, 1], coords[:, 2]
+        return np.column_stack([r * np.cos(phi), r * np.sin(phi), h]) @ self.mixing.T
+
+
+def random_actions(rng: np.random.Generator, n_steps: int, curve: ClosedCurve,
+                   max_offset: float = 0.0) -> np.ndarray:
+    """(T, 3) coordinates moving along ``curve`` at random per-step phase increments in
+    [0.01, 0.15] rad, with slowly wandering offsets of at most ``max_offset``."""
+    phase = np.cumsum(rng.uniform(0.01, 0.15, n_steps))
+    offsets = max_offset * np.sin(np.cumsum(rng.normal(0, 0.3, (n_steps, 2)), axis=0)
+                                  + rng.uniform(0, TWO_PI, 2))
+    phi = np.mod(phase, TWO_PI)
+    return np.column_stack([phi, curve.g(phi) + offsets])
+
+
+def resonant_gyro(actions: np.ndarray, rng: np.random.Generator,
+                  noise: float = 0.002) -> np.ndarray:
+    """(T, 3) "gyro" of a damped second-order system driven by nonlinear functions of the
+    phase, its step (the speed) and the radius/height: a system with memory for fitting."""
+    states = np.zeros((len(actions), 3))
+    for t in range(1, len(actions) - 1):
+        step = np.sin(actions[t, 0] - actions[t - 1, 0])
+        drive = np.array([actions[t, 1] * np.sin(actions[t, 0]) - np.sin(actions[t - 1, 0]),
+                          4 * step * actions[t, 1] ** 2,
+                          8 * actions[t, 2] * np.cos(actions[t, 0]) * step])
+        states[t + 1] = (0.7 * states[t] - 0.2 * states[t - 1] + 0.3 * np.tanh(drive)
+                         + noise * rng.normal(size=3))
+    return states
+
+
+BEST_STEP = 0.07
+"""Phase increment per step (rad) at which ``bowl_gyro`` is zero."""
+BEST_OFFSETS = np.array([0.1, -0.05])
+"""Offsets (r, h) from the curve at which ``bowl_gyro`` is zero."""
+
+
+def bowl_gyro(actions: np.ndarray, curve: ClosedCurve, rng: np.random.Generator,
+              noise: float = 0.0) -> np.ndarray:
+    """(T, 3) "gyro" that responds to the step just taken: zero exactly when the phase advances
+    by ``BEST_STEP`` and the action sits ``BEST_OFFSETS`` off the curve. s_{t+1} depends on
+    a_t, a_{t−1}, so Γ's optimum in every step is known."""
+    states = np.zeros((len(actions), 3))
+    step = np.angle(np.exp(1j * np.diff(actions[:, 0])))
+    offsets = actions[1:, 1:] - curve.g(actions[1:, 0]) - BEST_OFFSETS
+    states[2:] = np.column_stack([
+        5 * (step - BEST_STEP) + 2 * offsets[:, 0] * offsets[:, 1],
+        3 * offsets[:, 0],
+        3 * offsets[:, 1] + 20 * (step - BEST_STEP) ** 2])[:-1]
+    return states + noise * rng.normal(size=states.shape)
+
+
+@pytest.fixture(scope="session")
+def curve() -> ClosedCurve:
+    return ClosedCurve()
+
+
+@pytest.fixture(scope="session")
+def resonant_episodes(curve):
+    """Five 1,000-step episodes of ``resonant_gyro`` (four to fit, one held out)."""
+    rng = np.random.default_rng(7)
+    out = []
+    for _ in range(5):
+        actions = random_actions(rng, 1000, curve, max_offset=0.1)
+        out.append(Episode(resonant_gyro(actions, rng), actions))
+    return out
+
+
+@pytest.fixture(scope="session")
+def bowl_episodes(curve):
+    """Four 1,500-step episodes of ``bowl_gyro`` with offsets up to 0.3 from the curve."""
+    rng = np.random.default_rng(11)
+    out = []
+    for _ in range(4):
+        actions = random_actions(rng, 1500, curve, max_offset=0.3)
+        out.append(Episode(bowl_gyro(actions, curve, rng, noise=0.001), actions))
+    return out

@@ -1,0 +1,81 @@
+"""The walk report on logs whose answer is known by construction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hoap2_description import JOINT_NAMES
+from hw.sensors import SensorLog
+from planner.exceptions import InvalidLogError
+from planner.walk_report import reference_walk_report
+
+PERIOD = 0.01
+
+
+def _log(foot_forces: np.ndarray, base_pose: np.ndarray, gyro: np.ndarray | None = None):
+    n = len(foot_forces)
+    joints = np.zeros((n, len(JOINT_NAMES)))
+    return SensorLog(JOINT_NAMES, np.arange(n) * PERIOD, joints, joints,
+                     np.zeros((n, 3)) if gyro is None else gyro, np.zeros((n, 3)),
+                     foot_forces, base_pose, {"command_period": PERIOD})
+
+
+def _walk(n_steps: int, yaw_end: float = 0.0):
+    """Both feet 35 N for 1 s, then ``n_steps`` alternate 0.5 s single supports (70 N on one
+    sole), then both again; the trunk moves 0.1 m forward per step and turns to ``yaw_end``."""
+    phases = [np.tile([35.0, 35.0], (100, 1))]
+    for step in range(n_steps):
+        single = np.zeros((50, 2))
+        single[:, 1 - step % 2] = 70.0  # the left foot swings first: right support
+        phases += [single, np.tile([35.0, 35.0], (20, 1))]
+    phases.append(np.tile([35.0, 35.0], (100, 1)))
+    totals = np.vstack(phases)
+    forces = np.repeat(totals / 4, 4, axis=1)  # four equal corner sensors per sole
+    n = len(totals)
+    progress = np.linspace(0.0, 1.0, n)
+    base = np.zeros((n, 7))
+    base[:, 0] = 0.1 * n_steps * progress
+    base[:, 2] = 0.22
+    base[:, 3:] = Rotation.from_euler("z", (yaw_end * progress)[:, None]).as_quat()
+    return forces, base
+
+
+def test_counts_steps_and_measures_distance_and_drift():
+    forces, base = _walk(6, yaw_end=np.radians(4))
+    gyro = np.tile([0.3, -0.4, 0.0], (len(forces), 1))
+    report = reference_walk_report(_log(forces, base, gyro), planned_distance=0.6)
+    assert (report.steps, report.left_steps, report.right_steps) == (6, 3, 3)
+    assert not report.fell
+    assert report.distance == pytest.approx(0.6)
+    assert report.yaw_drift_deg == pytest.approx(4.0)
+    assert report.max_yaw_deg == pytest.approx(4.0)
+    # First lift-off at 1.0 s; the last touch-down ends the sixth single support at 5.0 s.
+    assert report.walking_time == pytest.approx(4.0)
+    assert report.speed == pytest.approx(0.6 / 4.0)
+    np.testing.assert_allclose(report.gyro_rms, [0.3, 0.4, 0.0])
+    assert report.single_support_fraction == pytest.approx(300 / len(forces))
+    assert report.peak_foot_force == (70.0, 70.0)
+    assert "6 (left 3, right 3)" in report.format()
+
+
+def test_a_trunk_on_the_floor_is_a_fall():
+    forces, base = _walk(2)
+    base[150:, 2] = 0.05
+    report = reference_walk_report(_log(forces, base))
+    assert report.fell
+    assert report.fall_time == pytest.approx(1.5)
+
+
+def test_unknown_base_pose_gives_nan_distance_but_counts_steps():
+    forces, base = _walk(2)
+    report = reference_walk_report(_log(forces, np.full_like(base, np.nan)))
+    assert np.isnan(report.distance) and np.isnan(report.speed)
+    assert report.steps == 2 and not report.fell
+
+
+def test_a_one_frame_log_is_refused():
+    forces, base = _walk(1)
+    with pytest.raises(InvalidLogError, match="1 frames"):
+        reference_walk_report(_log(forces[:1], base[:1]))
