@@ -7,7 +7,9 @@
    Taking the first strong peak, not the highest, avoids reading two periods as one.
 3. Where: D(t) = ‖q(t) − q(t + P)‖² measures how much the motion differs one period later; its
    running mean over one period is lowest where the motion is most steadily periodic (the
-   start-up from standing and the stop are avoided). The cycle [start, start + P) is cut there.
+   start-up from standing and the stop are avoided). There the period is refined to the lag
+   that minimises that mean (the autocorrelation is biased by the unsteady parts), and the
+   cycle [start, start + P) is cut.
 4. The clip is cut into every whole cycle that shares that phase; ``Cycle.q`` is either the chosen
    cycle ("best") or the mean of all whole cycles resampled to the same length ("average").
 A manual ``frame_range`` overrides steps 2–4.
@@ -96,11 +98,10 @@ def extract_cycle(data, rate: float | None = None, frame_range: tuple[int, int] 
         raise CycleNotFoundError("no joint moves in the clip, so it has no cycle")
     q = (theta[:, moving] - theta[:, moving].mean(axis=0)) / std[moving]
     period = _period_frames(q, rate, min_period, max_period, peak_share)
+    start = _steadiest_start(q, int(round(period)))
+    period = _refined_period(q, start, period)
     lag = int(round(period))
-
-    mismatch = np.sum((q[lag:] - q[:-lag]) ** 2, axis=1)
-    steadiness = np.convolve(mismatch, np.ones(lag) / lag, mode="valid")
-    start = int(np.argmin(steadiness))
+    start = _steadiest_start(q, lag)
     stop = start + lag
 
     first = start - int(np.floor(start / period)) * period
@@ -140,6 +141,31 @@ def _period_frames(q: np.ndarray, rate: float, min_period: float, max_period: fl
     curvature = left - 2 * centre + right
     offset = 0.5 * (left - right) / curvature if curvature < 0 else 0.0
     return float(lo - 1 + k + offset)
+
+
+def _steadiest_start(q: np.ndarray, lag: int) -> int:
+    """Start of the window of ``lag`` frames where q(t) and q(t + lag) differ least."""
+    mismatch = np.sum((q[lag:] - q[:-lag]) ** 2, axis=1)
+    return int(np.argmin(np.convolve(mismatch, np.ones(lag) / lag, mode="valid")))
+
+
+def _refined_period(q: np.ndarray, start: int, period: float, spread: float = 0.15) -> float:
+    """The period that best maps the cycle at ``start`` onto the next one (step 3's measure,
+    minimised over lags within ``spread`` of ``period``, parabola through the minimum). The
+    autocorrelation's peak is biased by start-up and stopping; this uses the steady part only."""
+    window = int(round(period))
+    lags = np.arange(max(2, int(period * (1 - spread))), int(period * (1 + spread)) + 1)
+    lags = lags[start + window + lags <= len(q)]
+    if len(lags) < 3:
+        return period
+    base = q[start:start + window]
+    cost = np.array([np.mean(np.sum((q[start + lag:start + lag + window] - base) ** 2, axis=1))
+                     for lag in lags])
+    k = int(np.argmin(cost))
+    if not 0 < k < len(lags) - 1:
+        return float(lags[k])
+    curvature = cost[k - 1] - 2 * cost[k] + cost[k + 1]
+    return float(lags[k] + (0.5 * (cost[k - 1] - cost[k + 1]) / curvature if curvature > 0 else 0))
 
 
 def _resample(theta: np.ndarray, start: float, period: float, phase: np.ndarray) -> np.ndarray:

@@ -61,7 +61,7 @@ class ActionSubspace:
 
     @classmethod
     def fit(cls, model: EigenposeModel, cycle_points, method: str | None = None,
-            max_gap: float = np.pi, **options) -> ActionSubspace:
+            max_gap: float = np.pi / 2, **options) -> ActionSubspace:
         """Embed an (N, n) cycle of eigenposes in temporal order; method defaults to the thesis's
         (``thesis_method``). max_gap: largest phase gap (rad) the points may leave uncovered."""
         points = frames_matrix(cycle_points, "cycle points")

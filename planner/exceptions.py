@@ -41,3 +41,8 @@ class InvalidPlanError(PlannerError, ValueError):
 
 class IncompleteCycleWarning(Hoap2Error, UserWarning):
     """The generator hit its step limit before the phase completed a cycle."""
+
+
+class LearningError(PlannerError, RuntimeError):
+    """A learning run that cannot go on (every probe scale falls, no data, a checkpoint made
+    with other settings)."""

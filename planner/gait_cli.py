@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -48,6 +49,12 @@ def walk(parameters: GaitParameters | None = None, gains: ServoGains = DEFAULT_G
     log = replay(trajectory, Simulation(command_period=1.0 / trajectory.rate, seed=seed,
                                         gains=gains, friction=friction))
     return trajectory, log, reference_walk_report(log, trajectory.metadata["planned_distance"])
+
+
+def _json_safe(values: dict) -> dict:
+    """``values`` with NaN (e.g. no fall time) as ``None``, since JSON has no NaN."""
+    return {key: None if isinstance(value, float) and math.isnan(value) else value
+            for key, value in values.items()}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -94,7 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     meta = trajectory.metadata
     if args.json:
-        print(json.dumps({"report": report.as_dict(), "peak_joint_speed": meta["peak_joint_speed"],
+        print(json.dumps({"report": _json_safe(report.as_dict()),
+                          "peak_joint_speed": meta["peak_joint_speed"],
                           "peak_joint_speed_joint": meta["peak_joint_speed_joint"],
                           "gains": gains.as_dict(), "friction": args.friction,
                           "parameters": meta["parameters"]}, indent=2))

@@ -30,7 +30,7 @@ from planner.exceptions import (
 from planner.objective import GyroObjective, Objective
 from planner.plan import Plan
 from planner.predictor import Predictor
-from planner.search import CrossEntropy, GoldenSection, Optimiser, SearchBox
+from planner.search import CrossEntropy, Optimiser, SearchBox, ZoomSearch
 
 MODES = ("phase", "full")
 
@@ -48,8 +48,8 @@ class ActionEmbedding(Protocol):
 
 
 def default_optimiser(mode: str) -> Optimiser:
-    """The fast optimiser for a mode: golden-section in 1-D, cross-entropy otherwise."""
-    return GoldenSection() if mode == "phase" else CrossEntropy()
+    """The fast optimiser for a mode: batched zoom in 1-D, cross-entropy otherwise."""
+    return ZoomSearch() if mode == "phase" else CrossEntropy()
 
 
 class MotionGenerator:
@@ -84,8 +84,6 @@ class MotionGenerator:
         self.epsilon_phase = float(epsilon_phase)
         self.objective = objective or GyroObjective()
         self.optimiser = optimiser or default_optimiser(mode)
-        if isinstance(self.optimiser, GoldenSection) and mode != "phase":
-            raise SearchSpaceError("golden-section search is 1-D: use it with mode='phase'")
         names = joint_names if joint_names is not None else getattr(embedding, "joint_names",
                                                                     None)
         if names is None:

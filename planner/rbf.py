@@ -19,7 +19,10 @@ Design, and why:
   ridge λ are chosen on held-out rows (the last episode, or the last 20 % of a single one).
 - Prediction: the part of α shared by every candidate of a planning step (past states and
   actions) enters the squared distances once; only the candidate's few features cost
-  K × (its width) per candidate. Candidates are evaluated in chunks.
+  K × (its width) per candidate. That shared distance also bounds each kernel's value for every
+  candidate, so kernels far from the current history are skipped with a guaranteed bound on
+  the error (``truncation``): in a step, typically only the kernels near the current history
+  matter. Candidates are evaluated in chunks.
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ class TimeDelayRBF(Predictor):
     ridge: λ relative to the mean diagonal of the normal matrix (None: chosen from a grid).
     lloyd_iterations: k-means refinement steps after seeding (0 keeps seeded data points).
     chunk_size: rows per block in fitting and candidates per block in prediction.
+    truncation: in a planning step, kernels are skipped when the bounds of their contributions
+        sum to less than this (scaled output units; 0 evaluates every kernel).
     """
 
     kind = "TimeDelayRBF"
@@ -50,7 +55,8 @@ class TimeDelayRBF(Predictor):
 
     def __init__(self, order: int = 2, *, n_kernels: int | None = None, max_kernels: int = 3000,
                  rows_per_kernel: int = 4, width_scale: float = 2.0, ridge: float | None = None,
-                 lloyd_iterations: int = 3, chunk_size: int = 2048, **base: Any) -> None:
+                 lloyd_iterations: int = 3, chunk_size: int = 2048, truncation: float = 1e-6,
+                 **base: Any) -> None:
         super().__init__(order, **base)
         self.n_kernels = n_kernels
         self.max_kernels = int(max_kernels)
@@ -59,6 +65,7 @@ class TimeDelayRBF(Predictor):
         self.ridge = ridge
         self.lloyd_iterations = int(lloyd_iterations)
         self.chunk_size = int(chunk_size)
+        self.truncation = float(truncation)
         self.centres = np.empty((0, 0))  # (K, D) scaled input units
         self.widths = np.empty(0)        # (K,) scaled input units
         self.weights = np.empty((0, 0))  # (1 + D + K, S): bias, linear, kernels
@@ -67,7 +74,7 @@ class TimeDelayRBF(Predictor):
         return {"n_kernels": self.n_kernels, "max_kernels": self.max_kernels,
                 "rows_per_kernel": self.rows_per_kernel, "width_scale": self.width_scale,
                 "ridge": self.ridge, "lloyd_iterations": self.lloyd_iterations,
-                "chunk_size": self.chunk_size}
+                "chunk_size": self.chunk_size, "truncation": self.truncation}
 
     def _weights(self) -> dict[str, np.ndarray]:
         return {"centres": self.centres, "widths": self.widths, "weights": self.weights}
@@ -143,22 +150,29 @@ class TimeDelayRBF(Predictor):
 
     def _predict_split(self, shared: np.ndarray, new: np.ndarray) -> np.ndarray:
         d0 = len(shared)
-        centres_new = self.centres[:, d0:]
-        shared_sq = np.sum((self.centres[:, :d0] - shared) ** 2, axis=1)
-        base = shared_sq + np.sum(centres_new**2, axis=1)  # (K,)
         inverse = 1.0 / (2 * self.widths**2)
         n_affine = 1 + self.centres.shape[1]
+        kernel_weights = self.weights[n_affine:]
+        # A kernel's value is at most exp(−‖shared − μ_shared‖² / 2σ²) whatever the candidate:
+        # drop the kernels whose bounds sum to less than the tolerance (a guaranteed error bound).
+        shared_sq = np.sum((self.centres[:, :d0] - shared) ** 2, axis=1)
+        bound = np.exp(-shared_sq * inverse) * np.abs(kernel_weights).max(axis=1)
+        order = np.argsort(bound)
+        active = np.sort(order[np.searchsorted(np.cumsum(bound[order]), self.truncation):])
+        centres_new = self.centres[active, d0:]
+        base = (shared_sq[active] + np.sum(centres_new**2, axis=1)) * inverse[active]
+        scaled_centres = 2 * centres_new.T * inverse[active]
+        inverse, kernel_weights = inverse[active], kernel_weights[active]
         affine_shared = self.weights[0] + shared @ self.weights[1:1 + d0]
         out = []
         for s in range(0, len(new), self.chunk_size):
             block = new[s:s + self.chunk_size]
-            exponent = block @ (2 * centres_new.T)
+            exponent = block @ scaled_centres
             exponent -= base
-            exponent -= np.sum(block**2, axis=1)[:, None]
+            exponent -= np.sum(block**2, axis=1)[:, None] * inverse
             np.minimum(exponent, 0.0, out=exponent)
-            exponent *= inverse
             np.exp(exponent, out=exponent)
-            out.append(exponent @ self.weights[n_affine:] + affine_shared
+            out.append(exponent @ kernel_weights + affine_shared
                        + block @ self.weights[1 + d0:n_affine])
         return np.vstack(out) if out else np.empty((0, self.weights.shape[1]))
 

@@ -79,8 +79,8 @@ class GaitParameters:
     step_length: float = 0.04
     step_width: float = 0.078
     n_steps: int = 20
-    single_support_duration: float = 0.35
-    double_support_duration: float = 0.1
+    single_support_duration: float = 0.4
+    double_support_duration: float = 0.15
     startend_double_support_duration: float = 0.7
     com_height: float = 0.25
     foot_lift: float = 0.02
@@ -257,7 +257,7 @@ def generate_reference_gait(parameters: GaitParameters | None = None) -> JointTr
 
 def _solve_walk(robot, solver, tasks, plan, dt: float, substeps: int):
     """Follow ``plan`` with the IK: (T, 25) joints, (T, 7) trunk poses, worst sole error (m)."""
-    n_frames = int(math.floor(plan.t_end / dt + 1e-9)) + 1
+    n_frames = math.floor(plan.t_end / dt + 1e-9) + 1
     q = np.empty((n_frames, len(JOINT_NAMES)))
     base = np.empty((n_frames, 7))
     worst = 0.0

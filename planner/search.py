@@ -8,7 +8,7 @@ curve, so that the action is [φ_s, g(φ_s) + δ] (eq 4.10–4.11 with [r_a, h_a
 Optimisers minimise a batched cost (K, d) → (K,) over a box and report how many candidates
 they evaluated:
 - ``BruteForce``: the thesis's uniform sampling, here a uniform grid (the reference).
-- ``GoldenSection``: 1-D only; a coarse grid finds the bracket, golden-section search refines it.
+- ``ZoomSearch``: batched grid refinement (a batched bracketing search in 1-D).
 - ``CrossEntropy``: any d; a coarse grid seeds a cross-entropy search (Gaussian sampling
   around the elite candidates, shrinking).
 """
@@ -25,9 +25,6 @@ from planner.exceptions import SearchSpaceError
 
 Cost = Callable[[np.ndarray], np.ndarray]
 """(K, d) candidates → (K,) costs."""
-
-_GOLDEN = (np.sqrt(5) - 1) / 2
-
 
 @dataclass(frozen=True)
 class SearchBox:
@@ -102,45 +99,39 @@ class BruteForce(Optimiser):
         return Result(box.from_unit(unit[best])[0], float(values[best]), len(unit))
 
 
-class GoldenSection(Optimiser):
-    """1-D: ``n_coarse`` grid phases, then golden-section search on the bracket around the best
-    grid point until the bracket is ``tolerance`` × ε_φ wide. Returns the better of the two."""
+class ZoomSearch(Optimiser):
+    """Batched grid refinement: ``rounds`` grids of ``n_points`` per axis, each spanning the cell
+    around the previous round's best (± one grid spacing, inside the box). In 1-D it is a
+    batched bracketing search: each round narrows the bracket by n_points / 2 at the cost of one
+    call to the predictor. Returns the best candidate of any round."""
 
-    name = "golden_section"
+    name = "zoom"
 
-    def __init__(self, n_coarse: int = 16, tolerance: float = 1e-3) -> None:
-        if n_coarse < 2 or not 0 < tolerance < 1:
-            raise SearchSpaceError(f"n_coarse {n_coarse}, tolerance {tolerance}: expected "
-                                   "n_coarse ≥ 2 and 0 < tolerance < 1")
-        self.n_coarse, self.tolerance = int(n_coarse), float(tolerance)
+    def __init__(self, n_points: int = 16, rounds: int = 3) -> None:
+        if n_points < 3 or rounds < 1:
+            raise SearchSpaceError(f"n_points {n_points}, rounds {rounds}: expected n_points ≥ 3 "
+                                   "and rounds ≥ 1")
+        self.n_points, self.rounds = int(n_points), int(rounds)
 
     def minimise(self, cost: Cost, box: SearchBox, rng: np.random.Generator) -> Result:
         del rng
-        if box.dim != 1:
-            raise SearchSpaceError(f"golden-section search is 1-D; the box has {box.dim} "
-                                   "dimensions (use CrossEntropy)")
-        grid = np.arange(1, self.n_coarse + 1) / self.n_coarse
-        values = cost(box.from_unit(grid[:, None]))
-        best = int(np.argmin(values))
-        low = grid[best - 1] if best > 0 else 1e-9  # the box excludes φ_{t−1} itself
-        high = grid[min(best + 1, self.n_coarse - 1)]
-        inner = np.array([high - _GOLDEN * (high - low), low + _GOLDEN * (high - low)])
-        inner_values = cost(box.from_unit(inner[:, None]))
-        evaluations = self.n_coarse + 2
-        while high - low > self.tolerance:
-            if inner_values[0] < inner_values[1]:
-                high, inner[1], inner_values[1] = inner[1], inner[0], inner_values[0]
-                inner[0] = high - _GOLDEN * (high - low)
-                inner_values[0] = cost(box.from_unit(inner[:1, None]))[0]
-            else:
-                low, inner[0], inner_values[0] = inner[0], inner[1], inner_values[1]
-                inner[1] = low + _GOLDEN * (high - low)
-                inner_values[1] = cost(box.from_unit(inner[1:, None]))[0]
-            evaluations += 1
-        candidates = np.concatenate([grid[[best]], inner])
-        costs = np.concatenate([values[[best]], inner_values])
-        pick = int(np.argmin(costs))
-        return Result(box.from_unit(candidates[[pick], None])[0], float(costs[pick]), evaluations)
+        low, high = np.zeros(box.dim), np.ones(box.dim)
+        fractions = np.linspace(0, 1, self.n_points)
+        fractions[0] = 1.0 / self.n_points  # first round: the open end φ_{t−1} is not a candidate
+        best_unit, best_cost, evaluations = None, np.inf, 0
+        for _ in range(self.rounds):
+            axes = [lo + (hi - lo) * fractions for lo, hi in zip(low, high, strict=True)]
+            unit = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, box.dim)
+            unit[:, 0] = np.maximum(unit[:, 0], 1e-9)
+            values = cost(box.from_unit(unit))
+            evaluations += len(unit)
+            i = int(np.argmin(values))
+            if values[i] < best_cost:
+                best_unit, best_cost = unit[i], float(values[i])
+            spacing = (high - low) / (self.n_points - 1)
+            low, high = np.maximum(best_unit - spacing, 0.0), np.minimum(best_unit + spacing, 1.0)
+            fractions = np.linspace(0, 1, self.n_points)
+        return Result(box.from_unit(best_unit)[0], best_cost, evaluations)
 
 
 class CrossEntropy(Optimiser):

@@ -8,6 +8,7 @@ motion capture) knows; they are NaN otherwise.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -19,6 +20,9 @@ from sim.simulation import trunk_down
 
 CONTACT_FRACTION = 0.1
 """A sole carrying more than this fraction of the mean total foot force is in contact."""
+
+MIN_PHASE = 0.05
+"""s: a contact or a lift shorter than this is a bounce or a scuff, not a step."""
 
 
 @dataclass(frozen=True)
@@ -85,13 +89,29 @@ class WalkReport:
         ])
 
 
+def sole_contacts(log: SensorLog, period: float) -> np.ndarray:
+    """(T, 2) whether the left and the right sole are on the floor, with bounces and scuffs
+    shorter than ``MIN_PHASE`` merged into the phase around them."""
+    forces = log.foot_force_totals
+    contact = forces > CONTACT_FRACTION * forces.sum(axis=1).mean()
+    shortest = max(1, round(MIN_PHASE / period))
+    for side in range(2):
+        column = contact[:, side]
+        edges = np.flatnonzero(np.diff(column.astype(int))) + 1
+        # Interior phases only: the first and the last are as long as the log lets them be.
+        for start, stop in itertools.pairwise(edges):
+            if stop - start < shortest:
+                column[start:stop] = column[start - 1]
+    return contact
+
+
 def reference_walk_report(log: SensorLog, planned_distance: float = float("nan")) -> WalkReport:
     """Measure the walk recorded in ``log`` (see ``WalkReport``)."""
     if len(log) < 2:
         raise InvalidLogError(f"the log has {len(log)} frames, a walk report needs at least 2")
     period = float(log.metadata.get("command_period", log.time[1] - log.time[0]))
     forces = log.foot_force_totals
-    contact = forces > CONTACT_FRACTION * forces.sum(axis=1).mean()
+    contact = sole_contacts(log, period)
     touchdowns = [np.flatnonzero(np.diff(contact[:, side].astype(int)) == 1) + 1
                   for side in range(2)]
     liftoffs = [np.flatnonzero(np.diff(contact[:, side].astype(int)) == -1) + 1
@@ -125,9 +145,9 @@ def reference_walk_report(log: SensorLog, planned_distance: float = float("nan")
         lateral_drift=lateral,
         yaw_drift_deg=float(yaw_drift),
         max_yaw_deg=float(max_yaw),
-        steps=int(len(touchdowns[0]) + len(touchdowns[1])),
-        left_steps=int(len(touchdowns[0])),
-        right_steps=int(len(touchdowns[1])),
+        steps=len(touchdowns[0]) + len(touchdowns[1]),
+        left_steps=len(touchdowns[0]),
+        right_steps=len(touchdowns[1]),
         walking_time=walking_time,
         speed=distance / walking_time if walking_time > 0 else float("nan"),
         gyro_rms=tuple(float(v) for v in log.gyro_rms()),

@@ -31,13 +31,14 @@ MIN_STANCE_FRAMES = 5  # fewer stance frames than this: leave the foot as the ma
 
 
 def calibrate_feet(traj: MarkerTrajectory, markerset: MarkerSet,
-                   thresholds: StanceThresholds = StanceThresholds()
+                   thresholds: StanceThresholds | None = None
                    ) -> tuple[MarkerSet, dict[str, dict]]:
     """``markerset`` with the sole-frame height of every foot target fitted to ``traj``.
 
     Returns the new marker set and, per adjusted target, the elevation measured (degrees below
     horizontal, from its parent) and the offsets before and after (m, robot scale).
     """
+    thresholds = thresholds or StanceThresholds()
     targets = RobotTargets.from_markers(traj, markerset)
     names = targets.names
     offsets: dict[str, np.ndarray] = {}

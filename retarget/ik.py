@@ -29,7 +29,7 @@ import numpy as np
 
 from hoap2_description.build_urdf import SOLE_SIZE, URDF_PATH
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
-from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
+from hoap2_description.joints import JOINT_NAMES, LEG_JOINTS, WALKING_JOINTS
 from retarget.exceptions import RetargetError
 from retarget.stance import StanceThresholds, detect_stance
 
@@ -55,7 +55,10 @@ class IKOptions:
         against 1 per m² of robot-scale target error times the target's weight).
     damping: placo regularisation of each step.
     velocity_limits: enforce the joints' speed limits (joints.py) between frames.
+    upper_body_weight: factor on the weights of targets above the pelvis (arms, torso, head):
+        their human and robot proportions differ most, and they should not drag the legs.
     stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks.
+    stance_settle: time over which a landed foot is brought flat onto the floor, s.
     stance_height, stance_speed, stance_min_duration: stance detection (see ``stance``), robot
         scale, m, m/s, s.
     free_joints: the joints the solver may move; ``None``: the 20 walking joints plus any joint a
@@ -68,7 +71,9 @@ class IKOptions:
     posture_weight: float = 1e-4
     damping: float = 1e-6
     velocity_limits: bool = True
+    upper_body_weight: float = 0.2
     stance_weight: float = 100.0
+    stance_settle: float = 0.1
     floor_weight: float = 100.0
     stance_height: float = StanceThresholds.height
     stance_speed: float = StanceThresholds.speed
@@ -176,6 +181,11 @@ class MarkerIK:
         if unknown:
             raise RetargetError(f"free_joints has unknown joint(s) {', '.join(unknown)}")
         self._free = np.array([n in self.free_joints for n in self.joint_names])
+        legs = set(LEG_JOINTS)
+        self.lower_body = np.array([self.joints_above(k) <= legs for k in range(len(self.frames))])
+        """(K,) bool: targets on the pelvis or the legs."""
+        self.weights = np.where(self.lower_body, self.weights,
+                                self.weights * options.upper_body_weight)
         self.foot_targets = {side: self._targets_beyond(ANKLE_ROLL_JOINTS[side]) for side in SIDES}
         self._build_solver()
 
@@ -257,6 +267,7 @@ class MarkerIK:
         states = np.empty((n_frames, self.robot.model.nq))
         iterations = np.zeros(n_frames, dtype=int)
         first = int(np.argmax(~held))
+        settle_frames = round(self.options.stance_settle * rate)
         self._start(positions[first], valid[first], home)
         try:
             for t in range(first, n_frames):
@@ -266,7 +277,7 @@ class MarkerIK:
                         self._bound_joint_speeds(states[t - 1], 1.0 / rate)
                     budget = (self.options.max_iterations if t > first
                               else self.options.first_frame_iterations)
-                    iterations[t] = self._solve_frame(stance[t], budget)
+                    iterations[t] = self._solve_frame(stance[t], budget, settle_frames)
                 states[t] = self.robot.state.q
         finally:
             self._reset_tasks()
@@ -365,11 +376,12 @@ class MarkerIK:
         self._clear_floor()
         self._restore_joint_limits()
 
-    def _solve_frame(self, stance: np.ndarray, max_steps: int) -> int:
+    def _solve_frame(self, stance: np.ndarray, max_steps: int, settle_frames: int) -> int:
         """QP steps until converged (or out of budget); returns how many were taken."""
         for side, in_stance in zip(SIDES, stance, strict=True):
             if not in_stance:
                 self._release_foot(side)
+        self._settle_feet(settle_frames)
         touching_down = [side for side, in_stance in zip(SIDES, stance, strict=True)
                          if in_stance and self.stance_tasks[side] is None]
         self._clear_floor()
@@ -415,23 +427,53 @@ class MarkerIK:
         self.floor_tasks = {}
 
     def _lock_foot(self, side: str) -> None:
-        """Hold the sole where it landed: on the floor, flat, at its yaw."""
-        pose = self.robot.get_T_world_frame(SOLE_FRAMES[side])
-        yaw = np.arctan2(pose[1, 0], pose[0, 0])
-        lock = np.eye(4)
-        lock[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
-        lock[:2, 3] = pose[:2, 3]
-        task = self.solver.add_frame_task(SOLE_FRAMES[side], lock)
+        """Hold the sole where it landed, then settle it flat onto the floor (same x, y, yaw).
+
+        Settling over ``stance_settle`` seconds rather than at once keeps the joints within
+        their speed limits; a sudden flat lock would make the unlimited floating base jump.
+        """
+        landed = self.robot.get_T_world_frame(SOLE_FRAMES[side])
+        yaw = np.arctan2(landed[1, 0], landed[0, 0])
+        flat = np.eye(4)
+        flat[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+        flat[:2, 3] = landed[:2, 3]
+        task = self.solver.add_frame_task(SOLE_FRAMES[side], landed)
         weight = self.options.stance_weight
         task.configure(f"{side}_stance", "soft", weight, weight)
-        self.stance_tasks[side] = task
+        self.stance_tasks[side] = _FootLock(task, landed, flat)
+
+    def _settle_feet(self, settle_frames: int) -> None:
+        """Move each locked foot's target one frame further from its landing pose to flat."""
+        import pinocchio
+
+        for lock in self.stance_tasks.values():
+            if lock is None:
+                continue
+            lock.frames += 1
+            share = min(1.0, lock.frames / max(1, settle_frames))
+            target = lock.flat.copy()
+            turn = pinocchio.log3(lock.flat[:3, :3].T @ lock.landed[:3, :3])
+            target[:3, :3] = lock.flat[:3, :3] @ pinocchio.exp3((1.0 - share) * turn)
+            target[2, 3] = (1.0 - share) * lock.landed[2, 3]
+            lock.task.T_world_frame = target
 
     def _release_foot(self, side: str) -> None:
-        task = self.stance_tasks[side]
-        if task is not None:
-            self.solver.remove_task(task.position())
-            self.solver.remove_task(task.orientation())
+        lock = self.stance_tasks[side]
+        if lock is not None:
+            self.solver.remove_task(lock.task.position())
+            self.solver.remove_task(lock.task.orientation())
             self.stance_tasks[side] = None
+
+
+@dataclass
+class _FootLock:
+    """A stance lock: its frame task, the sole pose at landing and the flat pose it settles to
+    (both (4, 4) in the world), and the frames since landing."""
+
+    task: object
+    landed: np.ndarray
+    flat: np.ndarray
+    frames: int = 0
 
 
 def _yaw_fit(model: np.ndarray, data: np.ndarray) -> tuple[float, np.ndarray]:

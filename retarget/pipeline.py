@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from hoap2_description.fileio import software_versions
-from hoap2_description.joints import LEG_JOINTS
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
@@ -49,15 +48,13 @@ def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
     solution = ik.solve(targets.positions, targets.valid, targets.rate, home_pose())
     seconds = time.perf_counter() - started
     residuals_human = solution.residuals * targets.human_scale
-    leg_joints = set(LEG_JOINTS)
-    lower_body = np.array([ik.joints_above(k) <= leg_joints for k in range(len(targets.names))])
     moving = np.array([name in solution.free_joints for name in solution.joint_names])
     issues = list(targets.issues)
     if solution.held.any():
         issues.append(f"{int(solution.held.sum())} frame(s) without any valid target: "
                       "the previous pose is held")
     report = assess(source or targets.metadata.get("source", ""), targets.rate, targets.names,
-                    residuals_human, lower_body, solution.q, moving, solution.stance,
+                    residuals_human, ik.lower_body, solution.q, moving, solution.stance,
                     solution.sole_positions, solution.corner_heights, solution.iterations,
                     solution.held, issues)
     metadata = {

@@ -9,6 +9,7 @@ which the pipeline stores in the trajectory's metadata.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -198,7 +199,7 @@ def _swing_peaks(knee: np.ndarray, stance: np.ndarray) -> list[float]:
     """Peak knee flexion (deg) of every swing phase that starts and ends in stance."""
     edges = np.flatnonzero(np.diff(stance.astype(np.int8)))
     peaks = []
-    for lift, land in zip(edges[:-1], edges[1:], strict=True):
+    for lift, land in itertools.pairwise(edges):
         if stance[lift] and not stance[lift + 1]:  # a stance -> swing edge
             peaks.append(float(np.degrees(np.max(knee[lift + 1:land + 1]))))
     return peaks

@@ -26,7 +26,7 @@ class StanceThresholds:
 
 
 def detect_stance(positions: np.ndarray, valid: np.ndarray, rate: float,
-                  thresholds: StanceThresholds = StanceThresholds()) -> np.ndarray:
+                  thresholds: StanceThresholds | None = None) -> np.ndarray:
     """(T,) bool stance mask of one foot.
 
     positions: (T, n, 3) robot-scale positions of the n targets on that foot, m.
@@ -34,6 +34,7 @@ def detect_stance(positions: np.ndarray, valid: np.ndarray, rate: float,
     rate: frames per second, Hz.
     A frame where none of the foot's targets is valid is not stance.
     """
+    thresholds = thresholds or StanceThresholds()
     positions = np.asarray(positions, dtype=float)
     valid = np.asarray(valid, dtype=bool)
     n_frames = len(positions)

@@ -1,1 +1,9 @@
-"""sim package."""
+"""HOAP-2 simulated in MuJoCo: the model, a command-period ``Simulation``, and ``MujocoRobot``
+(the ``hw.Robot`` backend). See sim/README.md."""
+
+from sim.backend import MujocoRobot
+from sim.model import DEFAULT_GAINS, FRICTION, ServoGains, build_model, build_spec
+from sim.simulation import FALL_HEIGHT, FALL_TILT, NO_NOISE, SensorNoise, Simulation
+
+__all__ = ["DEFAULT_GAINS", "FALL_HEIGHT", "FALL_TILT", "FRICTION", "NO_NOISE", "MujocoRobot",
+           "SensorNoise", "ServoGains", "Simulation", "build_model", "build_spec"]

@@ -20,6 +20,7 @@ from hoap2_description.exceptions import Hoap2Error
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from hw.sensors import SensorLog
+from sim.exceptions import SimulationParameterError
 from sim.model import ServoGains
 from sim.simulation import Simulation, trunk_down
 
@@ -80,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         simulation = Simulation(seed=args.seed, gains=ServoGains(kp=args.kp, kv=args.kv))
         if args.trajectory is None:
             if not args.hold > 0:
-                raise ValueError(f"--hold is {args.hold}, expected a positive number of seconds")
+                raise SimulationParameterError(f"--hold is {args.hold}, expected a positive number of seconds")
             steps = round(args.hold / simulation.command_period)
             targets = np.tile(home_pose(), (steps, 1))
             source = "home pose"
@@ -94,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(format_summary(summary(log)))
         if args.log:
             print(f"log saved to {log.save(args.log)}")
-    except (Hoap2Error, ValueError, OSError) as exc:
+    except (Hoap2Error, OSError) as exc:
         print(f"hoap2-sim: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -7,6 +7,10 @@ class SimulationError(Hoap2Error):
     """The simulation cannot do what was asked (root of this package's errors)."""
 
 
+class SimulationParameterError(SimulationError, ValueError):
+    """A simulation parameter out of range: periods, gains, friction."""
+
+
 class ModelBuildError(SimulationError):
     """The robot description lacks something the MuJoCo model needs (a joint, a frame)."""
 

@@ -17,7 +17,7 @@ from hoap2_description.joints import JOINTS
 from hoap2_description.models import ROOT_LINK, load_mujoco_spec
 from hoap2_description.poses import SOLE_FRAMES
 from hw.sensors import FOOT_SENSOR_NAMES
-from sim.exceptions import ModelBuildError
+from sim.exceptions import ModelBuildError, SimulationParameterError
 
 FRICTION = 1.0
 """Sliding friction of the soles on the floor (rubber on a hard floor, ``measured-notes``)."""
@@ -69,9 +69,10 @@ class ServoGains:
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
             if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"ServoGains.{name} is {value}, expected a finite number >= 0")
+                raise SimulationParameterError(
+                    f"ServoGains.{name} is {value}, expected a finite number >= 0")
         if self.kp <= 0:
-            raise ValueError("ServoGains.kp must be positive")
+            raise SimulationParameterError("ServoGains.kp must be positive")
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -84,7 +85,10 @@ def build_spec(gains: ServoGains = DEFAULT_GAINS, physics_dt: float = 0.001,
                friction: float = FRICTION) -> mujoco.MjSpec:
     """The full simulation spec; ``compile()`` it, or extend it first (e.g. a viewer's lights)."""
     if not (np.isfinite(physics_dt) and physics_dt > 0):
-        raise ValueError(f"physics_dt is {physics_dt}, expected a positive number of seconds")
+        raise SimulationParameterError(
+            f"physics_dt is {physics_dt}, expected a positive number of seconds")
+    if not (np.isfinite(friction) and friction > 0):
+        raise SimulationParameterError(f"friction is {friction}, expected a positive number")
     spec = load_mujoco_spec(floating_base=True)
     spec.option.timestep = physics_dt
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST

@@ -1,7 +1,8 @@
 """``Simulation``: HOAP-2 in MuJoCo, driven one command period at a time.
 
 Each ``step`` takes (25,) joint targets in the canonical order, runs the physics for one command
-period in a single batched ``mj_step`` call and returns the sensor frame read at its end. Given
+period in batched ``mj_step`` calls (no Python between physics steps) and returns the sensor
+frame read at its end. Given
 the same seed and inputs, a simulation produces the same frames bit for bit (MuJoCo is
 deterministic on one thread; the optional sensor noise comes from a seeded generator).
 """
@@ -17,7 +18,6 @@ from tqdm import tqdm
 from hoap2_description.configuration import (
     LOWER_LIMITS,
     UPPER_LIMITS,
-    VELOCITY_LIMITS,
     to_mujoco_qpos,
 )
 from hoap2_description.exceptions import InvalidConfigurationError
@@ -26,7 +26,7 @@ from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.models import ROOT_LINK
 from hoap2_description.poses import base_pose_on_floor, home_pose
 from hw.sensors import FOOT_SENSOR_NAMES, SensorFrame, SensorLog
-from sim.exceptions import InvalidCommandError
+from sim.exceptions import InvalidCommandError, SimulationParameterError
 from sim.model import (
     ACCEL_SENSOR,
     BASE_POSITION_SENSOR,
@@ -40,13 +40,14 @@ from sim.model import (
 )
 
 FALL_HEIGHT = 0.12
-"""m: the trunk (pelvis) origin below this height means a fall. It stands at 0.22 m at the home
-pose and about 0.17 m in the deepest walking crouch; lying on the floor it is below 0.06 m."""
+"""m: the trunk (pelvis) origin below this height means a fall. It stands at 0.228 m at the home
+pose and 0.18 m in a deep crouch (knees at 1.6 rad); lying on the floor it is below 0.07 m."""
 FALL_TILT = np.radians(45)
-"""rad: the trunk's z axis tilted further than this from vertical means a fall. Walking tilts it
-under 0.2 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
+"""rad: the trunk's z axis tilted further than this from vertical means a fall. The home pose
+leans 0.09 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
 
-
+FRAME_SPLITS = np.cumsum([len(JOINT_NAMES), 3, 3, len(FOOT_SENSOR_NAMES)])
+"""Where q, gyro, accel, foot forces and base pose start in a gathered frame."""
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
@@ -116,7 +117,7 @@ class Simulation:
                  noise: SensorNoise = NO_NOISE) -> None:
         steps = command_period / physics_dt if physics_dt > 0 else np.nan
         if not (np.isfinite(steps) and steps >= 1 and abs(steps - round(steps)) < 1e-9):
-            raise ValueError(f"command_period {command_period} s is not a whole number (>= 1) of "
+            raise SimulationParameterError(f"command_period {command_period} s is not a whole number (>= 1) of "
                              f"physics_dt {physics_dt} s")
         self.command_period = float(command_period)
         self.physics_dt = float(physics_dt)
@@ -128,10 +129,14 @@ class Simulation:
         self.model = build_model(gains, physics_dt, friction)
         self.data = mujoco.MjData(self.model)
         self._trunk = self.model.body(ROOT_LINK).id
-        self._slices = {name: self._sensor_indices([name]) for name in
-                        (GYRO_SENSOR, ACCEL_SENSOR, BASE_POSITION_SENSOR, BASE_QUATERNION_SENSOR)}
-        self._joint_sensors = self._sensor_indices([JOINT_SENSOR_PREFIX + n for n in JOINT_NAMES])
-        self._foot_sensors = self._sensor_indices(FOOT_SENSOR_NAMES)
+        quaternion = self._sensor_indices([BASE_QUATERNION_SENSOR])
+        # One gather of sensordata gives a frame: q (25), gyro, accel, feet (8), base xyz + xyzw.
+        self._frame_index = np.concatenate([
+            self._sensor_indices([JOINT_SENSOR_PREFIX + n for n in JOINT_NAMES]),
+            self._sensor_indices([GYRO_SENSOR, ACCEL_SENSOR, *FOOT_SENSOR_NAMES,
+                                  BASE_POSITION_SENSOR]),
+            quaternion[[1, 2, 3, 0]],  # MuJoCo's w-first -> x, y, z, w
+        ])
         self.reset()
 
     def _sensor_indices(self, names) -> np.ndarray:
@@ -202,9 +207,10 @@ class Simulation:
 
         Targets are clamped to the joint limits; each servo's setpoint ramps from where it was to
         its target over the period, no faster than the joint's speed limit (5 rad/s)."""
-        target = np.clip(checked_joint_vector(q_target, "q_target"), LOWER_LIMITS, UPPER_LIMITS)
-        self.data.ctrl[:] = np.clip((target - self.data.act) / self.command_period,
-                                    -VELOCITY_LIMITS, VELOCITY_LIMITS)
+        target = np.minimum(np.maximum(checked_joint_vector(q_target, "q_target"), LOWER_LIMITS),
+                            UPPER_LIMITS)
+        # ctrl beyond the speed limit is clamped by the servo's ctrlrange.
+        self.data.ctrl[:] = (target - self.data.act) / self.command_period
         remaining = self.steps_per_command
         if self._push_steps:
             pushed = min(self._push_steps, remaining)
@@ -250,17 +256,13 @@ class Simulation:
     def _read_sensors(self) -> SensorFrame:
         """The frame from ``sensordata``, which ``mj_step`` computes at the start of its last
         physics step: the readings lag the period's end by one physics step (1 ms)."""
-        data = self.data.sensordata
-        gyro = data[self._slices[GYRO_SENSOR]].copy()
-        accel = data[self._slices[ACCEL_SENSOR]].copy()
-        forces = data[self._foot_sensors].copy()
+        values = self.data.sensordata[self._frame_index]
+        q, gyro, accel, forces, base = np.split(values, FRAME_SPLITS)
         if self.noise.gyro:
             gyro += self._rng.normal(0.0, self.noise.gyro, 3)
         if self.noise.accel:
             accel += self._rng.normal(0.0, self.noise.accel, 3)
         if self.noise.foot_force:
             forces = np.maximum(forces + self._rng.normal(0.0, self.noise.foot_force, 8), 0.0)
-        quat_wxyz = data[self._slices[BASE_QUATERNION_SENSOR]]
-        base = np.concatenate([data[self._slices[BASE_POSITION_SENSOR]], quat_wxyz[[1, 2, 3, 0]]])
-        return SensorFrame(time=self.time, q=data[self._joint_sensors].copy(), gyro=gyro,
+        return SensorFrame(time=self.time, q=q, gyro=gyro,
                            accel=accel, foot_forces=forces, base_pose=base)

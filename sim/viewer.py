@@ -79,7 +79,7 @@ def _colour(material, named: dict) -> tuple[float, float, float, float]:
 
 
 def _hex(rgba) -> int:
-    r, g, b = (int(round(255 * float(c))) for c in rgba[:3])
+    r, g, b = (round(255 * float(c)) for c in rgba[:3])
     return (r << 16) | (g << 8) | b
 
 

@@ -101,3 +101,17 @@ def bowl_episodes(curve):
         actions = random_actions(rng, 1500, curve, max_offset=0.3)
         out.append(Episode(bowl_gyro(actions, curve, rng, noise=0.001), actions))
     return out
+
+
+@pytest.fixture(scope="session")
+def bowl_rbf(bowl_episodes):
+    """An RBF fitted on ``bowl_episodes``."""
+    from planner.rbf import TimeDelayRBF
+
+    return TimeDelayRBF(max_kernels=600, seed=3).fit(bowl_episodes)
+
+
+@pytest.fixture
+def history(curve):
+    """A planning history at φ = 0: two zero gyro readings and the command before them."""
+    return np.zeros((2, 3)), np.array([[0.0, *curve.g(np.zeros(1))[0]]])

@@ -12,6 +12,7 @@ from hoap2_description import (
     LOWER_LIMITS,
     SOLE_FRAMES,
     UPPER_LIMITS,
+    URDF_PATH,
     VELOCITY_LIMITS,
     home_pose,
     load_pinocchio_model,
@@ -50,6 +51,24 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(start, stop) of each run of True in ``mask``."""
     edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
     return list(zip(edges[::2], edges[1::2], strict=True))
+
+
+def test_sole_frames_sit_at_the_centre_of_the_sole_plates():
+    """placo centres the ZMP support polygon on the sole frame: that must be the plate centre
+    (11 mm ahead of the ankle), on the plate's bottom face."""
+    model = pinocchio.buildModelFromUrdf(str(URDF_PATH))
+    collisions = pinocchio.buildGeomFromUrdf(model, str(URDF_PATH),
+                                             pinocchio.GeometryType.COLLISION)
+    data = model.createData()
+    pinocchio.framesForwardKinematics(model, data, pinocchio.neutral(model))
+    for frame in SOLE_FRAMES.values():
+        sole = data.oMf[model.getFrameId(frame)]
+        plate = next(g for g in collisions.geometryObjects
+                     if model.frames[g.parentFrame].name == f"{frame}_link")
+        centre = data.oMf[plate.parentFrame] * plate.placement
+        np.testing.assert_allclose(sole.translation[:2], centre.translation[:2], atol=1e-9)
+        bottom = centre.translation[2] - plate.geometry.halfSide[2]
+        assert sole.translation[2] == pytest.approx(bottom, abs=1e-9)
 
 
 def test_trajectory_is_complete_and_within_joint_limits(gait):

@@ -79,3 +79,10 @@ def test_a_one_frame_log_is_refused():
     forces, base = _walk(1)
     with pytest.raises(InvalidLogError, match="1 frames"):
         reference_walk_report(_log(forces[:1], base[:1]))
+
+
+def test_a_bounce_at_touch_down_is_not_a_step():
+    forces, base = _walk(4)
+    landing = 100 + 50  # the left sole lands at the end of the first single support
+    forces[landing + 2:landing + 4, :4] = 0.0  # 20 ms in the air again
+    assert reference_walk_report(_log(forces, base)).steps == 4

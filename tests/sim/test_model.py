@@ -11,6 +11,7 @@ from hoap2_description.configuration import (
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.poses import SOLE_FRAMES
 from hw.sensors import FOOT_SENSOR_NAMES
+from sim.exceptions import SimulationParameterError
 from sim.model import SENSOR_SPACING, ServoGains, build_model, pad_name
 
 
@@ -75,7 +76,9 @@ def test_pads_sit_at_the_sensor_corners_of_each_sole(model):
 
 
 def test_invalid_gains_are_rejected():
-    with pytest.raises(ValueError, match="kv"):
+    with pytest.raises(SimulationParameterError, match="kv"):
         ServoGains(kv=-1.0)
-    with pytest.raises(ValueError, match="kp"):
+    with pytest.raises(SimulationParameterError, match="kp"):
         ServoGains(kp=0.0)
+    with pytest.raises(SimulationParameterError, match="friction"):
+        build_model(friction=-0.5)

@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 from hoap2_description.joints import JOINT_NAMES, index_of
 from hoap2_description.poses import home_pose
 from hw.sensors import FOOT_SENSOR_NAMES, SensorLog
-from sim.exceptions import InvalidCommandError
+from sim.exceptions import InvalidCommandError, SimulationParameterError
 from sim.model import IMU_FRAME, pad_name
 from sim.simulation import FALL_HEIGHT, SensorNoise, Simulation
 
@@ -210,5 +210,5 @@ def test_bad_inputs_raise_typed_errors_naming_the_problem():
         simulation.reset(base=np.zeros(7))
     with pytest.raises(InvalidCommandError, match="push force"):
         simulation.apply_push([1.0, 2.0], 0.1)
-    with pytest.raises(ValueError, match="whole number"):
+    with pytest.raises(SimulationParameterError, match="whole number"):
         Simulation(command_period=0.0015)

@@ -1,0 +1,190 @@
+"""The main job: a periodic motion in, a learned motion out (thesis §4.2 steps 1–7, Ch. 5–6).
+
+    motion (reference gait | JointTrajectory .npz | mocap file → ``retarget.retarget_file``)
+      → one cycle (``eigenpose.extract_cycle``), resampled to the command rate and started at
+        the posture nearest the home pose (so the run blends into it from standing)
+      → ``EigenposeModel`` of the walking joints over that cycle, ``ActionSubspace`` of its
+        first ``dim`` components (steps 1–2)
+      → ``LearningLoop`` (steps 3–7)
+      → out_dir: plan.npz, learned_trajectory.npz, report.json, plots, replay.html.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eigenpose.cycle import extract_cycle
+from eigenpose.model import EigenposeModel
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.fileio import atomic_write_bytes
+from hoap2_description.joints import WALKING_JOINTS, index_of
+from hoap2_description.poses import home_pose
+from hoap2_description.trajectory import JointTrajectory
+from hw.sensors import SensorLog
+from planner.exceptions import LearningError
+from planner.learning import RUNS_DIR, LearningConfig, LearningLoop, RobotFactory
+from planner.plan import Plan
+
+REFERENCE_GAIT = "reference-gait"
+"""The ``source`` name of the built-in default motion."""
+
+
+@dataclass(frozen=True)
+class MotionSetup:
+    """A motion ready to learn.
+
+    trajectory: the whole motion as loaded.  cycle_q: (L, m) one cycle of its walking joints at
+    the command rate, rad, starting at the posture nearest home.  subspace: its
+    ``ActionSubspace`` (scale 1).  initial_coords: (L, n) the cycle's coordinates.
+    source: where it came from, the cycle's frames and period, the subspace's accuracy.
+    """
+
+    trajectory: JointTrajectory
+    cycle_q: np.ndarray
+    subspace: ActionSubspace
+    initial_coords: np.ndarray
+    source: dict[str, Any] = field(default_factory=dict)
+
+
+def load_motion(source: str | os.PathLike | None = None) -> tuple[JointTrajectory, dict]:
+    """The motion named by ``source``: None or ``REFERENCE_GAIT`` → the reference walk (its
+    walking part); a ``.npz`` → a saved ``JointTrajectory``; anything else → a mocap file
+    retargeted by ``retarget.retarget_file``. Returns it and a description."""
+    if source is None or str(source) == REFERENCE_GAIT:
+        from planner.reference_gait import generate_reference_gait
+
+        gait = generate_reference_gait()
+        start = round(gait.metadata["walk_start_time"] * gait.rate)
+        stop = round(gait.metadata["walk_end_time"] * gait.rate)
+        return gait.slice(start, stop), {"kind": REFERENCE_GAIT,
+                                         "parameters": gait.metadata["parameters"]}
+    path = Path(source)
+    if not path.exists():
+        raise LearningError(f"{path}: no such motion file")
+    if path.suffix.lower() == ".npz":
+        return JointTrajectory.load(path), {"kind": "trajectory", "path": str(path)}
+    from retarget.pipeline import retarget_file
+
+    trajectory, quality = retarget_file(path)
+    return trajectory, {"kind": "mocap", "path": str(path), "quality": quality.to_dict()}
+
+
+def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None = None,
+                   command_period: float = 0.01, description: dict | None = None
+                   ) -> MotionSetup:
+    """Steps 1–2 of §4.2 on ``trajectory`` (see the module docstring). ``method``: the
+    embedding ("rbf" / "spline"; default the thesis's choice for ``dim``)."""
+    joints = tuple(n for n in WALKING_JOINTS if n in trajectory.joint_names)
+    if len(joints) < dim:
+        raise LearningError(f"the motion has {len(joints)} walking joints, fewer than the "
+                            f"{dim} eigenpose components asked for")
+    cycle = extract_cycle(trajectory)
+    theta = trajectory.select(joints)
+    n = max(round(cycle.period / command_period), 8)
+    frames = cycle.start + np.arange(n) * cycle.period_frames / n
+    cycle_q = np.column_stack([np.interp(frames, np.arange(len(theta)), column)
+                               for column in theta.T])
+    home = home_pose()[index_of(list(joints))]
+    first = int(np.argmin(np.sum((cycle_q - home) ** 2, axis=1)))
+    cycle_q = np.roll(cycle_q, -first, axis=0)
+    model = EigenposeModel.fit(cycle_q, joints)
+    subspace = ActionSubspace.from_joint_cycle(model, cycle_q, dim, method)
+    accuracy = float(model.accuracy()[dim - 1])
+    source = {**(description or {}), "cycle_frames": [cycle.start, cycle.stop],
+              "cycle_period": cycle.period, "cycle_steps": n, "cycle_first_frame": first,
+              "dim": dim, "method": subspace.method, "accuracy": accuracy,
+              "joint_names": list(joints)}
+    return MotionSetup(trajectory, cycle_q, subspace, subspace.coords.copy(), source)
+
+
+@dataclass
+class LearningResult:
+    """out_dir: where everything was written.  report: the report dict (``report.json``).
+    plan: the learned ``Plan`` (None if no episode was planned).  final_log: the final run's
+    ``SensorLog``.  initial_log: the first episode's (the unoptimised motion at the start
+    scale).  wall_time: s."""
+
+    out_dir: Path
+    report: dict[str, Any]
+    plan: Plan | None
+    final_log: SensorLog | None
+    initial_log: SensorLog | None
+    wall_time: float
+    files: dict[str, Path] = field(default_factory=dict)
+
+
+def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = "learn-out",
+          config: LearningConfig | None = None, *, dim: int = 3, method: str | None = None,
+          command_period: float = 0.01, robot_factory: RobotFactory | None = None,
+          plots: bool = True, replay: bool = True, progress: bool = True,
+          max_runs: int | None = None) -> LearningResult:
+    """Run the whole job on ``source`` (see ``load_motion``) into ``out_dir``, resuming from
+    its checkpoint if there is one. ``max_runs`` stops early (the outputs then show the
+    progress so far). Returns a ``LearningResult``."""
+    started = time.perf_counter()
+    trajectory, description = load_motion(source)
+    setup = prepare_motion(trajectory, dim, method, command_period, description)
+    return learn_setup(setup, out_dir, config, command_period=command_period,
+                       robot_factory=robot_factory, plots=plots, replay=replay,
+                       progress=progress, max_runs=max_runs, started=started)
+
+
+def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
+                config: LearningConfig | None = None, *, command_period: float = 0.01,
+                robot_factory: RobotFactory | None = None, plots: bool = True,
+                replay: bool = True, progress: bool = True, max_runs: int | None = None,
+                started: float | None = None) -> LearningResult:
+    """``learn`` for a prepared motion."""
+    started = time.perf_counter() if started is None else started
+    out = Path(out_dir)
+    loop = LearningLoop(setup.subspace, setup.initial_coords, out, config,
+                        command_period=command_period, robot_factory=robot_factory,
+                        source=setup.source)
+    state = loop.run(progress=progress, max_runs=max_runs)
+    report = loop.report()
+    report["wall_time_s"] = time.perf_counter() - started
+    files: dict[str, Path] = {}
+    episodes = [i for i, r in enumerate(state.runs) if r["kind"] != "probe"]
+    initial_log = SensorLog.load(loop.run_dir(episodes[0]) / "log.npz") if episodes else None
+    final_log = SensorLog.load(loop.run_dir(len(state.runs) - 1) / "log.npz") if episodes \
+        else None
+    if loop.plan is not None:
+        files["plan"] = loop.plan.save(out / "plan.npz")
+        last = loop.run_dir(len(state.runs) - 1)
+        files["subspace"] = loop.subspace.save(out / "subspace.npz")
+        learned = JointTrajectory(final_log.joint_names, 1.0 / command_period,
+                                  final_log.q_cmd, metadata={"source": "planner.learn",
+                                                             "run": str(last)})
+        files["learned_trajectory"] = learned.save(out / "learned_trajectory.npz")
+    if plots and initial_log is not None:
+        from planner.plots import plot_gyro_comparison, plot_plans_in_eigenpose_space
+
+        files["gyro_plot"] = plot_gyro_comparison(initial_log, final_log, report,
+                                                  out / "gyro.png")
+        files["eigenpose_plot"] = plot_plans_in_eigenpose_space(out / RUNS_DIR, report,
+                                                                out / "eigenposes.png")
+    if replay and final_log is not None:
+        files["replay"] = write_replay(final_log, out / "replay.html")
+    report["files"] = {k: str(v) for k, v in files.items()}
+    files["report"] = atomic_write_bytes(out / "report.json",
+                                         json.dumps(report, indent=1, default=str).encode())
+    return LearningResult(out, report, loop.plan, final_log, initial_log,
+                          report["wall_time_s"], files)
+
+
+def write_replay(sensor_log: SensorLog, path: str | os.PathLike) -> Path:
+    """A self-contained meshcat HTML replay of a run (measured joints and trunk pose)."""
+    from sim.viewer import Viewer
+
+    with Viewer() as viewer:
+        rate = 1.0 / float(sensor_log.metadata.get("command_period", 0.01))
+        base = sensor_log.base_pose if np.all(np.isfinite(sensor_log.base_pose)) else None
+        viewer.animate(rate, q=sensor_log.q, base_pose=base)
+        return viewer.save_html(path)
