@@ -98,9 +98,9 @@ def extract_cycle(data, rate: float | None = None, frame_range: tuple[int, int] 
         raise CycleNotFoundError("no joint moves in the clip, so it has no cycle")
     q = (theta[:, moving] - theta[:, moving].mean(axis=0)) / std[moving]
     period = _period_frames(q, rate, min_period, max_period, peak_share)
-    start = _steadiest_start(q, int(round(period)))
+    start = _steadiest_start(q, round(period))
     period = _refined_period(q, start, period)
-    lag = int(round(period))
+    lag = round(period)
     start = _steadiest_start(q, lag)
     stop = start + lag
 
@@ -153,7 +153,7 @@ def _refined_period(q: np.ndarray, start: int, period: float, spread: float = 0.
     """The period that best maps the cycle at ``start`` onto the next one (step 3's measure,
     minimised over lags within ``spread`` of ``period``, parabola through the minimum). The
     autocorrelation's peak is biased by start-up and stopping; this uses the steady part only."""
-    window = int(round(period))
+    window = round(period)
     lags = np.arange(max(2, int(period * (1 - spread))), int(period * (1 + spread)) + 1)
     lags = lags[start + window + lags <= len(q)]
     if len(lags) < 3:

@@ -141,11 +141,12 @@ class EigenposeModel:
             return joint_matrix(theta, self.joint_names)[0]
         return frames_matrix(theta, "joint angles", columns=self.m)
 
-    def _components(self, l: int | None) -> int:
-        l = self.m if l is None else int(l)
-        if not 1 <= l <= self.m:
-            raise InsufficientDataError(f"l = {l} components requested, expected 1 … {self.m}")
-        return l
+    def _components(self, requested: int | None) -> int:
+        count = self.m if requested is None else int(requested)
+        if not 1 <= count <= self.m:
+            raise InsufficientDataError(
+                f"l = {count} components requested, expected 1 … {self.m}")
+        return count
 
     def normalise(self, theta) -> np.ndarray:
         """(N, m) normalised joint data q (eq 3.6); still joints give 0."""
@@ -153,15 +154,16 @@ class EigenposeModel:
         scale = np.where(self.moving, self.std, 1.0)
         return np.where(self.moving, (theta - self.mean) / scale, 0.0)
 
-    def to_eigenposes(self, theta, l: int | None = None) -> np.ndarray:
-        """(N, l) eigenposes of (N, m) joint angles (rad) or a ``JointTrajectory``; l = m if None."""
+    def to_eigenposes(self, theta, l: int | None = None) -> np.ndarray:  # noqa: E741 (eq 3.14)
+        """(N, l) eigenposes of (N, m) joint angles (rad) or a ``JointTrajectory``; l = m if
+        None."""
         return self.normalise(theta) @ self.V[:, : self._components(l)]
 
     def to_joints(self, x) -> np.ndarray:
         """(N, m) joint angles, rad, from (N, l) eigenposes (zero padding, eq 3.16–3.20)."""
         x = frames_matrix(x, "eigenposes")
-        l = self._components(x.shape[1])
-        return (x @ self.V[:, :l].T) * self.std + self.mean
+        count = self._components(x.shape[1])
+        return (x @ self.V[:, :count].T) * self.std + self.mean
 
     def to_trajectory(self, x, rate: float) -> JointTrajectory:
         """Eigenposes (N, l) as a ``JointTrajectory`` of this model's joints at ``rate`` Hz."""

@@ -6,10 +6,11 @@ replaces the feature layer by a pair of nodes whose activations (p₀, q₀) are
 unit circle, p = p₀/r, q = q₀/r (eq 2.2–2.3); the pair acts as one angle θ = atan2(p, q) (eq 2.4),
 so the decoder traces a closed curve as θ runs over [0, 2π).
 
-Training: mean squared error plus a small weight decay, minimised by scipy's BFGS (L-BFGS-B for large networks) with the
-gradient from back-propagation (checked against finite differences in the tests). Inputs are
-centred and divided by one overall scale (the shape of the data is kept), so the same settings
-suit data in any unit; ``mse`` is reported in the input's units². Seeded initial weights.
+Training: mean squared error plus a small weight decay, minimised by scipy's BFGS (L-BFGS-B for
+large networks) with the gradient from back-propagation (checked against finite differences in
+the tests). Inputs are centred and divided by one overall scale (the shape of the data is kept),
+so the same settings suit data in any unit; ``mse`` is reported in the input's units². Seeded
+initial weights.
 """
 
 from __future__ import annotations
@@ -95,7 +96,7 @@ class NLPCA:
         return h2, h2 @ w4 + b4
 
     def _loss_and_gradient(self, weights, x):
-        w1, _, w2, _, w3, _, w4, _ = weights
+        _, _, w2, _, w3, _, w4, _ = weights
         h1, z0 = self._encode(weights, x)
         z = self._bottleneck(z0)
         h2, y = self._decode(weights, z)

@@ -11,14 +11,14 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from eigenpose.model import EigenposeModel  # noqa: E402
-from eigenpose.segmentation import Segmentation  # noqa: E402
-from eigenpose.stickfigure import bones, full_pose  # noqa: E402
-from eigenpose.subspace import ActionSubspace  # noqa: E402
-from hoap2_description.fileio import atomic_write_bytes  # noqa: E402
+from eigenpose.model import EigenposeModel
+from eigenpose.segmentation import Segmentation
+from eigenpose.stickfigure import bones, full_pose
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.fileio import atomic_write_bytes
 
 LOOP_SAMPLES = 400
 

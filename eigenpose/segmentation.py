@@ -4,9 +4,9 @@ Preprocessing (§2.3): each column is normalised to zero mean and unit variance 
 dropped), then reduced to 3-D features, by a Kramer NLPCA network as in the thesis (20-25-3-25-20)
 or, faster and deterministic, by linear PCA.
 
-Segmentation (Table 2.1): a fresh CNLPCA network gets the first ``initial_points`` points, then ``n``
-more at a time in temporal order; after each addition it is trained again (warm-started) and the
-addition is kept while MSE_new < (1 + α)·max(MSE_old, floor). Otherwise the n points are
+Segmentation (Table 2.1): a fresh CNLPCA network gets the first ``initial_points`` points, then
+``n`` more at a time in temporal order; after each addition it is trained again (warm-started)
+and the addition is kept while MSE_new < (1 + α)·max(MSE_old, floor). Otherwise the n points are
 rejected and start the next network. floor = mse_floor × (mean variance of the features per
 coordinate): it stops a network that fits its first points almost exactly from rejecting the next
 ones for a rise that is small in absolute terms (training noise); it should sit near the noise.

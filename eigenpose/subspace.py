@@ -1,4 +1,4 @@
-"""``ActionSubspace``: a periodic motion as one closed curve in eigenpose space (thesis §3.3–3.4, §6.2).
+"""``ActionSubspace``: a periodic motion as one closed curve of eigenposes (thesis §3.3–3.4, §6.2).
 
 The cycle's eigenposes are put in their cylindrical frame (``CylindricalFrame``) and the curve is
 learned as [r, h₁ … h_{n−2}] = g(φ) (``embedding``). Scaling by f (§3.4) multiplies the curve about
@@ -81,7 +81,8 @@ class ActionSubspace:
     @classmethod
     def from_joint_cycle(cls, model: EigenposeModel, theta, dim: int, method: str | None = None,
                          **options) -> ActionSubspace:
-        """Embed a cycle of (N, m) joint angles (rad) through the model's first ``dim`` components."""
+        """Embed a cycle of (N, m) joint angles (rad) through the model's first ``dim``
+        components."""
         return cls.fit(model, model.to_eigenposes(theta, dim), method, **options)
 
     def _coords(self, coords) -> np.ndarray:
@@ -142,7 +143,8 @@ class ActionSubspace:
                 raise ModelFileError(
                     f"{path}: field '{name}' has shape {arrays[name].shape}, expected {shape}")
         if not 3 <= n <= model.m:
-            raise ModelFileError(f"{path}: field 'origin' has {n} components, expected 3 … {model.m}")
+            raise ModelFileError(
+                f"{path}: field 'origin' has {n} components, expected 3 … {model.m}")
         try:
             return cls(model, CylindricalFrame(arrays["origin"], arrays["basis"]), arrays["coords"],
                        str(metadata.get("method")), dict(metadata.get("options", {})),

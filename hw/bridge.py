@@ -35,6 +35,7 @@ from hw.adapter import RobotAdapter
 from hw.exceptions import AdapterError, PacketError
 from hw.protocol import (
     BRIDGE_COUNTERS,
+    SOCKET_BUFFER,
     Mode,
     Packet,
     PacketType,
@@ -90,6 +91,7 @@ class BridgeServer:
         self.session = secrets.randbits(32) or 1
         self.counters = dict.fromkeys(BRIDGE_COUNTERS, 0)
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)
         self._socket.bind((host, port))
         self._socket.setblocking(False)
         self._seq = 0

@@ -28,6 +28,7 @@ from hw.exceptions import PacketError, RobotConnectionError
 from hw.limits import JointLimits
 from hw.protocol import (
     PACKET_REJECTIONS,
+    SOCKET_BUFFER,
     Mode,
     PacketType,
     SensorReport,
@@ -109,6 +110,7 @@ class Hoap2Robot:
         if self._socket is not None:
             return self
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)
         self._socket.connect(self.address)
         self._socket.setblocking(False)
         self._stop.clear()

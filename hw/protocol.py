@@ -29,6 +29,7 @@ VERSION = 1
 HEADER = struct.Struct("<2sBBIIQHH")
 CRC = struct.Struct("<I")
 MAX_DATAGRAM = 1024  # bytes; anything longer is refused unread ("oversized")
+SOCKET_BUFFER = 1 << 20  # bytes of kernel receive buffer, to absorb bursts (a flood of junk)
 
 JOINT_COUNT = struct.Struct("<H2x")  # n_joints u16, 2 bytes padding
 MODE = struct.Struct("<B3x")  # mode u8, 3 bytes padding

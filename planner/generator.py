@@ -30,7 +30,7 @@ from planner.exceptions import (
 from planner.objective import GyroObjective, Objective
 from planner.plan import Plan
 from planner.predictor import Predictor
-from planner.search import CrossEntropy, Optimiser, SearchBox, ZoomSearch
+from planner.search import Cost, CrossEntropy, Optimiser, SearchBox, ZoomSearch
 
 MODES = ("phase", "full")
 
@@ -99,6 +99,16 @@ class MotionGenerator:
             on_curve = on_curve + candidates[:, 1:]
         return np.hstack([phi[:, None], on_curve])
 
+    def step_cost(self, state_history: np.ndarray, action_history: np.ndarray) -> Cost:
+        """The cost the optimiser minimises in one step: candidates (K, d) → Γ of the predicted
+        next states (K,). Histories as in ``Predictor.predict``."""
+
+        def cost(candidates: np.ndarray) -> np.ndarray:
+            return self.objective(self.predictor.predict(state_history, action_history,
+                                                         self.coords(candidates), warn=False))
+
+        return cost
+
     def plan_cycle(self, state_history: np.ndarray, action_history: np.ndarray,
                    command_period: float, *, start_phase: float | None = None,
                    max_steps: int = 2000, episode: int | None = None) -> Plan:
@@ -125,11 +135,7 @@ class MotionGenerator:
         while len(chosen) < max_steps:
             history = (np.array(states[-order:]),
                        np.array(past[len(past) - order + 1:]).reshape(order - 1, self.n_coords))
-
-            def cost(candidates: np.ndarray, history=history) -> np.ndarray:
-                return self.objective(predictor.predict(*history, self.coords(candidates),
-                                                        warn=False))
-
+            cost = self.step_cost(*history)
             box = SearchBox(phase, self.epsilon_phase, self.epsilon_offsets)
             result = self.optimiser.minimise(cost, box, rng)
             evaluations += result.evaluations

@@ -394,7 +394,7 @@ class LearningLoop:
             summary["kind"] = "episode"
             self.subspace = self.subspace.scaled(scale)
         else:
-            scale, _ = state.schedule[state.stage]
+            scale, _ = state.schedule[min(state.stage, len(state.schedule) - 1)]
             coords = self.current_coords
             summary, sensor_log, targets = self._execute(coords, scale)
             summary["kind"] = "final" if state.stage >= len(state.schedule) else "episode"

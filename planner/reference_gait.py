@@ -26,16 +26,19 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from hoap2_description import JOINT_NAMES, JointTrajectory
+from hoap2_description import (
+    JOINT_NAMES,
+    SOLE_FRAMES,
+    JointTrajectory,
+    home_pose,
+    load_humanoid_robot,
+)
 from hoap2_description.fileio import software_versions
 from hoap2_description.joints import LEG_JOINTS, velocity_limits
 from planner.exceptions import GaitError
 
-SOLE_FRAMES = ("left_foot", "right_foot")
-"""The URDF's sole frames: centre of each sole plate, on its bottom face."""
-
 # The walk pattern generator's QP grows fast with its timestep count: 10 per single support plans
-# 20 steps in 0.1 s, 35 (one per 10 ms sample) takes 5 s. Its CoM trajectory is a polynomial
+# 20 steps in 0.1 s, one per 10 ms sample (35-40) takes ~5 s. Its CoM trajectory is a polynomial
 # sampled at any rate, so the coarse grid costs nothing downstream; support durations are rounded
 # to whole planner timesteps (single_support_duration / 10).
 PLANNER_TIMESTEPS_PER_SINGLE_SUPPORT = 10
@@ -96,8 +99,9 @@ class GaitParameters:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if not math.isfinite(value):
-                raise GaitError(f"GaitParameters.{f.name} is {value}, expected a finite number")
+            if (isinstance(value, bool) or not isinstance(value, int | float)
+                    or not math.isfinite(value)):
+                raise GaitError(f"GaitParameters.{f.name} is {value!r}, expected a finite number")
         positive = ("step_width", "single_support_duration", "com_height", "foot_lift",
                     "foot_length", "foot_width", "rate")
         for name in positive:
@@ -167,56 +171,11 @@ def generate_reference_gait(parameters: GaitParameters | None = None) -> JointTr
     versions, the phase times, the planned footsteps and the peak joint speed.
     Raises ``GaitError`` when the IK cannot follow the plan (speed limit or foot tracking).
     """
-    import placo
-
-    from hoap2_description import home_pose
-    from hoap2_description.models import load_humanoid_robot
-
     p = parameters or GaitParameters()
     dt = 1.0 / p.rate
-    home = np.asarray(home_pose(), dtype=float)
-    robot = load_humanoid_robot()
-    for name, value in zip(JOINT_NAMES, home, strict=True):
-        robot.set_joint(name, value)
-    robot.update_kinematics()
-
-    solver = placo.KinematicsSolver(robot)
-    solver.enable_joint_limits(True)
-    solver.enable_velocity_limits(True)
-    solver.dt = dt / p.ik_substeps
-    # Only the legs walk; arms, waist, head and grippers hold the home pose exactly.
-    for name in JOINT_NAMES:
-        if name not in LEG_JOINTS:
-            solver.mask_dof(name)
-    tasks = placo.WalkTasks()
-    tasks.initialize_tasks(solver, robot)
-    T_world_left = np.eye(4)
-    T_world_left[1, 3] = p.step_width / 2
-    tasks.reach_initial_pose(T_world_left, p.step_width, p.com_height, p.trunk_pitch)
-    # reach_initial_pose moves the masked joints too: put them back and let the legs converge
-    # on the same targets.
-    for name, value in zip(JOINT_NAMES, home, strict=True):
-        if name not in LEG_JOINTS:
-            robot.set_joint(name, value)
-    for _ in range(INITIAL_POSE_ITERATIONS):
-        robot.update_kinematics()
-        solver.solve(True)
-    robot.update_kinematics()
-
-    hp = p.humanoid_parameters()
-    footsteps_planner = placo.FootstepsPlannerRepetitive(hp)
-    footsteps_planner.configure(p.step_length, 0.0, 0.0, p.n_steps)
-    footsteps = footsteps_planner.plan(placo.HumanoidRobot_Side.left,
-                                       placo.flatten_on_floor(robot.get_T_world_left()),
-                                       placo.flatten_on_floor(robot.get_T_world_right()))
-    advance = footsteps[-1].frame[0, 3] - footsteps[0].frame[0, 3]
-    if abs(advance - p.planned_distance) > 1e-4:
-        raise GaitError(f"placo's footstep planner advanced {advance:.4f} m instead of "
-                        f"{p.planned_distance:.4f} m: it clipped the steps")
-    supports = placo.FootstepsPlanner.make_supports(footsteps, 0.0, True,
-                                                    hp.has_double_support(), True)
-    plan = placo.WalkPatternGenerator(robot, hp).plan(supports, robot.com_world(), 0.0)
-
+    home = home_pose()
+    robot, solver, tasks = _robot_in_walking_pose(p, home)
+    footsteps, plan = _plan(p, robot)
     walk_q, walk_base, foot_error = _solve_walk(robot, solver, tasks, plan, dt, p.ik_substeps)
     start = _blend(robot, home, walk_q[0], walk_base[0], p, rising=False)
     end = _blend(robot, walk_q[-1], home, walk_base[-1], p, rising=True)
@@ -253,6 +212,56 @@ def generate_reference_gait(parameters: GaitParameters | None = None) -> JointTr
         "max_foot_tracking_error": foot_error,
     }
     return JointTrajectory(JOINT_NAMES, p.rate, q, base, metadata=metadata)
+
+
+def _robot_in_walking_pose(p: GaitParameters, home: np.ndarray):
+    """placo robot, kinematics solver and walk tasks, the robot in the first walking pose: soles
+    ``step_width`` apart around the origin, CoM at ``com_height`` between them."""
+    import placo
+
+    robot = load_humanoid_robot()
+    _set_joints(robot, home)
+    solver = placo.KinematicsSolver(robot)
+    solver.enable_joint_limits(True)
+    solver.enable_velocity_limits(True)
+    solver.dt = 1.0 / (p.rate * p.ik_substeps)
+    # Only the legs walk; arms, waist, head and grippers hold the home pose exactly.
+    upper_body = [name for name in JOINT_NAMES if name not in LEG_JOINTS]
+    for name in upper_body:
+        solver.mask_dof(name)
+    tasks = placo.WalkTasks()
+    tasks.initialize_tasks(solver, robot)
+    T_world_left = np.eye(4)
+    T_world_left[1, 3] = p.step_width / 2
+    tasks.reach_initial_pose(T_world_left, p.step_width, p.com_height, p.trunk_pitch)
+    # reach_initial_pose moves the masked joints too: put them back and let the legs converge
+    # on the same targets.
+    for name in upper_body:
+        robot.set_joint(name, home[JOINT_NAMES.index(name)])
+    for _ in range(INITIAL_POSE_ITERATIONS):
+        robot.update_kinematics()
+        solver.solve(True)
+    robot.update_kinematics()
+    return robot, solver, tasks
+
+
+def _plan(p: GaitParameters, robot):
+    """placo's footsteps from the robot's soles, and the walk pattern generator's trajectory."""
+    import placo
+
+    hp = p.humanoid_parameters()
+    footsteps_planner = placo.FootstepsPlannerRepetitive(hp)
+    footsteps_planner.configure(p.step_length, 0.0, 0.0, p.n_steps)
+    footsteps = footsteps_planner.plan(placo.HumanoidRobot_Side.left,
+                                       placo.flatten_on_floor(robot.get_T_world_left()),
+                                       placo.flatten_on_floor(robot.get_T_world_right()))
+    advance = footsteps[-1].frame[0, 3] - footsteps[0].frame[0, 3]
+    if abs(advance - p.planned_distance) > 1e-4:
+        raise GaitError(f"placo's footstep planner advanced {advance:.4f} m instead of "
+                        f"{p.planned_distance:.4f} m: it clipped the steps")
+    supports = placo.FootstepsPlanner.make_supports(footsteps, 0.0, True,
+                                                    hp.has_double_support(), True)
+    return footsteps, placo.WalkPatternGenerator(robot, hp).plan(supports, robot.com_world(), 0.0)
 
 
 def _solve_walk(robot, solver, tasks, plan, dt: float, substeps: int):
@@ -297,11 +306,11 @@ def _blend(robot, q_from: np.ndarray, q_to: np.ndarray, base_anchor: np.ndarray,
     q = np.vstack([blend, hold]) if rising else np.vstack([hold, blend])
 
     _set_configuration(robot, base_anchor, q_from if rising else q_to)
-    T_world_sole = robot.get_T_world_frame("left_foot")
+    T_world_sole = robot.get_T_world_frame(SOLE_FRAMES["left"])
     base = np.empty((len(q), 7))
     for k, qk in enumerate(q):
         _set_joints(robot, qk)
-        robot.set_T_world_frame("left_foot", T_world_sole)
+        robot.set_T_world_frame(SOLE_FRAMES["left"], T_world_sole)
         robot.update_kinematics()
         base[k] = robot.state.q[:7]
     return q, base

@@ -57,6 +57,8 @@ class IKOptions:
     velocity_limits: enforce the joints' speed limits (joints.py) between frames.
     upper_body_weight: factor on the weights of targets above the pelvis (arms, torso, head):
         their human and robot proportions differ most, and they should not drag the legs.
+    level_weight: weight (per rad²) of keeping each sole level across (no roll), which the
+        targets on a foot's centre line leave free.
     stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks.
     stance_settle: time over which a landed foot is brought flat onto the floor, s.
     stance_height, stance_speed, stance_min_duration: stance detection (see ``stance``), robot
@@ -71,7 +73,8 @@ class IKOptions:
     posture_weight: float = 1e-4
     damping: float = 1e-6
     velocity_limits: bool = True
-    upper_body_weight: float = 0.2
+    upper_body_weight: float = 0.1
+    level_weight: float = 1e-3
     stance_weight: float = 100.0
     stance_settle: float = 0.1
     floor_weight: float = 100.0
@@ -234,6 +237,12 @@ class MarkerIK:
         self.target_tasks: list = [None] * len(self.frames)
         self.stance_tasks: dict = dict.fromkeys(SIDES)
         self.floor_tasks: dict = {}
+        self.level_tasks = {}
+        for side in SIDES:
+            task = solver.add_orientation_task(SOLE_FRAMES[side], np.eye(3))
+            task.mask.set_axises("x", "local")  # roll only: pitch and yaw follow the targets
+            task.configure(f"{side}_level", "soft", self.options.level_weight)
+            self.level_tasks[side] = task
         self.posture_task = solver.add_joints_task()
         self.posture_task.configure("posture", "soft", self.options.posture_weight)
         solver.add_regularization_task(self.options.damping)
@@ -382,6 +391,7 @@ class MarkerIK:
             if not in_stance:
                 self._release_foot(side)
         self._settle_feet(settle_frames)
+        self._level_feet()
         touching_down = [side for side, in_stance in zip(SIDES, stance, strict=True)
                          if in_stance and self.stance_tasks[side] is None]
         self._clear_floor()
@@ -403,12 +413,18 @@ class MarkerIK:
             elif converged or steps >= budget:
                 return steps
 
+    def _level_feet(self) -> None:
+        """Aim each level task at its sole's present heading and pitch with zero roll."""
+        for side, task in self.level_tasks.items():
+            forward = self.robot.get_T_world_frame(SOLE_FRAMES[side])[:3, 0]
+            across = np.cross([0.0, 0.0, 1.0], forward)
+            across /= max(np.linalg.norm(across), 1e-9)
+            task.R_world_frame = np.column_stack([forward, across, np.cross(forward, across)])
+
     def _push_corners_up(self) -> bool:
         """Add a floor task for every sole corner below the floor; True if any was added."""
         pushed = False
         for side in SIDES:
-            if self.stance_tasks[side] is not None:
-                continue  # a locked foot is flat on the floor
             pose = self.robot.get_T_world_frame(SOLE_FRAMES[side])
             heights = pose[2, :3] @ SOLE_CORNERS.T + pose[2, 3]
             for c in np.flatnonzero(heights < 0.0):

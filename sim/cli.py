@@ -5,6 +5,7 @@
 
 The trajectory is resampled (linearly) to the command rate; joints it lacks hold the home pose;
 the robot starts in its first frame with the soles on the floor, settled for ``--settle`` s.
+A base pose in the trajectory is not used: the physics decides where the trunk goes.
 """
 
 from __future__ import annotations
@@ -78,10 +79,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="seconds to settle in the first pose before the clock starts")
     args = parser.parse_args(argv)
     try:
+        if args.log and not args.log.endswith(".npz"):
+            raise SimulationParameterError(f"--log {args.log}: expected a file name ending in .npz")
         simulation = Simulation(seed=args.seed, gains=ServoGains(kp=args.kp, kv=args.kv))
         if args.trajectory is None:
             if not args.hold > 0:
-                raise SimulationParameterError(f"--hold is {args.hold}, expected a positive number of seconds")
+                raise SimulationParameterError(
+                    f"--hold is {args.hold}, expected a positive number of seconds")
             steps = round(args.hold / simulation.command_period)
             targets = np.tile(home_pose(), (steps, 1))
             source = "home pose"

@@ -54,11 +54,13 @@ class ServoGains:
     armature: reflected rotor inertia added to each joint, kg·m².
     damping: passive viscous friction of the gear train, N·m·s/rad.
 
-    Defaults: kp 300 / kv 3 walks the planner's gaits with a gyro signal that comes from the
-    whole body's motion rather than servo compliance (measured-notes: kp 100 / kv 2 walks too
-    but doubles the gyro RMS). With armature 0.02 ([V6]'s 0.0187, rounded) the servo's natural
-    frequency is sqrt(kp / armature) = 122 rad/s and its damping ratio kv / (2 sqrt(kp armature))
-    = 0.61; 9 N·m saturates at 1.7° of error, a stiff geared servo.
+    Defaults: kp 300 / kv 3. In measured-notes both kp 100 / kv 2 and kp 300 / kv 3 walked a
+    placo gait 20/20 steps, but the stiffer servo halved the gyro RMS, so the gyro (the
+    planner's learning signal) shows the whole body's motion rather than servo compliance; here
+    kp 50 / kv 1 falls standing on one foot. With armature 0.02 ([V6]'s 0.0187, rounded) the
+    servo's natural frequency is at most sqrt(kp / armature) = 122 rad/s and its damping ratio
+    at most kv / (2 sqrt(kp armature)) = 0.61 (the links' inertia adds to the armature); 9 N·m
+    saturates at 1.7° of error, a stiff geared servo.
     """
 
     kp: float = 300.0
@@ -119,10 +121,15 @@ def _body(spec: mujoco.MjSpec, name: str) -> mujoco.MjsBody:
     return body
 
 
+def _friction(sliding: float) -> list[float]:
+    """Sliding, torsional (m) and rolling (m) friction, MuJoCo's defaults beside ``sliding``."""
+    return [sliding, 0.005, 0.0001]
+
+
 def _add_floor(spec: mujoco.MjSpec, friction: float) -> None:
     spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
-        friction=[friction, 0.005, 0.0001], contype=FLOOR_BITS[0], conaffinity=FLOOR_BITS[1],
+        friction=_friction(friction), contype=FLOOR_BITS[0], conaffinity=FLOOR_BITS[1],
         rgba=[0.55, 0.6, 0.65, 1],
     )
 
@@ -153,7 +160,7 @@ def _add_sole_pads(spec: mujoco.MjSpec, side: str, sole: mujoco.MjsBody,
         centre = [sign_x * SENSOR_SPACING[0] / 2, sign_y * SENSOR_SPACING[1] / 2, PAD_RADIUS]
         sole.add_geom(
             name=pad_name(sensor), type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=centre,
-            size=[PAD_RADIUS, 0, 0], density=0, friction=[friction, 0.005, 0.0001],
+            size=[PAD_RADIUS, 0, 0], density=0, friction=_friction(friction),
             contype=BODY_BITS[0], conaffinity=BODY_BITS[1], group=3, rgba=[0.9, 0.3, 0.1, 1],
         )
         # The site is larger than its pad so the contact point (inside the penetration) falls in.

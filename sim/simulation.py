@@ -117,8 +117,9 @@ class Simulation:
                  noise: SensorNoise = NO_NOISE) -> None:
         steps = command_period / physics_dt if physics_dt > 0 else np.nan
         if not (np.isfinite(steps) and steps >= 1 and abs(steps - round(steps)) < 1e-9):
-            raise SimulationParameterError(f"command_period {command_period} s is not a whole number (>= 1) of "
-                             f"physics_dt {physics_dt} s")
+            raise SimulationParameterError(
+                f"command_period {command_period} s is not a whole number (>= 1) of "
+                f"physics_dt {physics_dt} s")
         self.command_period = float(command_period)
         self.physics_dt = float(physics_dt)
         self.steps_per_command = round(steps)

@@ -53,10 +53,10 @@ def test_accuracy_is_monotone_reaches_one_and_equals_the_reconstruction_share(cl
     assert np.all(np.diff(accuracy) >= -1e-12)
     assert accuracy[-1] == pytest.approx(1.0)
     q = model.normalise(clip.q)
-    for l in (1, 3, 8):
-        recon = model.normalise(model.to_joints(model.to_eigenposes(clip.q, l)))
+    for count in (1, 3, 8):
+        recon = model.normalise(model.to_joints(model.to_eigenposes(clip.q, count)))
         share = 1 - np.sum((q - recon) ** 2) / np.sum(q**2)
-        assert accuracy[l - 1] == pytest.approx(share, abs=1e-10)
+        assert accuracy[count - 1] == pytest.approx(share, abs=1e-10)
     rms = model.rms_error(clip)
     assert np.all(np.diff(rms) <= 1e-12) and rms[-1] < 1e-10
     table = model.accuracy_table(clip.q)

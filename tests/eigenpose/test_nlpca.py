@@ -7,13 +7,13 @@ from eigenpose.nlpca import CNLPCA, NLPCA
 
 def _circle(points=120, noise=0.0, seed=0):
     theta = np.linspace(0, 2 * np.pi, points, endpoint=False)
-    x = np.column_stack([np.cos(theta), 0.6 * np.sin(theta), 0.3 * np.cos(theta)]) + [1, 2, 3]
+    x = np.column_stack([np.cos(theta) + 1, 0.6 * np.sin(theta) + 2, 0.3 * np.cos(theta) + 3])
     return x + noise * np.random.default_rng(seed).normal(size=x.shape)
 
 
 def _finite_difference_check(network, x):
     scaled = (x - network.offset) / network.scale
-    loss, grads = network._loss_and_gradient(network.weights, scaled)
+    _, grads = network._loss_and_gradient(network.weights, scaled)
     rng = np.random.default_rng(1)
     for k, weight in enumerate(network.weights):
         for _ in range(3):

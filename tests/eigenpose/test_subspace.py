@@ -100,7 +100,7 @@ def test_save_load(tmp_path, model, cycle_points):
     arrays, metadata = load_archive(tmp_path / "s.npz", "ActionSubspace")
     arrays["basis"] = arrays["basis"][:2]
     save_archive(tmp_path / "bad.npz", "ActionSubspace", arrays, metadata)
-    with pytest.raises(ModelFileError, match="bad.npz: field 'basis'"):
+    with pytest.raises(ModelFileError, match=r"bad\.npz: field 'basis'"):
         ActionSubspace.load(tmp_path / "bad.npz")
 
 

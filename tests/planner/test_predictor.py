@@ -24,10 +24,12 @@ def test_predict_matches_the_general_batched_form(fitted, resonant_episodes):
     episode = resonant_episodes[4]
     t = 50
     candidates = episode.actions[t:t + 6]
-    fast = fitted.predict(episode.states[t - 1:t + 1], episode.actions[t - 1:t], candidates)
+    fast = fitted.predict(episode.states[t - 1:t + 1], episode.actions[t - 1:t], candidates,
+                          warn=False)
     states = np.broadcast_to(episode.states[t - 1:t + 1], (6, 2, 3))
     actions = np.stack([np.vstack([episode.actions[t - 1], c]) for c in candidates])
-    np.testing.assert_allclose(fast, fitted.predict_batch(states, actions), atol=1e-5)
+    np.testing.assert_allclose(fast, fitted.predict_batch(states, actions, warn=False),
+                               atol=1e-5)
     assert fast.shape == (6, 3)
 
 

@@ -1,0 +1,149 @@
+import warnings
+
+import numpy as np
+import pytest
+from conftest import BEST_OFFSETS, BEST_STEP, TWO_PI, ClosedCurve, bowl_gyro, random_actions
+
+from planner.episode import Episode
+from planner.exceptions import (
+    IncompleteCycleWarning,
+    OutOfRangeWarning,
+    SearchSpaceError,
+    ShapeError,
+)
+from planner.generator import MotionGenerator
+from planner.objective import GyroObjective
+from planner.rbf import TimeDelayRBF
+from planner.search import BruteForce, CrossEntropy, SearchBox, ZoomSearch
+
+EPSILON_PHASE = 0.15
+
+
+def plan(predictor, curve, history, **options):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the plans below must stay in range and complete
+        generator = MotionGenerator(predictor, curve, epsilon_phase=EPSILON_PHASE, **options)
+        return generator, generator.plan_cycle(*history, command_period=0.01, episode=3)
+
+
+@pytest.mark.parametrize("optimiser", [BruteForce(), ZoomSearch()])
+def test_phase_mode_finds_the_known_best_speed(bowl_rbf, curve, history, optimiser):
+    _, result = plan(bowl_rbf, curve, history, optimiser=optimiser)
+    steps = np.diff(np.concatenate([[0.0], result.phase]))
+    np.testing.assert_allclose(np.median(steps), BEST_STEP, atol=0.004)
+    assert abs(result.n_steps - TWO_PI / BEST_STEP) <= 3
+    # phase mode stays on the learned curve (eq 4.14: ε_r = ε_h = 0)
+    np.testing.assert_allclose(result.coords[:, 1:], curve.g(result.coords[:, 0]), atol=1e-12)
+
+
+@pytest.mark.parametrize("optimiser", [BruteForce(n_phase=16, n_offset=13), CrossEntropy()])
+def test_full_mode_finds_the_known_best_offsets(bowl_rbf, curve, history, optimiser):
+    _, result = plan(bowl_rbf, curve, history, mode="full", epsilon_offsets=0.3,
+                     optimiser=optimiser)
+    offsets = result.coords[:, 1:] - curve.g(result.coords[:, 0])
+    np.testing.assert_allclose(np.median(offsets, axis=0), BEST_OFFSETS, atol=0.03)
+    steps = np.diff(np.concatenate([[0.0], result.phase]))
+    np.testing.assert_allclose(np.median(steps), BEST_STEP, atol=0.01)
+    # the true system confirms: almost no "gyro" where the unoptimised curve has plenty
+    rng = np.random.default_rng(0)
+    planned = bowl_gyro(np.vstack([history[1], result.coords]), curve, rng)
+    on_curve = np.column_stack([result.coords[:, 0], curve.g(result.coords[:, 0])])
+    unoptimised = bowl_gyro(np.vstack([history[1], on_curve]), curve, rng)
+    gamma = GyroObjective()
+    assert gamma(planned[2:]).mean() < 0.05 * gamma(unoptimised[2:]).mean()
+
+
+def test_phase_strictly_increases_within_the_box_and_completes_one_cycle(bowl_rbf, curve,
+                                                                         history):
+    _, result = plan(bowl_rbf, curve, history, mode="full", epsilon_offsets=0.3)
+    steps = np.diff(np.concatenate([[0.0], result.phase]))
+    assert np.all(steps > 0) and np.all(steps <= EPSILON_PHASE + 1e-12)
+    assert result.phase[-1] < TWO_PI <= result.phase[-1] + EPSILON_PHASE
+    assert np.all((result.coords[:, 0] >= 0) & (result.coords[:, 0] < TWO_PI))
+    np.testing.assert_allclose(result.coords[:, 0], np.mod(result.phase, TWO_PI))
+    offsets = result.coords[:, 1:] - curve.g(result.coords[:, 0])
+    assert np.all(np.abs(offsets) <= 0.3 + 1e-12)
+    assert result.metadata["completed"]
+
+
+@pytest.mark.parametrize(("mode", "fast", "reference"), [
+    ("phase", ZoomSearch(), BruteForce(n_phase=64)),
+    ("full", CrossEntropy(), BruteForce(n_phase=16, n_offset=11)),
+])
+def test_fast_optimiser_reaches_at_least_the_brute_force_objective(bowl_rbf, curve, history,
+                                                                   mode, fast, reference):
+    generator, result = plan(bowl_rbf, curve, history, mode=mode, epsilon_offsets=0.3,
+                             optimiser=reference)
+    states = np.vstack([result.initial_states, result.predicted_states])
+    actions = np.vstack([result.initial_actions, result.coords])
+    phases = np.concatenate([[0.0], result.phase])
+    rng = np.random.default_rng(0)
+    totals = np.zeros(2)
+    for k in range(result.n_steps):  # the same sub-problems the brute force solved
+        cost = generator.step_cost(states[k:k + 2], actions[k:k + 1])
+        box = SearchBox(phases[k], EPSILON_PHASE, generator.epsilon_offsets)
+        totals += [fast.minimise(cost, box, rng).cost, reference.minimise(cost, box, rng).cost]
+    assert totals[0] <= totals[1] * (1 + 1e-6) + 1e-12
+    np.testing.assert_allclose(totals[1], result.predicted_cost.sum(), rtol=1e-9)
+
+
+class HyperCurve(ClosedCurve):
+    """A 5-D closed curve: [φ, r, h1, h2, h3]."""
+
+    def g(self, phi):
+        phi = np.asarray(phi, dtype=float)
+        return np.column_stack([1 + 0.3 * np.cos(2 * phi), 0.2 * np.sin(phi),
+                                0.1 * np.cos(3 * phi), 0.05 * np.sin(2 * phi)])
+
+    def to_joints(self, coords):
+        return np.tanh(coords[:, 1:5] * np.cos(coords[:, :1]))
+
+
+def test_phase_mode_works_on_hyperdimensional_embeddings(curve):
+    hyper = HyperCurve()
+    rng = np.random.default_rng(5)
+    episodes = []
+    for _ in range(3):
+        actions = random_actions(rng, 1200, curve)
+        coords = np.column_stack([actions[:, 0], hyper.g(actions[:, 0])])
+        episodes.append(Episode(bowl_gyro(actions, curve, rng) + 0.3 * BEST_OFFSETS[1],
+                                coords))
+    phase_only = TimeDelayRBF(max_kernels=200, action_columns=(0,)).fit(episodes)  # eq 6.11
+    history = np.zeros((2, 3)), np.column_stack([[0.0], hyper.g(np.zeros(1))])
+    _, result = plan(phase_only, hyper, history)
+    assert result.coords.shape[1] == 5 and result.q.shape == (result.n_steps, 4)
+    np.testing.assert_allclose(result.coords[:, 1:], hyper.g(result.coords[:, 0]), atol=1e-12)
+    steps = np.diff(np.concatenate([[0.0], result.phase]))
+    np.testing.assert_allclose(np.median(steps), BEST_STEP, atol=0.006)
+
+
+def test_metadata_records_how_the_plan_was_made(bowl_rbf, curve, history):
+    _, result = plan(bowl_rbf, curve, history, mode="full", epsilon_offsets=(0.3, 0.2), seed=9)
+    meta = result.metadata
+    assert meta["mode"] == "full" and meta["search_dims"] == 3
+    assert meta["optimiser"]["name"] == "cross_entropy"
+    assert meta["epsilon_phase"] == EPSILON_PHASE and meta["epsilon_offsets"] == [0.3, 0.2]
+    assert meta["objective"]["weights"] == [1.0, 1.0, 2.0]
+    assert meta["predictor"]["kind"] == "TimeDelayRBF"
+    assert (meta["seed"], meta["scale"], meta["episode"]) == (9, 1.0, 3)
+    assert meta["timings"]["planning_s"] > 0 and meta["timings"]["candidates_evaluated"] > 0
+    assert "numpy" in meta["software_versions"]
+
+
+def test_out_of_range_history_and_short_step_limits_are_reported(bowl_rbf, curve, history):
+    generator = MotionGenerator(bowl_rbf, curve, epsilon_phase=EPSILON_PHASE)
+    with pytest.warns(OutOfRangeWarning, match="planned actions"):
+        result = generator.plan_cycle(np.full((2, 3), 50.0), history[1], 0.01, max_steps=5)
+    assert result.out_of_range[0] > 0
+    with pytest.warns(IncompleteCycleWarning, match="after 5 steps"):
+        result = generator.plan_cycle(*history, 0.01, max_steps=5)
+    assert result.n_steps == 5 and not result.metadata["completed"]
+
+
+def test_inconsistent_settings_are_rejected(bowl_rbf, curve):
+    with pytest.raises(SearchSpaceError, match="mode"):
+        MotionGenerator(bowl_rbf, curve, epsilon_phase=0.1, mode="3d")
+    with pytest.raises(SearchSpaceError, match="ε_φ"):
+        MotionGenerator(bowl_rbf, curve, epsilon_phase=7.0)
+    with pytest.raises(ShapeError, match="coordinates"):
+        MotionGenerator(bowl_rbf, HyperCurve(), epsilon_phase=0.1)
