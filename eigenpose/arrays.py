@@ -1,4 +1,5 @@
-"""Checks shared by every entry point that takes frames: shape, finiteness, frame count."""
+"""Shared by every entry point that takes frames: checks (shape, finiteness, frame count) and the
+per-column normalisation of thesis eq 3.3–3.6."""
 
 from __future__ import annotations
 
@@ -26,3 +27,17 @@ def frames_matrix(data, what: str, columns: int | None = None, min_rows: int = 1
         row, col = np.argwhere(~np.isfinite(array))[0]
         raise NonFiniteDataError(f"{what} is not finite at row {row}, column {col}")
     return array
+
+
+# A column whose σ is below this (rad) is treated as not moving: far below any servo's resolution.
+STILL_STD = 1e-9
+
+
+def standardise(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Normalise each column of (N, D) ``x`` to zero mean and unit population σ (eq 3.3–3.6).
+
+    Returns (q (N, K) of the K moving columns, mean (D,), σ (D,), moving (D,) bool).
+    """
+    mean, std = x.mean(axis=0), x.std(axis=0)
+    moving = std > STILL_STD
+    return (x[:, moving] - mean[moving]) / std[moving], mean, std, moving

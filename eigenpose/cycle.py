@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eigenpose.arrays import frames_matrix
+from eigenpose.arrays import frames_matrix, standardise
 from eigenpose.exceptions import CycleNotFoundError
 from hoap2_description.trajectory import JointTrajectory
 
@@ -92,11 +92,9 @@ def extract_cycle(data, rate: float | None = None, frame_range: tuple[int, int] 
     if method not in ("best", "average"):
         raise CycleNotFoundError(f"method is '{method}', expected 'best' or 'average'")
 
-    std = theta.std(axis=0)
-    moving = std > 1e-9
+    q, _, _, moving = standardise(theta)
     if not moving.any():
         raise CycleNotFoundError("no joint moves in the clip, so it has no cycle")
-    q = (theta[:, moving] - theta[:, moving].mean(axis=0)) / std[moving]
     period = _period_frames(q, rate, min_period, max_period, peak_share)
     start = _steadiest_start(q, round(period))
     period = _refined_period(q, start, period)

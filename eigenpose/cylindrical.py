@@ -63,7 +63,9 @@ class CylindricalFrame:
         in_plane = np.column_stack([x_axis, y_axis])
         heights = np.linalg.svd(np.eye(n) - in_plane @ in_plane.T)[0][:, : n - 2]
         # Principal axes of the points within the complement: h₁ carries the most variance.
-        heights = heights @ np.linalg.svd(centred @ heights, full_matrices=True)[2].T
+        spread = centred @ heights
+        variances, axes = np.linalg.eigh(spread.T @ spread)
+        heights = heights @ axes[:, np.argsort(variances)[::-1]]
         heights *= np.sign(heights[np.argmax(np.abs(heights), axis=0), np.arange(n - 2)])
         basis = np.column_stack([in_plane, heights])
         if np.linalg.det(basis) < 0:

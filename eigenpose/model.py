@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from eigenpose.arrays import frames_matrix
+from eigenpose.arrays import STILL_STD, frames_matrix, standardise
 from eigenpose.exceptions import (
     ConstantDataError,
     InsufficientDataError,
@@ -36,8 +36,6 @@ from hoap2_description.trajectory import JointTrajectory
 
 KIND = "EigenposeModel"
 MIN_FRAMES = 3
-# A joint whose σ is below this (rad) is treated as not moving: far below any servo's resolution.
-STILL_STD = 1e-9
 
 
 def joint_names_for(columns: int, joints=None) -> tuple[str, ...]:
@@ -115,12 +113,9 @@ class EigenposeModel:
         if len(theta) < MIN_FRAMES:
             raise InsufficientDataError(
                 f"{len(theta)} frames given, need at least {MIN_FRAMES} to fit a model")
-        mean = theta.mean(axis=0)
-        std = theta.std(axis=0)
-        moving = std > STILL_STD
+        q, mean, std, moving = standardise(theta)
         if not moving.any():
             raise ConstantDataError("no joint moves in the data (every σ is 0)")
-        q = (theta[:, moving] - mean[moving]) / std[moving]
         covariance = q.T @ q / (len(q) - 1)
         values, vectors = np.linalg.eigh(covariance)
         order = np.argsort(values)[::-1]

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from eigenpose.arrays import frames_matrix
+from eigenpose.arrays import frames_matrix, standardise
 from eigenpose.exceptions import ConstantDataError, InsufficientDataError
 from eigenpose.nlpca import CNLPCA, NLPCA
 from hoap2_description.fileio import save_archive, software_versions
@@ -104,11 +104,9 @@ class Segmentation:
 def reduce_features(data, parameters: SegmentationParameters) -> np.ndarray:
     """(T, 3) features of (T, D) data, normalised per column first (§2.3)."""
     x = frames_matrix(data, "motion data", min_rows=parameters.initial_points)
-    std = x.std(axis=0)
-    moving = std > 1e-9
+    q, _, _, moving = standardise(x)
     if moving.sum() < 3:
         raise ConstantDataError(f"only {int(moving.sum())} columns move; need at least 3")
-    q = (x[:, moving] - x[:, moving].mean(axis=0)) / std[moving]
     if parameters.reduce == "pca":
         return q @ np.linalg.svd(q, full_matrices=False)[2][:3].T
     network = NLPCA.fit(q, 3, parameters.nlpca_hidden, parameters.seed, max_iter=300)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import secrets
 import select
 import signal
@@ -103,7 +104,7 @@ class BridgeServer:
         self._estopped = False
         self._holding = False
         self._ramping = False
-        self._clamped = Status(0)
+        self._clamped = 0
         self._frame = adapter.read()
         held = adapter.servo_targets()
         self._target = self._measured_pose() if held is None else self.limits.clip(held)
@@ -124,14 +125,12 @@ class BridgeServer:
 
     @property
     def status(self) -> Status:
-        flags = self._clamped
-        if self._estopped:
-            flags |= Status.ESTOP
-        if self._holding:
-            flags |= Status.WATCHDOG_HOLD
-        if self._ramping:
-            flags |= Status.WATCHDOG_RAMP
-        return flags
+        return Status(self._status_bits())
+
+    def _status_bits(self) -> int:
+        return (self._clamped | (Status.ESTOP.value if self._estopped else 0)
+                | (Status.WATCHDOG_HOLD.value if self._holding else 0)
+                | (Status.WATCHDOG_RAMP.value if self._ramping else 0))
 
     @property
     def mode(self) -> Mode:
@@ -221,7 +220,7 @@ class BridgeServer:
             if self._mode is not Mode.TRACK:
                 raise PacketError("refused_mode", "joint targets need TRACK mode")
             q = packet.body
-            if q.shape != self._target.shape or not np.all(np.isfinite(q)):
+            if q.shape != self._target.shape or not np.isfinite(q).all():
                 raise PacketError("unsafe_command", "wrong joint count, NaN or inf")
             self._desired = q
             self._last_command_ns = receive_ns
@@ -275,8 +274,9 @@ class BridgeServer:
         result = limits.limit(desired, self._target, self.adapter.servo_period)
         self.counters["position_clamps"] += result.position_clamped
         self.counters["velocity_clamps"] += result.velocity_clamped and not self._ramping
-        self._clamped = ((Status.POSITION_CLAMPED if result.position_clamped else Status(0))
-                         | (Status.VELOCITY_CLAMPED if result.velocity_clamped else Status(0)))
+        # plain ints: IntFlag arithmetic costs microseconds, and this runs every servo tick
+        self._clamped = ((Status.POSITION_CLAMPED.value if result.position_clamped else 0)
+                         | (Status.VELOCITY_CLAMPED.value if result.velocity_clamped else 0))
         self._target = result.q
         self.adapter.write(self._target)
         self.adapter.step()
@@ -321,8 +321,8 @@ class BridgeServer:
             return
         self._seq += 1
         self.counters["frames_sent"] += 1
-        payload = sensor_payload(self._host_session, self._ack_seq, self.status, self._mode,
-                                 self._frame, self.counters)
+        payload = sensor_payload(self._host_session, self._ack_seq, self._status_bits(),
+                                 self._mode, self._frame, self.counters)
         try:
             self._socket.sendto(encode(PacketType.SENSORS, self.session, self._seq,
                                        time.monotonic_ns(), payload), self._host_address)
@@ -351,6 +351,15 @@ def load_vendor(spec: str):
     if not (isinstance(cls, type) and issubclass(cls, VendorInterface)):
         raise AdapterError(f"--vendor {spec}: not a hw.vendor.VendorInterface subclass")
     return cls()
+
+
+def set_realtime_priority(priority: int) -> None:
+    """Run this process under SCHED_FIFO: on a busy PC, a datagram then waits microseconds,
+    not a scheduler time slice, for the bridge to wake."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, ValueError) as error:
+        raise PermissionError(f"--realtime-priority {priority}: {error}") from error
 
 
 def make_adapter(args) -> RobotAdapter:
@@ -393,13 +402,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-age-ms", type=float, default=defaults.max_age * 1e3)
     parser.add_argument("--report-every", type=int, default=defaults.report_every)
     parser.add_argument("--duration", type=float, help="stop after this many seconds")
+    parser.add_argument("--realtime-priority", type=int, metavar="N",
+                        help="run under SCHED_FIFO priority N (1-99; needs the right to)")
     args = parser.parse_args(argv)
     try:
+        if args.realtime_priority:
+            set_realtime_priority(args.realtime_priority)
         config = BridgeConfig(args.watchdog_ms / 1e3, args.ramp_after_ms / 1e3,
                               args.ramp_velocity, args.max_age_ms / 1e3, args.report_every)
         adapter = make_adapter(args)
         adapter.open()
-    except (ValueError, AdapterError) as error:
+    except (ValueError, AdapterError, PermissionError) as error:
         print(f"hw.bridge: {error}", file=sys.stderr)
         return 2
     try:

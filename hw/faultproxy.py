@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hw.protocol import SOCKET_BUFFER
+
 DIRECTIONS = ("to_server", "to_client")
 COUNTERS = ("received", "dropped", "duplicated", "garbage", "sent", "send_errors")
 
@@ -49,16 +51,20 @@ class FaultProxy:
         self.faults = {"to_server": to_server, "to_client": to_client}
         self.counters = {d: dict.fromkeys(COUNTERS, 0) for d in DIRECTIONS}
         self._rng = np.random.default_rng(seed)
-        self._client_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._client_side.bind((host, 0))
-        self._server_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._server_side.bind((host, 0))
+        self._client_side, self._server_side = (self._socket(host), self._socket(host))
         self._client = None
         self._queue: list = []  # (due, order, direction, bytes)
         self._order = 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+
+    @staticmethod
+    def _socket(host: str) -> socket.socket:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)
+        sock.bind((host, 0))
+        return sock
 
     @property
     def address(self) -> tuple[str, int]:

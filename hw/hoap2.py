@@ -152,11 +152,7 @@ class Hoap2Robot:
         q = self.limits.validate(q_target)
         if self._socket is None:
             raise RobotConnectionError(f"Hoap2Robot {self._where}: not connected")
-        now = time.monotonic()
-        seq = self._send(PacketType.COMMAND, command_payload(q))
-        with self._changed:
-            self._pending = seq
-            self._sent_at[seq] = now
+        self._pending = self._send(PacketType.COMMAND, command_payload(q), timed=True)
 
     def sync(self) -> None:
         if self.pacing == "lockstep":
@@ -189,9 +185,9 @@ class Hoap2Robot:
 
     def clear_emergency_stop(self) -> None:
         """Release the bridge's emergency stop and switch it back to TRACK."""
+        self._want_estop = False  # first, or the receiver would latch it again
         self._exchange(PacketType.CLEAR_ESTOP, b"", lambda r: Status.ESTOP not in r.status,
                        "CLEAR_ESTOP")
-        self._want_estop = False
         self._exchange(PacketType.SET_MODE, mode_payload(Mode.TRACK),
                        lambda r: r.mode is Mode.TRACK, "SET_MODE TRACK")
 
@@ -220,11 +216,16 @@ class Hoap2Robot:
     def _where(self) -> str:
         return f"{self.address[0]}:{self.address[1]}"
 
-    def _send(self, kind: PacketType, payload: bytes) -> int:
+    def _send(self, kind: PacketType, payload: bytes, timed: bool = False) -> int:
+        """Send one datagram; ``timed``: remember when, to measure its round trip."""
         with self._send_lock:
             self._seq += 1
-            datagram = encode(kind, self.session, self._seq, time.monotonic_ns(), payload)
-            self._last_send = time.monotonic()
+            stamp_ns = time.monotonic_ns()
+            datagram = encode(kind, self.session, self._seq, stamp_ns, payload)
+            self._last_send = stamp_ns / 1e9
+            if timed:
+                with self._changed:
+                    self._sent_at[self._seq] = stamp_ns / 1e9
             try:
                 self._socket.send(datagram)
                 self.counters["sent"] += 1

@@ -90,7 +90,8 @@ class JointLimits:
         The result lies between the clamped target and ``q_previous``: when ``q_previous`` is in
         range (callers start from a clipped pose), every result is in range and within speed.
         """
-        in_range = self.clip(q_target)
+        # np.minimum/np.maximum: a fraction of np.clip's overhead, which counts at 1 kHz.
+        in_range = np.minimum(np.maximum(q_target, self.lower), self.upper)
         max_step = self.velocity * dt
-        q = np.clip(in_range, q_previous - max_step, q_previous + max_step)
-        return LimitResult(q, bool(np.any(in_range != q_target)), bool(np.any(q != in_range)))
+        q = np.minimum(np.maximum(in_range, q_previous - max_step), q_previous + max_step)
+        return LimitResult(q, bool((in_range != q_target).any()), bool((q != in_range).any()))

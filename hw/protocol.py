@@ -125,13 +125,13 @@ def mode_payload(mode: Mode) -> bytes:
     return MODE.pack(mode)
 
 
-def sensor_payload(host_session: int, ack_seq: int, status: Status, mode: Mode,
+def sensor_payload(host_session: int, ack_seq: int, status: int, mode: Mode,
                    frame: SensorFrame, counters: dict[str, int]) -> bytes:
-    q = np.asarray(frame.q, dtype=float)
-    values = np.concatenate([q, frame.gyro, frame.accel, frame.foot_forces, frame.base_pose])
-    return (SENSOR_HEAD.pack(host_session, ack_seq, int(status), int(mode), len(q), frame.time)
-            + values.astype("<f8").tobytes()
-            + COUNTERS.pack(*(min(counters[n], 0xFFFFFFFF) for n in BRIDGE_COUNTERS)))
+    values = np.concatenate([frame.q, frame.gyro, frame.accel, frame.foot_forces,
+                             frame.base_pose], dtype="<f8")
+    return (SENSOR_HEAD.pack(host_session, ack_seq, status, mode, len(frame.q), frame.time)
+            + values.tobytes()
+            + COUNTERS.pack(*[counters[n] & 0xFFFFFFFF for n in BRIDGE_COUNTERS]))
 
 
 def decode(data: bytes) -> Packet:
@@ -188,7 +188,8 @@ def _decode_sensors(payload: bytes) -> SensorReport:
     _expect_size(PacketType.SENSORS, payload, SENSOR_HEAD.size + 8 * n_values + COUNTERS.size)
     values = np.frombuffer(payload, "<f8", n_values, SENSOR_HEAD.size).astype(float)
     counts = COUNTERS.unpack_from(payload, SENSOR_HEAD.size + 8 * n_values)
-    q, gyro, accel, forces, pose = np.split(values, np.cumsum([n, 3, 3, 8]))
+    q, gyro, accel = values[:n], values[n:n + 3], values[n + 3:n + 6]
+    forces, pose = values[n + 6:n + 14], values[n + 14:]
     try:
         mode = Mode(mode)
     except ValueError:

@@ -62,13 +62,17 @@ class MotionGenerator:
         ``default_optimiser(mode)``; ``BruteForce()`` is the thesis's search.
     joint_names: names of ``to_joints``' columns (default: ``embedding.joint_names``).
     seed: seeds the optimiser's sampling.
+    min_phase_step: rad, 0 ≤ it < ε_φ: the phase advances at least this much per step
+        (φ_{t−1} + min < φ_s ≤ φ_{t−1} + ε_φ). The thesis has 0; Γ of the gyro alone is least
+        when the motion stops, so a learning loop needs a floor to keep the cycle going.
     """
 
     def __init__(self, predictor: Predictor, embedding: ActionEmbedding, *,
                  epsilon_phase: float, mode: str = "phase",
                  epsilon_offsets: float | np.ndarray = 0.5, objective: Objective | None = None,
                  optimiser: Optimiser | None = None,
-                 joint_names: tuple[str, ...] | None = None, seed: int = 0) -> None:
+                 joint_names: tuple[str, ...] | None = None, seed: int = 0,
+                 min_phase_step: float = 0.0) -> None:
         if mode not in MODES:
             raise SearchSpaceError(f"mode is {mode!r}, expected one of {MODES}")
         predictor.require_fitted()
@@ -82,6 +86,10 @@ class MotionGenerator:
         self.epsilon_offsets = tuple(offsets.tolist()) if mode == "full" else ()
         SearchBox(0.0, epsilon_phase, self.epsilon_offsets)  # validates ε
         self.epsilon_phase = float(epsilon_phase)
+        if not 0 <= min_phase_step < self.epsilon_phase:
+            raise SearchSpaceError(f"min_phase_step is {min_phase_step}, expected 0 ≤ it < ε_φ "
+                                   f"= {self.epsilon_phase}")
+        self.min_phase_step = float(min_phase_step)
         self.objective = objective or GyroObjective()
         self.optimiser = optimiser or default_optimiser(mode)
         names = joint_names if joint_names is not None else getattr(embedding, "joint_names",
@@ -136,7 +144,8 @@ class MotionGenerator:
             history = (np.array(states[-order:]),
                        np.array(past[len(past) - order + 1:]).reshape(order - 1, self.n_coords))
             cost = self.step_cost(*history)
-            box = SearchBox(phase, self.epsilon_phase, self.epsilon_offsets)
+            box = SearchBox(phase + self.min_phase_step,
+                            self.epsilon_phase - self.min_phase_step, self.epsilon_offsets)
             result = self.optimiser.minimise(cost, box, rng)
             evaluations += result.evaluations
             if result.candidate[0] >= end_phase:
@@ -174,11 +183,27 @@ class MotionGenerator:
             metadata=self._metadata(start_phase, completed, elapsed, evaluations, len(coords),
                                     episode))
 
+    def resolve(self, plan: Plan, optimiser: Optimiser) -> np.ndarray:
+        """(T,) the best cost ``optimiser`` finds in each step of ``plan``, from the same history
+        and box as the plan's: compares optimisers on identical sub-problems."""
+        order = self.predictor.order
+        states = np.vstack([plan.initial_states, plan.predicted_states])
+        actions = np.vstack([plan.initial_actions, plan.coords])
+        phases = np.concatenate([[plan.metadata["start_phase"]], plan.phase])
+        rng = np.random.default_rng(self.seed)
+        costs = np.empty(plan.n_steps)
+        for k in range(plan.n_steps):
+            cost = self.step_cost(states[k:k + order], actions[k:k + order - 1])
+            box = SearchBox(phases[k], self.epsilon_phase, self.epsilon_offsets)
+            costs[k] = optimiser.minimise(cost, box, rng).cost
+        return costs
+
     def _metadata(self, start_phase: float, completed: bool, elapsed: float, evaluations: int,
                   n_steps: int, episode: int | None) -> dict[str, Any]:
         return {
             "mode": self.mode, "search_dims": 1 + len(self.epsilon_offsets),
             "optimiser": self.optimiser.describe(), "epsilon_phase": self.epsilon_phase,
+            "min_phase_step": self.min_phase_step,
             "epsilon_offsets": list(self.epsilon_offsets), "objective": self.objective.describe(),
             "predictor": self.predictor.describe(), "seed": self.seed,
             "scale": getattr(self.embedding, "scale", None), "episode": episode,

@@ -48,7 +48,7 @@ from hoap2_description.fileio import (
     save_archive,
     software_versions,
 )
-from hoap2_description.joints import JOINT_NAMES, index_of
+from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from hw.robot import Robot, execute
 from hw.sensors import SensorLog
@@ -82,16 +82,21 @@ class LearningConfig:
         predictor_options: keyword arguments of its class.
     epsilon_phase: ε_φ, rad; None = ``epsilon_phase_factor`` × the largest per-step phase
         change of the initial cycle (§5.2: ε_φ above the motion's largest phase step).
+    min_phase_step_factor: the phase advances at least this fraction of the initial cycle's
+        mean step (2π / L) per step, so that a plan completes its cycle in at most L / factor
+        steps: Γ alone would be least for a motion that stops (see planner/README.md).
     epsilon_offsets: ε of r, h… in "full" mode (thesis: 0.5), eigenpose units.
     objective_weights: λ of Γ for gyro x, y, z (default: the thesis's, yaw doubled).
     optimiser: "fast" (golden section / cross-entropy) or "brute_force" (the thesis's grid).
     cycles_per_episode: cycles executed per run.  hold_duration, transition_duration: s at
         home and s of the blend into the first posture.  settle: s the robot settles at home
         before the clock starts.
-    target_scale: the scale learning works towards.  scale_ladder: scales learned at on the
-        way.  probe_scales: scales tried, largest first, when searching the start scale.
+    target_scale: no scale above it is probed or learned at.  scale_ladder: the scales
+        learned at after the start scale (those above it, up to ``target_scale``).
+        probe_scales: scales tried, largest first, when searching the start scale.
     episodes_per_scale: learning episodes at each scale; final_episodes: at the last scale
-        (None: the same).  start_scale: skip the search and start here.
+        (None: the same).  start_scale: skip the search and start here, even if the motion
+        falls there (the episodes learn from what was recorded before the fall).
     seed: seeds the predictor fits, the optimiser and the simulation.
     kp, kv, friction: the simulated robot's servo gains and floor friction.
     """
@@ -100,7 +105,8 @@ class LearningConfig:
     predictor: str = "rbf"
     predictor_options: dict[str, Any] = field(default_factory=dict)
     epsilon_phase: float | None = None
-    epsilon_phase_factor: float = 3.0
+    epsilon_phase_factor: float = 2.0
+    min_phase_step_factor: float = 0.5
     epsilon_offsets: float = 0.5
     objective_weights: tuple[float, float, float] = THESIS_GYRO_WEIGHTS
     optimiser: str = "fast"
@@ -165,11 +171,10 @@ class LearningConfig:
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
 
     def schedule(self, start: float) -> list[tuple[float, int]]:
-        """(scale, episodes) from ``start`` up the ladder to ``target_scale``."""
-        scales = [start] + sorted(s for s in set(self.scale_ladder)
-                                  if start < s <= self.target_scale + 1e-12)
-        if scales[-1] < self.target_scale - 1e-12:
-            scales.append(self.target_scale)
+        """(scale, episodes): ``start``, then the ladder's scales above it up to
+        ``target_scale`` (an empty ladder learns at the start scale only)."""
+        scales = [start, *sorted(s for s in set(self.scale_ladder)
+                                  if start < s <= self.target_scale + 1e-12)]
         last = self.final_episodes or self.episodes_per_scale
         return [(s, last if i == len(scales) - 1 else self.episodes_per_scale)
                 for i, s in enumerate(scales)]
@@ -328,6 +333,12 @@ class LearningLoop:
         steps = np.diff(np.unwrap(self.initial_coords[:, 0]))
         self.epsilon_phase = float(self.config.epsilon_phase or min(
             self.config.epsilon_phase_factor * np.max(np.abs(steps)), 2 * np.pi - 1e-6))
+        self.min_phase_step = self.config.min_phase_step_factor * 2 * np.pi / len(
+            self.initial_coords)
+        if not 0 <= self.min_phase_step < self.epsilon_phase:
+            raise LearningError(f"the minimum phase step {self.min_phase_step:.4f} rad is not "
+                                f"below ε_φ = {self.epsilon_phase:.4f} rad: lower "
+                                "min_phase_step_factor")
         self.objective = GyroObjective(self.config.objective_weights)
         self.episodes: list[Episode] = []
         self.state = LearningState()
@@ -362,7 +373,8 @@ class LearningLoop:
         episodes = [r for r in self.state.runs if r["kind"] != "probe"]
         return {
             "source": self.source, "config": self.config.to_dict(),
-            "epsilon_phase": self.epsilon_phase, "joint_names": list(self.joint_names),
+            "epsilon_phase": self.epsilon_phase, "min_phase_step": self.min_phase_step,
+            "joint_names": list(self.joint_names),
             "dim": self.subspace.dim, "method": self.subspace.method,
             "command_period": self.command_period,
             "start_scale": episodes[0]["scale"] if episodes else None,
@@ -381,11 +393,12 @@ class LearningLoop:
             scale = probes[tried]
             coords = scale_coords(self.initial_coords, scale)
             summary, sensor_log, targets = self._execute(coords, scale)
-            if summary["fell"] and tried + 1 < len(probes):
+            searching = config.start_scale is None
+            if searching and summary["fell"] and tried + 1 < len(probes):
                 summary["kind"] = "probe"
                 self._commit(index, summary, sensor_log, coords)
                 return
-            if summary["fell"]:
+            if searching and summary["fell"]:
                 raise LearningError(
                     f"the motion falls at every probe scale {probes}: try smaller scales "
                     "(probe_scales)")
@@ -423,7 +436,8 @@ class LearningLoop:
             predictor, self.subspace, epsilon_phase=self.epsilon_phase, mode=config.mode,
             epsilon_offsets=config.epsilon_offsets, objective=self.objective,
             optimiser=BruteForce() if config.optimiser == "brute_force" else None,
-            joint_names=self.joint_names, seed=config.seed + index)
+            joint_names=self.joint_names, seed=config.seed + index,
+            min_phase_step=self.min_phase_step)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             plan = generator.plan_cycle(history.states[-order:], history.actions[-(order - 1):],

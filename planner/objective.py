@@ -144,7 +144,7 @@ class CenterOfPressureObjective(Objective):
         forces = np.maximum(self._columns(states, self.columns), 0.0).reshape(-1, 2, 4)
         totals = forces.sum(axis=2)                               # (K, 2) N
         moments = np.einsum("kfs,fsx->kfx", forces, self.positions)  # (K, 2, 2) N·m
-        offsets = moments / (totals + self.min_load)[..., None]    # CoP × load fraction, m
+        offsets = moments / np.maximum(totals + self.min_load, 1e-9)[..., None]  # CoP·F/(F+F0), m
         return self.weight * np.sum(offsets**2, axis=(1, 2))
 
     def describe(self) -> dict[str, Any]:

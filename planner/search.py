@@ -100,37 +100,43 @@ class BruteForce(Optimiser):
 
 
 class ZoomSearch(Optimiser):
-    """Batched grid refinement: ``rounds`` grids of ``n_points`` per axis, each spanning the cell
-    around the previous round's best (± one grid spacing, inside the box). In 1-D it is a
-    batched bracketing search: each round narrows the bracket by n_points / 2 at the cost of one
-    call to the predictor. Returns the best candidate of any round."""
+    """Batched grid refinement: a grid of ``n_points`` per axis over the box, then ``rounds − 1``
+    rounds of grids over the cells (± one grid spacing) around the ``beam`` best points of the
+    previous round. In 1-D with beam 1 it is a batched bracketing search: each round narrows the
+    bracket by n_points / 2 at the cost of one call to the predictor. A beam above 1 keeps
+    several basins alive, which matters for the rugged landscapes of learned models in 3-D.
+    Returns the best candidate of any round."""
 
     name = "zoom"
 
-    def __init__(self, n_points: int = 16, rounds: int = 3) -> None:
-        if n_points < 3 or rounds < 1:
-            raise SearchSpaceError(f"n_points {n_points}, rounds {rounds}: expected n_points ≥ 3 "
-                                   "and rounds ≥ 1")
-        self.n_points, self.rounds = int(n_points), int(rounds)
+    def __init__(self, n_points: int = 16, rounds: int = 3, beam: int = 1) -> None:
+        if n_points < 3 or rounds < 1 or beam < 1:
+            raise SearchSpaceError(f"n_points {n_points}, rounds {rounds}, beam {beam}: expected "
+                                   "n_points ≥ 3, rounds ≥ 1 and beam ≥ 1")
+        self.n_points, self.rounds, self.beam = int(n_points), int(rounds), int(beam)
 
     def minimise(self, cost: Cost, box: SearchBox, rng: np.random.Generator) -> Result:
         del rng
-        low, high = np.zeros(box.dim), np.ones(box.dim)
         fractions = np.linspace(0, 1, self.n_points)
-        fractions[0] = 1.0 / self.n_points  # first round: the open end φ_{t−1} is not a candidate
+        cells = [(np.zeros(box.dim), np.ones(box.dim))]
         best_unit, best_cost, evaluations = None, np.inf, 0
-        for _ in range(self.rounds):
-            axes = [lo + (hi - lo) * fractions for lo, hi in zip(low, high, strict=True)]
-            unit = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, box.dim)
+        for round_index in range(self.rounds):
+            grids = []
+            for low, high in cells:
+                axes = [lo + (hi - lo) * fractions for lo, hi in zip(low, high, strict=True)]
+                if round_index == 0:  # the open end φ_{t−1} is not a candidate
+                    axes[0] = np.arange(1, self.n_points + 1) / self.n_points
+                grids.append(np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, box.dim))
+            unit = np.vstack(grids)
             unit[:, 0] = np.maximum(unit[:, 0], 1e-9)
             values = cost(box.from_unit(unit))
             evaluations += len(unit)
-            i = int(np.argmin(values))
-            if values[i] < best_cost:
-                best_unit, best_cost = unit[i], float(values[i])
-            spacing = (high - low) / (self.n_points - 1)
-            low, high = np.maximum(best_unit - spacing, 0.0), np.minimum(best_unit + spacing, 1.0)
-            fractions = np.linspace(0, 1, self.n_points)
+            order = np.argsort(values)
+            if values[order[0]] < best_cost:
+                best_unit, best_cost = unit[order[0]], float(values[order[0]])
+            spacing = (cells[0][1] - cells[0][0]) / (self.n_points - 1)
+            centres = unit[order[: self.beam]]
+            cells = [(np.maximum(c - spacing, 0.0), np.minimum(c + spacing, 1.0)) for c in centres]
         return Result(box.from_unit(best_unit)[0], best_cost, evaluations)
 
 
@@ -141,8 +147,8 @@ class CrossEntropy(Optimiser):
 
     name = "cross_entropy"
 
-    def __init__(self, population: int = 64, elite: int = 8, iterations: int = 6,
-                 n_coarse: int = 5, min_spread: float = 0.01) -> None:
+    def __init__(self, population: int = 96, elite: int = 16, iterations: int = 6,
+                 n_coarse: int = 7, min_spread: float = 0.01) -> None:
         if not 1 <= elite <= population or iterations < 0 or n_coarse < 2:
             raise SearchSpaceError(f"population {population}, elite {elite}, iterations "
                                    f"{iterations}, n_coarse {n_coarse}: expected 1 ≤ elite ≤ "

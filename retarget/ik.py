@@ -51,8 +51,9 @@ class IKOptions:
     first_frame_iterations: QP steps for the first frame, which starts from the home pose.
     tolerance: a frame has converged when no joint moves more than this in one step, rad (m for
         the base).
-    posture_weight: weight of the pull toward the previous frame's joint angles (per rad²,
-        against 1 per m² of robot-scale target error times the target's weight).
+    posture_weight: weight of the pull toward the previous frames' joint angles, extrapolated
+        at constant speed (per rad², against 1 per m² of robot-scale target error times the
+        target's weight).
     damping: placo regularisation of each step.
     velocity_limits: enforce the joints' speed limits (joints.py) between frames.
     upper_body_weight: factor on the weights of targets above the pelvis (arms, torso, head):
@@ -70,12 +71,12 @@ class IKOptions:
     max_iterations: int = 6
     first_frame_iterations: int = 100
     tolerance: float = 1e-5
-    posture_weight: float = 1e-4
+    posture_weight: float = 1e-3
     damping: float = 1e-6
     velocity_limits: bool = True
     upper_body_weight: float = 0.1
     level_weight: float = 1e-3
-    stance_weight: float = 100.0
+    stance_weight: float = 1000.0
     stance_settle: float = 0.1
     floor_weight: float = 100.0
     stance_height: float = StanceThresholds.height
@@ -112,6 +113,7 @@ class IKSolution:
     base_pose: (T, 7) pose of ``trunk``: x, y, z (m), qx, qy, qz, qw.
     residuals: (T, K) distance between each target and its robot point, m at robot scale;
         NaN where the target was missing.
+    robot_points: (T, K, 3) where the robot's target points ended up, m, world.
     stance: (T, 2) bool, left and right foot locked in stance.
     sole_positions: (T, 2, 3) left and right sole frame positions, m.
     corner_heights: (T, 2, 4) heights of the four sole corners of each foot above the floor, m.
@@ -124,6 +126,7 @@ class IKSolution:
     q: np.ndarray
     base_pose: np.ndarray
     residuals: np.ndarray
+    robot_points: np.ndarray
     stance: np.ndarray
     sole_positions: np.ndarray
     corner_heights: np.ndarray
@@ -158,16 +161,23 @@ class MarkerIK:
     frames: (K,) robot link each target is fixed to.
     offsets: (K, 3) target point in its link frame, m (robot scale).
     weights: (K,) relative weight of each target (0 ignores it).
+    error_scale: (K,) factor from a robot-scale error to the error that matters (the
+        human-scale one, ``RobotTargets.human_scale``); the squared errors are weighted by its
+        square, so the solver minimises the human-scale error that the report measures.
     """
 
     def __init__(self, frames: Sequence[str], offsets: np.ndarray, weights: np.ndarray,
-                 options: IKOptions = IKOptions(), urdf_path: Path = URDF_PATH):
+                 options: IKOptions | None = None, urdf_path: Path = URDF_PATH,
+                 error_scale: np.ndarray | None = None):
         import placo
 
         self.frames = tuple(frames)
         self.offsets = np.asarray(offsets, dtype=float).reshape(len(self.frames), 3)
         self.weights = np.asarray(weights, dtype=float).reshape(len(self.frames))
-        self.options = options
+        if error_scale is not None:
+            scale = np.nan_to_num(np.asarray(error_scale, dtype=float), nan=1.0)
+            self.weights = self.weights * (scale / np.median(scale)) ** 2
+        self.options = options = options or IKOptions()
         points = {_TARGET_LINK.format(k): (frame, offset)
                   for k, (frame, offset) in enumerate(zip(self.frames, self.offsets, strict=True))}
         for side in SIDES:
@@ -261,12 +271,12 @@ class MarkerIK:
         """
         positions = np.asarray(positions, dtype=float)
         valid = np.asarray(valid, dtype=bool) & np.all(np.isfinite(positions), axis=-1)
-        valid &= self.weights > 0
         n_frames, n_targets = valid.shape
         if positions.shape != (n_frames, n_targets, 3) or n_targets != len(self.frames):
             raise RetargetError(f"targets have shape {positions.shape}, expected "
                                 f"(T, {len(self.frames)}, 3) for the frames given")
-        held = ~valid.any(axis=1)
+        used = valid & (self.weights > 0)  # zero-weight targets are measured, not followed
+        held = ~used.any(axis=1)
         if held.all():
             raise RetargetError("no frame has any valid target: nothing to retarget")
         stance = np.stack([
@@ -277,12 +287,13 @@ class MarkerIK:
         iterations = np.zeros(n_frames, dtype=int)
         first = int(np.argmax(~held))
         settle_frames = round(self.options.stance_settle * rate)
-        self._start(positions[first], valid[first], home)
+        self._start(positions[first], used[first], home)
         try:
             for t in range(first, n_frames):
                 if not held[t]:
-                    self._set_targets(positions[t], valid[t])
+                    self._set_targets(positions[t], used[t])
                     if t > first:
+                        self._regularise(states[max(first, t - 2):t])
                         self._bound_joint_speeds(states[t - 1], 1.0 / rate)
                     budget = (self.options.max_iterations if t > first
                               else self.options.first_frame_iterations)
@@ -291,19 +302,20 @@ class MarkerIK:
         finally:
             self._reset_tasks()
         states[:first] = states[first]  # frames before the first valid one take its pose
-        residuals, soles, corners = self._measure(states, positions, valid)
+        points, soles, corners = self._measure(states)
+        residuals = np.where(valid, np.linalg.norm(points - positions, axis=-1), np.nan)
         return IKSolution(self.joint_names, states[:, self._q_index], states[:, :7].copy(),
-                          residuals, stance, soles, corners, iterations, tuple(self.free_joints),
-                          held)
+                          residuals, points, stance, soles, corners, iterations,
+                          tuple(self.free_joints), held)
 
-    def _measure(self, states: np.ndarray, positions: np.ndarray, valid: np.ndarray):
-        """Residuals (T, K), sole positions (T, 2, 3) and corner heights (T, 2, 4) of a solve."""
+    def _measure(self, states: np.ndarray):
+        """Target points (T, K, 3), sole positions (T, 2, 3) and corner heights (T, 2, 4)."""
         import pinocchio
 
         model, data = self._pinocchio
         target_ids = [model.getFrameId(_TARGET_LINK.format(k)) for k in range(len(self.frames))]
         sole_ids = [model.getFrameId(SOLE_FRAMES[side]) for side in SIDES]
-        points = np.empty(positions.shape)
+        points = np.empty((len(states), len(self.frames), 3))
         soles = np.empty((len(states), 2, 3))
         corners = np.empty((len(states), 2, len(SOLE_CORNERS)))
         for t, q in enumerate(states):
@@ -312,8 +324,7 @@ class MarkerIK:
             for s, i in enumerate(sole_ids):
                 soles[t, s] = data.oMf[i].translation
                 corners[t, s] = data.oMf[i].rotation[2] @ SOLE_CORNERS.T + soles[t, s, 2]
-        residuals = np.where(valid, np.linalg.norm(points - positions, axis=-1), np.nan)
-        return residuals, soles, corners
+        return points, soles, corners
 
     @functools.cached_property
     def _pinocchio(self):
@@ -357,10 +368,18 @@ class MarkerIK:
                 self.solver.remove_task(task)
                 self.target_tasks[k] = None
 
+    def _regularise(self, previous_states: np.ndarray) -> None:
+        """Pull toward the previous frame moved on at its own speed (a constant-velocity guess):
+        this damps jitter (accelerations) without making smooth motion lag, as a pull toward
+        the previous frame itself would. previous_states: (1 or 2, nq), oldest first."""
+        recent = previous_states[:, self._q_index]
+        guess = recent[-1] if len(recent) == 1 else 2.0 * recent[-1] - recent[-2]
+        guess = np.where(self._free, np.clip(guess, self._lower, self._upper), recent[-1])
+        self.posture_task.set_joints(dict(zip(self.joint_names, guess, strict=True)))
+
     def _bound_joint_speeds(self, previous_state: np.ndarray, period: float) -> None:
         """Position bounds for this frame: the joint limits, narrowed to one period of speed."""
         previous = previous_state[self._q_index]
-        self.posture_task.set_joints(dict(zip(self.joint_names, previous, strict=True)))
         if not self.options.velocity_limits:
             return
         reach = self._speed * period

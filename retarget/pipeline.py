@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,8 @@ from hoap2_description.fileio import software_versions
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
+from retarget.conventions import PLAUSIBLE_HEIGHT, body_extent
+from retarget.exceptions import UnitsError
 from retarget.ik import IKOptions, MarkerIK
 from retarget.markers import MarkerTrajectory
 from retarget.markerset import MarkerSet, load_markerset
@@ -25,6 +28,15 @@ from retarget.presets import PRESETS, detect_markerset, preset
 from retarget.quality import QualityReport, assess
 from retarget.reader import read_motion
 from retarget.scaling import RobotTargets
+
+
+def _check_body_size(traj: MarkerTrajectory) -> None:
+    """A clip whose subject is not human-sized has wrong units (given or declared)."""
+    extent = body_extent(traj.positions)
+    low, high = PLAUSIBLE_HEIGHT
+    if extent > 0 and not low <= extent <= high:
+        raise UnitsError(f"{traj.source}: with units {traj.units_applied} the subject is "
+                         f"{extent:.3g} m tall, expected {low:g}-{high:g} m; check --units")
 
 
 def choose_markerset(traj: MarkerTrajectory, markerset: str | os.PathLike | MarkerSet | None
@@ -39,11 +51,24 @@ def choose_markerset(traj: MarkerTrajectory, markerset: str | os.PathLike | Mark
     return load_markerset(markerset)
 
 
+@dataclass
+class Retargeting:
+    """Everything one run produced. trajectory: the result (human-scale residuals); report:
+    its quality; targets: the robot-scale targets solved for; robot_points: (T, K, 3) m,
+    where the robot's target points ended up (for viewing)."""
+
+    trajectory: JointTrajectory
+    report: QualityReport
+    targets: RobotTargets
+    robot_points: np.ndarray
+
+
 def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
-                  source: str = "") -> tuple[JointTrajectory, QualityReport]:
+                  source: str = "") -> Retargeting:
     """Marker IK on robot-scale ``targets``; the trajectory carries human-scale residuals."""
     options = options or IKOptions()
-    ik = MarkerIK(targets.frames, targets.offsets, targets.weights, options)
+    ik = MarkerIK(targets.frames, targets.offsets, targets.weights, options,
+                  error_scale=targets.human_scale)
     started = time.perf_counter()
     solution = ik.solve(targets.positions, targets.valid, targets.rate, home_pose())
     seconds = time.perf_counter() - started
@@ -75,7 +100,7 @@ def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
     }
     trajectory = JointTrajectory(solution.joint_names, targets.rate, solution.q,
                                  solution.base_pose, targets.names, residuals_human, metadata)
-    return trajectory, report
+    return Retargeting(trajectory, report, targets, solution.robot_points)
 
 
 def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | MarkerSet | None = None,
@@ -83,6 +108,20 @@ def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | Marker
                   end: float | None = None, rate: float | None = None, *,
                   calibrate_feet: bool = True,
                   **ik_options) -> tuple[JointTrajectory, QualityReport]:
+    """Retarget one C3D, TRC or BVH file to HOAP-2: (trajectory, quality report).
+
+    See ``retarget_motion`` for the arguments; it also returns the targets, for viewing.
+    """
+    run = retarget_motion(path, markerset, units, up, start, end, rate,
+                          calibrate_feet=calibrate_feet, **ik_options)
+    return run.trajectory, run.report
+
+
+def retarget_motion(path: str | os.PathLike,
+                    markerset: str | os.PathLike | MarkerSet | None = None,
+                    units: str | None = None, up: str | None = None, start: float | None = None,
+                    end: float | None = None, rate: float | None = None, *,
+                    calibrate_feet: bool = True, **ik_options) -> Retargeting:
     """Retarget one C3D, TRC or BVH file to HOAP-2.
 
     markerset: a preset name (``retarget.presets.PRESETS``), a TOML marker-set file, a
@@ -93,16 +132,17 @@ def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | Marker
     """
     options = IKOptions.from_kwargs(**ik_options)
     traj = read_motion(path, units=units, up=up, start=start, end=end, rate=rate)
+    _check_body_size(traj)
     chosen = choose_markerset(traj, markerset)
     foot_calibration = {}
     if calibrate_feet:
         chosen, foot_calibration = calibrate_feet_of(traj, chosen, options.stance_thresholds)
     targets = RobotTargets.from_markers(traj, chosen)
-    trajectory, report = solve_targets(targets, options, source=str(Path(path)))
-    trajectory.metadata["reader"] = {
+    run = solve_targets(targets, options, source=str(Path(path)))
+    run.trajectory.metadata["reader"] = {
         "units_in_file": traj.units_in_file, "units_applied": traj.units_applied,
         "axes_in_file": traj.axes_in_file, "axes_applied": traj.axes_applied,
         "start": start, "end": end, "rate": rate, "markerset": chosen.name,
     }
-    trajectory.metadata["foot_calibration"] = foot_calibration
-    return trajectory, report
+    run.trajectory.metadata["foot_calibration"] = foot_calibration
+    return run

@@ -177,6 +177,8 @@ class Simulation:
         loaded equilibrium (servos sagged under its weight, contacts compressed) instead of
         dropping into it; the settling steps are not logged and ``time`` restarts at 0."""
         q = home_pose() if q is None else checked_joint_vector(q, "reset q")
+        if not (np.isfinite(settle) and settle >= 0):
+            raise SimulationParameterError(f"reset settle is {settle}, expected seconds >= 0")
         outside = np.flatnonzero((q < LOWER_LIMITS - 1e-9) | (q > UPPER_LIMITS + 1e-9))
         if len(outside):
             i = outside[0]

@@ -186,6 +186,15 @@ class Viewer:
                         frame[f"{name}/{k}"].set_transform(_placement(point))
         self.vis.set_animation(animation, play=True, repetitions=0)
 
+    def look_at(self, target: np.ndarray, offset=(0.8, -0.9, 0.45)) -> None:
+        """Point the camera at ``target`` (3,) m from ``offset`` (3,) m away (world x, y, z)."""
+        import meshcat.transformations as tf
+
+        self.vis["/Cameras/default"].set_transform(tf.translation_matrix(np.asarray(target)))
+        # The camera object lives in meshcat's y-up frame under the z-up world.
+        x, y, z = offset
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+
     def static_html(self) -> str:
         """The scene (with its animation) as one self-contained HTML page."""
         return self.vis.static_html()

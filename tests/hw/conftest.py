@@ -46,6 +46,11 @@ class RawHost:
                                 time.monotonic_ns() if stamp_ns is None else stamp_ns, payload))
         return self.seq
 
+    def frame(self, timeout=0.5):
+        """The next SENSORS report (fails the test if none comes within ``timeout`` s)."""
+        self.socket.settimeout(timeout)
+        return decode(self.socket.recv(65536)).body
+
     def frames(self, duration=0.1):
         """Every SENSORS report received within ``duration`` s."""
         reports, end = [], time.monotonic() + duration

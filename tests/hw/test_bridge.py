@@ -30,8 +30,9 @@ DAMAGE = ("oversized", "malformed", "bad_version", "bad_checksum", "bad_length",
 def armed(raw_host, **kwargs):
     host = raw_host(**kwargs)
     host.send(PacketType.CONNECT, joint_count_payload(N))
+    host.frame()
     host.send(PacketType.SET_MODE, mode_payload(Mode.TRACK))
-    assert host.frames(0.05)[-1].mode is Mode.TRACK
+    assert host.frame().mode is Mode.TRACK
     return host
 
 
@@ -55,7 +56,8 @@ def test_garbage_never_crashes_the_bridge_and_each_datagram_is_counted(bridge, r
     assert sum(counters[r] for r in DAMAGE) == 301
     assert counters["oversized"] == 1
     assert accounted(counters) == counters["received"]
-    assert emulated.written_targets == []  # nothing was acted on
+    # nothing was acted on: the only servo targets are the watchdog's holds of the start pose
+    assert all(np.array_equal(t, emulated.safe_pose) for t in emulated.written_targets)
     assert host.send(PacketType.HEARTBEAT) and host.frames(0.05)  # and it still answers
 
 
@@ -73,20 +75,20 @@ def test_unsafe_and_unarmed_commands_are_refused(bridge, raw_host, emulated):
     counters = bridge.counters
     assert (counters["wrong_session"], counters["refused_mode"], counters["unsafe_command"]) == \
         (1, 1, 2)
-    assert emulated.written_targets == []
+    # only the watchdog's holds of the start pose reached the servos
+    assert all(np.array_equal(t, emulated.safe_pose) for t in emulated.written_targets)
 
 
 def test_commands_are_clamped_and_slowed_on_the_robot_side(bridge, raw_host, emulated,
                                                            assert_servo_targets_safe):
     host = armed(raw_host)
     wild = emulated.safe_pose + 3.0  # far out of range and far too fast
-    for _ in range(30):
+    for _ in range(60):  # 60 ticks of 0.05 rad: enough to get anywhere in range
         host.send(PacketType.COMMAND, command_payload(wild))
-        host.frames(0.005)
-    assert len(emulated.written_targets) == 30
+        host.frame()
     assert_servo_targets_safe(emulated)
     np.testing.assert_allclose(emulated.written_targets[-1], emulated.limits.clip(wild))
-    assert bridge.counters["position_clamps"] == 30 and bridge.counters["velocity_clamps"] > 0
+    assert bridge.counters["position_clamps"] == 60 and bridge.counters["velocity_clamps"] > 0
 
 
 def test_duplicates_reordered_and_stale_commands_are_not_acted_on(bridge, raw_host, emulated):
@@ -100,8 +102,7 @@ def test_duplicates_reordered_and_stale_commands_are_not_acted_on(bridge, raw_ho
     host.frames(0.05)
     c = bridge.counters
     assert (c["duplicate"], c["out_of_order"], c["stale"]) == (1, 1, 1)
-    assert len(emulated.written_targets) == 1
-    np.testing.assert_array_equal(emulated.written_targets[0], q)
+    assert all(np.array_equal(t, q) for t in emulated.written_targets)  # q, then holds of it
 
 
 def test_watchdog_holds_then_ramps_to_the_safe_pose(bridge, raw_host, emulated, fast,
@@ -110,7 +111,8 @@ def test_watchdog_holds_then_ramps_to_the_safe_pose(bridge, raw_host, emulated, 
     away = emulated.limits.clip(emulated.safe_pose + 0.2)
     for _ in range(10):
         host.send(PacketType.COMMAND, command_payload(away))
-        host.frames(0.003)
+        host.frame()
+    commanded = len(emulated.written_targets)
     reached = emulated.written_targets[-1].copy()
     statuses = []
     start = time.monotonic()
@@ -124,9 +126,9 @@ def test_watchdog_holds_then_ramps_to_the_safe_pose(bridge, raw_host, emulated, 
     assert bridge.counters["watchdog_holds"] == bridge.counters["watchdog_ramps"] == 1
     targets = np.array(emulated.written_targets)
     # while holding, the target stays; then it ramps at ramp_velocity towards the safe pose
-    hold_ticks = targets[10:15]
+    hold_ticks = targets[commanded:commanded + 5]
     assert np.all(hold_ticks == reached)
-    ramp_steps = np.abs(np.diff(targets[10:], axis=0))
+    ramp_steps = np.abs(np.diff(targets[commanded:], axis=0))
     assert np.all(ramp_steps <= fast.ramp_velocity * emulated.servo_period + 1e-12)
     assert np.abs(targets[-1] - emulated.safe_pose).max() < np.abs(reached -
                                                                     emulated.safe_pose).max()
@@ -140,9 +142,10 @@ def test_emergency_stop_latches_until_cleared(bridge, raw_host, emulated,
     host = armed(raw_host)
     for _ in range(5):
         host.send(PacketType.COMMAND, command_payload(emulated.safe_pose + 0.05))
-        host.frames(0.003)
+        host.frame()
     host.send(PacketType.ESTOP)
-    measured = emulated.limits.clip(host.frames(0.02)[0].frame.q)
+    stopped = len(emulated.written_targets)
+    measured = emulated.limits.clip(host.frame().frame.q)
     time.sleep(0.1)
     for _ in range(3):
         host.send(PacketType.COMMAND, command_payload(emulated.safe_pose))
@@ -151,7 +154,7 @@ def test_emergency_stop_latches_until_cleared(bridge, raw_host, emulated,
     assert all(Status.ESTOP in r.status for r in reports)
     assert bridge.counters["refused_estop"] == 6
     # the servos held the pose measured at the stop, on the wall clock (the world keeps going)
-    after_stop = np.array(emulated.written_targets[5:])
+    after_stop = np.array(emulated.written_targets[stopped:])
     assert len(after_stop) >= 5
     np.testing.assert_allclose(after_stop[-1], measured)
     host.send(PacketType.CLEAR_ESTOP)
@@ -167,11 +170,11 @@ def test_a_second_host_cannot_take_over_an_active_one(bridge, raw_host, fast):
     second = raw_host(session=2)
     second.send(PacketType.CONNECT, joint_count_payload(N))
     first.send(PacketType.HEARTBEAT)
-    assert all(r.host_session == 1 for r in first.frames(0.03))
+    assert first.frame().host_session == 1
     assert bridge.counters["wrong_session"] == 1
     time.sleep(fast.watchdog_timeout + 0.05)  # the first host has gone quiet
     second.send(PacketType.CONNECT, joint_count_payload(N))
-    assert second.frames(0.03)[-1].host_session == 2
+    assert second.frame().host_session == 2
 
 
 def test_connect_with_the_wrong_joint_count_is_refused(bridge, raw_host):

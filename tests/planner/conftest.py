@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -30,12 +32,16 @@ class ClosedCurve:
 
 
 def random_actions(rng: np.random.Generator, n_steps: int, curve: ClosedCurve,
-                   max_offset: float = 0.0) -> np.ndarray:
+                   max_offset: float = 0.0, smooth: bool = True) -> np.ndarray:
     """(T, 3) coordinates moving along ``curve`` at random per-step phase increments in
-    [0.01, 0.15] rad, with slowly wandering offsets of at most ``max_offset``."""
+    [0.01, 0.15] rad, with offsets of at most ``max_offset`` from it: slowly wandering
+    (``smooth``) or drawn afresh every step."""
     phase = np.cumsum(rng.uniform(0.01, 0.15, n_steps))
-    offsets = max_offset * np.sin(np.cumsum(rng.normal(0, 0.3, (n_steps, 2)), axis=0)
-                                  + rng.uniform(0, TWO_PI, 2))
+    if smooth:
+        offsets = max_offset * np.sin(np.cumsum(rng.normal(0, 0.3, (n_steps, 2)), axis=0)
+                                      + rng.uniform(0, TWO_PI, 2))
+    else:
+        offsets = rng.uniform(-max_offset, max_offset, (n_steps, 2))
     phi = np.mod(phase, TWO_PI)
     return np.column_stack([phi, curve.g(phi) + offsets])
 
@@ -77,6 +83,14 @@ def bowl_gyro(actions: np.ndarray, curve: ClosedCurve, rng: np.random.Generator,
 
 
 @pytest.fixture(scope="session")
+def synthetic() -> SimpleNamespace:
+    """This module's systems for tests that build their own data (test modules cannot import
+    conftest under ``--import-mode=importlib``)."""
+    return SimpleNamespace(random_actions=random_actions, bowl_gyro=bowl_gyro,
+                           best_step=BEST_STEP, best_offsets=BEST_OFFSETS)
+
+
+@pytest.fixture(scope="session")
 def curve() -> ClosedCurve:
     return ClosedCurve()
 
@@ -94,11 +108,13 @@ def resonant_episodes(curve):
 
 @pytest.fixture(scope="session")
 def bowl_episodes(curve):
-    """Four 1,500-step episodes of ``bowl_gyro`` with offsets up to 0.3 from the curve."""
+    """Four 1,500-step episodes of ``bowl_gyro`` with offsets up to 0.3 from the curve, drawn
+    afresh each step: with slowly wandering offsets the last reading would already tell the
+    next one, and a model may lean on its (in planning: predicted) state instead of the action."""
     rng = np.random.default_rng(11)
     out = []
     for _ in range(4):
-        actions = random_actions(rng, 1500, curve, max_offset=0.3)
+        actions = random_actions(rng, 1500, curve, max_offset=0.3, smooth=False)
         out.append(Episode(bowl_gyro(actions, curve, rng, noise=0.001), actions))
     return out
 
@@ -113,5 +129,43 @@ def bowl_rbf(bowl_episodes):
 
 @pytest.fixture
 def history(curve):
-    """A planning history at φ = 0: two zero gyro readings and the command before them."""
-    return np.zeros((2, 3)), np.array([[0.0, *curve.g(np.zeros(1))[0]]])
+    """A planning history ending at φ = 0 as ``bowl_gyro`` records it: the readings s_{t−1},
+    s_t after on-curve commands at φ = −0.14, −0.07, 0 (the last is a_{t−1}). Histories must be
+    consistent: a model may carry part of what it learned in the state it is fed."""
+    phi = np.mod([-0.14, -0.07, 0.0, 0.07], TWO_PI)
+    lead_in = np.column_stack([phi, curve.g(phi)])
+    states = bowl_gyro(lead_in, curve, np.random.default_rng(0))
+    return states[2:4], lead_in[2:3]
+
+
+def make_sway_motion(amplitude: float = 1.0, period: float = 1.0, cycles: int = 3,
+                     rate: float = 100.0):
+    """A ``JointTrajectory`` of all 25 joints around the home pose, a sideways sway (hip and
+    ankle roll, ``amplitude`` × 0.06 rad), alternate knee bends and arm swings, ``period`` s.
+    Through 3-D eigenposes the simulated robot does it standing at amplitude 0.5 and falls at
+    amplitude 1 (but not at 0.2 × that, which the start-scale search finds)."""
+    from hoap2_description.joints import JOINT_NAMES, index_of
+    from hoap2_description.poses import home_pose
+    from hoap2_description.trajectory import JointTrajectory
+
+    w = 2 * np.pi * np.arange(round(cycles * period * rate)) / (period * rate)
+    q = np.tile(home_pose(), (len(w), 1))
+    sway = amplitude * 0.06 * np.sin(w)
+    for side, sign in (("right", 1), ("left", -1)):
+        hip_roll, ankle_roll, hip, knee, ankle, shoulder = index_of(
+            [f"{side}_{j}" for j in ("hip_roll", "ankle_roll", "hip_pitch", "knee",
+                                     "ankle_pitch", "shoulder_pitch")])
+        bend = amplitude * 0.15 * np.maximum(0.0, sign * np.sin(w - np.pi / 2))
+        q[:, hip_roll] += sway
+        q[:, ankle_roll] -= sway
+        q[:, hip] -= bend
+        q[:, knee] += 2 * bend
+        q[:, ankle] -= bend
+        q[:, shoulder] += sign * amplitude * 0.2 * np.sin(w)
+    return JointTrajectory(JOINT_NAMES, rate, q)
+
+
+@pytest.fixture(scope="session")
+def sway_motion():
+    """``make_sway_motion``, the factory (tests choose the amplitude)."""
+    return make_sway_motion

@@ -2,7 +2,6 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import BEST_OFFSETS, BEST_STEP, TWO_PI, ClosedCurve, bowl_gyro, random_actions
 
 from planner.episode import Episode
 from planner.exceptions import (
@@ -14,9 +13,10 @@ from planner.exceptions import (
 from planner.generator import MotionGenerator
 from planner.objective import GyroObjective
 from planner.rbf import TimeDelayRBF
-from planner.search import BruteForce, CrossEntropy, SearchBox, ZoomSearch
+from planner.search import BruteForce, CrossEntropy, ZoomSearch
 
 EPSILON_PHASE = 0.15
+TWO_PI = 2 * np.pi
 
 
 def plan(predictor, curve, history, **options):
@@ -26,29 +26,44 @@ def plan(predictor, curve, history, **options):
         return generator, generator.plan_cycle(*history, command_period=0.01, episode=3)
 
 
+def true_phase_optimum(curve, synthetic) -> float:
+    """The per-step phase increment minimising Γ of the true system on the curve (dense grid)."""
+    rng = np.random.default_rng(0)
+    gamma = GyroObjective()
+    steps = np.linspace(0.001, EPSILON_PHASE, 3001)
+    costs = []
+    for step in steps:
+        phi = np.array([1.0, 1.0 + step, 1.0 + 2 * step])
+        states = synthetic.bowl_gyro(np.column_stack([phi, curve.g(phi)]), curve, rng)
+        costs.append(gamma(states[2:])[0])
+    return float(steps[int(np.argmin(costs))])
+
+
 @pytest.mark.parametrize("optimiser", [BruteForce(), ZoomSearch()])
-def test_phase_mode_finds_the_known_best_speed(bowl_rbf, curve, history, optimiser):
+def test_phase_mode_finds_the_known_best_speed(bowl_rbf, curve, history, optimiser, synthetic):
+    best = true_phase_optimum(curve, synthetic)
     _, result = plan(bowl_rbf, curve, history, optimiser=optimiser)
     steps = np.diff(np.concatenate([[0.0], result.phase]))
-    np.testing.assert_allclose(np.median(steps), BEST_STEP, atol=0.004)
-    assert abs(result.n_steps - TWO_PI / BEST_STEP) <= 3
+    np.testing.assert_allclose(np.median(steps), best, atol=0.003)
+    assert TWO_PI / (best + 0.003) - 1 <= result.n_steps <= TWO_PI / (best - 0.003)
     # phase mode stays on the learned curve (eq 4.14: ε_r = ε_h = 0)
     np.testing.assert_allclose(result.coords[:, 1:], curve.g(result.coords[:, 0]), atol=1e-12)
 
 
 @pytest.mark.parametrize("optimiser", [BruteForce(n_phase=16, n_offset=13), CrossEntropy()])
-def test_full_mode_finds_the_known_best_offsets(bowl_rbf, curve, history, optimiser):
+def test_full_mode_finds_the_known_best_offsets(bowl_rbf, curve, history, optimiser,
+                                               synthetic):
     _, result = plan(bowl_rbf, curve, history, mode="full", epsilon_offsets=0.3,
                      optimiser=optimiser)
     offsets = result.coords[:, 1:] - curve.g(result.coords[:, 0])
-    np.testing.assert_allclose(np.median(offsets, axis=0), BEST_OFFSETS, atol=0.03)
+    np.testing.assert_allclose(np.median(offsets, axis=0), synthetic.best_offsets, atol=0.03)
     steps = np.diff(np.concatenate([[0.0], result.phase]))
-    np.testing.assert_allclose(np.median(steps), BEST_STEP, atol=0.01)
+    np.testing.assert_allclose(np.median(steps), synthetic.best_step, atol=0.01)
     # the true system confirms: almost no "gyro" where the unoptimised curve has plenty
     rng = np.random.default_rng(0)
-    planned = bowl_gyro(np.vstack([history[1], result.coords]), curve, rng)
+    planned = synthetic.bowl_gyro(np.vstack([history[1], result.coords]), curve, rng)
     on_curve = np.column_stack([result.coords[:, 0], curve.g(result.coords[:, 0])])
-    unoptimised = bowl_gyro(np.vstack([history[1], on_curve]), curve, rng)
+    unoptimised = synthetic.bowl_gyro(np.vstack([history[1], on_curve]), curve, rng)
     gamma = GyroObjective()
     assert gamma(planned[2:]).mean() < 0.05 * gamma(unoptimised[2:]).mean()
 
@@ -74,21 +89,16 @@ def test_fast_optimiser_reaches_at_least_the_brute_force_objective(bowl_rbf, cur
                                                                    mode, fast, reference):
     generator, result = plan(bowl_rbf, curve, history, mode=mode, epsilon_offsets=0.3,
                              optimiser=reference)
-    states = np.vstack([result.initial_states, result.predicted_states])
-    actions = np.vstack([result.initial_actions, result.coords])
-    phases = np.concatenate([[0.0], result.phase])
-    rng = np.random.default_rng(0)
-    totals = np.zeros(2)
-    for k in range(result.n_steps):  # the same sub-problems the brute force solved
-        cost = generator.step_cost(states[k:k + 2], actions[k:k + 1])
-        box = SearchBox(phases[k], EPSILON_PHASE, generator.epsilon_offsets)
-        totals += [fast.minimise(cost, box, rng).cost, reference.minimise(cost, box, rng).cost]
-    assert totals[0] <= totals[1] * (1 + 1e-6) + 1e-12
-    np.testing.assert_allclose(totals[1], result.predicted_cost.sum(), rtol=1e-9)
+    # the reference re-solving its own plan's steps reproduces the plan's costs
+    np.testing.assert_allclose(generator.resolve(result, reference), result.predicted_cost,
+                               rtol=1e-12)
+    assert generator.resolve(result, fast).sum() <= result.predicted_cost.sum() * (1 + 1e-6)
 
 
-class HyperCurve(ClosedCurve):
-    """A 5-D closed curve: [φ, r, h1, h2, h3]."""
+class HyperCurve:
+    """A 5-D closed curve: [φ, r, h1, h2, h3] driving 4 joints."""
+
+    joint_names = ("right_hip_pitch", "right_knee", "left_hip_pitch", "left_knee")
 
     def g(self, phi):
         phi = np.asarray(phi, dtype=float)
@@ -99,22 +109,21 @@ class HyperCurve(ClosedCurve):
         return np.tanh(coords[:, 1:5] * np.cos(coords[:, :1]))
 
 
-def test_phase_mode_works_on_hyperdimensional_embeddings(curve):
+def test_phase_mode_works_on_hyperdimensional_embeddings(curve, synthetic):
     hyper = HyperCurve()
     rng = np.random.default_rng(5)
     episodes = []
     for _ in range(3):
-        actions = random_actions(rng, 1200, curve)
+        actions = synthetic.random_actions(rng, 1200, curve)
         coords = np.column_stack([actions[:, 0], hyper.g(actions[:, 0])])
-        episodes.append(Episode(bowl_gyro(actions, curve, rng) + 0.3 * BEST_OFFSETS[1],
-                                coords))
+        episodes.append(Episode(synthetic.bowl_gyro(actions, curve, rng), coords))
     phase_only = TimeDelayRBF(max_kernels=200, action_columns=(0,)).fit(episodes)  # eq 6.11
     history = np.zeros((2, 3)), np.column_stack([[0.0], hyper.g(np.zeros(1))])
     _, result = plan(phase_only, hyper, history)
     assert result.coords.shape[1] == 5 and result.q.shape == (result.n_steps, 4)
     np.testing.assert_allclose(result.coords[:, 1:], hyper.g(result.coords[:, 0]), atol=1e-12)
     steps = np.diff(np.concatenate([[0.0], result.phase]))
-    np.testing.assert_allclose(np.median(steps), BEST_STEP, atol=0.006)
+    np.testing.assert_allclose(np.median(steps), synthetic.best_step, atol=0.006)
 
 
 def test_metadata_records_how_the_plan_was_made(bowl_rbf, curve, history):

@@ -59,5 +59,5 @@ def test_loading_a_damaged_plan_names_the_file(tmp_path):
         arrays = dict(archive)
     arrays["phase"] = arrays["phase"][::-1]
     np.savez(path, **arrays)
-    with pytest.raises(InvalidPlanError, match="plan.npz"):
+    with pytest.raises(InvalidPlanError, match=r"plan\.npz"):
         Plan.load(path)

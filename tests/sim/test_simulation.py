@@ -158,8 +158,13 @@ def test_same_inputs_give_the_same_log_bit_for_bit():
     noise = SensorNoise(gyro=0.01, accel=0.05, foot_force=0.5)
     targets = weight_shift_and_lift()[:150]
     logs = [Simulation(seed=seed, noise=noise).run(targets) for seed in (7, 7, 8)]
+    reused = Simulation(seed=7, noise=noise)
+    reused.run(targets[::-1])
+    reused.reset()
+    logs.append(reused.run(targets))  # a reset forgets everything, solver warm start included
     for name in SensorLog.ARRAYS:
         np.testing.assert_array_equal(getattr(logs[0], name), getattr(logs[1], name))
+        np.testing.assert_array_equal(getattr(logs[0], name), getattr(logs[3], name))
     assert not np.array_equal(logs[0].gyro, logs[2].gyro)  # the seed drives the noise
 
 
@@ -208,6 +213,8 @@ def test_bad_inputs_raise_typed_errors_naming_the_problem():
         simulation.reset(too_far)
     with pytest.raises(InvalidCommandError, match="reset base"):
         simulation.reset(base=np.zeros(7))
+    with pytest.raises(SimulationParameterError, match="settle"):
+        simulation.reset(settle=-1.0)
     with pytest.raises(InvalidCommandError, match="push force"):
         simulation.apply_push([1.0, 2.0], 0.1)
     with pytest.raises(SimulationParameterError, match="whole number"):

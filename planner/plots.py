@@ -1,0 +1,89 @@
+"""Figures of a learning run: the gyro of the unoptimised and the learned motion (thesis Fig
+4.6 / 4.9) and the executed cycles in eigenpose space (Fig 4.8 / 5.3 / 6.7)."""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.fileio import atomic_write_bytes, load_archive
+from hw.sensors import SensorLog
+
+
+def _save(figure, path: str | os.PathLike) -> Path:
+    import matplotlib.pyplot as plt
+
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    plt.close(figure)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def _cycle_part(sensor_log: SensorLog) -> tuple[np.ndarray, np.ndarray]:
+    start = int(sensor_log.metadata.get("cycle_start", 0))
+    time = sensor_log.time[start:] - sensor_log.time[start]
+    return time, sensor_log.gyro[start:]
+
+
+def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str, Any],
+                         path: str | os.PathLike) -> Path:
+    """Three panels (gyro x, y, z, rad/s) of the cycle part of two runs, RMS in the legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    labels = (f"initial (scale {runs[0]['scale']:.2f})", f"learned (scale {runs[-1]['scale']:.2f})")
+    figure, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for label, sensor_log in zip(labels, (initial, final), strict=True):
+        time, gyro = _cycle_part(sensor_log)
+        rms = np.sqrt(np.mean(gyro**2, axis=0))
+        for axis, ax in enumerate(axes):
+            ax.plot(time, gyro[:, axis], lw=0.9, label=f"{label}, RMS {rms[axis]:.3f}")
+    for axis, ax in zip("xyz", axes, strict=True):
+        ax.set_ylabel(f"gyro {axis} (rad/s)")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time since the cycle started (s)")
+    figure.suptitle("Torso gyro before and after learning")
+    figure.tight_layout()
+    return _save(figure, path)
+
+
+def plot_plans_in_eigenpose_space(runs_dir: str | os.PathLike, report: dict[str, Any],
+                                  path: str | os.PathLike) -> Path:
+    """The executed cycle of every episode as a curve through its first three eigenpose
+    components (the initial one dashed, the learned one bold)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs_dir = Path(runs_dir)
+    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    subspace = ActionSubspace.load(runs_dir / f"{runs[0]['run']:03d}" / "subspace.npz")
+    figure = plt.figure(figsize=(7, 6))
+    ax = figure.add_subplot(projection="3d")
+    colours = plt.cm.viridis(np.linspace(0, 1, len(runs)))
+    for colour, run in zip(colours, runs, strict=True):
+        arrays, _ = load_archive(runs_dir / f"{run['run']:03d}" / "executed.npz",
+                                 "ExecutedCycle")
+        points = subspace.to_points(arrays["coords"])[:, :3]
+        first, last = run is runs[0], run is runs[-1]
+        ax.plot(*points.T, color="k" if first else colour, lw=2.2 if last else 0.9,
+                ls="--" if first else "-",
+                label=f"{run['kind']} {run['run']} (scale {run['scale']:.2f})"
+                if first or last else None)
+    ax.set_xlabel("eigenpose 1")
+    ax.set_ylabel("eigenpose 2")
+    ax.set_zlabel("eigenpose 3")
+    ax.legend(fontsize=8)
+    ax.set_title("Executed cycles in eigenpose space")
+    figure.tight_layout()
+    return _save(figure, path)

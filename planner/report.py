@@ -1,0 +1,62 @@
+"""The learning report as a table: one row per run (scale, gyro RMS per axis, fall, distance,
+steps, yaw, planning time), plus the unoptimised-vs-learned comparison."""
+
+from __future__ import annotations
+
+from typing import Any
+
+COLUMNS = ("run", "kind", "scale", "gyro x", "gyro y", "gyro z", "fell", "dist m", "steps",
+           "yaw °", "plan s", "fit s")
+
+
+def _row(run: dict[str, Any]) -> list[str]:
+    fell = "no" if not run["fell"] else f"{run['fall_time']:.1f}s"
+    timing = [f"{run[k]:.2f}" if run.get(k) is not None else "-" for k in ("planning_s", "fit_s")]
+    return [str(run["run"]), run["kind"], f"{run['scale']:.2f}",
+            *(f"{v:.3f}" for v in run["gyro_rms"]), fell, f"{run['distance']:.3f}",
+            str(run["steps"]), f"{run['yaw_drift_deg']:+.1f}", *timing]
+
+
+def format_table(rows: list[list[str]], header: tuple[str, ...] | list[str]) -> str:
+    """Right-aligned plain-text table."""
+    widths = [max(len(str(c)) for c in column) for column in zip(header, *rows, strict=True)]
+    lines = ["  ".join(str(c).rjust(w) for c, w in zip(header, widths, strict=True))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(str(c).rjust(w) for c, w in zip(row, widths, strict=True))
+              for row in rows]
+    return "\n".join(lines)
+
+
+def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
+    """The first episode (the unoptimised motion at the start scale) against the final run
+    (the learned motion, at the last scale). None before the final run."""
+    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    if not runs or runs[-1]["kind"] != "final":
+        return None
+    first, last = runs[0], runs[-1]
+    same_scale = [r for r in runs if abs(r["scale"] - last["scale"]) < 1e-9]
+    return {"initial": first, "final": last, "first_at_final_scale": same_scale[0],
+            "gyro_ratio": [a / b if b > 0 else float("inf")
+                           for a, b in zip(first["gyro_rms"], last["gyro_rms"], strict=True)]}
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """The per-run table and a summary line."""
+    source = report.get("source", {})
+    lines = [f"source: {source.get('path', source.get('kind', '?'))}, {report['dim']}-D "
+             f"eigenposes ({report['method']}), mode {report['config']['mode']}, predictor "
+             f"{report['config']['predictor']}, start scale {report['start_scale']}"]
+    lines.append(format_table([_row(r) for r in report["runs"]], COLUMNS))
+    summary = comparison(report)
+    if summary is not None:
+        first, last = summary["initial"], summary["final"]
+        lines.append("gyro RMS x/y/z: initial " + " / ".join(f"{v:.3f}" for v in
+                                                           first["gyro_rms"])
+                     + f" (scale {first['scale']:.2f}) → learned "
+                     + " / ".join(f"{v:.3f}" for v in last["gyro_rms"])
+                     + f" (scale {last['scale']:.2f}); learned run "
+                     + ("fell" if last["fell"] else "did not fall")
+                     + f", {last['distance']:.3f} m, {last['steps']} steps")
+    if "wall_time_s" in report:
+        lines.append(f"wall time {report['wall_time_s']:.1f} s")
+    return "\n".join(lines)

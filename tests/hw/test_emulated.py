@@ -1,0 +1,37 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hw.emulated import EmulatedRobot
+
+
+def test_hw_does_not_import_sim_until_the_emulation_is_chosen():
+    code = ("import sys, hw, hw.bridge, hw.hoap2, hw.safety, hw.emulated, hw.vendor, "
+            "hw.faultproxy; assert 'sim' not in sys.modules, 'sim imported'; "
+            "hw.emulated.EmulatedRobot(); assert 'sim' in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_the_emulation_is_the_simulation_stepped_one_period_at_a_time(emulated):
+    assert emulated.lockstep and emulated.servo_period == 0.01
+    assert len(emulated.joint_names) == 25
+    start = emulated.read()
+    np.testing.assert_allclose(emulated.safe_pose, emulated.limits.clip(start.q))
+    np.testing.assert_array_equal(emulated.servo_targets(), emulated.safe_pose)
+    target = emulated.limits.clip(emulated.safe_pose + 0.02)
+    for _ in range(20):
+        emulated.write(target)
+        emulated.step()
+    frame = emulated.read()
+    assert frame.time == pytest.approx(start.time + 0.2)
+    np.testing.assert_allclose(frame.q, target, atol=0.01)  # the servos followed
+    assert not emulated.fallen
+    assert len(emulated.written_targets) == 20
+
+
+def test_a_start_pose_can_be_given():
+    robot = EmulatedRobot(q0=np.zeros(25))
+    robot.open()
+    np.testing.assert_allclose(robot.read().q, 0.0, atol=1e-9)

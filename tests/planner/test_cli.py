@@ -1,0 +1,29 @@
+"""``hoap2-learn``: exit codes, outputs and errors."""
+
+from __future__ import annotations
+
+import json
+
+from planner.cli import main
+
+SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "1.0", "--start-scale", "1.0",
+         "--no-plots", "--no-replay", "--quiet"]
+
+
+def test_learns_a_saved_trajectory_and_prints_the_report(sway_motion, tmp_path, capsys):
+    path = sway_motion(0.5).save(tmp_path / "sway.npz")
+    code = main([str(path), "--out", str(tmp_path / "out"), *SHORT])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "final" in out and "gyro RMS x/y/z: initial" in out
+    assert (tmp_path / "out" / "plan.npz").exists()
+    assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["finished"] and report["config"]["cycles_per_episode"] == 2
+
+
+def test_bad_input_exits_1_naming_the_problem(tmp_path, capsys):
+    assert main([str(tmp_path / "missing.npz"), "--out", str(tmp_path / "o"), *SHORT]) == 1
+    assert "missing.npz" in capsys.readouterr().err
+    assert main(["--out", str(tmp_path / "o"), "--episodes", "0", *SHORT[4:]]) == 1
+    assert "episodes_per_scale" in capsys.readouterr().err

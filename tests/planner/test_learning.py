@@ -1,0 +1,161 @@
+"""The learning loop on the real simulation, with a small gentle motion (``sway_motion``)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
+from hoap2_description.poses import home_pose
+from hw.sensors import SensorLog
+from planner.exceptions import LearningError
+from planner.learning import (
+    STATE_FILE,
+    LearningConfig,
+    LearningLoop,
+    cycle_episode,
+    run_targets,
+    scale_coords,
+    slice_log,
+)
+from planner.pipeline import prepare_motion
+from planner.plan import Plan
+
+SHORT = {"cycles_per_episode": 2, "hold_duration": 0.1, "transition_duration": 0.3,
+         "settle": 0.1, "episodes_per_scale": 2, "scale_ladder": (), "seed": 1}
+TIMING_FIELDS = ("execute_s", "fit_s", "planning_s")
+
+
+@pytest.fixture(scope="module")
+def gentle(sway_motion):
+    return prepare_motion(sway_motion(0.5))
+
+
+def _loop(setup, out_dir, **settings) -> LearningLoop:
+    config = LearningConfig(**{**SHORT, "start_scale": 1.0, **settings})
+    return LearningLoop(setup.subspace, setup.initial_coords, out_dir, config,
+                        source=setup.source)
+
+
+def _without_timings(runs):
+    return [{k: v for k, v in run.items() if k not in TIMING_FIELDS} for run in runs]
+
+
+def test_config_rejects_bad_settings_by_name():
+    with pytest.raises(LearningError, match="mode"):
+        LearningConfig(mode="sideways")
+    with pytest.raises(LearningError, match="episodes_per_scale"):
+        LearningConfig(episodes_per_scale=0)
+    with pytest.raises(LearningError, match="start_scale"):
+        LearningConfig(start_scale=0.9, target_scale=0.8)
+    with pytest.raises(LearningError, match="unknown learning settings"):
+        LearningConfig.from_dict({"mdoe": "phase"})
+
+
+def test_schedule_follows_the_ladder_from_the_start_scale():
+    config = LearningConfig(scale_ladder=(0.3, 0.5, 0.7, 0.8), target_scale=0.8,
+                            episodes_per_scale=5, final_episodes=10)
+    assert config.schedule(0.3) == [(0.3, 5), (0.5, 5), (0.7, 5), (0.8, 10)]
+    assert config.schedule(0.6) == [(0.6, 5), (0.7, 5), (0.8, 10)]
+    assert LearningConfig(scale_ladder=()).schedule(0.5) == [(0.5, 3)]
+    assert config.probes() == [0.8, 0.7, 0.5, 0.3, 0.2, 0.1]
+    assert LearningConfig.from_dict(config.to_dict()) == config
+
+
+def test_run_targets_start_at_home_blend_smoothly_and_hold_other_joints():
+    cycle = np.tile(home_pose()[index_of(list(WALKING_JOINTS))], (50, 1))
+    cycle[:, 0] += 0.2 * np.sin(np.linspace(0, 2 * np.pi, 50, endpoint=False))
+    cycle[:, 3] += 0.3
+    run = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.5)
+    assert run.targets.shape == (20 + 50 + 3 * 50, len(JOINT_NAMES))
+    assert run.cycle_start == 70 and run.cycle_length == 50
+    np.testing.assert_allclose(run.targets[:20], np.tile(home_pose(), (20, 1)))
+    np.testing.assert_allclose(run.targets[70:120, index_of(list(WALKING_JOINTS))], cycle)
+    still = [i for i, n in enumerate(JOINT_NAMES) if n not in WALKING_JOINTS]
+    np.testing.assert_allclose(run.targets[:, still], np.tile(home_pose()[still], (220, 1)))
+    # Minimum-jerk blend: no step into the cycle larger than the blend's peak rate.
+    assert np.abs(np.diff(run.targets[:71], axis=0)).max() < 1.9 * 0.3 / 50
+
+
+def test_cycle_episode_stops_at_the_first_fall(gentle):
+    n = 40
+    pose = np.tile([0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 1.0], (n, 1))
+    pose[30:, 2] = 0.05  # trunk on the floor from row 30
+    log = SensorLog(JOINT_NAMES, np.arange(n) * 0.01, np.zeros((n, 25)), np.zeros((n, 25)),
+                    np.random.default_rng(0).normal(size=(n, 3)), np.zeros((n, 3)),
+                    np.zeros((n, 8)), pose)
+    coords = gentle.initial_coords[:7]
+    episode = cycle_episode(log, coords, 10, order=2)
+    assert len(episode) == 30 - 10 - 1
+    np.testing.assert_array_equal(episode.states, log.gyro[10:29])
+    np.testing.assert_array_equal(episode.actions, np.tile(coords, (3, 1))[1:20])
+    assert cycle_episode(log, coords, 28, order=2) is None
+    assert len(slice_log(log, 5, 9)) == 4
+
+
+def test_loop_learns_two_episodes_and_checkpoints_each_run(gentle, tmp_path):
+    loop = _loop(gentle, tmp_path)
+    state = loop.run(progress=False)
+    assert [r["kind"] for r in state.runs] == ["episode", "episode", "final"]
+    assert state.finished and all(not r["fell"] for r in state.runs)
+    for index in range(2):
+        run = loop.run_dir(index)
+        assert {p.name for p in run.iterdir()} >= {"log.npz", "executed.npz", "plan.npz",
+                                                   "predictor.npz", "subspace.npz",
+                                                   "report.json"}
+        assert json.loads((run / "report.json").read_text())["runs"][-1]["run"] == index
+    plan = Plan.load(loop.run_dir(1) / "plan.npz")
+    assert plan.metadata["completed"] and plan.metadata["episode"] == 1
+    # The subspace's curve is refitted to the plan: g passes near the planned coordinates.
+    refitted = ActionSubspace.load(loop.run_dir(1) / "subspace.npz")
+    np.testing.assert_allclose(refitted.coords, plan.coords)
+    # The second episode executes the first plan.
+    executed = np.load(loop.run_dir(1) / "executed.npz")
+    first_plan = Plan.load(loop.run_dir(0) / "plan.npz")
+    assert np.shape(executed["coords"]) == first_plan.coords.shape
+    assert state.runs[1]["cycle_steps"] == first_plan.n_steps
+
+
+def test_interrupted_run_resumes_with_identical_results(gentle, tmp_path):
+    whole = _loop(gentle, tmp_path / "whole")
+    whole.run(progress=False)
+    first = _loop(gentle, tmp_path / "parts")
+    first.run(progress=False, max_runs=1)
+    # A half-written run directory (killed while saving) is ignored and redone.
+    (tmp_path / "parts" / "runs" / "001.partial").mkdir()
+    resumed = _loop(gentle, tmp_path / "parts")
+    state = resumed.run(progress=False)
+    assert _without_timings(state.runs) == _without_timings(whole.state.runs)
+    np.testing.assert_array_equal(resumed.plan.coords, whole.plan.coords)
+    assert len(resumed.episodes) == len(whole.episodes) == 2
+
+
+def test_resume_refuses_a_checkpoint_made_with_other_settings(gentle, tmp_path):
+    _loop(gentle, tmp_path).run(progress=False, max_runs=1)
+    with pytest.raises(LearningError, match="different settings"):
+        _loop(gentle, tmp_path, seed=2).run(progress=False)
+    (tmp_path / STATE_FILE).write_text("{not json")
+    with pytest.raises(LearningError, match=STATE_FILE):
+        _loop(gentle, tmp_path).run(progress=False)
+
+
+def test_start_scale_search_scales_down_until_the_motion_stands(sway_motion, tmp_path):
+    setup = prepare_motion(sway_motion(1.0))
+    config = LearningConfig(**{**SHORT, "episodes_per_scale": 1,
+                               "probe_scales": (1.0, 0.2)})
+    loop = LearningLoop(setup.subspace, setup.initial_coords, tmp_path, config)
+    state = loop.run(progress=False)
+    assert [(r["kind"], r["scale"], r["fell"]) for r in state.runs[:2]] == [
+        ("probe", 1.0, True), ("episode", 0.2, False)]
+    assert loop.report()["start_scale"] == 0.2
+    np.testing.assert_allclose(
+        np.load(loop.run_dir(1) / "executed.npz")["coords"],
+        scale_coords(setup.initial_coords, 0.2))
+    shutil.rmtree(tmp_path)
+    with pytest.raises(LearningError, match="every probe scale"):
+        LearningLoop(setup.subspace, setup.initial_coords, tmp_path,
+                     LearningConfig(**{**SHORT, "probe_scales": (1.0,)})).run(progress=False)

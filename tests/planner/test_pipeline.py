@@ -1,0 +1,75 @@
+"""The main job: loading a motion, preparing its cycle, and the whole pipeline's outputs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.joints import WALKING_JOINTS, index_of
+from hoap2_description.poses import home_pose
+from hoap2_description.trajectory import JointTrajectory
+from planner.exceptions import LearningError
+from planner.learning import LearningConfig
+from planner.pipeline import learn, learn_setup, load_motion, prepare_motion
+from planner.plan import Plan
+
+SHORT = LearningConfig(cycles_per_episode=2, hold_duration=0.1, transition_duration=0.3,
+                       settle=0.1, episodes_per_scale=1, scale_ladder=(), start_scale=1.0)
+
+
+def test_prepare_motion_resamples_one_cycle_and_starts_nearest_home(sway_motion):
+    # 60 Hz source, 1.2 s period: the cycle becomes 120 commands of 10 ms.
+    motion = sway_motion(0.5, period=1.2, rate=60.0)
+    setup = prepare_motion(motion, dim=4)
+    assert setup.cycle_q.shape == (120, len(WALKING_JOINTS))
+    assert setup.initial_coords.shape == (120, 4)
+    assert setup.subspace.dim == 4 and setup.subspace.method == "spline"
+    assert setup.source["cycle_period"] == pytest.approx(1.2, abs=0.02)
+    home = home_pose()[index_of(list(WALKING_JOINTS))]
+    distances = np.linalg.norm(setup.cycle_q - home, axis=1)
+    assert distances[0] == pytest.approx(distances.min())
+    # The coordinates reproduce the cycle through the subspace's components.
+    model = setup.subspace.model
+    np.testing.assert_allclose(setup.subspace.to_points(setup.initial_coords),
+                               model.to_eigenposes(setup.cycle_q, 4), atol=1e-9)
+
+
+def test_load_motion_reads_a_saved_trajectory_and_names_a_missing_file(sway_motion,
+                                                                         tmp_path):
+    path = sway_motion(0.5).save(tmp_path / "sway.npz")
+    trajectory, description = load_motion(path)
+    assert isinstance(trajectory, JointTrajectory) and description["kind"] == "trajectory"
+    with pytest.raises(LearningError, match=r"nope\.bvh"):
+        load_motion(tmp_path / "nope.bvh")
+
+
+def test_learn_writes_plan_report_plots_and_replay(sway_motion, tmp_path):
+    path = sway_motion(0.5).save(tmp_path / "sway.npz")
+    result = learn(path, tmp_path / "out", SHORT, progress=False)
+    out = tmp_path / "out"
+    for name in ("plan.npz", "subspace.npz", "learned_trajectory.npz", "report.json",
+                 "gyro.png", "eigenposes.png", "replay.html"):
+        assert (out / name).stat().st_size > 0, name
+    report = json.loads((out / "report.json").read_text())
+    assert [r["kind"] for r in report["runs"]] == ["episode", "final"]
+    assert report["source"]["path"] == str(path)
+    assert len(report["runs"][0]["gyro_rms"]) == 3
+    np.testing.assert_array_equal(Plan.load(out / "plan.npz").coords, result.plan.coords)
+    assert ActionSubspace.load(out / "subspace.npz").dim == 3
+    learned = JointTrajectory.load(out / "learned_trajectory.npz")
+    np.testing.assert_array_equal(learned.q, result.final_log.q_cmd)
+    html = (out / "replay.html").read_text()
+    assert "<html" in html.lower() and "animation" in html.lower()
+
+
+def test_learn_setup_without_outputs_stops_early_and_resumes(sway_motion, tmp_path):
+    setup = prepare_motion(sway_motion(0.5))
+    partial = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False,
+                          max_runs=1)
+    assert not partial.report["finished"] and len(partial.report["runs"]) == 1
+    done = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False)
+    assert done.report["finished"] and len(done.report["runs"]) == 2
+    assert not (tmp_path / "gyro.png").exists()

@@ -1,0 +1,44 @@
+"""The learning report's table and the initial-vs-learned comparison."""
+
+from __future__ import annotations
+
+import pytest
+
+from planner.report import comparison, format_report, format_table
+
+
+def _run(index, kind, scale, gyro, fell=False):
+    return {"run": index, "kind": kind, "scale": scale, "gyro_rms": gyro, "fell": fell,
+            "fall_time": 1.5 if fell else None, "distance": 0.25, "steps": 12,
+            "yaw_drift_deg": -3.0, "planning_s": 0.5 if kind == "episode" else None,
+            "fit_s": 0.1 if kind == "episode" else None}
+
+
+REPORT = {"source": {"kind": "reference-gait"}, "dim": 3, "method": "rbf",
+          "config": {"mode": "phase", "predictor": "rbf"}, "start_scale": 0.5,
+          "runs": [_run(0, "probe", 1.0, [1.0, 1.0, 1.0], fell=True),
+                   _run(1, "episode", 0.5, [0.4, 0.2, 0.6]),
+                   _run(2, "episode", 0.5, [0.3, 0.2, 0.4]),
+                   _run(3, "final", 0.5, [0.1, 0.1, 0.2])]}
+
+
+def test_table_aligns_columns():
+    text = format_table([["1", "long value"], ["22", "x"]], ("a", "b"))
+    lines = text.splitlines()
+    assert len({len(line) for line in lines}) == 1
+    assert lines[2].endswith("long value") and lines[3].startswith("22")
+
+
+def test_report_has_one_row_per_run_and_the_comparison():
+    text = format_report(REPORT)
+    assert len(text.splitlines()) == 1 + 2 + 4 + 1  # source, header, rule, runs, summary
+    assert "1.5s" in text  # the probe's fall time
+    assert "initial 0.400 / 0.200 / 0.600 (scale 0.50) → learned 0.100 / 0.100 / 0.200" in text
+    summary = comparison(REPORT)
+    assert summary["gyro_ratio"] == pytest.approx([4.0, 2.0, 3.0])
+    assert summary["first_at_final_scale"]["run"] == 1
+
+
+def test_no_comparison_before_the_final_run():
+    assert comparison({**REPORT, "runs": REPORT["runs"][:3]}) is None
+    assert "learned" not in format_report({**REPORT, "runs": REPORT["runs"][:3]})
