@@ -111,9 +111,10 @@ class MotionGenerator:
         """The cost the optimiser minimises in one step: candidates (K, d) → Γ of the predicted
         next states (K,). Histories as in ``Predictor.predict``."""
 
+        predict = self.predictor.given(state_history, action_history)
+
         def cost(candidates: np.ndarray) -> np.ndarray:
-            return self.objective(self.predictor.predict(state_history, action_history,
-                                                         self.coords(candidates), warn=False))
+            return self.objective(predict(self.coords(candidates)).states)
 
         return cost
 

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
@@ -131,19 +131,35 @@ class Predictor:
         candidate_actions: (K, A) candidates for a_t.
         Returns (K, S), or a ``Prediction`` with the out-of-range counts.
         """
+        result = self.given(state_history, action_history)(candidate_actions)
+        if warn:
+            self._warn(result.out_of_range)
+        return result if return_out_of_range else result.states
+
+    def given(self, state_history: np.ndarray,
+              action_history: np.ndarray) -> Callable[[np.ndarray], Prediction]:
+        """Fix one history (shapes as in ``predict``) and return candidates (K, A) →
+        ``Prediction``: the history's share of the work is done once, for every later call
+        (the optimiser calls it several times a planning step). Does not warn."""
         self.require_fitted()
         states = self._as_2d(state_history, (self.order, self.state_dim), "state_history")
         past = self._as_2d(action_history, (self.order - 1, self.action_dim), "action_history")
-        candidates = self._as_2d(candidate_actions, (None, self.action_dim), "candidate_actions")
         shared = self._shared_inputs(states[None], past[None])[0]
-        new = self._candidate_inputs(candidates, past[-1:] if len(past) else None)
-        counts = (self._out_of_range(shared[None, :], 0).sum()
-                  + self._out_of_range(new, len(shared)))
+        shared_outside = int(self._out_of_range(shared[None, :], 0).sum())
         d_shared = len(shared)
         mean, std = self.scaling["input_mean"], self.scaling["input_std"]
-        increments = self._predict_split((shared - mean[:d_shared]) / std[:d_shared],
-                                         (new - mean[d_shared:]) / std[d_shared:])
-        return self._finish(states[-1][None, :], increments, counts, warn, return_out_of_range)
+        model = self._conditioned((shared - mean[:d_shared]) / std[:d_shared])
+        last = past[-1:] if len(past) else None
+
+        def predict_candidates(candidate_actions: np.ndarray) -> Prediction:
+            candidates = self._as_2d(candidate_actions, (None, self.action_dim),
+                                     "candidate_actions")
+            new = self._candidate_inputs(candidates, last)
+            counts = shared_outside + self._out_of_range(new, d_shared)
+            increments = model((new - mean[d_shared:]) / std[d_shared:])
+            return self._finish(states[-1][None, :], increments, counts, False, True)
+
+        return predict_candidates
 
     def predict_batch(self, state_histories: np.ndarray, action_histories: np.ndarray, *,
                       warn: bool = True,
@@ -249,10 +265,11 @@ class Predictor:
         """(K, D) scaled α → (K, S) scaled increments."""
         raise NotImplementedError
 
-    def _predict_split(self, shared: np.ndarray, new: np.ndarray) -> np.ndarray:
-        """shared (D0,) scaled, new (K, D − D0) scaled → (K, S). Override to reuse ``shared``."""
-        return self._predict_scaled(np.hstack([np.broadcast_to(shared, (len(new), len(shared))),
-                                               new]))
+    def _conditioned(self, shared: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """shared (D0,) scaled history inputs → function of the scaled candidate inputs
+        (K, D − D0) → (K, S) scaled increments. Override to precompute the history's part."""
+        return lambda new: self._predict_scaled(
+            np.hstack([np.broadcast_to(shared, (len(new), len(shared))), new]))
 
     def _parameters(self) -> dict[str, Any]:
         return {}

@@ -148,7 +148,7 @@ class TimeDelayRBF(Predictor):
                           for s in range(0, len(inputs), self.chunk_size)]
                          or [np.empty((0, self.weights.shape[1]))])
 
-    def _predict_split(self, shared: np.ndarray, new: np.ndarray) -> np.ndarray:
+    def _conditioned(self, shared: np.ndarray):
         d0 = len(shared)
         inverse = 1.0 / (2 * self.widths**2)
         n_affine = 1 + self.centres.shape[1]
@@ -164,17 +164,21 @@ class TimeDelayRBF(Predictor):
         scaled_centres = 2 * centres_new.T * inverse[active]
         inverse, kernel_weights = inverse[active], kernel_weights[active]
         affine_shared = self.weights[0] + shared @ self.weights[1:1 + d0]
-        out = []
-        for s in range(0, len(new), self.chunk_size):
-            block = new[s:s + self.chunk_size]
-            exponent = block @ scaled_centres
-            exponent -= base
-            exponent -= np.sum(block**2, axis=1)[:, None] * inverse
-            np.minimum(exponent, 0.0, out=exponent)
-            np.exp(exponent, out=exponent)
-            out.append(exponent @ kernel_weights + affine_shared
-                       + block @ self.weights[1 + d0:n_affine])
-        return np.vstack(out) if out else np.empty((0, self.weights.shape[1]))
+        affine_new = self.weights[1 + d0:n_affine]
+
+        def predict(new: np.ndarray) -> np.ndarray:
+            out = []
+            for s in range(0, len(new), self.chunk_size):
+                block = new[s:s + self.chunk_size]
+                exponent = block @ scaled_centres
+                exponent -= base
+                exponent -= np.sum(block**2, axis=1)[:, None] * inverse
+                np.minimum(exponent, 0.0, out=exponent)
+                np.exp(exponent, out=exponent)
+                out.append(exponent @ kernel_weights + affine_shared + block @ affine_new)
+            return np.vstack(out) if out else np.empty((0, self.weights.shape[1]))
+
+        return predict
 
 
 def _kmeans_pp(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:

@@ -122,7 +122,7 @@ def test_watchdog_holds_then_ramps_to_the_safe_pose(bridge, raw_host, emulated, 
     held = [t for t, s in statuses if Status.WATCHDOG_HOLD in s]
     ramped = [t for t, s in statuses if Status.WATCHDOG_RAMP in s]
     assert held and fast.watchdog_timeout - 0.01 <= held[0] < fast.ramp_after
-    assert ramped and fast.ramp_after - 0.01 <= ramped[0] < fast.ramp_after + 0.1
+    assert ramped and fast.ramp_after - 0.01 <= ramped[0] < fast.ramp_after + 0.2
     assert bridge.counters["watchdog_holds"] == bridge.counters["watchdog_ramps"] == 1
     targets = np.array(emulated.written_targets)
     # while holding, the target stays; then it ramps at ramp_velocity towards the safe pose

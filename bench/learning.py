@@ -1,0 +1,230 @@
+"""Benchmark of the learning loop against the thesis (Ch. 4, §5.2, Ch. 6, §7.7).
+
+    python bench/learning.py [--out DIR] [--cases 1,2,3,4,5]
+
+Cases (thesis figures printed beside ours):
+1. Reference gait, 3-D eigenposes, 1-D motion-phase optimisation, 3 episodes: vertical (yaw,
+   our z) gyro RMS of the learned motion below the unoptimised one's (thesis 0.4509 → 0.3221).
+2. Reference gait, 3-D optimisation (φ, r, h), 3 episodes: every axis ≥ 3× lower than the
+   unoptimised motion at the same scale, still walking forward (thesis ≈ 6–9×).
+3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale; then the
+   thesis's schedule (start scale found automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes,
+   3-D optimisation): ≥ 10 steps and ≥ 0.3 m without falling at scale ≥ 0.8.
+4. Human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale 0.5, 5 episodes,
+   1-D optimisation: ≥ 0.1 m sideways, no fall, |yaw| < 15°, where the unoptimised motion
+   turns or falls (thesis Ch. 6).
+5. Planning time of one cycle on one core, fast optimisers and the thesis's brute force
+   (thesis: 1-D about 3 min, 3-D 20–30 min); wall time of case 3.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core, as the thesis's figures
+
+import argparse
+import shutil
+import sys
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from hw.robot import execute
+from planner.exceptions import LearningError
+from planner.generator import MotionGenerator
+from planner.learning import (
+    LearningConfig,
+    run_summary,
+    run_targets,
+    scale_coords,
+    simulated_robot,
+)
+from planner.pipeline import learn_setup, load_motion, prepare_motion
+from planner.plan import Plan
+from planner.predictor import Predictor
+from planner.report import format_report, format_table
+from planner.search import BruteForce
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
+WALK = DATA / "cmu_07_01_walk_iclone.bvh"
+SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
+REFERENCE = dict(scale_ladder=(), episodes_per_scale=3)
+rows: list[list[str]] = []
+
+
+def record(case: str, measure: str, ours: str, thesis: str, passed: bool | None) -> None:
+    verdict = "-" if passed is None else ("PASS" if passed else "FAIL")
+    rows.append([case, measure, ours, thesis, verdict])
+
+
+def gyro(values) -> str:
+    return " / ".join(f"{v:.3f}" for v in values)
+
+
+def run_case(name: str, setup, config: LearningConfig, out: Path):
+    print(f"\n=== case {name}", flush=True)
+    result = learn_setup(setup, out / name, config, progress=False, replay=False)
+    print(format_report(result.report), flush=True)
+    runs = [r for r in result.report["runs"] if r["kind"] != "probe"]
+    return result, runs[0], runs[-1]
+
+
+def unoptimised(setup, scale: float, config: LearningConfig) -> dict:
+    """The motion's initial cycle at ``scale`` executed once (no learning)."""
+    coords = scale_coords(setup.initial_coords, scale)
+    targets = run_targets(setup.subspace.model.joint_names, setup.subspace.to_joints(coords),
+                          config.cycles_per_episode, 0.01, config.hold_duration,
+                          config.transition_duration)
+    with simulated_robot(config) as robot:
+        log = execute(robot, targets.targets)
+    return run_summary(log, targets)
+
+
+def case_reference(out: Path, mode: str, name: str):
+    trajectory, description = load_motion(None)
+    setup = prepare_motion(trajectory, 3, description=description)
+    result, first, final = run_case(name, setup, LearningConfig(mode=mode, **REFERENCE), out)
+    return result, first, final
+
+
+def case1(out: Path) -> None:
+    _, first, final = case_reference(out, "phase", "1-phase")
+    ok = final["gyro_rms"][2] < first["gyro_rms"][2] and not final["fell"]
+    record("1 ref gait 1-D", f"vertical (z) gyro RMS, scale {final['scale']:.2f}",
+           f"{first['gyro_rms'][2]:.3f} → {final['gyro_rms'][2]:.3f}"
+           + (" FELL" if final["fell"] else ""), "0.4509 → 0.3221", ok)
+    record("1 ref gait 1-D", "gyro RMS x/y/z initial → learned",
+           f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}", "-", None)
+    record("1 ref gait 1-D", "distance / steps / yaw, learned",
+           f"{final['distance']:.3f} m / {final['steps']} / {final['yaw_drift_deg']:+.0f}°",
+           "faster gait", None)
+
+
+def case2(out: Path) -> None:
+    _, first, final = case_reference(out, "full", "2-full")
+    ratio = np.array(first["gyro_rms"]) / np.array(final["gyro_rms"])
+    ok = bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0)
+    record("2 ref gait 3-D", f"gyro RMS x/y/z, scale {final['scale']:.2f}",
+           f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}"
+           + (" FELL" if final["fell"] else ""),
+           "0.324/0.451/0.380 → 0.052/0.050/0.053", None)
+    record("2 ref gait 3-D", "reduction per axis (≥ 3×), forward",
+           " / ".join(f"{r:.1f}×" for r in ratio) + f", {final['distance']:.3f} m",
+           "6.2× / 9.0× / 7.1×", ok)
+
+
+def case3(out: Path) -> None:
+    started = time.perf_counter()
+    trajectory, description = load_motion(WALK)
+    setup = prepare_motion(trajectory, 3, description=description)
+    config = LearningConfig(mode="full", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
+                            probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
+                            episodes_per_scale=5, final_episodes=10)
+    full = unoptimised(setup, 1.0, config)
+    record("3 human walk", "unoptimised at scale 1.0",
+           ("fell at " f"{full['fall_time']:.1f} s" if full["fell"] else "no fall")
+           + f", {full['distance']:.3f} m, {full['steps']} steps", "unstable", None)
+    try:
+        _, _, final = run_case("3-walk", setup, config, out)
+    except LearningError as exc:
+        record("3 human walk", "learning", f"stopped: {exc}", "0.3→0.8 in 25 episodes", False)
+        mean = unoptimised(setup, 1e-6, config)
+        record("3 human walk", "mean posture held (scale → 0)",
+               f"fell at {mean['fall_time']:.1f} s" if mean["fell"] else "stands", "-", None)
+        record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-",
+               None)
+        return
+    episodes = sum(r["kind"] == "episode" for r in _runs(out / "3-walk"))
+    ok = (not final["fell"] and final["steps"] >= 10 and final["distance"] >= 0.3
+          and final["scale"] >= 0.8 - 1e-9 and episodes <= 25)
+    record("3 human walk", f"learned, scale {final['scale']:.2f}, {episodes} episodes",
+           ("FELL, " if final["fell"] else "no fall, ")
+           + f"{final['steps']} steps, {final['distance']:.3f} m, gyro {gyro(final['gyro_rms'])}",
+           "walks at 0.8", ok)
+    record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-", None)
+
+
+def case4(out: Path) -> None:
+    trajectory, description = load_motion(SIDESTEP)
+    setup = prepare_motion(trajectory, 20, "spline", description=description)
+    config = LearningConfig(mode="phase", predictor="narx", start_scale=0.5, target_scale=0.5,
+                            scale_ladder=(), episodes_per_scale=5)
+    _, first, final = run_case("4-sidestep", setup, config, out)
+
+    def describe(run):
+        return (("FELL at " f"{run['fall_time']:.1f} s, " if run["fell"] else "no fall, ")
+                + f"sideways {run['lateral_drift']:+.3f} m, yaw {run['yaw_drift_deg']:+.0f}° "
+                f"(max {run['max_yaw_deg']:.0f}°)")
+
+    record("4 sidestep", "unoptimised, scale 0.5", describe(first), "turns", None)
+    ok = (not final["fell"] and abs(final["lateral_drift"]) >= 0.1
+          and final["max_yaw_deg"] < 15
+          and (first["fell"] or first["max_yaw_deg"] >= 15))
+    record("4 sidestep", "learned, 5 episodes", describe(final), "no turn", ok)
+
+
+def case5(out: Path) -> None:
+    for name, mode, limit, thesis in (("1-phase", "phase", 1.0, "≈ 180 s"),
+                                      ("2-full", "full", 10.0, "1200–1800 s")):
+        runs = _runs(out / name)
+        if not runs:
+            record("5 timing", f"{mode}: no run of case {name[0]}", "-", thesis, None)
+            continue
+        times = [r["planning_s"] for r in runs if r.get("planning_s") is not None]
+        record("5 timing", f"plan one cycle, {mode}, fast optimiser (max of {len(times)})",
+               f"{max(times):.2f} s", thesis, max(times) <= limit)
+        last = max(i for i, r in enumerate(runs) if r.get("planning_s") is not None)
+        run_dir = out / name / "runs" / f"{last:03d}"
+        predictor = Predictor.load(run_dir / "predictor.npz")
+        plan = Plan.load(run_dir / "plan.npz")
+        from eigenpose.subspace import ActionSubspace
+
+        subspace = ActionSubspace.load(out / name / "runs" / f"{last - 1:03d}" / "subspace.npz") \
+            if last > 0 else ActionSubspace.load(run_dir / "subspace.npz")
+        generator = MotionGenerator(
+            predictor, subspace, epsilon_phase=plan.metadata["epsilon_phase"], mode=mode,
+            optimiser=BruteForce(), joint_names=plan.joint_names,
+            min_phase_step=plan.metadata["min_phase_step"])
+        started = time.perf_counter()
+        generator.plan_cycle(plan.initial_states, plan.initial_actions, plan.command_period,
+                             max_steps=4 * plan.n_steps)
+        record("5 timing", f"plan one cycle, {mode}, brute force grid",
+               f"{time.perf_counter() - started:.2f} s", thesis, None)
+
+
+def _runs(path: Path) -> list[dict]:
+    import json
+
+    state = path / "state.json"
+    return json.loads(state.read_text())["runs"] if state.exists() else []
+
+
+CASES = {"1": case1, "2": case2, "3": case3, "4": case4, "5": case5}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", default="/tmp/hoap2-bench-learning",
+                        help="output directory (emptied first)")
+    parser.add_argument("--cases", default="1,2,3,4,5")
+    args = parser.parse_args()
+    out = Path(args.out)
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    started = time.perf_counter()
+    for case in args.cases.split(","):
+        try:
+            CASES[case](out)
+        except Exception as exc:  # a failing case is a result: report it, run the others
+            traceback.print_exc()
+            record(case, "error", f"{type(exc).__name__}: {exc}"[:90], "-", False)
+    print("\n" + format_table(rows, ("case", "measure", "ours", "thesis", "verdict")))
+    print(f"\nbench/learning.py: {time.perf_counter() - started:.0f} s in all; outputs in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
