@@ -18,6 +18,7 @@ Targets: 1 kHz sustained, p99 round trip < 2 ms.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import platform
 import socket
@@ -151,6 +152,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.priority:
         set_realtime_priority(args.priority)
+    gc.freeze()  # as the bridge does: no full garbage-collector pass over the setup's objects
     size = len(encode(PacketType.COMMAND, 0, 0, 0, command_payload(np.zeros(25))))
     scheduling = f"SCHED_FIFO {args.priority}" if args.priority else "normal scheduling"
     print(f"loopback, {platform.python_implementation()} {platform.python_version()}, "

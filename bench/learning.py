@@ -221,7 +221,8 @@ def main() -> int:
         except Exception as exc:  # a failing case is a result: report it, run the others
             traceback.print_exc()
             record(case, "error", f"{type(exc).__name__}: {exc}"[:90], "-", False)
-    print("\n" + format_table(rows, ("case", "measure", "ours", "thesis", "verdict")))
+    print("\n" + format_table(rows, ("case", "measure", "ours", "thesis", "verdict"),
+                                   align="<"))
     print(f"\nbench/learning.py: {time.perf_counter() - started:.0f} s in all; outputs in {out}")
     return 0
 

@@ -135,7 +135,7 @@ def main() -> None:
         phase = MotionGenerator(predictor, loop, epsilon_phase=EPSILON_PHASE)
         reference = run(phase, BruteForce(n_phase=256), history, "brute force, 256 phases")
         run(phase, BruteForce(n_phase=64), history, "brute force, 64 phases", reference)
-        run(phase, ZoomSearch(), history, "zoom, 3 × 16 phases", reference)
+        run(phase, ZoomSearch(), history, "zoom, 3 × 24 phases", reference)
         print(f"\n3-D (φ, r, h), {name} (target ≤ 10 s):")
         full = MotionGenerator(predictor, loop, epsilon_phase=EPSILON_PHASE, mode="full",
                                epsilon_offsets=EPSILON_OFFSETS)

@@ -15,7 +15,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads on
 
 import sys
 
-from planner.learning import LearningConfig, LearningLoop
+from planner.learning import LearningConfig
 from planner.pipeline import learn_setup, load_motion, prepare_motion
 from planner.report import format_report
 
@@ -23,7 +23,7 @@ from planner.report import format_report
 def main(source: str | None = None, out_dir: str = "learn-walk-out") -> int:
     # 1. The motion: None = the reference gait; a .npz JointTrajectory; or a mocap file,
     #    which is retargeted to HOAP-2 first (retarget.retarget_file).
-    trajectory, description = load_motion(source)
+    trajectory, description = load_motion(source or None)
 
     # 2. Steps 1–2 of the thesis's §4.2: one cycle, its eigenposes, the action subspace.
     #    ADAPT: dim (3 for the thesis's walks, up to 20 as in its sidestep, Ch. 6) and the
@@ -51,7 +51,6 @@ def main(source: str | None = None, out_dir: str = "learn-walk-out") -> int:
     if result.plan is not None:
         learned = result.plan.to_joint_trajectory()
         print(f"learned cycle: {learned.n_frames} commands of {1 / learned.rate:.3f} s")
-    assert issubclass(LearningLoop, object)  # the loop class, for step 4's alternative
     return 0 if result.final_log is not None and not result.report["runs"][-1]["fell"] else 2
 
 

@@ -17,6 +17,7 @@ host does (``hw/README.md`` lists them with their parameters):
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import json
 import os
@@ -174,7 +175,7 @@ class BridgeServer:
             packet = decode(data)
             if packet.type is PacketType.SENSORS:
                 raise PacketError("unknown_type", "SENSORS frames go from the bridge to a host")
-            self._check_session(packet, address, receive_ns)
+            self._check_session(packet, receive_ns)
             self._filter.check(packet, receive_ns)
         except PacketError as error:
             self.counters[error.reason] += 1
@@ -195,7 +196,7 @@ class BridgeServer:
 
     # -- packets ---------------------------------------------------------------------------
 
-    def _check_session(self, packet: Packet, address, receive_ns: int) -> None:
+    def _check_session(self, packet: Packet, receive_ns: int) -> None:
         if packet.session == self._host_session and self._host_session:
             return
         if packet.type is not PacketType.CONNECT:
@@ -421,6 +422,10 @@ def main(argv: list[str] | None = None) -> int:
         adapter.close()
         print(f"hw.bridge: cannot listen on {args.bind}:{args.port}: {error}", file=sys.stderr)
         return 1
+    # Everything allocated so far (the model, numpy, mujoco) lives as long as the bridge: take it
+    # out of the garbage collector's sweeps, whose full passes would otherwise stall the servo
+    # loop for ~20 ms.
+    gc.freeze()
     signal.signal(signal.SIGTERM, lambda *_: server._stop.set())
     host, port = server.address
     print(f"hw.bridge: listening on {host}:{port}, session {server.session:08x}", flush=True)

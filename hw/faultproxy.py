@@ -158,6 +158,8 @@ class FaultProxy:
             else:
                 sock, target = self._client_side, self._client
             try:
+                if target is None:  # nobody to deliver to yet
+                    raise OSError("no client yet")
                 sock.sendto(data, target)
                 self.counters[direction]["sent"] += 1
             except OSError:

@@ -100,7 +100,7 @@ class Hoap2Robot:
         self._want_estop = False
         self._armed = False
         self._last_recovery = 0.0
-        self._deadline = 0.0
+        self._deadline: float | None = None
 
     # -- connection -------------------------------------------------------------------------
 
@@ -125,7 +125,7 @@ class Hoap2Robot:
             self.close()
             raise
         self._armed = True
-        self._deadline = time.monotonic()
+        self._deadline = None
         return self
 
     def close(self) -> None:
@@ -159,13 +159,16 @@ class Hoap2Robot:
             if not self._wait(lambda report: report.ack_seq >= self._pending, self.ack_timeout):
                 self.counters["ack_timeouts"] += 1
             return
+        now = time.monotonic()
+        if self._deadline is None:  # the first period starts now
+            self._deadline = now
         self._deadline += self.command_period
-        remaining = self._deadline - time.monotonic()
+        remaining = self._deadline - now
         if remaining > 0:
             time.sleep(remaining)
         elif remaining < -self.command_period:  # fell a period behind: start afresh from now
             self.counters["overruns"] += 1
-            self._deadline = time.monotonic()
+            self._deadline = now
 
     def read(self) -> SensorFrame:
         """The newest SENSORS frame's readings; raises if none came within ``link_timeout``."""

@@ -52,14 +52,16 @@ class Robot(Protocol):
 def execute(robot: Robot, q_targets: np.ndarray, metadata: dict | None = None) -> SensorLog:
     """Send (T, J) targets one per command period and return the log of what followed.
 
-    ``q_cmd`` in the log records the targets as submitted; the safety layer in front of a backend
-    records what it actually let through in its own counters.
+    ``q_cmd`` in the log records, per period, what the safety layer let through when the robot
+    is a ``hw.safety.SafeRobot`` (its ``last_safe_command``), else the targets as submitted.
     """
     q_targets = np.asarray(q_targets, dtype=float)
-    frames = []
+    frames, commands = [], []
     for q in q_targets:
         robot.command(q)
+        safe = getattr(robot, "last_safe_command", None)
+        commands.append(q if safe is None else safe)
         robot.sync()
         frames.append(robot.read())
     info = {"command_period": robot.command_period, **(metadata or {})}
-    return SensorLog.from_frames(robot.joint_names, q_targets, frames, info)
+    return SensorLog.from_frames(robot.joint_names, commands, frames, info)

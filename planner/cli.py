@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import os
 
-# The predictors' matrices are small: OpenBLAS threads only contend for the cores (measured
-# 5-10x slower on a loaded 2-core machine). Set before numpy is first imported.
+# The predictors' matrices are small: OpenBLAS threads only contend for the cores of a shared
+# machine (see planner/README.md, "Speed"). Set before numpy is first imported.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse

@@ -107,6 +107,11 @@ class MotionGenerator:
             on_curve = on_curve + candidates[:, 1:]
         return np.hstack([phi[:, None], on_curve])
 
+    def box(self, previous_phase: float) -> SearchBox:
+        """The search box of the step after ``previous_phase`` (unwrapped φ_{t−1}, rad)."""
+        return SearchBox(previous_phase + self.min_phase_step,
+                         self.epsilon_phase - self.min_phase_step, self.epsilon_offsets)
+
     def step_cost(self, state_history: np.ndarray, action_history: np.ndarray) -> Cost:
         """The cost the optimiser minimises in one step: candidates (K, d) → Γ of the predicted
         next states (K,). Histories as in ``Predictor.predict``."""
@@ -145,9 +150,7 @@ class MotionGenerator:
             history = (np.array(states[-order:]),
                        np.array(past[len(past) - order + 1:]).reshape(order - 1, self.n_coords))
             cost = self.step_cost(*history)
-            box = SearchBox(phase + self.min_phase_step,
-                            self.epsilon_phase - self.min_phase_step, self.epsilon_offsets)
-            result = self.optimiser.minimise(cost, box, rng)
+            result = self.optimiser.minimise(cost, self.box(phase), rng)
             evaluations += result.evaluations
             if result.candidate[0] >= end_phase:
                 break
@@ -195,8 +198,7 @@ class MotionGenerator:
         costs = np.empty(plan.n_steps)
         for k in range(plan.n_steps):
             cost = self.step_cost(states[k:k + order], actions[k:k + order - 1])
-            box = SearchBox(phases[k], self.epsilon_phase, self.epsilon_offsets)
-            costs[k] = optimiser.minimise(cost, box, rng).cost
+            costs[k] = optimiser.minimise(cost, self.box(phases[k]), rng).cost
         return costs
 
     def _metadata(self, start_phase: float, completed: bool, elapsed: float, evaluations: int,

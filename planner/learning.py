@@ -340,6 +340,7 @@ class LearningLoop:
                                 f"below ε_φ = {self.epsilon_phase:.4f} rad: lower "
                                 "min_phase_step_factor")
         self.objective = GyroObjective(self.config.objective_weights)
+        self.order = self.config.make_predictor().order
         self.episodes: list[Episode] = []
         self.state = LearningState()
         self.current_coords = self.initial_coords
@@ -420,7 +421,7 @@ class LearningLoop:
     def _learn(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
                coords: np.ndarray, targets: RunTargets) -> None:
         state, config = self.state, self.config
-        episode = cycle_episode(sensor_log, coords, targets.cycle_start, 2)
+        episode = cycle_episode(sensor_log, coords, targets.cycle_start, self.order)
         if episode is not None:
             self.episodes.append(episode)
         if not self.episodes:
@@ -430,8 +431,7 @@ class LearningLoop:
         predictor = config.make_predictor().fit(self.episodes)
         summary["fit_s"] = time.perf_counter() - started
         summary["training_rows"] = predictor.fit_info.get("n_rows")
-        history = self.episodes[-1]
-        order = predictor.order
+        history, order = self.episodes[-1], self.order
         generator = MotionGenerator(
             predictor, self.subspace, epsilon_phase=self.epsilon_phase, mode=config.mode,
             epsilon_offsets=config.epsilon_offsets, objective=self.objective,
@@ -440,7 +440,8 @@ class LearningLoop:
             min_phase_step=self.min_phase_step)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            plan = generator.plan_cycle(history.states[-order:], history.actions[-(order - 1):],
+            plan = generator.plan_cycle(history.states[-order:],
+                                        history.actions[len(history) - order + 1:],
                                         self.command_period,
                                         max_steps=4 * len(self.initial_coords), episode=index)
         summary["warnings"] = [str(w.message) for w in caught]
@@ -539,7 +540,7 @@ class LearningLoop:
             require(arrays, run / "executed.npz", "coords")
             sensor_log = SensorLog.load(run / "log.npz")
             episode = cycle_episode(sensor_log, arrays["coords"],
-                                    int(sensor_log.metadata["cycle_start"]), 2)
+                                    int(sensor_log.metadata["cycle_start"]), self.order)
             if episode is not None and summary["kind"] == "episode":
                 self.episodes.append(episode)
         last = self.run_dir(len(self.state.runs) - 1)

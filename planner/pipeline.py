@@ -66,8 +66,9 @@ def load_motion(source: str | os.PathLike | None = None) -> tuple[JointTrajector
         return gait.slice(start, stop), {"kind": REFERENCE_GAIT,
                                          "parameters": gait.metadata["parameters"]}
     path = Path(source)
-    if not path.exists():
-        raise LearningError(f"{path}: no such motion file")
+    if not path.is_file():
+        raise LearningError(f"{path}: no such motion file (expected a mocap file or a "
+                            "JointTrajectory .npz)")
     if path.suffix.lower() == ".npz":
         return JointTrajectory.load(path), {"kind": "trajectory", "path": str(path)}
     from retarget.pipeline import retarget_file

@@ -60,7 +60,8 @@ class Prediction(NamedTuple):
 
 class Predictor:
     """Base class. Subclasses set ``kind`` and implement ``_fit_scaled``, ``_predict_scaled``,
-    ``_parameters`` (hyper-parameters) and ``_weights`` / ``_set_weights`` (fitted arrays).
+    ``_parameters`` (hyper-parameters) and ``_weights`` / ``_set_weights`` (fitted arrays);
+    ``_conditioned`` may precompute a history's share of a planning step.
 
     order: n of eq 4.1 (number of past states, and of actions including the candidate).
     phase_column: index of φ in the action coordinates, or None when no column is an angle.
@@ -281,11 +282,6 @@ class Predictor:
         del weights
 
     # ---------------------------------------------------------------- internals
-    @property
-    def encoded_action_dim(self) -> int:
-        columns = self._used_columns()
-        return len(columns) + (1 if self.phase_column in columns else 0)
-
     def _used_columns(self) -> tuple[int, ...]:
         return self.action_columns if self.action_columns is not None else tuple(
             range(self.action_dim))
@@ -298,7 +294,7 @@ class Predictor:
                 f"not fit actions with {self.action_dim} columns")
 
     def _encode(self, actions: np.ndarray) -> np.ndarray:
-        """(..., A) coordinates → (..., encoded_action_dim): φ → (cos φ, sin φ)."""
+        """(..., A) coordinates → (..., E) used columns, φ → (cos φ, sin φ)."""
         parts = []
         for c in self._used_columns():
             if c == self.phase_column:

@@ -17,14 +17,15 @@ def _row(run: dict[str, Any]) -> list[str]:
             str(run["steps"]), f"{run['yaw_drift_deg']:+.1f}", *timing]
 
 
-def format_table(rows: list[list[str]], header: tuple[str, ...] | list[str]) -> str:
-    """Right-aligned plain-text table."""
+def format_table(rows: list[list[str]], header: tuple[str, ...] | list[str],
+                 align: str = ">") -> str:
+    """Plain-text table; ``align`` ">" right-aligns the cells, "<" left-aligns them."""
     widths = [max(len(str(c)) for c in column) for column in zip(header, *rows, strict=True)]
-    lines = ["  ".join(str(c).rjust(w) for c, w in zip(header, widths, strict=True))]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(str(c).rjust(w) for c, w in zip(row, widths, strict=True))
-              for row in rows]
-    return "\n".join(lines)
+
+    def line(cells) -> str:
+        return "  ".join(f"{c!s:{align}{w}}" for c, w in zip(cells, widths, strict=True))
+
+    return "\n".join([line(header), line("-" * w for w in widths), *map(line, rows)])
 
 
 def comparison(report: dict[str, Any]) -> dict[str, Any] | None:

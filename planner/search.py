@@ -109,7 +109,7 @@ class ZoomSearch(Optimiser):
 
     name = "zoom"
 
-    def __init__(self, n_points: int = 16, rounds: int = 3, beam: int = 1) -> None:
+    def __init__(self, n_points: int = 24, rounds: int = 3, beam: int = 1) -> None:
         if n_points < 3 or rounds < 1 or beam < 1:
             raise SearchSpaceError(f"n_points {n_points}, rounds {rounds}, beam {beam}: expected "
                                    "n_points ≥ 3, rounds ≥ 1 and beam ≥ 1")

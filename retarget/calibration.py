@@ -8,11 +8,18 @@ down. Segment scaling keeps the human directions, so with such a mismatch a flat
 can never reach its targets: the IK either tilts the stance foot or leaves errors of several
 centimetres (human scale).
 
-This module measures, over the frames where the foot is in stance (flat, see ``stance``), the
+``calibrate_feet`` measures, over the frames where the foot is in stance (see ``stance``), the
 median elevation of each foot target seen from its parent (the ankle), and moves the target's
 robot point up or down in the sole frame (keeping its horizontal place) so that a flat robot
 foot sees the same elevation. It is the robot counterpart of placing model markers from a
 static trial in OpenSim's scaling step.
+
+``register_floor`` then moves the targets vertically so that, in stance, the foot targets sit at
+the heights they have when the robot's foot is flat on the floor (median over the stance
+frames of both feet). Grounding on the lowest samples of the clip instead leaves the stance
+feet about a centimetre (robot scale) above the floor, because a rolling foot dips its toe and
+heel markers below their flat-foot heights at push-off and heel strike; locking the stance foot
+flat on the floor then pulls every leg target down by that much.
 """
 
 from __future__ import annotations
@@ -72,6 +79,32 @@ def calibrate_feet(traj: MarkerTrajectory, markerset: MarkerSet,
     calibrated = tuple(replace(t, offset=tuple(float(v) for v in offsets[t.name]))
                        if t.name in offsets else t for t in markerset.targets)
     return MarkerSet(markerset.name, markerset.description, calibrated), report
+
+
+def register_floor(targets: RobotTargets, thresholds: StanceThresholds | None = None
+                   ) -> tuple[RobotTargets, float]:
+    """``targets`` shifted vertically so that stance feet stand on z = 0; and the shift, m."""
+    thresholds = thresholds or StanceThresholds()
+    names = targets.names
+    clearances = []
+    for sole in SOLE_FRAMES.values():
+        points = [k for k, frame in enumerate(targets.frames)
+                  if frame == sole and targets.parents[k] in names]
+        chain = sorted(set(points) | {names.index(targets.parents[k]) for k in points})
+        if not chain:
+            continue
+        stance = detect_stance(targets.positions[:, chain], targets.valid[:, chain],
+                               targets.rate, thresholds)
+        heights = targets.positions[stance][:, chain, 2] - targets.rest_positions[chain, 2]
+        clearances.append(heights[targets.valid[stance][:, chain]])
+    seen = np.concatenate(clearances) if clearances else np.empty(0)
+    if seen.size < MIN_STANCE_FRAMES:
+        return targets, 0.0
+    shift = float(np.median(seen))
+    positions = targets.positions.copy()
+    positions[..., 2] -= shift
+    metadata = dict(targets.metadata, stance_floor_shift=-shift)
+    return replace(targets, positions=positions, metadata=metadata), -shift
 
 
 def _sole_rest_position(targets: RobotTargets, sole: str) -> np.ndarray:

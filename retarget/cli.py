@@ -81,7 +81,7 @@ def retarget_one(source: Path, output: Path, options: dict, write_csv: bool,
         run.trajectory.save(output)
         if write_csv:
             run.trajectory.to_csv(output.with_suffix(".csv"))
-    except (Hoap2Error, OSError, ValueError) as exc:
+    except (Hoap2Error, OSError, ValueError, RuntimeError) as exc:  # RuntimeError: placo QP
         return Outcome(source, None, _one_line(source, exc)), None
     report = run.report
     outcome = Outcome(source, output, "", report.frames, report.lower_body_rms_mm,

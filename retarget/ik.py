@@ -7,14 +7,16 @@ the weighted least-squares sense, one frame at a time, warm-started from the pre
 - joint position limits are hard constraints of every QP step;
 - joint speed limits are hard too: before each frame the position bounds are narrowed to what the
   servos can reach from the previous frame in one frame period;
-- a weak joint-space task pulls toward the previous frame (regularisation, it damps jitter);
-- a foot in stance (detected from the data, see ``stance``) is locked flat on the floor where it
-  touched down; a sole corner that would go below the floor is pushed back onto it (an active
-  set of z-only tasks, re-solved until no corner is below);
+- a weak joint-space task pulls toward the previous frames moved on at constant speed
+  (regularisation: it damps jitter without making smooth motion lag);
+- a foot in stance (detected from the data, see ``stance``) is locked where it touched down and
+  settled flat onto the floor; a sole corner that would go below the floor is pushed back onto
+  it (an active set of z-only tasks, re-solved until no corner is below); soles are kept level
+  across, which the centre-line foot targets leave free;
 - the waist, neck and grippers stay at home unless a target lies beyond them.
 
-Targets are solved at robot scale; what cannot be followed is left as a residual, reported per
-target and frame (see ``quality``).
+Targets are solved at robot scale, weighted so that the human-scale error is what is minimised;
+what cannot be followed is left as a residual, reported per target and frame (see ``quality``).
 """
 
 from __future__ import annotations
@@ -30,11 +32,11 @@ import numpy as np
 from hoap2_description.build_urdf import SOLE_SIZE, URDF_PATH
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES, LEG_JOINTS, WALKING_JOINTS
+from hoap2_description.poses import SOLE_FRAMES
 from retarget.exceptions import RetargetError
 from retarget.stance import StanceThresholds, detect_stance
 
 SIDES = ("left", "right")
-SOLE_FRAMES = {side: f"{side}_foot" for side in SIDES}
 ANKLE_ROLL_JOINTS = {side: f"{side}_ankle_roll" for side in SIDES}
 _TARGET_LINK = "retarget_target_{}"
 _CORNER_LINK = "retarget_{}_sole_corner_{}"
@@ -68,7 +70,7 @@ class IKOptions:
         target lies beyond.
     """
 
-    max_iterations: int = 6
+    max_iterations: int = 3
     first_frame_iterations: int = 100
     tolerance: float = 1e-5
     posture_weight: float = 1e-3
@@ -435,10 +437,13 @@ class MarkerIK:
     def _level_feet(self) -> None:
         """Aim each level task at its sole's present heading and pitch with zero roll."""
         for side, task in self.level_tasks.items():
-            forward = self.robot.get_T_world_frame(SOLE_FRAMES[side])[:3, 0]
-            across = np.cross([0.0, 0.0, 1.0], forward)
-            across /= max(np.linalg.norm(across), 1e-9)
-            task.R_world_frame = np.column_stack([forward, across, np.cross(forward, across)])
+            fx, fy, fz = self.robot.get_T_world_frame(SOLE_FRAMES[side])[:3, 0]
+            # across = z × forward, normalised: horizontal; up = forward × across.
+            norm = max(np.hypot(fx, fy), 1e-9)
+            ax, ay = -fy / norm, fx / norm
+            task.R_world_frame = np.array([[fx, ax, -fz * ay],
+                                           [fy, ay, fz * ax],
+                                           [fz, 0.0, fx * ay - fy * ax]])
 
     def _push_corners_up(self) -> bool:
         """Add a floor task for every sole corner below the floor; True if any was added."""

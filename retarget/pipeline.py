@@ -19,6 +19,7 @@ from hoap2_description.fileio import software_versions
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
+from retarget.calibration import register_floor
 from retarget.conventions import PLAUSIBLE_HEIGHT, body_extent
 from retarget.exceptions import UnitsError
 from retarget.ik import IKOptions, MarkerIK
@@ -28,6 +29,7 @@ from retarget.presets import PRESETS, detect_markerset, preset
 from retarget.quality import QualityReport, assess
 from retarget.reader import read_motion
 from retarget.scaling import RobotTargets
+from retarget.stance import StanceThresholds
 
 
 def _check_body_size(traj: MarkerTrajectory) -> None:
@@ -126,18 +128,17 @@ def retarget_motion(path: str | os.PathLike,
 
     markerset: a preset name (``retarget.presets.PRESETS``), a TOML marker-set file, a
     ``MarkerSet``, or None to pick the preset that fits the file's markers. units, up, start,
-    end, rate: as ``read_motion``. calibrate_feet: fit the foot targets' heights to the
-    subject's stance phases first (``calibration``). ik_options: fields of ``IKOptions``.
+    end, rate: as ``read_motion``. calibrate_feet: fit the foot targets' heights and the
+    floor height to the subject's stance phases first (``calibration``). ik_options: fields
+    of ``IKOptions``.
     Raises a ``RetargetError`` subclass (message names the file and the problem) on bad input.
     """
     options = IKOptions.from_kwargs(**ik_options)
     traj = read_motion(path, units=units, up=up, start=start, end=end, rate=rate)
     _check_body_size(traj)
     chosen = choose_markerset(traj, markerset)
-    foot_calibration = {}
-    if calibrate_feet:
-        chosen, foot_calibration = calibrate_feet_of(traj, chosen, options.stance_thresholds)
-    targets = RobotTargets.from_markers(traj, chosen)
+    targets, foot_calibration = build_targets(traj, chosen, calibrate_feet,
+                                              options.stance_thresholds)
     run = solve_targets(targets, options, source=str(Path(path)))
     run.trajectory.metadata["reader"] = {
         "units_in_file": traj.units_in_file, "units_applied": traj.units_applied,
@@ -146,3 +147,14 @@ def retarget_motion(path: str | os.PathLike,
     }
     run.trajectory.metadata["foot_calibration"] = foot_calibration
     return run
+
+
+def build_targets(traj: MarkerTrajectory, markerset: MarkerSet, calibrate_feet: bool = True,
+                  thresholds: StanceThresholds | None = None) -> tuple[RobotTargets, dict]:
+    """Robot-scale targets of ``traj``: foot heights fitted, segments scaled, floor registered
+    (the last two only with ``calibrate_feet``); and the foot calibration's report."""
+    if not calibrate_feet:
+        return RobotTargets.from_markers(traj, markerset), {}
+    markerset, report = calibrate_feet_of(traj, markerset, thresholds)
+    targets, _ = register_floor(RobotTargets.from_markers(traj, markerset), thresholds)
+    return targets, report

@@ -1,9 +1,10 @@
 """Stance detection: when a foot carries the body, decided from the mocap data alone.
 
-A foot is in stance while its targets are *low* (within ``height`` of their own lowest level over
-the clip, so marker heights above the sole do not matter) and *slow* (horizontal speed under
-``speed``). Runs shorter than ``min_duration`` are treated as noise: short swing gaps inside a
-stance are filled, then short stance blips are removed. All quantities are at robot scale.
+A foot is in stance while its targets are *low* (their mean height above their own lowest level
+over the clip is under ``height``, so marker heights above the sole do not matter) and *slow*
+(horizontal speed under ``speed``). Runs shorter than
+``min_duration`` are treated as noise: short swing gaps inside a stance are filled, then short
+stance blips are removed. All quantities are at robot scale.
 """
 
 from __future__ import annotations
@@ -41,11 +42,8 @@ def detect_stance(positions: np.ndarray, valid: np.ndarray, rate: float,
     if positions.shape[1] == 0 or n_frames == 0:
         return np.zeros(n_frames, dtype=bool)
     z = np.where(valid, positions[..., 2], np.nan)
-    seen = valid.any(axis=0)
-    floor_level = np.full(positions.shape[1], np.nan)
-    floor_level[seen] = np.nanpercentile(z[:, seen], LOW_PERCENTILE, axis=0)
     with np.errstate(invalid="ignore"):
-        height = _nanmean_rows(z - floor_level)
+        height = _nanmean_rows(z - _floor_levels(z, valid))
         speed = _nanmean_rows(_horizontal_speed(positions, valid, rate))
         stance = (height < thresholds.height) & (speed < thresholds.speed)
     min_run = max(1, round(thresholds.min_duration * rate))
@@ -66,6 +64,14 @@ def _horizontal_speed(positions: np.ndarray, valid: np.ndarray, rate: float) -> 
     total = np.nansum(both, axis=0)
     np.divide(total, counts, out=speed, where=counts > 0)
     return speed
+
+
+def _floor_levels(z: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """(n,) each target's low level over the clip, m (NaN for a target never seen)."""
+    seen = valid.any(axis=0)
+    levels = np.full(z.shape[1], np.nan)
+    levels[seen] = np.nanpercentile(z[:, seen], LOW_PERCENTILE, axis=0)
+    return levels
 
 
 def _nanmean_rows(values: np.ndarray) -> np.ndarray:

@@ -215,3 +215,14 @@ def test_context_manager_closes_the_backend():
     with SafeRobot(backend) as robot:
         robot.command(np.zeros(N))
     assert backend.closed
+
+
+def test_execute_logs_what_the_safety_layer_let_through():
+    plan = np.zeros((3, N))
+    plan[1, 3] = 10.0
+    backend = RecordingBackend()
+    log = execute(SafeRobot(backend), plan)
+    np.testing.assert_array_equal(log.q_cmd, backend.received)
+    assert log.q_cmd[1, 3] == pytest.approx(step_limit()[3])  # slowed, not the 10 rad asked
+    raw = execute(RecordingBackend(), plan)
+    np.testing.assert_array_equal(raw.q_cmd, plan)

@@ -131,3 +131,33 @@ def test_real_time_bridge_interpolates_each_1ms_tick_within_the_speed_limit():
     assert len(vendor.written) > 150  # the 1 kHz loop ran through the 0.2 s
     np.testing.assert_allclose(q[-1], target, atol=np.radians(0.5 / 209))
     assert server.counters["velocity_clamps"] > 0
+
+
+def test_real_time_watchdog_and_emergency_stop_act_on_the_servo_ticks(fast):
+    vendor = ControlPCStandIn()
+    adapter = VendorAdapter(vendor)
+    adapter.open()
+    scale = EncoderScale.hoap2()
+    away = adapter.limits.clip(np.full(N, 0.2))
+    with BridgeServer(adapter, config=fast) as server, Hoap2Robot(*server.address) as robot:
+        for _ in range(10):
+            robot.command(away)
+            robot.sync()
+        time.sleep(fast.watchdog_timeout + 0.03)
+        assert Status.WATCHDOG_HOLD in robot.report.status
+        time.sleep(fast.ramp_after)
+        assert Status.WATCHDOG_RAMP in robot.report.status
+        ramped = scale.to_radians(vendor.written[-1])
+        # the ramp heads for the safe pose (where the robot started) at ramp_velocity
+        assert np.abs(ramped).max() < np.abs(away).max()
+        robot.command(away)
+        robot.sync()
+        robot.emergency_stop()
+        stopped = len(vendor.written)
+        robot.command(away)  # refused by the bridge: the servos stay
+        time.sleep(0.05)
+        held = np.array(vendor.written[stopped:])
+        assert len(held) > 30 and np.all(held == held[0])
+        assert server.counters["refused_estop"] == 1
+    steps = np.abs(np.diff([scale.to_radians(t) for t in vendor.written], axis=0))
+    assert np.all(steps <= 5.0 * 0.001 + 2 * np.radians(1 / 209))

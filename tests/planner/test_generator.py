@@ -81,6 +81,15 @@ def test_phase_strictly_increases_within_the_box_and_completes_one_cycle(bowl_rb
     assert result.metadata["completed"]
 
 
+def test_min_phase_step_keeps_the_phase_moving(bowl_rbf, curve, history):
+    _, result = plan(bowl_rbf, curve, history, min_phase_step=0.1)
+    steps = np.diff(np.concatenate([[0.0], result.phase]))
+    assert np.all(steps > 0.1) and np.all(steps <= EPSILON_PHASE + 1e-12)
+    assert result.metadata["min_phase_step"] == 0.1
+    with pytest.raises(SearchSpaceError, match="min_phase_step"):
+        MotionGenerator(bowl_rbf, curve, epsilon_phase=0.1, min_phase_step=0.1)
+
+
 @pytest.mark.parametrize(("mode", "fast", "reference"), [
     ("phase", ZoomSearch(), BruteForce(n_phase=64)),
     ("full", CrossEntropy(), BruteForce(n_phase=16, n_offset=11)),

@@ -44,6 +44,8 @@ def test_load_motion_reads_a_saved_trajectory_and_names_a_missing_file(sway_moti
     assert isinstance(trajectory, JointTrajectory) and description["kind"] == "trajectory"
     with pytest.raises(LearningError, match=r"nope\.bvh"):
         load_motion(tmp_path / "nope.bvh")
+    with pytest.raises(LearningError, match="no such motion file"):
+        load_motion(tmp_path)
 
 
 def test_learn_writes_plan_report_plots_and_replay(sway_motion, tmp_path):

@@ -27,6 +27,7 @@ def test_table_aligns_columns():
     lines = text.splitlines()
     assert len({len(line) for line in lines}) == 1
     assert lines[2].endswith("long value") and lines[3].startswith("22")
+    assert format_table([["1", "x"]], ("aa", "b"), align="<").splitlines()[2] == "1   x"
 
 
 def test_report_has_one_row_per_run_and_the_comparison():

@@ -101,3 +101,11 @@ def test_html_replay_is_written(mocap, tmp_path):
     assert main([str(mocap / TRC), "-o", str(tmp_path / "w.npz"), "--html", str(html)]) == 0
     text = html.read_text()
     assert text.lstrip().startswith("<!DOCTYPE html>") and "base64," in text
+
+
+def test_view_serves_the_replay_from_a_meshcat_server(mocap, tmp_path):
+    viewed = subprocess.run([sys.executable, "-m", "retarget.cli", str(mocap / TRC), "-o",
+                             str(tmp_path / "w.npz"), "--view"], stdin=subprocess.DEVNULL,
+                            capture_output=True, text=True, timeout=300)
+    assert viewed.returncode == 0, viewed.stderr
+    assert "meshcat viewer: http://127.0.0.1:" in viewed.stdout  # closed stdin ends the wait

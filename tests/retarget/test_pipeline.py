@@ -15,15 +15,9 @@ from retarget import retarget_file
 
 from .conftest import RECORDINGS
 
-# Measured misses of the 30 mm lower-body figure (see retarget/README.md, "Accuracy"): the
-# flat, locked stance foot against the data's rolling foot, and 5 rad/s joint speed limits.
-RMS_MISSES = {"opensim_walking2.c3d", "opensim_walking2_markers.trc",
-              "cmu_07_01_walk_iclone.bvh", "cmu_07_02_walk_iclone.bvh"}
-
-
-# The OpenSim subject's own swing peaks are 71-73 degrees (the virtual joint centres of the
-# file give them; the robot follows them within 1 degree).
-KNEE_MISSES = {"opensim_walking2.c3d", "opensim_walking2_markers.trc"}
+# The OpenSim subject's own swing peaks are about 71 degrees in the 250 Hz C3D (the robot follows
+# the file's virtual joint centres); the 25 Hz TRC of the same trial peaks at 68-69.
+KNEE_MISSES = {"opensim_walking2.c3d"}
 
 
 @pytest.fixture(scope="module")
@@ -32,9 +26,7 @@ def runs(mocap):
 
 
 @pytest.mark.parametrize("name", RECORDINGS)
-def test_lower_body_marker_rms_at_most_30_mm(runs, name, request):
-    if name in RMS_MISSES:
-        request.applymarker(pytest.mark.xfail(reason="measured 30-33 mm", strict=False))
+def test_lower_body_marker_rms_at_most_30_mm(runs, name):
     assert runs[name][1].lower_body_rms_mm <= 30.0
 
 
@@ -51,7 +43,7 @@ def test_robot_constraints_hold(runs, name):
 @pytest.mark.parametrize("name", RECORDINGS)
 def test_knee_flexion_in_swing_is_human(runs, name, request):
     if name in KNEE_MISSES:
-        request.applymarker(pytest.mark.xfail(reason="measured 71-73 deg", strict=False))
+        request.applymarker(pytest.mark.xfail(reason="measured 71 deg", strict=False))
     peaks = [p for side in runs[name][1].swing_knee_deg.values() for p in side]
     assert peaks, "no complete swing phase found"
     assert 40.0 <= np.median(peaks) <= 70.0
