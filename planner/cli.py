@@ -33,7 +33,7 @@ from planner.report import format_report
 
 def _scales(text: str) -> tuple[float, ...]:
     try:
-        return tuple(float(v) for v in text.split(","))
+        return tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated numbers, "
                                          "e.g. 0.3,0.5,0.7,0.8") from None
@@ -65,7 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--start-scale", type=float, default=None,
                         help="skip the search for a start scale that does not fall")
     parser.add_argument("--scales", type=_scales, default=d.scale_ladder,
-                        help="scale ladder, comma-separated (default %(default)s)")
+                        help="scale ladder, comma-separated; '' learns at the start scale "
+                             "only (default %(default)s)")
     parser.add_argument("--epsilon-phase-factor", type=float, default=d.epsilon_phase_factor)
     parser.add_argument("--min-phase-step-factor", type=float,
                         default=d.min_phase_step_factor)

@@ -6,7 +6,7 @@ import json
 
 from planner.cli import main
 
-SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "1.0", "--start-scale", "1.0",
+SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "", "--start-scale", "1.0",
          "--no-plots", "--no-replay", "--quiet"]
 
 
