@@ -46,8 +46,11 @@ FALL_TILT = np.radians(45)
 """rad: the trunk's z axis tilted further than this from vertical means a fall. The home pose
 leans 0.09 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
 
-FRAME_SPLITS = np.cumsum([len(JOINT_NAMES), 3, 3, len(FOOT_SENSOR_NAMES)])
-"""Where q, gyro, accel, foot forces and base pose start in a gathered frame."""
+_ENDS = np.cumsum([len(JOINT_NAMES), 3, 3, len(FOOT_SENSOR_NAMES), 7])
+FRAME_SLICES = tuple(slice(start, end) for start, end in zip((0, *_ENDS[:-1]), _ENDS,
+                                                             strict=True))
+"""Where q, gyro, accel, foot forces and base pose lie in a gathered frame (plain slices: the
+command loop reads a frame every period, and np.split costs 5 % of a step)."""
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
@@ -260,7 +263,7 @@ class Simulation:
         """The frame from ``sensordata``, which ``mj_step`` computes at the start of its last
         physics step: the readings lag the period's end by one physics step (1 ms)."""
         values = self.data.sensordata[self._frame_index]
-        q, gyro, accel, forces, base = np.split(values, FRAME_SPLITS)
+        q, gyro, accel, forces, base = (values[part] for part in FRAME_SLICES)
         if self.noise.gyro:
             gyro += self._rng.normal(0.0, self.noise.gyro, 3)
         if self.noise.accel:
