@@ -26,7 +26,6 @@ import select
 import signal
 import socket
 import sys
-import threading
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -34,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from hw.adapter import RobotAdapter
+from hw.background import BackgroundLoop
 from hw.exceptions import AdapterError, PacketError
 from hw.protocol import (
     BRIDGE_COUNTERS,
@@ -75,7 +75,7 @@ class BridgeConfig:
             raise ValueError("BridgeConfig: ramp_velocity, max_age > 0 and report_every >= 1")
 
 
-class BridgeServer:
+class BridgeServer(BackgroundLoop):
     """Serves one host at a time on a UDP port, driving ``adapter`` (opened by the caller).
 
     host, port: address to bind (port 0: any free port; see ``address``).
@@ -85,6 +85,7 @@ class BridgeServer:
 
     def __init__(self, adapter: RobotAdapter, host: str = "127.0.0.1", port: int = 0,
                  config: BridgeConfig = BridgeConfig()):
+        super().__init__()
         self.adapter = adapter
         self.config = config
         self.limits = adapter.limits
@@ -117,8 +118,6 @@ class BridgeServer:
         self._last_tick_ns = now
         self._ticks = 0
         self._fresh_command = False
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
 
     @property
     def address(self) -> tuple[str, int]:
@@ -149,24 +148,14 @@ class BridgeServer:
                 if self._ticks % self.config.report_every == 0:
                     self._report()
 
-    def start(self) -> BridgeServer:
-        """Serve in a background thread."""
-        self._thread = threading.Thread(target=self.serve, name="hw-bridge", daemon=True)
-        self._thread.start()
-        return self
+    thread_name = "hw-bridge"
 
-    def stop(self) -> None:
-        """Stop serving and release the port (the adapter stays open)."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
+    def _loop(self) -> None:
+        self.serve()
+
+    def _release(self) -> None:
+        """Release the port (the adapter stays open)."""
         self._socket.close()
-
-    def __enter__(self) -> BridgeServer:
-        return self.start()
-
-    def __exit__(self, *exc_info) -> None:
-        self.stop()
 
     def handle(self, data: bytes, address, receive_ns: int) -> None:
         """Act on one datagram, or file it under one rejection reason. Never raises on bad bytes."""

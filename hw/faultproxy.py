@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hw.background import BackgroundLoop
 from hw.protocol import SOCKET_BUFFER
 
 DIRECTIONS = ("to_server", "to_client")
@@ -39,7 +40,7 @@ class Faults:
     garbage: float = 0.0
 
 
-class FaultProxy:
+class FaultProxy(BackgroundLoop):
     """Forwards datagrams between one client and ``server`` (host, port), with ``Faults``.
 
     The client is whoever last sent to ``address``. Seeded: the same traffic gets the same faults.
@@ -47,6 +48,7 @@ class FaultProxy:
 
     def __init__(self, server: tuple[str, int], to_server: Faults = Faults(),
                  to_client: Faults = Faults(), seed: int = 0, host: str = "127.0.0.1"):
+        super().__init__()
         self.server = server
         self.faults = {"to_server": to_server, "to_client": to_client}
         self.counters = {d: dict.fromkeys(COUNTERS, 0) for d in DIRECTIONS}
@@ -56,8 +58,6 @@ class FaultProxy:
         self._queue: list = []  # (due, order, direction, bytes)
         self._order = 0
         self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
 
     @staticmethod
     def _socket(host: str) -> socket.socket:
@@ -76,25 +76,13 @@ class FaultProxy:
         with self._lock:
             self.faults[direction] = faults
 
-    def start(self) -> FaultProxy:
-        self._thread = threading.Thread(target=self._run, name="hw-faultproxy", daemon=True)
-        self._thread.start()
-        return self
+    thread_name = "hw-faultproxy"
 
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
+    def _release(self) -> None:
         self._client_side.close()
         self._server_side.close()
 
-    def __enter__(self) -> FaultProxy:
-        return self.start()
-
-    def __exit__(self, *exc_info) -> None:
-        self.stop()
-
-    def _run(self) -> None:
+    def _loop(self) -> None:
         sockets = [self._client_side, self._server_side]
         while not self._stop.is_set():
             timeout = 0.005
