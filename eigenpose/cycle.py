@@ -6,11 +6,12 @@
    in [min_period, max_period] — refined to a fraction of a frame by a parabola through the peak.
    Taking the first strong peak, not the highest, avoids reading two periods as one.
 3. Where: D(t) = ‖q(t) − q(t + P)‖² measures how much the motion differs one period later; its
-   running mean over one period is lowest where the motion is most steadily periodic (the
-   start-up from standing and the stop are avoided). There the period is refined to the lag
+   running mean over one period, divided by how much the joints move in that window, is lowest
+   where the motion is most steadily periodic (the start-up from standing and the stop are
+   avoided; windows that hardly move — standing still — are never chosen). There the period is refined to the lag
    that minimises that mean (the autocorrelation is biased by the unsteady parts), and the
    cycle [start, start + P) is cut.
-4. The clip is cut into every whole cycle that shares that phase; ``Cycle.q`` is either the chosen
+4. The clip is cut into every whole, moving cycle that shares that phase; ``Cycle.q`` is either the chosen
    cycle ("best") or the mean of all whole cycles resampled to the same length ("average").
 A manual ``frame_range`` overrides steps 2–4.
 """
@@ -26,6 +27,9 @@ from eigenpose.exceptions import CycleNotFoundError
 from hoap2_description.trajectory import JointTrajectory
 
 MIN_CYCLES = 2.0
+MIN_MOTION_SHARE = 0.1
+"""A window one period long whose summed joint variance is below this share of the clip's is
+standing still, not a cycle (a still stretch repeats itself perfectly)."""
 
 
 @dataclass(frozen=True)
@@ -105,13 +109,15 @@ def extract_cycle(data, rate: float | None = None, frame_range: tuple[int, int] 
     first = start - int(np.floor(start / period)) * period
     starts = np.arange(first, len(theta) - period + 1e-9, period)
     bounds = np.column_stack([np.round(starts), np.round(starts + period)]).astype(int)
-    bounds = bounds[bounds[:, 1] <= len(theta)]
+    whole = bounds[:, 1] <= len(theta)
+    bounds, starts = bounds[whole], starts[whole]
+    moving = _moving_windows(q, lag)[1][np.minimum(bounds[:, 0], len(q) - lag)]
+    bounds, starts = bounds[moving], starts[moving]
     if method == "best":
         cycle_q = theta[start:stop].copy()
     else:
         phase = np.arange(lag) / lag
-        cycle_q = np.mean([_resample(theta, s, period, phase) for s in starts[: len(bounds)]],
-                          axis=0)
+        cycle_q = np.mean([_resample(theta, s, period, phase) for s in starts], axis=0)
     return Cycle(start, stop, float(rate), float(period), bounds, cycle_q, method, names)
 
 
@@ -141,10 +147,34 @@ def _period_frames(q: np.ndarray, rate: float, min_period: float, max_period: fl
     return float(lo - 1 + k + offset)
 
 
+def _moving_windows(q: np.ndarray, lag: int) -> tuple[np.ndarray, np.ndarray]:
+    """(T − lag + 1,) summed joint variance of each window [t, t + lag), and whether it moves
+    (``MIN_MOTION_SHARE``)."""
+    motion = _window_variance(q, lag)
+    return motion, motion >= MIN_MOTION_SHARE * np.sum(np.var(q, axis=0))
+
+
 def _steadiest_start(q: np.ndarray, lag: int) -> int:
-    """Start of the window of ``lag`` frames where q(t) and q(t + lag) differ least."""
+    """Start of the window of ``lag`` frames where q(t) and q(t + lag) differ least relative to
+    how much the motion moves within the window (step 3), among windows that move."""
     mismatch = np.sum((q[lag:] - q[:-lag]) ** 2, axis=1)
-    return int(np.argmin(np.convolve(mismatch, np.ones(lag) / lag, mode="valid")))
+    repeat = np.convolve(mismatch, np.ones(lag) / lag, mode="valid")
+    motion, moving = (part[: len(repeat)] for part in _moving_windows(q, lag))
+    if not moving.any():
+        raise CycleNotFoundError("no stretch of the clip one period long moves enough to be a "
+                                 "cycle")
+    score = np.where(moving, repeat / np.where(moving, motion, 1.0), np.inf)
+    return int(np.argmin(score))
+
+
+def _window_variance(q: np.ndarray, lag: int) -> np.ndarray:
+    """(T − lag + 1,) summed per-joint variance of q over each window [t, t + lag)."""
+    zero = np.zeros((1, q.shape[1]))
+    sums = np.vstack([zero, np.cumsum(q, axis=0)])
+    squares = np.vstack([zero, np.cumsum(q**2, axis=0)])
+    window_sum = sums[lag:] - sums[:-lag]
+    window_squares = squares[lag:] - squares[:-lag]
+    return np.sum(window_squares / lag - (window_sum / lag) ** 2, axis=1)
 
 
 def _refined_period(q: np.ndarray, start: int, period: float, spread: float = 0.15) -> float:

@@ -70,6 +70,7 @@ RUNS_DIR = "runs"
 CYCLE_KIND = "ExecutedCycle"
 PREDICTORS = ("rbf", "narx")
 OPTIMISERS = ("fast", "brute_force")
+EPSILON_PHASE_RULES = {"max": np.max, "median": np.median}
 
 
 @dataclass(frozen=True)
@@ -80,8 +81,11 @@ class LearningConfig:
         the thesis's 3-D optimisation for 3-D eigenposes).
     predictor: "rbf" (time-delay RBF, Ch. 4) or "narx" (Ch. 6; sees φ only, eq 6.11);
         predictor_options: keyword arguments of its class.
-    epsilon_phase: ε_φ, rad; None = ``epsilon_phase_factor`` × the largest per-step phase
-        change of the initial cycle (§5.2: ε_φ above the motion's largest phase step).
+    epsilon_phase: ε_φ, rad; None = ``epsilon_phase_factor`` × the initial cycle's per-step
+        phase change by ``epsilon_phase_rule``: "max" its largest (§5.2: ε_φ above the
+        motion's largest phase step), "median" its median — robust to the phase jumps an n-D
+        frame's phase can make in one step (the sidestep's 20-D phase jumps 0.74 rad where its
+        median step is 0.07 rad, and "max" lets plans run the cycle 4× fast).
     min_phase_step_factor: the phase advances at least this fraction of the initial cycle's
         mean step (2π / L) per step, so that a plan completes its cycle in at most L / factor
         steps: Γ alone would be least for a motion that stops (see planner/README.md).
@@ -106,6 +110,7 @@ class LearningConfig:
     predictor_options: dict[str, Any] = field(default_factory=dict)
     epsilon_phase: float | None = None
     epsilon_phase_factor: float = 2.0
+    epsilon_phase_rule: str = "max"
     min_phase_step_factor: float = 0.5
     epsilon_offsets: float = 0.5
     objective_weights: tuple[float, float, float] = THESIS_GYRO_WEIGHTS
@@ -132,6 +137,10 @@ class LearningConfig:
         if self.predictor not in PREDICTORS:
             raise LearningError(f"LearningConfig.predictor is {self.predictor!r}, expected one "
                                 f"of {PREDICTORS}")
+        if self.epsilon_phase_rule not in EPSILON_PHASE_RULES:
+            raise LearningError(f"LearningConfig.epsilon_phase_rule is "
+                                f"{self.epsilon_phase_rule!r}, expected one of "
+                                f"{tuple(EPSILON_PHASE_RULES)}")
         if self.optimiser not in OPTIMISERS:
             raise LearningError(f"LearningConfig.optimiser is {self.optimiser!r}, expected one "
                                 f"of {OPTIMISERS}")
@@ -331,8 +340,9 @@ class LearningLoop:
         self.source = dict(source or {})
         self.joint_names = tuple(subspace.model.joint_names)
         steps = np.diff(np.unwrap(self.initial_coords[:, 0]))
+        typical = EPSILON_PHASE_RULES[self.config.epsilon_phase_rule](np.abs(steps))
         self.epsilon_phase = float(self.config.epsilon_phase or min(
-            self.config.epsilon_phase_factor * np.max(np.abs(steps)), 2 * np.pi - 1e-6))
+            self.config.epsilon_phase_factor * typical, 2 * np.pi - 1e-6))
         self.min_phase_step = self.config.min_phase_step_factor * 2 * np.pi / len(
             self.initial_coords)
         if not 0 <= self.min_phase_step < self.epsilon_phase:
@@ -393,11 +403,12 @@ class LearningLoop:
             tried = sum(r["kind"] == "probe" for r in state.runs)
             scale = probes[tried]
             coords = scale_coords(self.initial_coords, scale)
-            summary, sensor_log, targets = self._execute(coords, scale)
+            probed = self.subspace.scaled(scale)
+            summary, sensor_log, targets = self._execute(coords, scale, probed)
             searching = config.start_scale is None
             if searching and summary["fell"] and tried + 1 < len(probes):
                 summary["kind"] = "probe"
-                self._commit(index, summary, sensor_log, coords)
+                self._commit(index, summary, sensor_log, coords, executed=probed)
                 return
             if searching and summary["fell"]:
                 raise LearningError(
@@ -406,7 +417,7 @@ class LearningLoop:
             state.schedule = config.schedule(scale)
             state.stage, state.episodes_done = 0, 0
             summary["kind"] = "episode"
-            self.subspace = self.subspace.scaled(scale)
+            self.subspace = probed
         else:
             scale, _ = state.schedule[min(state.stage, len(state.schedule) - 1)]
             coords = self.current_coords
@@ -440,8 +451,9 @@ class LearningLoop:
             min_phase_step=self.min_phase_step)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
+            # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
             plan = generator.plan_cycle(history.states[-order:],
-                                        history.actions[len(history) - order + 1:],
+                                        history.actions[len(history) - order:len(history) - 1],
                                         self.command_period,
                                         max_steps=4 * len(self.initial_coords), episode=index)
         summary["warnings"] = [str(w.message) for w in caught]
@@ -464,14 +476,15 @@ class LearningLoop:
                 factor = state.schedule[state.stage][0] / scale
                 subspace = subspace.scaled(factor)
                 next_coords = scale_coords(plan.coords, factor)
+        executed = self.subspace
         self.predictor, self.plan = predictor, plan
         self.subspace, self.current_coords = subspace, next_coords
-        self._commit(index, summary, sensor_log, coords, predictor, plan)
+        self._commit(index, summary, sensor_log, coords, predictor, plan, executed)
 
-    def _execute(self, coords: np.ndarray, scale: float
+    def _execute(self, coords: np.ndarray, scale: float, subspace: ActionSubspace | None = None
                  ) -> tuple[dict[str, Any], SensorLog, RunTargets]:
         config = self.config
-        targets = run_targets(self.joint_names, self.subspace.to_joints(coords),
+        targets = run_targets(self.joint_names, (subspace or self.subspace).to_joints(coords),
                               config.cycles_per_episode, self.command_period,
                               config.hold_duration, config.transition_duration)
         started = time.perf_counter()
@@ -492,7 +505,8 @@ class LearningLoop:
 
     def _commit(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
                 coords: np.ndarray, predictor: Predictor | None = None,
-                plan: Plan | None = None) -> None:
+                plan: Plan | None = None, executed: ActionSubspace | None = None) -> None:
+        """Checkpoint a run; ``executed``: the subspace it ran in (default: the current)."""
         self.state.runs.append(summary)
         final = self.run_dir(index)
         staging = final.with_name(final.name + ".partial")
@@ -500,7 +514,7 @@ class LearningLoop:
         staging.mkdir(parents=True)
         sensor_log.save(staging / "log.npz")
         save_archive(staging / "executed.npz", CYCLE_KIND,
-                     {"coords": coords, "q": self.subspace.to_joints(coords)},
+                     {"coords": coords, "q": (executed or self.subspace).to_joints(coords)},
                      {"kind": summary["kind"], "scale": summary["scale"]})
         if plan is not None:
             plan.save(staging / "plan.npz")

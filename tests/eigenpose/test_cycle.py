@@ -68,3 +68,18 @@ def test_bad_clips():
     trajectory = JointTrajectory(WALKING_JOINTS[:2], RATE, np.zeros((500, 2)))
     with pytest.raises(CycleNotFoundError):
         extract_cycle(trajectory)
+
+
+@pytest.mark.parametrize("method", ["best", "average"])
+def test_standing_still_before_the_motion_is_never_the_cycle(method):
+    rate = 100.0
+    t = np.arange(0.0, 8.0, 1.0 / rate)
+    moving = t >= 2.5
+    phase = 2 * np.pi * (t - 2.5)
+    theta = np.column_stack([np.where(moving, 0.6 * np.sin(phase), 0.0),
+                             np.where(moving, 0.3 * np.cos(phase), 0.0)])
+    cycle = extract_cycle(theta, rate, method=method)
+    assert cycle.period == pytest.approx(1.0, abs=0.02)
+    assert cycle.start >= 250
+    assert np.ptp(cycle.q[:, 0]) == pytest.approx(1.2, rel=0.02)
+    assert np.all(cycle.bounds[:, 0] >= 240)
