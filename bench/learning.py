@@ -75,7 +75,8 @@ def run_case(name: str, setup, config: LearningConfig, out: Path):
 def unoptimised(setup, scale: float, config: LearningConfig) -> dict:
     """The motion's initial cycle at ``scale`` executed once (no learning)."""
     coords = scale_coords(setup.initial_coords, scale)
-    targets = run_targets(setup.subspace.model.joint_names, setup.subspace.to_joints(coords),
+    subspace = setup.subspace.scaled(scale)
+    targets = run_targets(subspace.model.joint_names, subspace.to_joints(coords),
                           config.cycles_per_episode, 0.01, config.hold_duration,
                           config.transition_duration)
     with simulated_robot(config) as robot:

@@ -1,6 +1,7 @@
 """``eigenpose`` command line: fit | cycle | embed | segment | plot, over JointTrajectory files.
 
-Errors print one line, ``eigenpose: error: <file>: <problem>``, and exit with status 2.
+Errors print one line, ``eigenpose: error: <file>: <problem>``, and exit with status 1
+(argparse's own usage errors exit 2).
 """
 
 from __future__ import annotations
@@ -219,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         args.run(args)
     except (CommandError, Hoap2Error) as exc:
         print(f"eigenpose: error: {exc}", file=sys.stderr)
-        return 2
+        return 1
     return 0
 
 

@@ -58,6 +58,11 @@ class SegmentationParameters:
     nlpca_hidden: int = 25
     max_iter: int = 100
     seed: int = 0
+    window: int | None = None
+    restarts: int = 1
+    merge_metric: str = "curve"
+    whiten: bool = False
+    refine: int = 0
 
     def __post_init__(self) -> None:
         if self.n < 1 or self.initial_points < 3:
@@ -94,7 +99,7 @@ class Segmentation:
     @property
     def boundaries(self) -> list[int]:
         """Frames where a new raw segment starts (the first frame excluded)."""
-        return [s.start for s in self.raw_segments[1:]]
+        return [s.start for s in self.segments[1:]]
 
     @property
     def pattern_count(self) -> int:
@@ -108,7 +113,8 @@ def reduce_features(data, parameters: SegmentationParameters) -> np.ndarray:
     if moving.sum() < 3:
         raise ConstantDataError(f"only {int(moving.sum())} columns move; need at least 3")
     if parameters.reduce == "pca":
-        return q @ np.linalg.svd(q, full_matrices=False)[2][:3].T
+        f = q @ np.linalg.svd(q, full_matrices=False)[2][:3].T
+        return f / f.std(axis=0) if parameters.whiten else f
     network = NLPCA.fit(q, 3, parameters.nlpca_hidden, parameters.seed, max_iter=300)
     return network.encode(q)
 
@@ -128,12 +134,15 @@ def _grow_segments(features: np.ndarray, p: SegmentationParameters, progress: bo
             break
         stop = min(start + p.initial_points, total)
         bar.update(stop - start)
-        network = CNLPCA.fit(features[start:stop], p.hidden, p.seed, p.max_iter)
-        mse_old = network.mse(features[start:stop])
+        network = min((CNLPCA.fit(features[start:stop], p.hidden, p.seed + k, p.max_iter)
+                       for k in range(p.restarts)), key=lambda net: net.mse(features[start:stop]))
+        def recent(net, end):
+            return net.mse(features[max(start, end - (p.window or total)):end])
+        mse_old = recent(network, stop)
         while stop < total:
             candidate = min(stop + p.n, total)
             grown = network.trained(features[start:candidate], p.max_iter)
-            mse_new = grown.mse(features[start:candidate])
+            mse_new = recent(grown, candidate)
             if mse_new >= (1 + p.alpha) * max(mse_old, floor):
                 break
             network, mse_old, stop = grown, mse_new, candidate
@@ -145,14 +154,23 @@ def _grow_segments(features: np.ndarray, p: SegmentationParameters, progress: bo
     return segments, networks
 
 
-def redundancy(networks: list[CNLPCA], samples: int = 100) -> np.ndarray:
+def redundancy(networks: list[CNLPCA], samples: int = 100, points=None, metric="curve") -> np.ndarray:
     """(S, S) D_ij = 1/d_avg² for i < j (Table 2.2); 0 on and below the diagonal."""
     count = len(networks)
     table = np.zeros((count, count))
+    def dist(net, x):
+        return np.mean(np.linalg.norm(net.reconstruct(x) - x, axis=1))
     for i in range(count):
         curve = networks[i].curve(samples)
         for j in range(i + 1, count):
-            distance = np.mean(np.linalg.norm(networks[j].reconstruct(curve) - curve, axis=1))
+            if metric == "curve":
+                distance = dist(networks[j], curve)
+            elif metric == "points_min":
+                distance = min(dist(networks[j], points[i]), dist(networks[i], points[j]))
+            elif metric == "points_mean":
+                distance = 0.5 * (dist(networks[j], points[i]) + dist(networks[i], points[j]))
+            elif metric == "curve_sym":
+                distance = 0.5 * (dist(networks[j], curve) + dist(networks[i], networks[j].curve(samples)))
             table[i, j] = 1.0 / max(distance, 1e-12) ** 2
     return table
 
@@ -165,12 +183,13 @@ def segment(data, parameters: SegmentationParameters | None = None,
     raw, networks = _grow_segments(features, p, progress)
     radius = np.sqrt(np.mean(np.sum((features - features.mean(axis=0)) ** 2, axis=1)))
     threshold = p.threshold or 1.0 / (p.merge_distance * radius) ** 2
-    table = redundancy(networks)
-
     members = [[k] for k in range(len(raw))]
+    def pts():
+        return [np.vstack([features[raw[k].start: raw[k].stop] for k in g]) for g in members]
+    table = redundancy(networks, points=pts(), metric=p.merge_metric)
     patterns = list(networks)
     while len(patterns) > 1:
-        scores = redundancy(patterns)
+        scores = redundancy(patterns, points=pts(), metric=p.merge_metric)
         i, j = np.unravel_index(np.argmax(scores), scores.shape)
         if scores[i, j] <= threshold:
             break
@@ -179,9 +198,30 @@ def segment(data, parameters: SegmentationParameters | None = None,
         points = np.vstack([features[raw[k].start: raw[k].stop] for k in members[i]])
         patterns[i] = patterns[i].trained(points, p.max_iter)
     label = {k: index for index, group in enumerate(members) for k in group}
-    merged = [Segment(s.start, s.stop, label[k]) for k, s in enumerate(raw)]
+    merged = []
+    for k, s in enumerate(raw):
+        if merged and merged[-1].pattern == label[k]:
+            merged[-1] = Segment(merged[-1].start, s.stop, label[k])
+        else:
+            merged.append(Segment(s.start, s.stop, label[k]))
+    if p.refine:
+        merged = _refined(features, merged, patterns, p.refine)
     return Segmentation(features, merged, raw, patterns, table, float(threshold),
                         {**p.__dict__, "threshold": float(threshold)})
+
+
+def _refined(features, segments, networks, reach):
+    errors = np.array([np.sum((net.reconstruct(features) - features) ** 2, axis=1) for net in networks])
+    out = list(segments)
+    for k in range(1, len(out)):
+        a, b = out[k - 1], out[k]
+        lo, hi = max(a.start + 1, b.start - reach), min(b.stop - 1, b.start + reach)
+        cuts = np.arange(lo, hi + 1)
+        cost = [errors[a.pattern, lo:c].sum() + errors[b.pattern, c:hi].sum() for c in cuts]
+        cut = int(cuts[int(np.argmin(cost))])
+        out[k - 1] = Segment(a.start, cut, a.pattern)
+        out[k] = Segment(cut, b.stop, b.pattern)
+    return out
 
 
 def concatenate(clips: list[np.ndarray]) -> tuple[np.ndarray, list[int]]:

@@ -5,6 +5,19 @@ learned as [r, h₁ … h_{n−2}] = g(φ) (``embedding``). Scaling by f (§3.4)
 the frame's origin: g_f = f·g, so every point of the loop moves f times as far from the origin;
 the frame, and so the meaning of (φ, r, h), does not change. ``refit`` learns a new g through new
 coordinates in the same frame (the planner does this after each episode).
+
+Scaling centre (a deviation from the thesis, off by default). The thesis scales about the
+origin, the cycle's mean posture, assuming that posture is stable; a retargeted human cycle's
+mean need not stand on the robot (see planner/README.md). ``with_centre(θ_c)`` makes ``scaled``
+shrink toward a chosen joint posture θ_c instead (e.g. the home pose): with c the centre's
+eigenpose projection and θ̃ the reconstruction, a point x of the scale-1 loop becomes
+
+    θ'(x) = θ̃(c + f (x − c)) + (1 − f) (θ_c − θ̃(c)),
+
+so f = 1 is the original motion and f → 0 gives exactly θ_c. (θ̃ is affine, so this is
+θ_c + f (θ̃(x) − θ_c): joint-space scaling about θ_c.) It is carried by the frame — its origin
+moves to c + f (o − c), so [φ, r, h] keep the same relation to the loop and scaling r, h by f
+still scales the loop — plus a joint offset (1 − f)(θ_c − θ̃(c)) that ``to_joints`` adds.
 """
 
 from __future__ import annotations
@@ -36,7 +49,10 @@ def thesis_method(dim: int) -> str:
 class ActionSubspace:
     """model: the eigenpose model whose first ``dim`` components the subspace lives in.
     frame: the cylindrical frame. coords: (N, n) training coordinates [φ, r, h…] g was fitted to.
-    method: "rbf" or "spline"; options: its keyword arguments. scale: the factor f applied to g."""
+    method: "rbf" or "spline"; options: its keyword arguments. scale: the factor f applied to g.
+    centre: (m,) joint posture, rad, that ``scaled`` shrinks toward; None = the frame's origin
+    (the thesis). joint_offset: (m,) rad added to every reconstructed posture (the centre's
+    share of its reconstruction error; zero until scaled about a centre)."""
 
     model: EigenposeModel
     frame: CylindricalFrame
@@ -45,8 +61,18 @@ class ActionSubspace:
     options: dict[str, Any] = field(default_factory=dict)
     scale: float = 1.0
     embedding: Any = field(default=None, repr=False, compare=False)
+    centre: np.ndarray | None = None
+    joint_offset: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        for name in ("centre", "joint_offset"):
+            value = getattr(self, name)
+            if value is not None:
+                value = np.asarray(value, dtype=float)
+                if value.shape != (self.model.m,) or not np.all(np.isfinite(value)):
+                    raise EmbeddingError(f"{name} has shape {value.shape}, expected finite "
+                                         f"({self.model.m},) joint angles, rad")
+                object.__setattr__(self, name, value)
         if self.method not in EMBEDDINGS:
             raise EmbeddingError(f"method is '{self.method}', expected one of {sorted(EMBEDDINGS)}")
         if self.embedding is None:
@@ -98,7 +124,8 @@ class ActionSubspace:
 
     def to_joints(self, coords) -> np.ndarray:
         """(N, m) joint angles, rad, of (N, n) coordinates."""
-        return self.model.to_joints(self.to_points(coords))
+        joints = self.model.to_joints(self.to_points(coords))
+        return joints if self.joint_offset is None else joints + self.joint_offset
 
     def g(self, phi) -> np.ndarray:
         """(N, n − 1) [r, h₁ …] of the learned (scaled) curve at (N,) phases, rad."""
@@ -109,11 +136,26 @@ class ActionSubspace:
         phi = np.ravel(np.asarray(phi, dtype=float))
         return np.column_stack([phi, self.g(phi)])
 
+    def with_centre(self, posture) -> ActionSubspace:
+        """The subspace whose ``scaled`` shrinks toward the (m,) joint ``posture``, rad (see the
+        module docstring); None: toward the frame's origin, as the thesis."""
+        return replace(self, centre=None if posture is None else np.array(posture, dtype=float),
+                       embedding=self.embedding)
+
     def scaled(self, f: float) -> ActionSubspace:
-        """The subspace with its curve scaled by f > 0 about the frame's origin (thesis §3.4)."""
+        """The subspace with its curve scaled by f > 0 about the frame's origin (thesis §3.4),
+        or about ``centre`` if set: the postures then move f times as far from it."""
         if not (np.isfinite(f) and f > 0):
             raise EmbeddingError(f"scale factor is {f}, expected a positive number")
-        return replace(self, scale=self.scale * float(f), embedding=self.embedding)
+        f = float(f)
+        if self.centre is None:
+            return replace(self, scale=self.scale * f, embedding=self.embedding)
+        c = self.model.to_eigenposes(self.centre[None, :], self.dim)[0]
+        residual = self.centre - self.model.to_joints(c[None, :])[0]
+        offset = np.zeros(self.model.m) if self.joint_offset is None else self.joint_offset
+        frame = replace(self.frame, origin=c + f * (self.frame.origin - c))
+        return replace(self, frame=frame, scale=self.scale * f, embedding=self.embedding,
+                       joint_offset=residual + f * (offset - residual))
 
     def refit(self, coords) -> ActionSubspace:
         """A new g through (N, n) coordinates in this frame (same method and options, scale 1)."""
@@ -125,6 +167,8 @@ class ActionSubspace:
         arrays = {MODEL_PREFIX + k: v for k, v in self.model.arrays().items()}
         arrays.update(origin=self.frame.origin, basis=self.frame.basis, coords=self.coords,
                       scale=np.array(self.scale))
+        arrays.update({name: getattr(self, name) for name in ("centre", "joint_offset")
+                       if getattr(self, name) is not None})
         metadata = {"method": self.method, "options": self.options,
                     "embedding": self.embedding.parameters(), "model": self.model.metadata,
                     "software": software_versions()}
@@ -138,8 +182,10 @@ class ActionSubspace:
             {k[len(MODEL_PREFIX):]: v for k, v in arrays.items() if k.startswith(MODEL_PREFIX)},
             metadata.get("model", {}), path)
         n = len(arrays["origin"])
-        for name, shape in (("basis", (n, n)), ("coords", (len(arrays["coords"]), n))):
-            if arrays[name].shape != shape:
+        shapes = {"basis": (n, n), "coords": (len(arrays["coords"]), n),
+                  "centre": (model.m,), "joint_offset": (model.m,)}
+        for name, shape in shapes.items():
+            if name in arrays and arrays[name].shape != shape:
                 raise ModelFileError(
                     f"{path}: field '{name}' has shape {arrays[name].shape}, expected {shape}")
         if not 3 <= n <= model.m:
@@ -148,6 +194,7 @@ class ActionSubspace:
         try:
             return cls(model, CylindricalFrame(arrays["origin"], arrays["basis"]), arrays["coords"],
                        str(metadata.get("method")), dict(metadata.get("options", {})),
-                       float(arrays["scale"]))
+                       float(arrays["scale"]), centre=arrays.get("centre"),
+                       joint_offset=arrays.get("joint_offset"))
         except EmbeddingError as exc:
             raise ModelFileError(f"{path}: field 'method': {exc}") from None

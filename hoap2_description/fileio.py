@@ -66,30 +66,63 @@ def save_archive(path: str | os.PathLike, kind: str, arrays: Mapping[str, np.nda
     return atomic_write_bytes(path, buffer.getvalue())
 
 
+ZIP_MAGIC = b"PK\x03\x04"
+"""The first bytes of every ``.npz``: a zip archive's first local file header."""
+
+
 def load_archive(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarray], dict]:
     """Load a ``kind`` archive: (arrays by name, metadata). Errors name the file and the field."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            contents = {name: archive[name] for name in archive.files}
-    except FileNotFoundError:
-        raise
-    except Exception as exc:  # zipfile, pickle and format errors all mean "not our archive"
-        raise FileFormatError(f"{path}: not a readable .npz archive ({exc})") from exc
+    with path.open("rb") as stream:  # FileNotFoundError / IsADirectoryError pass through as is
+        if stream.read(len(ZIP_MAGIC)) != ZIP_MAGIC:
+            raise FileFormatError(f"{path}: not a .npz (zip) archive")
+    contents = _read_members(path)
     for field in ("__kind__", "__format_version__", "__metadata__"):
         if field not in contents:
             raise FileFormatError(f"{path}: missing field '{field}'; not a hoap2 archive")
     found = str(contents.pop("__kind__"))
     if found != kind:
         raise FileFormatError(f"{path}: field '__kind__' is '{found}', expected '{kind}'")
-    version = int(contents.pop("__format_version__"))
-    if version > FORMAT_VERSION:
+    version = contents.pop("__format_version__")
+    if version.shape != () or version.dtype.kind not in "iu":
+        raise FileFormatError(f"{path}: field '__format_version__' is {version!r}, expected an "
+                              "integer")
+    if int(version) > FORMAT_VERSION:
         raise FileFormatError(
-            f"{path}: field '__format_version__' is {version}, this toolkit reads up to "
+            f"{path}: field '__format_version__' is {int(version)}, this toolkit reads up to "
             f"{FORMAT_VERSION}"
         )
-    metadata = json.loads(str(contents.pop("__metadata__")))
+    try:
+        metadata = json.loads(str(contents.pop("__metadata__")))
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(f"{path}: field '__metadata__' is not valid JSON ({exc})") from None
+    if not isinstance(metadata, dict):
+        raise FileFormatError(f"{path}: field '__metadata__' is a JSON {type(metadata).__name__},"
+                              " expected an object")
     return contents, metadata
+
+
+def _read_members(path: Path) -> dict[str, np.ndarray]:
+    """Every array of a zip archive, naming the member that cannot be read."""
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except Exception as exc:  # a zip without its central directory: the end is missing
+        raise FileFormatError(f"{path}: truncated or damaged .npz archive ({exc})") from exc
+    contents = {}
+    with archive:
+        for name in archive.files:
+            try:
+                contents[name] = archive[name]
+            except ValueError as exc:
+                if "allow_pickle" not in str(exc):
+                    raise FileFormatError(
+                        f"{path}: field '{name}' cannot be read ({exc})") from exc
+                raise FileFormatError(f"{path}: field '{name}' holds pickled Python objects, "
+                                      "expected a plain array") from None
+            except Exception as exc:  # CRC mismatch, cut-off data, a bad .npy header
+                raise FileFormatError(f"{path}: field '{name}' is truncated or damaged "
+                                      f"({exc})") from exc
+    return contents
 
 
 def require(arrays: Mapping[str, np.ndarray], path: str | os.PathLike, *fields: str) -> None:

@@ -22,6 +22,12 @@ from hoap2_description.joints import JOINT_NAMES, index_of
 
 KIND = "JointTrajectory"
 
+QUATERNION_NORM_TOLERANCE = 1e-6
+"""|‖q‖ − 1| allowed in ``base_pose`` quaternions, as ``hoap2_description.configuration`` allows:
+float64 quaternions from an IK or a simulator are unit to ~1e-15, while one rounded to a few
+decimals (or not normalised at all) is caught. Poses are rejected, not renormalised, because a
+non-unit quaternion is a sign of a wrong column order or units upstream."""
+
 
 @dataclass
 class JointTrajectory:
@@ -31,8 +37,9 @@ class JointTrajectory:
     rate: samples per second, Hz.
     q: (T, J) joint angles, rad.
     base_pose: (T, 7) floating-base pose of ``trunk`` in the world: position (x, y, z) in m,
-        then the orientation quaternion (qx, qy, qz, qw), Pinocchio's order. ``None`` when the
-        base is not known (e.g. joint targets only).
+        then the orientation quaternion (qx, qy, qz, qw), Pinocchio's order; finite, and unit
+        to ``QUATERNION_NORM_TOLERANCE``. ``None`` when the base is not known (e.g. joint
+        targets only).
     marker_names: names of the columns of ``marker_residuals`` (retargeting only).
     marker_residuals: (T, K) distance between each target and its robot point, m at human
         scale; NaN where the target was missing in that frame.
@@ -75,6 +82,7 @@ class JointTrajectory:
                 raise InvalidTrajectoryError(
                     f"base_pose has shape {self.base_pose.shape}, expected ({len(self.q)}, 7)"
                 )
+            _check_base_pose(self.base_pose)
         if self.marker_residuals is not None:
             self.marker_residuals = np.asarray(self.marker_residuals, dtype=float)
             if self.marker_residuals.shape != (len(self.q), len(self.marker_names)):
@@ -158,3 +166,20 @@ class JointTrajectory:
         for t, row in zip(self.time, angles, strict=True):
             writer.writerow([f"{t:.6f}", *(f"{v:.8g}" for v in row)])
         return atomic_write_bytes(path, text.getvalue().encode())
+
+
+def _check_base_pose(base_pose: np.ndarray) -> None:
+    """Raise naming the first frame whose (T, 7) base pose is not finite or not unit."""
+    finite = np.all(np.isfinite(base_pose), axis=1)
+    if not finite.all():
+        frame = int(np.argmin(finite))
+        raise InvalidTrajectoryError(
+            f"base_pose is not finite at frame {frame}: {base_pose[frame]}")
+    norms = np.linalg.norm(base_pose[:, 3:], axis=1)
+    off = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
+    if off.any():
+        frame = int(np.argmax(off))
+        raise InvalidTrajectoryError(
+            f"base_pose quaternion (qx, qy, qz, qw) at frame {frame} is {base_pose[frame, 3:]} "
+            f"with norm {norms[frame]:.9g}, expected a unit quaternion "
+            f"(±{QUATERNION_NORM_TOLERANCE:g})")

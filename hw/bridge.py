@@ -371,7 +371,7 @@ def make_adapter(args) -> RobotAdapter:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hw.bridge", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="hoap2-bridge", description=__doc__.split("\n")[0])
     robot = parser.add_mutually_exclusive_group(required=True)
     robot.add_argument("--emulated", action="store_true", help="drive the MuJoCo emulation")
     robot.add_argument("--vendor", metavar="MODULE:CLASS",

@@ -109,33 +109,40 @@ class Hoap2Robot:
         bridge does not answer within ``connect_timeout``."""
         if self._socket is not None:
             return self
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)
-        self._socket.connect(self.address)
-        self._socket.setblocking(False)
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._receive_loop, name="hw-hoap2", daemon=True)
-        self._thread.start()
         try:
+            self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)
+            self._socket.connect(self.address)  # UDP: resolves the name and binds, sends nothing
+            self._socket.setblocking(False)
+            self._stop.clear()
+            receiver = threading.Thread(target=self._receive_loop, name="hw-hoap2", daemon=True)
+            receiver.start()
+            self._thread = receiver
             self._exchange(PacketType.CONNECT, joint_count_payload(len(self.joint_names)),
                            lambda report: True, "CONNECT")
             self._exchange(PacketType.SET_MODE, mode_payload(Mode.TRACK),
                            lambda report: report.mode is Mode.TRACK, "SET_MODE TRACK")
-        except RobotConnectionError:
+        except BaseException as exc:  # also an interrupt while waiting: nothing stays half-open
             self.close()
+            if isinstance(exc, OSError) and not isinstance(exc, RobotConnectionError):
+                raise RobotConnectionError(
+                    f"Hoap2Robot {self._where}: cannot open the link ({exc})") from exc
             raise
         self._armed = True
         self._deadline = None
         return self
 
     def close(self) -> None:
-        """Ask the bridge to hold (best effort), stop the receiver, close the socket."""
+        """Ask the bridge to hold (best effort), stop the receiver, close the socket. Safe to
+        call again, and after a ``connect`` that failed part-way."""
         if self._socket is None:
             return
         self._armed = False
-        self._send(PacketType.SET_MODE, mode_payload(Mode.HOLD))
-        self._stop.set()
-        self._thread.join()
+        if self._thread is not None:  # the socket is connected: the HOLD can go out
+            self._send(PacketType.SET_MODE, mode_payload(Mode.HOLD))
+            self._stop.set()
+            self._thread.join()
+            self._thread = None
         self._socket.close()
         self._socket = None
 

@@ -72,7 +72,7 @@ class MotionGenerator:
                  epsilon_offsets: float | np.ndarray = 0.5, objective: Objective | None = None,
                  optimiser: Optimiser | None = None,
                  joint_names: tuple[str, ...] | None = None, seed: int = 0,
-                 min_phase_step: float = 0.0) -> None:
+                 min_phase_step: float = 0.0, out_of_range_cost: float = 0.0) -> None:
         if mode not in MODES:
             raise SearchSpaceError(f"mode is {mode!r}, expected one of {MODES}")
         predictor.require_fitted()
@@ -90,6 +90,9 @@ class MotionGenerator:
             raise SearchSpaceError(f"min_phase_step is {min_phase_step}, expected 0 ≤ it < ε_φ "
                                    f"= {self.epsilon_phase}")
         self.min_phase_step = float(min_phase_step)
+        if not out_of_range_cost >= 0:
+            raise SearchSpaceError(f"out_of_range_cost is {out_of_range_cost}, expected ≥ 0")
+        self.out_of_range_cost = float(out_of_range_cost)
         self.objective = objective or GyroObjective()
         self.optimiser = optimiser or default_optimiser(mode)
         names = joint_names if joint_names is not None else getattr(embedding, "joint_names",
@@ -119,7 +122,9 @@ class MotionGenerator:
         predict = self.predictor.given(state_history, action_history)
 
         def cost(candidates: np.ndarray) -> np.ndarray:
-            return self.objective(predict(self.coords(candidates)).states)
+            prediction = predict(self.coords(candidates))
+            return (self.objective(prediction.states)
+                    + self.out_of_range_cost * prediction.out_of_range)
 
         return cost
 
@@ -206,7 +211,7 @@ class MotionGenerator:
         return {
             "mode": self.mode, "search_dims": 1 + len(self.epsilon_offsets),
             "optimiser": self.optimiser.describe(), "epsilon_phase": self.epsilon_phase,
-            "min_phase_step": self.min_phase_step,
+            "min_phase_step": self.min_phase_step, "out_of_range_cost": self.out_of_range_cost,
             "epsilon_offsets": list(self.epsilon_offsets), "objective": self.objective.describe(),
             "predictor": self.predictor.describe(), "seed": self.seed,
             "scale": getattr(self.embedding, "scale", None), "episode": episode,

@@ -1,10 +1,13 @@
 """The main job: a periodic motion in, a learned motion out (thesis §4.2 steps 1–7, Ch. 5–6).
 
-    motion (reference gait | JointTrajectory .npz | mocap file → ``retarget.retarget_file``)
+    motion (reference gait | JointTrajectory .npz | mocap file → ``retarget.retarget_file``
+            with ``ROBOT_RETARGET_OPTIONS``)
       → one cycle (``eigenpose.extract_cycle``), resampled to the command rate and started at
-        the posture nearest the home pose (so the run blends into it from standing)
+        the posture nearest the home pose (so the run blends into it from standing) or, for
+        mocap, at its double-support posture
       → ``EigenposeModel`` of the walking joints over that cycle, ``ActionSubspace`` of its
-        first ``dim`` components (steps 1–2)
+        first ``dim`` components (steps 1–2), scaled about its mean (the thesis) or, for
+        mocap, about the home pose (``ActionSubspace.with_centre``)
       → ``LearningLoop`` (steps 3–7)
       → out_dir: plan.npz, learned_trajectory.npz, report.json, plots, replay.html.
 """
@@ -23,9 +26,10 @@ import numpy as np
 from eigenpose.cycle import extract_cycle
 from eigenpose.model import EigenposeModel
 from eigenpose.subspace import ActionSubspace
+from hoap2_description.build_urdf import SOLE_SIZE
 from hoap2_description.fileio import atomic_write_bytes
 from hoap2_description.joints import WALKING_JOINTS, index_of
-from hoap2_description.poses import home_pose
+from hoap2_description.poses import home_pose, sole_poses_in_trunk
 from hoap2_description.trajectory import JointTrajectory
 from hw.sensors import SensorLog
 from planner.exceptions import LearningError
@@ -34,6 +38,14 @@ from planner.plan import Plan
 
 REFERENCE_GAIT = "reference-gait"
 """The ``source`` name of the built-in default motion."""
+CENTRES = ("origin", "home", "double_support")
+"""Scaling centres of ``prepare_motion`` (see ``centre_posture``)."""
+STARTS = ("nearest_home", "double_support")
+"""Cycle starts of ``prepare_motion``."""
+ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0}
+"""``retarget.IKOptions`` for a motion the robot is to learn: soles kept level in pitch (the
+robot has no toes) and the centre of mass kept over the support (the robot's mass is
+distributed unlike the human's). See planner/README.md for what each changes."""
 
 
 @dataclass(frozen=True)
@@ -53,10 +65,12 @@ class MotionSetup:
     source: dict[str, Any] = field(default_factory=dict)
 
 
-def load_motion(source: str | os.PathLike | None = None) -> tuple[JointTrajectory, dict]:
+def load_motion(source: str | os.PathLike | None = None, retarget_options: dict | None = None
+                ) -> tuple[JointTrajectory, dict]:
     """The motion named by ``source``: None or ``REFERENCE_GAIT`` → the reference walk (its
     walking part); a ``.npz`` → a saved ``JointTrajectory``; anything else → a mocap file
-    retargeted by ``retarget.retarget_file``. Returns it and a description."""
+    retargeted by ``retarget.retarget_file`` with ``ROBOT_RETARGET_OPTIONS`` updated by
+    ``retarget_options``. Returns it and a description."""
     if source is None or str(source) == REFERENCE_GAIT:
         from planner.reference_gait import generate_reference_gait
 
@@ -73,15 +87,57 @@ def load_motion(source: str | os.PathLike | None = None) -> tuple[JointTrajector
         return JointTrajectory.load(path), {"kind": "trajectory", "path": str(path)}
     from retarget.pipeline import retarget_file
 
-    trajectory, quality = retarget_file(path)
-    return trajectory, {"kind": "mocap", "path": str(path), "quality": quality.to_dict()}
+    options = {**ROBOT_RETARGET_OPTIONS, **(retarget_options or {})}
+    trajectory, quality = retarget_file(path, **options)
+    return trajectory, {"kind": "mocap", "path": str(path), "quality": quality.to_dict(),
+                        "retarget_options": options}
+
+
+def double_support_row(cycle_q: np.ndarray, joints: tuple[str, ...]) -> int:
+    """Row of an (L, m) cycle whose soles are most nearly coplanar (both flat on one floor):
+    least relative tilt of the soles (rad) plus their height difference in units of the sole
+    length; the other joints at home."""
+    pose = home_pose()
+    columns = index_of(list(joints))
+    costs = []
+    for q in cycle_q:
+        pose[columns] = q
+        soles = sole_poses_in_trunk(pose)
+        (left, left_at), (right, right_at) = soles["left"], soles["right"]
+        tilt = np.arccos(np.clip((left.T @ right)[2, 2], -1.0, 1.0))
+        height = abs((left.T @ (right_at - left_at))[2]) / SOLE_SIZE[0]
+        costs.append(tilt + height)
+    return int(np.argmin(costs))
+
+
+def centre_posture(centre: str, cycle_q: np.ndarray, joints: tuple[str, ...]) -> np.ndarray | None:
+    """The (m,) posture the motion is scaled toward (``ActionSubspace.with_centre``): "origin"
+    → None (the cycle's mean, the thesis), "home" → the home pose, "double_support" → the
+    cycle's ``double_support_row``."""
+    if centre == "origin":
+        return None
+    if centre == "home":
+        return home_pose()[index_of(list(joints))]
+    if centre == "double_support":
+        return cycle_q[double_support_row(cycle_q, joints)].copy()
+    raise LearningError(f"scaling centre is {centre!r}, expected one of {CENTRES}")
 
 
 def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None = None,
-                   command_period: float = 0.01, description: dict | None = None
-                   ) -> MotionSetup:
+                   command_period: float = 0.01, description: dict | None = None, *,
+                   centre: str | None = None, start: str | None = None) -> MotionSetup:
     """Steps 1–2 of §4.2 on ``trajectory`` (see the module docstring). ``method``: the
-    embedding ("rbf" / "spline"; default the thesis's choice for ``dim``)."""
+    embedding ("rbf" / "spline"; default the thesis's choice for ``dim``).
+    centre: what scaling shrinks the motion toward (``CENTRES``, see ``centre_posture``);
+    None: "home" for a mocap motion (its mean posture need not stand on the robot), "origin"
+    (the thesis) otherwise.  start: the cycle's first posture, "nearest_home" or
+    "double_support" (``double_support_row``); None: "double_support" for a mocap motion,
+    "nearest_home" otherwise."""
+    mocap = (description or {}).get("kind") == "mocap"
+    centre = centre or ("home" if mocap else "origin")
+    start = start or ("double_support" if mocap else "nearest_home")
+    if start not in STARTS:
+        raise LearningError(f"cycle start is {start!r}, expected one of {STARTS}")
     joints = tuple(n for n in WALKING_JOINTS if n in trajectory.joint_names)
     if len(joints) < dim:
         raise LearningError(f"the motion has {len(joints)} walking joints, fewer than the "
@@ -93,13 +149,16 @@ def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None
     cycle_q = np.column_stack([np.interp(frames, np.arange(len(theta)), column)
                                for column in theta.T])
     home = home_pose()[index_of(list(joints))]
-    first = int(np.argmin(np.sum((cycle_q - home) ** 2, axis=1)))
+    first = (int(np.argmin(np.sum((cycle_q - home) ** 2, axis=1))) if start == "nearest_home"
+             else double_support_row(cycle_q, joints))
     cycle_q = np.roll(cycle_q, -first, axis=0)
     model = EigenposeModel.fit(cycle_q, joints)
-    subspace = ActionSubspace.from_joint_cycle(model, cycle_q, dim, method)
+    subspace = ActionSubspace.from_joint_cycle(model, cycle_q, dim, method).with_centre(
+        centre_posture(centre, cycle_q, joints))
     accuracy = float(model.accuracy()[dim - 1])
     source = {**(description or {}), "cycle_frames": [cycle.start, cycle.stop],
               "cycle_period": cycle.period, "cycle_steps": n, "cycle_first_frame": first,
+              "cycle_start": start, "scaling_centre": centre,
               "dim": dim, "method": subspace.method, "accuracy": accuracy,
               "joint_names": list(joints)}
     return MotionSetup(trajectory, cycle_q, subspace, subspace.coords.copy(), source)

@@ -62,7 +62,17 @@ class IKOptions:
         their human and robot proportions differ most, and they should not drag the legs.
     level_weight: weight (per rad²) of keeping each sole level across (no roll), which the
         targets on a foot's centre line leave free.
+    pitch_level_weight: weight (per rad²) of keeping each sole level along its length too (no
+        pitch) in every frame, swing included; 0 (default) lets the foot pitch as the human's
+        does. HOAP-2 has no toes: the human's heel strike and toe-off, shrunk by the planner's
+        scaling, leave the swing sole tilted while it still touches the floor.
     stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks.
+    balance_weight: weight (per m²) of keeping the robot's centre of mass over its support
+        (see ``support_path``); 0 (default) follows the human's pelvis instead. The robot's
+        mass is distributed unlike the human's (HOAP-2's trunk CoM lies behind its hips), so
+        the human's CoM path can leave the robot's CoM far outside its soles.
+    balance_smoothing: s, σ of the Gaussian that smooths the support path over time, so the
+        CoM moves toward the next stance foot before the other one lifts.
     stance_settle: time over which a landed foot is brought flat onto the floor, s.
     stance_height, stance_speed, stance_min_duration: stance detection (see ``stance``), robot
         scale, m, m/s, s.
@@ -78,9 +88,12 @@ class IKOptions:
     velocity_limits: bool = True
     upper_body_weight: float = 0.1
     level_weight: float = 1e-3
+    pitch_level_weight: float = 0.0
     stance_weight: float = 1000.0
     stance_settle: float = 0.1
     floor_weight: float = 100.0
+    balance_weight: float = 0.0
+    balance_smoothing: float = 0.1
     stance_height: float = StanceThresholds.height
     stance_speed: float = StanceThresholds.speed
     stance_min_duration: float = StanceThresholds.min_duration
@@ -255,6 +268,14 @@ class MarkerIK:
             task.mask.set_axises("x", "local")  # roll only: pitch and yaw follow the targets
             task.configure(f"{side}_level", "soft", self.options.level_weight)
             self.level_tasks[side] = task
+        self.pitch_level_tasks = {}
+        if self.options.pitch_level_weight > 0:
+            for side in SIDES:
+                task = solver.add_orientation_task(SOLE_FRAMES[side], np.eye(3))
+                task.mask.set_axises("y", "local")
+                task.configure(f"{side}_pitch_level", "soft", self.options.pitch_level_weight)
+                self.pitch_level_tasks[side] = task
+        self.balance_task = None
         self.posture_task = solver.add_joints_task()
         self.posture_task.configure("posture", "soft", self.options.posture_weight)
         solver.add_regularization_task(self.options.damping)
@@ -270,7 +291,20 @@ class MarkerIK:
         valid: (T, K) bool, False where a target is missing.
         rate: frames per second, Hz.
         home: (25,) canonical joint angles to start from and to hold the joints that stay, rad.
+        With ``balance_weight`` > 0 the clip is solved twice: once to find where the feet
+        stand, then with the centre of mass held over them (``support_path``).
         """
+        solution = self._solve(positions, valid, rate, home)
+        if self.options.balance_weight <= 0:
+            return solution
+        support = support_path(solution.sole_positions, solution.stance, rate,
+                               self.options.balance_smoothing)
+        height = float(np.mean(self._com_heights(solution)))
+        return self._solve(positions, valid, rate, home, com_path(support, rate, height))
+
+    def _solve(self, positions: np.ndarray, valid: np.ndarray, rate: float, home: np.ndarray,
+               support: np.ndarray | None = None) -> IKSolution:
+        """``solve``, with the CoM task aimed at the (T, 2) ``support`` path, m, if given."""
         positions = np.asarray(positions, dtype=float)
         valid = np.asarray(valid, dtype=bool) & np.all(np.isfinite(positions), axis=-1)
         n_frames, n_targets = valid.shape
@@ -290,10 +324,16 @@ class MarkerIK:
         first = int(np.argmax(~held))
         settle_frames = round(self.options.stance_settle * rate)
         self._start(positions[first], used[first], home)
+        if support is not None:
+            self.balance_task = self.solver.add_com_task(np.zeros(3))
+            self.balance_task.mask.set_axises("xy")
+            self.balance_task.configure("balance", "soft", self.options.balance_weight)
         try:
             for t in range(first, n_frames):
                 if not held[t]:
                     self._set_targets(positions[t], used[t])
+                    if support is not None:
+                        self.balance_task.target_world = np.append(support[t], 0.0)
                     if t > first:
                         self._regularise(states[max(first, t - 2):t])
                         self._bound_joint_speeds(states[t - 1], 1.0 / rate)
@@ -327,6 +367,16 @@ class MarkerIK:
                 soles[t, s] = data.oMf[i].translation
                 corners[t, s] = data.oMf[i].rotation[2] @ SOLE_CORNERS.T + soles[t, s, 2]
         return points, soles, corners
+
+    def _com_heights(self, solution: IKSolution) -> np.ndarray:
+        """(T,) height of the robot's centre of mass above the floor in a solution, m."""
+        import pinocchio
+
+        model, data = self._pinocchio
+        q = np.zeros((len(solution.q), model.nq))
+        q[:, :7] = solution.base_pose
+        q[:, self._q_index] = solution.q
+        return np.array([pinocchio.centerOfMass(model, data, state)[2] for state in q])
 
     @functools.cached_property
     def _pinocchio(self):
@@ -404,6 +454,9 @@ class MarkerIK:
         for side in SIDES:
             self._release_foot(side)
         self._clear_floor()
+        if self.balance_task is not None:
+            self.solver.remove_task(self.balance_task)
+            self.balance_task = None
         self._restore_joint_limits()
 
     def _solve_frame(self, stance: np.ndarray, max_steps: int, settle_frames: int) -> int:
@@ -444,6 +497,9 @@ class MarkerIK:
             task.R_world_frame = np.array([[fx, ax, -fz * ay],
                                            [fy, ay, fz * ax],
                                            [fz, 0.0, fx * ay - fy * ax]])
+            if side in self.pitch_level_tasks:
+                self.pitch_level_tasks[side].R_world_frame = np.array(
+                    [[ay, ax, 0.0], [-ax, ay, 0.0], [0.0, 0.0, 1.0]])  # heading only
 
     def _push_corners_up(self) -> bool:
         """Add a floor task for every sole corner below the floor; True if any was added."""
@@ -514,6 +570,44 @@ class _FootLock:
     landed: np.ndarray
     flat: np.ndarray
     frames: int = 0
+
+
+def support_path(sole_positions: np.ndarray, stance: np.ndarray, rate: float,
+                 smoothing: float) -> np.ndarray:
+    """(T, 2) x, y the centre of mass should keep over, m: the mean of the soles in stance
+    ((T, 2, 3) positions, (T, 2) stance), interpolated over frames with no foot in stance, then
+    smoothed by a Gaussian of σ = ``smoothing`` s (non-causal, so it anticipates each step)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    stance = np.asarray(stance, dtype=bool)
+    count = stance.sum(axis=1)
+    frames = np.arange(len(stance))
+    if not count.any():
+        centre = sole_positions[:, :, :2].mean(axis=1)
+    else:
+        mean = (sole_positions[:, :, :2] * stance[:, :, None]).sum(axis=1)[count > 0]
+        mean /= count[count > 0, None]
+        centre = np.column_stack([np.interp(frames, frames[count > 0], mean[:, i])
+                                  for i in range(2)])
+    return gaussian_filter1d(centre, max(smoothing * rate, 1e-6), axis=0, mode="nearest")
+
+
+def com_path(zmp: np.ndarray, rate: float, height: float) -> np.ndarray:
+    """(T, 2) centre-of-mass path, m, whose zero-moment point follows the (T, 2) ``zmp`` path
+    (linear inverted pendulum of ``height`` m: c − (height / g) c̈ = zmp, with c̈ = 0 at both
+    ends). Holding the CoM itself over the stance foot would, at walking speed, swing the ZMP
+    about twice as far out: the sway needed is smaller than the support's."""
+    from scipy.linalg import solve_banded
+
+    n = len(zmp)
+    k = height / 9.81 * rate**2
+    bands = np.zeros((3, n))
+    bands[0, 1:] = -k
+    bands[1] = 1 + 2 * k
+    bands[2, :-1] = -k
+    bands[1, [0, -1]] = 1.0
+    bands[0, 1] = bands[2, -2] = 0.0
+    return solve_banded((1, 1), bands, np.asarray(zmp, dtype=float))
 
 
 def _yaw_fit(model: np.ndarray, data: np.ndarray) -> tuple[float, np.ndarray]:

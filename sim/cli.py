@@ -74,7 +74,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--log", help="save the SensorLog to this .npz file")
     parser.add_argument("--kp", type=float, default=ServoGains.kp, help="servo stiffness, N·m/rad")
     parser.add_argument("--kv", type=float, default=ServoGains.kv, help="servo damping, N·m·s/rad")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the sensor noise, recorded in the log (hoap2-sim "
+                             "adds no noise, so the log does not depend on it)")
     parser.add_argument("--settle", type=float, default=0.5,
                         help="seconds to settle in the first pose before the clock starts")
     args = parser.parse_args(argv)

@@ -16,7 +16,7 @@ import numpy as np
 from hoap2_description.joints import JOINTS
 from hoap2_description.models import ROOT_LINK, load_mujoco_spec
 from hoap2_description.poses import SOLE_FRAMES
-from hw.sensors import FOOT_SENSOR_NAMES
+from hw.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
 from sim.exceptions import ModelBuildError, SimulationParameterError
 
 FRICTION = 1.0
@@ -25,14 +25,11 @@ FRICTION = 1.0
 IMU_FRAME = "imu"
 """The description's gyroscope frame, at the centre of the torso (thesis), axes as ``torso``."""
 
-# HOAP-3's four force sensors per foot sit 83 mm apart along x and 47 mm apart across. The sole
-# touches the floor through them: one small sphere per sensor (one contact each, which keeps the
+# The sole touches the floor through its four force sensors (hw.sensors.FOOT_SENSOR_POSITIONS,
+# HOAP-3's 83 x 47 mm rectangle): one small sphere per sensor (one contact each, which keeps the
 # physics fast; boxes cost 4 contacts a pad and ran 3x slower). So the support polygon is the
-# sensors' 83 x 47 mm rectangle, inside the 94 x 62 mm plate.
-SENSOR_SPACING = (0.083, 0.047)  # m, x by y
+# sensors' rectangle, inside the 94 x 62 mm plate.
 PAD_RADIUS = 0.004  # m
-CORNER_SIGNS = {"front_left": (1, 1), "front_right": (1, -1),
-                "back_left": (-1, 1), "back_right": (-1, -1)}
 
 # Collision filtering: the floor collides with every body geom and nothing else does, so the
 # robot stands on its pads and falls on its body, but its links never collide with each other.
@@ -153,11 +150,10 @@ def _filter_collisions(spec: mujoco.MjSpec) -> None:
 def _add_sole_pads(spec: mujoco.MjSpec, side: str, sole: mujoco.MjsBody,
                    friction: float) -> None:
     """Four massless contact spheres under the sole, each inside a touch sensor's site."""
-    for sensor in FOOT_SENSOR_NAMES:
+    for sensor, (x, y) in zip(FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS, strict=True):
         if not sensor.startswith(f"{side}_"):
             continue
-        sign_x, sign_y = CORNER_SIGNS[sensor.removeprefix(f"{side}_foot_")]
-        centre = [sign_x * SENSOR_SPACING[0] / 2, sign_y * SENSOR_SPACING[1] / 2, PAD_RADIUS]
+        centre = [x, y, PAD_RADIUS]
         sole.add_geom(
             name=pad_name(sensor), type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=centre,
             size=[PAD_RADIUS, 0, 0], density=0, friction=_friction(friction),

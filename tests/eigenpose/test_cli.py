@@ -54,16 +54,16 @@ def test_segment_joined_files(tmp_path, periodic_clip, capsys):
 
 def test_errors_are_one_line_naming_the_file(tmp_path, clip_file, capsys):
     missing = str(tmp_path / "missing.npz")
-    assert main(["fit", missing, "-o", str(tmp_path / "m.npz")]) == 2
+    assert main(["fit", missing, "-o", str(tmp_path / "m.npz")]) == 1
     _one_error_line(capsys, missing)
-    assert main(["fit", clip_file, "-o", str(tmp_path / "m.npz"), "--joints", "nose"]) == 2
+    assert main(["fit", clip_file, "-o", str(tmp_path / "m.npz"), "--joints", "nose"]) == 1
     _one_error_line(capsys, clip_file, "nose")
-    assert main(["embed", clip_file, "--frames", "9:3", "-o", str(tmp_path / "s.npz")]) == 2
+    assert main(["embed", clip_file, "--frames", "9:3", "-o", str(tmp_path / "s.npz")]) == 1
     _one_error_line(capsys, clip_file, "frame_range")
-    assert main(["plot", "embedding", clip_file, "-o", str(tmp_path / "e.png")]) == 2
+    assert main(["plot", "embedding", clip_file, "-o", str(tmp_path / "e.png")]) == 1
     _one_error_line(capsys, clip_file, "ActionSubspace")
     still = tmp_path / "still.npz"
     JointTrajectory(WALKING_JOINTS, 100.0, np.zeros((50, 20))).save(still)
-    assert main(["fit", str(still), "-o", str(tmp_path / "m.npz")]) == 2
+    assert main(["fit", str(still), "-o", str(tmp_path / "m.npz")]) == 1
     _one_error_line(capsys, str(still), "no joint moves")
     assert not (tmp_path / "m.npz").exists()

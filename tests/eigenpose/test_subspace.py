@@ -72,6 +72,34 @@ def test_scaled_postures_scale_normalised_joints_about_the_mean_pose(model, cycl
     np.testing.assert_allclose(q2, 2 * q1, atol=1e-10)
 
 
+@pytest.mark.parametrize("dim", [3, 20])
+def test_scaling_about_a_centre_posture(model, clip, cycle_points, dim):
+    subspace = ActionSubspace.fit(model, cycle_points[:, :dim])
+    centre = clip.q[0] + 0.05  # a posture off the loop and off the reduced subspace
+    about = subspace.with_centre(centre)
+    phi = np.linspace(0, 2 * np.pi, 40)
+    original = subspace.to_joints(subspace.loop(phi))
+    np.testing.assert_allclose(about.scaled(1.0).to_joints(about.scaled(1.0).loop(phi)),
+                               original, atol=1e-12)
+    for f in (1e-9, 0.3, 0.8):
+        scaled = about.scaled(f)
+        postures = scaled.to_joints(scaled.loop(phi))
+        np.testing.assert_allclose(postures - centre, f * (original - centre), atol=1e-10)
+    np.testing.assert_allclose(about.scaled(1e-9).to_joints(about.scaled(1e-9).loop(phi)),
+                               np.tile(centre, (40, 1)), atol=1e-8)
+    twice = about.scaled(0.5).scaled(0.4)
+    once = about.scaled(0.2)
+    np.testing.assert_allclose(twice.to_joints(twice.loop(phi)), once.to_joints(once.loop(phi)),
+                               atol=1e-12)
+    refitted = about.scaled(0.5).refit(about.scaled(0.5).loop(phi))
+    np.testing.assert_allclose(refitted.to_joints(refitted.loop(phi)),
+                               about.scaled(0.5).to_joints(about.scaled(0.5).loop(phi)),
+                               atol=1e-8 if dim == 20 else 0.02)
+    assert subspace.with_centre(None).scaled(0.5).joint_offset is None
+    with pytest.raises(EmbeddingError, match="centre has shape"):
+        subspace.with_centre(centre[:3])
+
+
 def test_refit_goes_through_new_points_in_the_same_frame(model, cycle_points):
     subspace = ActionSubspace.fit(model, cycle_points[:, :3], "spline")
     plan = subspace.loop(np.linspace(0, 2 * np.pi, 40, endpoint=False))
@@ -97,6 +125,11 @@ def test_save_load(tmp_path, model, cycle_points):
     phi = np.linspace(0, 2 * np.pi, 33)
     np.testing.assert_allclose(loaded.to_joints(loaded.loop(phi)),
                                subspace.to_joints(subspace.loop(phi)), atol=1e-12)
+    centred = subspace.with_centre(subspace.model.mean + 0.1).scaled(0.5)
+    loaded = ActionSubspace.load(centred.save(tmp_path / "c.npz"))
+    np.testing.assert_array_equal(loaded.centre, centred.centre)
+    np.testing.assert_allclose(loaded.to_joints(loaded.loop(phi)),
+                               centred.to_joints(centred.loop(phi)), atol=1e-12)
     arrays, metadata = load_archive(tmp_path / "s.npz", "ActionSubspace")
     arrays["basis"] = arrays["basis"][:2]
     save_archive(tmp_path / "bad.npz", "ActionSubspace", arrays, metadata)

@@ -48,6 +48,31 @@ def test_connect_fails_clearly_when_no_bridge_answers():
         robot.command(np.zeros(25))
 
 
+def test_a_failed_connect_leaves_nothing_open_and_can_be_retried(bridge):
+    # ".invalid" never resolves (RFC 6761), and fails locally without a network.
+    robot = Hoap2Robot("nonexistent.invalid", bridge.address[1], connect_timeout=0.2)
+    for _ in range(2):  # the second attempt tries again instead of claiming success
+        with pytest.raises(RobotConnectionError, match=r"nonexistent\.invalid:.*cannot open"):
+            robot.connect()
+        assert robot._socket is None and robot._thread is None
+    robot.close()
+    robot.close()
+    with pytest.raises(RobotConnectionError, match="not connected"):
+        robot.command(np.zeros(25))
+    robot.address = bridge.address  # the same object connects once the address is right
+    with robot:
+        assert robot.report.mode is Mode.TRACK
+
+
+def test_a_timed_out_connect_stops_its_receiver():
+    robot = Hoap2Robot("127.0.0.1", 9, connect_timeout=0.1)
+    for _ in range(2):
+        with pytest.raises(RobotConnectionError, match="no answer to CONNECT"):
+            robot.connect()
+        assert robot._socket is None and robot._thread is None
+    robot.close()
+
+
 def test_only_encodable_commands_are_sent(bridge):
     with Hoap2Robot(*bridge.address, pacing="lockstep") as robot:
         with pytest.raises(NonFiniteCommandError):

@@ -10,9 +10,9 @@ from hoap2_description.configuration import (
 )
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.poses import SOLE_FRAMES
-from hw.sensors import FOOT_SENSOR_NAMES
+from hw.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
 from sim.exceptions import SimulationParameterError
-from sim.model import SENSOR_SPACING, ServoGains, build_model, pad_name
+from sim.model import ServoGains, build_model, pad_name
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,9 @@ def test_pads_sit_at_the_sensor_corners_of_each_sole(model):
                               for s in FOOT_SENSOR_NAMES if s.startswith(side)])
         assert all(model.geom_bodyid[model.geom(pad_name(s)).id] == sole
                    for s in FOOT_SENSOR_NAMES if s.startswith(side))
-        np.testing.assert_allclose(np.ptp(positions[:, :2], axis=0), SENSOR_SPACING)
+        on_side = [i for i, s in enumerate(FOOT_SENSOR_NAMES) if s.startswith(side)]
+        np.testing.assert_allclose(positions[:, :2], FOOT_SENSOR_POSITIONS[on_side])
+        np.testing.assert_allclose(np.ptp(positions[:, :2], axis=0), (0.083, 0.047))  # HOAP-3
         np.testing.assert_allclose(positions[:, :2].mean(axis=0), 0.0, atol=1e-12)
         radius = model.geom_size[model.geom(pad_name(f"{side}_foot_front_left")).id, 0]
         np.testing.assert_allclose(positions[:, 2], radius)  # bottoms on the sole plane
