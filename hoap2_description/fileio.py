@@ -12,6 +12,7 @@ import io
 import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -106,22 +107,20 @@ def _read_members(path: Path) -> dict[str, np.ndarray]:
     """Every array of a zip archive, naming the member that cannot be read."""
     try:
         archive = np.load(path, allow_pickle=False)
-    except Exception as exc:  # a zip without its central directory: the end is missing
-        raise FileFormatError(f"{path}: truncated or damaged .npz archive ({exc})") from exc
+    except zipfile.BadZipFile:
+        raise FileFormatError(f"{path}: truncated or damaged .npz archive (the zip directory at "
+                              "the end of the file is missing or unreadable)") from None
+    except Exception as exc:
+        raise FileFormatError(f"{path}: damaged .npz archive ({exc})") from exc
     contents = {}
     with archive:
         for name in archive.files:
             try:
                 contents[name] = archive[name]
-            except ValueError as exc:
-                if "allow_pickle" not in str(exc):
-                    raise FileFormatError(
-                        f"{path}: field '{name}' cannot be read ({exc})") from exc
-                raise FileFormatError(f"{path}: field '{name}' holds pickled Python objects, "
-                                      "expected a plain array") from None
-            except Exception as exc:  # CRC mismatch, cut-off data, a bad .npy header
-                raise FileFormatError(f"{path}: field '{name}' is truncated or damaged "
-                                      f"({exc})") from exc
+            except Exception as exc:  # CRC mismatch, cut-off data, a bad .npy header, a pickle
+                problem = ("holds pickled Python objects, expected a plain array"
+                           if "allow_pickle" in str(exc) else f"is truncated or damaged ({exc})")
+                raise FileFormatError(f"{path}: field '{name}' {problem}") from exc
     return contents
 
 

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from hw.bridge import BridgeConfig, BridgeServer
+from hw.bridge import BridgeConfig, BridgeServer, main
 from hw.hoap2 import Hoap2Robot
 from hw.protocol import (
     BRIDGE_REJECTIONS,
@@ -227,3 +227,10 @@ def test_bridge_restart_finds_the_servos_where_they_were(emulated, fast):
     second = BridgeServer(emulated, port=port, config=fast)
     np.testing.assert_array_equal(second._target, held)
     second.stop()
+
+
+def test_help_names_the_console_script(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--help"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.startswith("usage: hoap2-bridge ")

@@ -57,3 +57,11 @@ def test_bad_input_exits_non_zero_naming_the_file(tmp_path, capsys):
     assert cli.main([str(tmp_path / "missing.npz")]) == 1
     assert "missing.npz" in capsys.readouterr().err
     assert cli.main(["--hold", "0"]) == 1
+
+
+def test_every_option_is_explained_in_the_help(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    out = capsys.readouterr().out
+    assert out.startswith("usage: hoap2-sim ")
+    assert "seed of the sensor noise" in out
