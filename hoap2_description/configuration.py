@@ -17,6 +17,12 @@ import numpy as np
 from hoap2_description.exceptions import InvalidConfigurationError
 from hoap2_description.joints import JOINT_NAMES, JOINTS
 
+QUATERNION_NORM_TOLERANCE = 1e-6
+"""|‖q‖ − 1| allowed in ``base_pose`` quaternions:
+float64 quaternions from an IK or a simulator are unit to ~1e-15, while one rounded to a few
+decimals (or not normalised at all) is caught. Poses are rejected, not renormalised, because a
+non-unit quaternion is a sign of a wrong column order or units upstream."""
+
 if TYPE_CHECKING:
     import mujoco
     import pinocchio
@@ -58,7 +64,7 @@ def _base_pose(base_pose: np.ndarray | None) -> np.ndarray:
             f"base pose has shape {base_pose.shape}, expected (7,): x, y, z, qx, qy, qz, qw"
         )
     norm = np.linalg.norm(base_pose[3:])
-    if not np.isfinite(norm) or abs(norm - 1.0) > 1e-6:
+    if not np.isfinite(norm) or abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         raise InvalidConfigurationError(
             f"base pose quaternion {base_pose[3:]} has norm {norm}, expected a unit quaternion"
         )

@@ -16,17 +16,13 @@ from typing import Any
 
 import numpy as np
 
+from hoap2_description.configuration import QUATERNION_NORM_TOLERANCE
 from hoap2_description.exceptions import InvalidTrajectoryError
 from hoap2_description.fileio import atomic_write_bytes, load_archive, require, save_archive
 from hoap2_description.joints import JOINT_NAMES, index_of
 
 KIND = "JointTrajectory"
 
-QUATERNION_NORM_TOLERANCE = 1e-6
-"""|‖q‖ − 1| allowed in ``base_pose`` quaternions, as ``hoap2_description.configuration`` allows:
-float64 quaternions from an IK or a simulator are unit to ~1e-15, while one rounded to a few
-decimals (or not normalised at all) is caught. Poses are rejected, not renormalised, because a
-non-unit quaternion is a sign of a wrong column order or units upstream."""
 
 
 @dataclass
