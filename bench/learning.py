@@ -24,6 +24,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core, as the thesis's figures
 
 import argparse
+import json
 import shutil
 import sys
 import time
@@ -32,11 +33,16 @@ from pathlib import Path
 
 import numpy as np
 
+from hoap2_description.fileio import load_archive
 from hw.robot import execute
+from hw.sensors import SensorLog
+from planner.accuracy import prediction_accuracy
 from planner.exceptions import LearningError
-from planner.generator import MotionGenerator
+from planner.generator import MotionGenerator, default_optimiser
 from planner.learning import (
+    CYCLE_KIND,
     LearningConfig,
+    cycle_episode,
     run_summary,
     run_targets,
     scale_coords,
@@ -51,7 +57,14 @@ from planner.search import BruteForce
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
 WALK = DATA / "cmu_07_01_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
-REFERENCE = dict(scale_ladder=(), episodes_per_scale=3)
+# The first plan is made from one episode: without a trust region it leaves the predictor's
+# training range (most of its steps) and the next run can fall (planner/README.md, case 2).
+REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0)
+# The mocap cycles' phase jumps in one step (3-D walk, 20-D sidestep), so ε_φ from the largest
+# step lets plans skip most of the cycle; the median step bounds it (planner/README.md).
+PHASE_RULE = "median"
+# Case 4 adds the foot-pressure term to Γ (§7.8): 2 cm of CoP offset weigh as 1 rad/s of gyro.
+PRESSURE_WEIGHT = 2500.0
 rows: list[list[str]] = []
 
 
@@ -76,19 +89,75 @@ def unoptimised(setup, scale: float, config: LearningConfig) -> dict:
     """The motion's initial cycle at ``scale`` executed once (no learning)."""
     coords = scale_coords(setup.initial_coords, scale)
     subspace = setup.subspace.scaled(scale)
-    targets = run_targets(subspace.model.joint_names, subspace.to_joints(coords),
-                          config.cycles_per_episode, 0.01, config.hold_duration,
-                          config.transition_duration)
+    return executed(subspace.model.joint_names, subspace.to_joints(coords), config)
+
+
+def executed(joint_names, cycle_q: np.ndarray, config: LearningConfig) -> dict:
+    """A (L, m) joint cycle run as the learning loop runs it, once (no learning)."""
+    targets = run_targets(joint_names, cycle_q, config.cycles_per_episode, 0.01,
+                          config.hold_duration, config.transition_duration)
     with simulated_robot(config) as robot:
         log = execute(robot, targets.targets)
     return run_summary(log, targets)
 
 
+def slowed(setup, scale: float, steps: int, config: LearningConfig) -> dict:
+    """The unoptimised cycle at ``scale`` on its curve g, its phase stretched uniformly over
+    ``steps`` commands: what slowing down alone does."""
+    phase = np.unwrap(setup.initial_coords[:, 0])
+    phase = np.interp(np.arange(steps) * len(phase) / steps, np.arange(len(phase)), phase)
+    subspace = setup.subspace.scaled(scale)
+    return executed(subspace.model.joint_names,
+                    subspace.to_joints(subspace.loop(np.mod(phase, 2 * np.pi))), config)
+
+
+def components(setup, keep: list[int], config: LearningConfig) -> str:
+    """The reference cycle through the eigenpose components ``keep`` (0-based), executed."""
+    model = setup.subspace.model
+    points = model.to_eigenposes(setup.cycle_q)
+    points[:, [k for k in range(model.m) if k not in keep]] = 0.0
+    run = executed(model.joint_names, model.to_joints(points), config)
+    return (f"PCs {'+'.join(str(k + 1) for k in keep)}: "
+            + (f"falls {run['fall_time']:.1f} s" if run["fell"] else f"{run['distance']:.2f} m")
+            + f", yaw {run['yaw_drift_deg']:+.0f}°")
+
+
+def predictor_accuracy(out: Path, config: LearningConfig) -> list[str]:
+    """Per episode k ≥ 2: the predictor fitted on episodes 1 … k−1 (as the loop fits it)
+    against episode k (the plan it made), one-step RMS / "next = current" RMS per axis."""
+    state = json.loads((out / "state.json").read_text())
+    episodes = []
+    for index, run in enumerate(state["runs"]):
+        if run["kind"] == "probe":
+            continue
+        run_dir = out / "runs" / f"{index:03d}"
+        arrays, _ = load_archive(run_dir / "executed.npz", CYCLE_KIND)
+        sensor_log = SensorLog.load(run_dir / "log.npz")
+        episodes.append(cycle_episode(sensor_log, arrays["coords"],
+                                      int(sensor_log.metadata["cycle_start"]),
+                                      config.make_predictor().order, config.sensors))
+    first = episodes[0]
+    split = int(0.75 * len(first))
+    same = prediction_accuracy(config.make_predictor().fit(
+        [(first.states[:split], first.actions[:split])]),
+        [(first.states[split:], first.actions[split:])])
+    lines = [f"same run (last 2 of 8 cycles) {ratios(same)}"]
+    for k in range(1, len(episodes)):
+        table = prediction_accuracy(config.make_predictor().fit(episodes[:k]), [episodes[k]])
+        fitted = f"episodes 1–{k}" if k > 1 else "episode 1"
+        lines.append(f"{fitted} → {k + 1}: {ratios(table)}")
+    return lines
+
+
+def ratios(table) -> str:
+    return "/".join(f"{r:.2f}" for r in table.ratio[:3])
+
+
 def case_reference(out: Path, mode: str, name: str):
     trajectory, description = load_motion(None)
     setup = prepare_motion(trajectory, 3, description=description)
-    result, first, final = run_case(name, setup, LearningConfig(mode=mode, **REFERENCE), out)
-    return result, first, final
+    _, first, final = run_case(name, setup, LearningConfig(mode=mode, **REFERENCE), out)
+    return setup, first, final
 
 
 def case1(out: Path) -> None:
@@ -105,13 +174,27 @@ def case1(out: Path) -> None:
 
 
 def case2(out: Path) -> None:
-    _, first, final = case_reference(out, "full", "2-full")
+    setup, first, final = case_reference(out, "full", "2-full")
     ratio = np.array(first["gyro_rms"]) / np.array(final["gyro_rms"])
     ok = bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0)
     record("2 ref gait 3-D", f"gyro RMS x/y/z, scale {final['scale']:.2f}",
            f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}"
            + (" FELL" if final["fell"] else ""),
            "0.324/0.451/0.380 → 0.052/0.050/0.053", None)
+    record("2 ref gait 3-D", "cycle steps initial → learned",
+           f"{first['cycle_steps']} → {final['cycle_steps']}", "slower gait", None)
+    config = LearningConfig(mode="full", **REFERENCE)
+    slow = slowed(setup, final["scale"], final["cycle_steps"], config)
+    record("2 ref gait 3-D", f"unoptimised slowed to {final['cycle_steps']} steps (no learning)",
+           f"{gyro(slow['gyro_rms'])} ("
+           + " / ".join(f"{r:.1f}×" for r in np.array(first["gyro_rms"]) / slow["gyro_rms"])
+           + f"), {slow['distance']:.3f} m" + (" FELL" if slow["fell"] else ""), "-", None)
+    for line in predictor_accuracy(out / "2-full", config):
+        record("2 ref gait 3-D", "predictor RMS / next=current, x/y/z", line, "good (Fig 4.2)",
+               None)
+    for keep in ([0, 1, 2], [0, 1, 2, 4], [0, 1, 2, 3, 4]):
+        record("2 ref gait 3-D", "unoptimised, scale 1.0", components(setup, keep, config),
+               "3 PCs walk", None)
     record("2 ref gait 3-D", "reduction per axis (≥ 3×), forward",
            " / ".join(f"{r:.1f}×" for r in ratio) + f", {final['distance']:.3f} m",
            "6.2× / 9.0× / 7.1×", ok)
@@ -123,7 +206,8 @@ def case3(out: Path) -> None:
     setup = prepare_motion(trajectory, 3, description=description)
     config = LearningConfig(mode="full", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
-                            episodes_per_scale=5, final_episodes=10)
+                            episodes_per_scale=5, final_episodes=10,
+                            epsilon_phase_rule=PHASE_RULE)
     full = unoptimised(setup, 1.0, config)
     record("3 human walk", "unoptimised at scale 1.0",
            ("fell at " f"{full['fall_time']:.1f} s" if full["fell"] else "no fall")
@@ -133,7 +217,7 @@ def case3(out: Path) -> None:
     except LearningError as exc:
         record("3 human walk", "learning", f"stopped: {exc}", "0.3→0.8 in 25 episodes", False)
         mean = unoptimised(setup, 1e-6, config)
-        record("3 human walk", "mean posture held (scale → 0)",
+        record("3 human walk", "scaling centre held (scale → 0)",
                f"fell at {mean['fall_time']:.1f} s" if mean["fell"] else "stands", "-", None)
         record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-",
                None)
@@ -152,7 +236,8 @@ def case4(out: Path) -> None:
     trajectory, description = load_motion(SIDESTEP)
     setup = prepare_motion(trajectory, 20, "spline", description=description)
     config = LearningConfig(mode="phase", predictor="narx", start_scale=0.5, target_scale=0.5,
-                            scale_ladder=(), episodes_per_scale=5)
+                            scale_ladder=(), episodes_per_scale=5,
+                            epsilon_phase_rule=PHASE_RULE, pressure_weight=PRESSURE_WEIGHT)
     _, first, final = run_case("4-sidestep", setup, config, out)
 
     def describe(run):
@@ -187,13 +272,20 @@ def case5(out: Path) -> None:
             if last > 0 else ActionSubspace.load(run_dir / "subspace.npz")
         generator = MotionGenerator(
             predictor, subspace, epsilon_phase=plan.metadata["epsilon_phase"], mode=mode,
+            epsilon_offsets=plan.metadata["epsilon_offsets"] or 0.0,
             optimiser=BruteForce(), joint_names=plan.joint_names,
-            min_phase_step=plan.metadata["min_phase_step"])
+            min_phase_step=plan.metadata["min_phase_step"],
+            out_of_range_cost=plan.metadata.get("out_of_range_cost", 0.0))
         started = time.perf_counter()
         generator.plan_cycle(plan.initial_states, plan.initial_actions, plan.command_period,
                              max_steps=4 * plan.n_steps)
         record("5 timing", f"plan one cycle, {mode}, brute force grid",
                f"{time.perf_counter() - started:.2f} s", thesis, None)
+        # the optimisers on the same sub-problems: each step's history and box of the plan
+        fast = generator.resolve(plan, default_optimiser(mode)).mean()
+        brute = generator.resolve(plan, BruteForce()).mean()
+        record("5 timing", f"{mode}: mean cost on the last plan's steps, fast / brute force",
+               f"{fast:.4f} / {brute:.4f}", "-", None)
 
 
 def _runs(path: Path) -> list[dict]:

@@ -56,7 +56,12 @@ from planner.episode import Episode
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator
 from planner.narx import NARX
-from planner.objective import THESIS_GYRO_WEIGHTS, GyroObjective
+from planner.objective import (
+    THESIS_GYRO_WEIGHTS,
+    CenterOfPressureObjective,
+    GyroObjective,
+    Objective,
+)
 from planner.plan import Plan
 from planner.predictor import Predictor
 from planner.rbf import TimeDelayRBF
@@ -90,7 +95,13 @@ class LearningConfig:
         mean step (2π / L) per step, so that a plan completes its cycle in at most L / factor
         steps: Γ alone would be least for a motion that stops (see planner/README.md).
     epsilon_offsets: ε of r, h… in "full" mode (thesis: 0.5), eigenpose units.
+    out_of_range_cost: the planner's cost per predictor input outside the training range
+        (``MotionGenerator(out_of_range_cost=…)``; 0 = the thesis's unbounded search).
     objective_weights: λ of Γ for gyro x, y, z (default: the thesis's, yaw doubled).
+    pressure_weight: per m², weight of the feet's centre-of-pressure term added to Γ
+        (``CenterOfPressureObjective``; the thesis's §7.8 proposal); > 0 puts the 8 foot
+        forces in the predictor's state. 0 (default): the gyro alone, as the thesis. 2500
+        makes a 2 cm CoP offset count as much as 1 rad/s of gyro.
     optimiser: "fast" (golden section / cross-entropy) or "brute_force" (the thesis's grid).
     cycles_per_episode: cycles executed per run.  hold_duration, transition_duration: s at
         home and s of the blend into the first posture.  settle: s the robot settles at home
@@ -113,7 +124,9 @@ class LearningConfig:
     epsilon_phase_rule: str = "max"
     min_phase_step_factor: float = 0.5
     epsilon_offsets: float = 0.5
+    out_of_range_cost: float = 0.0
     objective_weights: tuple[float, float, float] = THESIS_GYRO_WEIGHTS
+    pressure_weight: float = 0.0
     optimiser: str = "fast"
     cycles_per_episode: int = 8
     hold_duration: float = 0.5
@@ -195,6 +208,18 @@ class LearningConfig:
         return sorted({s for s in self.probe_scales if s <= self.target_scale + 1e-12},
                       reverse=True)
 
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        """The sensors of a learning episode's state (gyro first)."""
+        return ("gyro", "foot_forces") if self.pressure_weight > 0 else ("gyro",)
+
+    def make_objective(self) -> Objective:
+        """Γ: the gyro term (eq 4.6), plus the foot-pressure term if ``pressure_weight``."""
+        gyro = GyroObjective(self.objective_weights)
+        if self.pressure_weight <= 0:
+            return gyro
+        return gyro + self.pressure_weight * CenterOfPressureObjective(range(3, 11))
+
     def make_predictor(self) -> Predictor:
         if self.predictor == "narx":
             return NARX(**{"action_columns": (0,), "seed": self.seed, **self.predictor_options})
@@ -220,7 +245,9 @@ def simulated_robot(config: LearningConfig, command_period: float = 0.01) -> Rob
 
 
 def scale_coords(coords: np.ndarray, factor: float) -> np.ndarray:
-    """(N, n) coordinates [φ, r, h…] scaled by ``factor`` about the frame's origin (§3.4)."""
+    """(N, n) coordinates [φ, r, h…] with r, h… multiplied by ``factor`` (§3.4). Executed
+    through ``subspace.scaled(factor)`` they are postures scaled about the subspace's centre
+    (the frame's origin, or the posture of ``ActionSubspace.with_centre``)."""
     scaled = np.array(coords, dtype=float)
     scaled[:, 1:] *= factor
     return scaled
@@ -273,7 +300,7 @@ def first_fall(sensor_log: SensorLog) -> int | None:
 
 
 def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
-                  order: int) -> Episode | None:
+                  order: int, sensors: tuple[str, ...] = ("gyro",)) -> Episode | None:
     """The cycle part of a run's log, up to its first fall, paired with the (L, n) coordinates
     of the executed cycle; None when too little of it was recorded to learn from."""
     stop = first_fall(sensor_log)
@@ -282,7 +309,7 @@ def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
         return None
     rows = stop - cycle_start
     tiled = np.tile(coords, (int(np.ceil(rows / len(coords))), 1))[:rows]
-    return Episode.from_sensor_log(slice_log(sensor_log, cycle_start, stop), tiled)
+    return Episode.from_sensor_log(slice_log(sensor_log, cycle_start, stop), tiled, sensors)
 
 
 def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
@@ -349,7 +376,7 @@ class LearningLoop:
             raise LearningError(f"the minimum phase step {self.min_phase_step:.4f} rad is not "
                                 f"below ε_φ = {self.epsilon_phase:.4f} rad: lower "
                                 "min_phase_step_factor")
-        self.objective = GyroObjective(self.config.objective_weights)
+        self.objective = self.config.make_objective()
         self.order = self.config.make_predictor().order
         self.episodes: list[Episode] = []
         self.state = LearningState()
@@ -432,7 +459,8 @@ class LearningLoop:
     def _learn(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
                coords: np.ndarray, targets: RunTargets) -> None:
         state, config = self.state, self.config
-        episode = cycle_episode(sensor_log, coords, targets.cycle_start, self.order)
+        episode = cycle_episode(sensor_log, coords, targets.cycle_start, self.order,
+                                config.sensors)
         if episode is not None:
             self.episodes.append(episode)
         if not self.episodes:
@@ -448,7 +476,7 @@ class LearningLoop:
             epsilon_offsets=config.epsilon_offsets, objective=self.objective,
             optimiser=BruteForce() if config.optimiser == "brute_force" else None,
             joint_names=self.joint_names, seed=config.seed + index,
-            min_phase_step=self.min_phase_step)
+            min_phase_step=self.min_phase_step, out_of_range_cost=config.out_of_range_cost)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
@@ -554,7 +582,8 @@ class LearningLoop:
             require(arrays, run / "executed.npz", "coords")
             sensor_log = SensorLog.load(run / "log.npz")
             episode = cycle_episode(sensor_log, arrays["coords"],
-                                    int(sensor_log.metadata["cycle_start"]), self.order)
+                                    int(sensor_log.metadata["cycle_start"]), self.order,
+                                    self.config.sensors)
             if episode is not None and summary["kind"] == "episode":
                 self.episodes.append(episode)
         last = self.run_dir(len(self.state.runs) - 1)

@@ -159,3 +159,44 @@ def test_start_scale_search_scales_down_until_the_motion_stands(sway_motion, tmp
     with pytest.raises(LearningError, match="every probe scale"):
         LearningLoop(setup.subspace, setup.initial_coords, tmp_path,
                      LearningConfig(**{**SHORT, "probe_scales": (1.0,)})).run(progress=False)
+
+
+def test_probes_run_the_motion_scaled_about_its_centre(sway_motion, tmp_path):
+    setup = prepare_motion(sway_motion(1.0), centre="home")
+    config = LearningConfig(**{**SHORT, "episodes_per_scale": 1, "probe_scales": (1.0, 0.2)})
+    loop = LearningLoop(setup.subspace, setup.initial_coords, tmp_path, config)
+    loop.run(progress=False, max_runs=2)
+    home = home_pose()[index_of(list(setup.subspace.model.joint_names))]
+    full = setup.subspace.to_joints(setup.initial_coords)
+    for run, scale in ((0, 1.0), (1, 0.2)):
+        executed = np.load(loop.run_dir(run) / "executed.npz")["q"]
+        np.testing.assert_allclose(executed, home + scale * (full - home), atol=1e-9)
+        logged = SensorLog.load(loop.run_dir(run) / "log.npz")
+        start = int(logged.metadata["cycle_start"])
+        columns = index_of(list(setup.subspace.model.joint_names))
+        np.testing.assert_allclose(logged.q_cmd[start:start + len(executed), columns],
+                                   executed, atol=1e-9)
+
+
+def test_epsilon_phase_rules_and_the_pressure_term(gentle, tmp_path):
+    steps = np.abs(np.diff(np.unwrap(gentle.initial_coords[:, 0])))
+    for rule, typical in (("max", np.max(steps)), ("median", np.median(steps))):
+        loop = _loop(gentle, tmp_path / rule, epsilon_phase_rule=rule)
+        assert loop.epsilon_phase == pytest.approx(2.0 * typical)
+    with pytest.raises(LearningError, match="epsilon_phase_rule"):
+        LearningConfig(epsilon_phase_rule="mean")
+    config = LearningConfig(pressure_weight=2500.0)
+    assert config.sensors == ("gyro", "foot_forces")
+    states = np.zeros((2, 11))
+    states[1, 3:7] = [10.0, 10.0, 0.0, 0.0]  # the left foot's load all on its front sensors
+    np.testing.assert_allclose(config.make_objective()(states)[0], 0.0)
+    assert config.make_objective()(states)[1] > 1.0
+    loop = _loop(gentle, tmp_path / "pressure", pressure_weight=2500.0, episodes_per_scale=1)
+    loop.run(progress=False, max_runs=1)
+    episode, order = loop.episodes[0], loop.order
+    assert episode.states.shape[1] == 11
+    prediction = loop.predictor.predict(episode.states[-order:],
+                                        episode.actions[len(episode) - order + 1:],
+                                        episode.actions[-1:], warn=False)
+    assert prediction.shape == (1, 11)
+    assert "CenterOfPressureObjective" in json.dumps(loop.plan.metadata["objective"])

@@ -13,7 +13,7 @@ from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from planner.exceptions import LearningError
 from planner.learning import LearningConfig
-from planner.pipeline import learn, learn_setup, load_motion, prepare_motion
+from planner.pipeline import double_support_row, learn, learn_setup, load_motion, prepare_motion
 from planner.plan import Plan
 
 SHORT = LearningConfig(cycles_per_episode=2, hold_duration=0.1, transition_duration=0.3,
@@ -75,3 +75,31 @@ def test_learn_setup_without_outputs_stops_early_and_resumes(sway_motion, tmp_pa
     done = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False)
     assert done.report["finished"] and len(done.report["runs"]) == 2
     assert not (tmp_path / "gyro.png").exists()
+
+
+def test_prepare_motion_scales_a_mocap_motion_about_home_from_double_support(sway_motion):
+    motion = sway_motion(0.5)
+    thesis = prepare_motion(motion, dim=3)
+    assert thesis.subspace.centre is None and thesis.source["scaling_centre"] == "origin"
+    setup = prepare_motion(motion, dim=3, description={"kind": "mocap"})
+    assert setup.source["scaling_centre"] == "home"
+    assert setup.source["cycle_start"] == "double_support"
+    home = home_pose()[index_of(list(WALKING_JOINTS))]
+    tiny = setup.subspace.scaled(1e-9)
+    np.testing.assert_allclose(tiny.to_joints(tiny.loop(np.linspace(0, 6, 7))),
+                               np.tile(home, (7, 1)), atol=1e-7)
+    # The sway's double support: both knees straight (home), i.e. where neither bend is on.
+    first = setup.cycle_q[0]
+    knees = index_of(["left_knee", "right_knee"])
+    walking = list(WALKING_JOINTS)
+    np.testing.assert_allclose(first[[walking.index("left_knee"), walking.index("right_knee")]],
+                               home_pose()[knees], atol=0.02)
+    assert double_support_row(setup.cycle_q, tuple(walking)) == 0
+    centred = prepare_motion(motion, dim=3, centre="double_support", start="nearest_home")
+    np.testing.assert_allclose(centred.subspace.centre,
+                               centred.cycle_q[double_support_row(centred.cycle_q,
+                                                                  tuple(walking))])
+    with pytest.raises(LearningError, match="scaling centre"):
+        prepare_motion(motion, centre="mean")
+    with pytest.raises(LearningError, match="cycle start"):
+        prepare_motion(motion, start="middle")
