@@ -8,11 +8,12 @@
 3. Where: D(t) = ‖q(t) − q(t + P)‖² measures how much the motion differs one period later; its
    running mean over one period, divided by how much the joints move in that window, is lowest
    where the motion is most steadily periodic (the start-up from standing and the stop are
-   avoided; windows that hardly move — standing still — are never chosen). There the period is refined to the lag
-   that minimises that mean (the autocorrelation is biased by the unsteady parts), and the
-   cycle [start, start + P) is cut.
-4. The clip is cut into every whole, moving cycle that shares that phase; ``Cycle.q`` is either the chosen
-   cycle ("best") or the mean of all whole cycles resampled to the same length ("average").
+   avoided; windows that hardly move — standing still — are never chosen). There the period
+   is refined to the lag that minimises that mean (the autocorrelation is biased by the
+   unsteady parts), and the cycle [start, start + P) is cut.
+4. The clip is cut into every whole, moving cycle that shares that phase; ``Cycle.q`` is either
+   the chosen cycle ("best") or the mean of all whole cycles resampled to the same length
+   ("average").
 A manual ``frame_range`` overrides steps 2–4.
 """
 
