@@ -26,7 +26,7 @@ import sys
 from collections.abc import Sequence
 
 from hoap2_description.exceptions import Hoap2Error
-from planner.learning import LearningConfig
+from planner.learning import EPSILON_PHASE_RULES, LearningConfig
 from planner.pipeline import REFERENCE_GAIT, learn
 from planner.report import format_report
 
@@ -68,6 +68,13 @@ def _parser() -> argparse.ArgumentParser:
                         help="scale ladder, comma-separated; '' learns at the start scale "
                              "only (default %(default)s)")
     parser.add_argument("--epsilon-phase-factor", type=float, default=d.epsilon_phase_factor)
+    parser.add_argument("--epsilon-phase-rule", choices=EPSILON_PHASE_RULES,
+                        default=d.epsilon_phase_rule,
+                        help="ε_φ = factor × the initial cycle's max (thesis) or median phase "
+                             "step")
+    parser.add_argument("--pressure-weight", type=float, default=d.pressure_weight,
+                        help="weight (per m²) of the feet's centre-of-pressure term in the "
+                             "objective; 0: gyro only, as the thesis")
     parser.add_argument("--min-phase-step-factor", type=float,
                         default=d.min_phase_step_factor)
     parser.add_argument("--epsilon-offsets", type=float, default=d.epsilon_offsets)
@@ -86,6 +93,7 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
         cycles_per_episode=args.cycles, target_scale=args.target_scale,
         start_scale=args.start_scale, scale_ladder=args.scales,
         epsilon_phase_factor=args.epsilon_phase_factor,
+        epsilon_phase_rule=args.epsilon_phase_rule, pressure_weight=args.pressure_weight,
         min_phase_step_factor=args.min_phase_step_factor,
         epsilon_offsets=args.epsilon_offsets, seed=args.seed)
 
