@@ -142,8 +142,8 @@ def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None
     if len(joints) < dim:
         raise LearningError(f"the motion has {len(joints)} walking joints, fewer than the "
                             f"{dim} eigenpose components asked for")
-    cycle = extract_cycle(trajectory)
     theta = trajectory.select(joints)
+    cycle = extract_cycle(theta, trajectory.rate)  # the period of the joints that are learned
     n = max(round(cycle.period / command_period), 8)
     frames = cycle.start + np.arange(n) * cycle.period_frames / n
     cycle_q = np.column_stack([np.interp(frames, np.arange(len(theta)), column)

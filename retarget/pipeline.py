@@ -21,7 +21,7 @@ from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
 from retarget.calibration import register_floor
 from retarget.conventions import PLAUSIBLE_HEIGHT, body_extent
-from retarget.exceptions import UnitsError
+from retarget.exceptions import NoValidDataError, UnitsError
 from retarget.ik import IKOptions, MarkerIK
 from retarget.markers import MarkerTrajectory
 from retarget.markerset import MarkerSet, load_markerset
@@ -39,6 +39,16 @@ def _check_body_size(traj: MarkerTrajectory) -> None:
     if extent > 0 and not low <= extent <= high:
         raise UnitsError(f"{traj.source}: with units {traj.units_applied} the subject is "
                          f"{extent:.3g} m tall, expected {low:g}-{high:g} m; check --units")
+
+
+def _seen_span(targets: RobotTargets) -> tuple[int, int]:
+    """[start, stop) from the first to the last frame with any valid target; ``NoValidDataError``
+    when there is none."""
+    seen = np.flatnonzero(targets.valid.any(axis=1))
+    if len(seen) == 0:
+        raise NoValidDataError(f"{targets.metadata.get('source', '')}: no frame has a valid "
+                               "target")
+    return int(seen[0]), int(seen[-1]) + 1
 
 
 def choose_markerset(traj: MarkerTrajectory, markerset: str | os.PathLike | MarkerSet | None
@@ -139,11 +149,20 @@ def retarget_motion(path: str | os.PathLike,
     chosen = choose_markerset(traj, markerset)
     targets, foot_calibration = build_targets(traj, chosen, calibrate_feet,
                                               options.stance_thresholds)
+    # A capture volume entered late or left early leaves nothing to retarget at the ends.
+    seen = _seen_span(targets)
+    if seen != (0, traj.n_frames):
+        traj = traj.frames(*seen)
+        traj.issues.append(f"frames {seen[0]}-{seen[1] - 1} of {targets.n_frames} kept: no "
+                           "target is seen before or after them")
+        targets, foot_calibration = build_targets(traj, chosen, calibrate_feet,
+                                                  options.stance_thresholds)
     run = solve_targets(targets, options, source=str(Path(path)))
     run.trajectory.metadata["reader"] = {
         "units_in_file": traj.units_in_file, "units_applied": traj.units_applied,
         "axes_in_file": traj.axes_in_file, "axes_applied": traj.axes_applied,
         "start": start, "end": end, "rate": rate, "markerset": chosen.name,
+        "frames_kept": list(seen),
     }
     run.trajectory.metadata["foot_calibration"] = foot_calibration
     return run
