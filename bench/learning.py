@@ -7,9 +7,10 @@ Cases (thesis figures printed beside ours):
    our z) gyro RMS of the learned motion below the unoptimised one's (thesis 0.4509 → 0.3221).
 2. Reference gait, 3-D optimisation (φ, r, h), 3 episodes: every axis ≥ 3× lower than the
    unoptimised motion at the same scale, still walking forward (thesis ≈ 6–9×).
-3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale; then the
-   thesis's schedule (start scale found automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes,
-   3-D optimisation): ≥ 10 steps and ≥ 0.3 m without falling at scale ≥ 0.8.
+3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at 0.3 (also
+   slowed 1.5×); then the thesis's schedule (start scale found automatically, 0.3/0.5/0.7/0.8,
+   5/5/5/10 episodes; 1-D optimisation in the trust region): ≥ 10 steps and ≥ 0.3 m without
+   falling at scale ≥ 0.8.
 4. Human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale 0.5, 5 episodes,
    1-D optimisation: ≥ 0.1 m sideways, no fall, |yaw| < 15°, where the unoptimised motion
    turns or falls (thesis Ch. 6).
@@ -204,14 +205,28 @@ def case3(out: Path) -> None:
     started = time.perf_counter()
     trajectory, description = load_motion(WALK)
     setup = prepare_motion(trajectory, 3, description=description)
-    config = LearningConfig(mode="full", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
+    # 1-D motion-phase optimisation inside the trust region: with the thesis's 3-D
+    # optimisation every learned run at 0.3 fell (plans 97–159 of 104–158 steps out of range);
+    # like this the learned runs at 0.3 walk forward and the schedule reaches 0.5
+    # (planner/README.md, human walk).
+    config = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
                             episodes_per_scale=5, final_episodes=10,
-                            epsilon_phase_rule=PHASE_RULE)
-    full = unoptimised(setup, 1.0, config)
-    record("3 human walk", "unoptimised at scale 1.0",
-           ("fell at " f"{full['fall_time']:.1f} s" if full["fell"] else "no fall")
-           + f", {full['distance']:.3f} m, {full['steps']} steps", "unstable", None)
+                            epsilon_phase_rule=PHASE_RULE, out_of_range_cost=1.0)
+    for scale in (1.0, 0.3):
+        run = unoptimised(setup, scale, config)
+        record("3 human walk", f"unoptimised at scale {scale:.1f}", describe_walk(run),
+               "unstable", None)
+    # the human's 1.08 s cycle on a robot a third its size: the executed cycle 1.5× slower
+    cycle_q = setup.subspace.scaled(0.3).to_joints(scale_coords(setup.initial_coords, 0.3))
+    steps = round(1.5 * len(cycle_q))
+    frames = np.arange(steps) * len(cycle_q) / steps
+    closed = np.vstack([cycle_q, cycle_q[:1]])
+    stretched = np.column_stack([np.interp(frames, np.arange(len(closed)), column)
+                                 for column in closed.T])
+    record("3 human walk", f"unoptimised at 0.3, its cycle slowed to {steps} steps",
+           describe_walk(executed(setup.subspace.model.joint_names, stretched, config)), "-",
+           None)
     try:
         _, _, final = run_case("3-walk", setup, config, out)
     except LearningError as exc:
@@ -230,6 +245,12 @@ def case3(out: Path) -> None:
            + f"{final['steps']} steps, {final['distance']:.3f} m, gyro {gyro(final['gyro_rms'])}",
            "walks at 0.8", ok)
     record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-", None)
+
+
+def describe_walk(run: dict) -> str:
+    return (("fell at " f"{run['fall_time']:.1f} s" if run["fell"] else "no fall")
+            + f", {run['distance']:+.3f} m, {run['steps']} steps, yaw "
+            f"{run['yaw_drift_deg']:+.0f}°")
 
 
 def case4(out: Path) -> None:

@@ -65,6 +65,11 @@ class MotionGenerator:
     min_phase_step: rad, 0 ≤ it < ε_φ: the phase advances at least this much per step
         (φ_{t−1} + min < φ_s ≤ φ_{t−1} + ε_φ). The thesis has 0; Γ of the gyro alone is least
         when the motion stops, so a learning loop needs a floor to keep the cycle going.
+    out_of_range_cost: added to a candidate's cost per predictor input feature outside the
+        training range (``Prediction.out_of_range``), in the objective's units; 0 (the thesis)
+        searches the whole box. A soft trust region: a model fitted on few episodes
+        extrapolates outside its data, and the optimiser seeks out exactly its errors there.
+        ``Plan.predicted_cost`` stays the objective alone.
     """
 
     def __init__(self, predictor: Predictor, embedding: ActionEmbedding, *,
@@ -165,7 +170,7 @@ class MotionGenerator:
             phases.append(phase)
             chosen.append(action[0])
             predicted.append(step.states[0])
-            costs.append(result.cost)
+            costs.append(float(self.objective(step.states)[0]))
             flags.append(int(step.out_of_range[0]))
             states.append(step.states[0])
             past.append(action[0])

@@ -90,6 +90,33 @@ def test_min_phase_step_keeps_the_phase_moving(bowl_rbf, curve, history):
         MotionGenerator(bowl_rbf, curve, epsilon_phase=0.1, min_phase_step=0.1)
 
 
+def test_out_of_range_cost_keeps_the_plan_inside_the_training_data(curve, history, synthetic):
+    # recorded offsets reach 0.04 only: the system's best offsets (0.1, −0.05) lie outside them
+    rng = np.random.default_rng(5)
+    episodes = []
+    for _ in range(3):
+        actions = synthetic.random_actions(rng, 800, curve, max_offset=0.04, smooth=False)
+        episodes.append(Episode(synthetic.bowl_gyro(actions, curve, rng, noise=0.001), actions))
+    narrow = TimeDelayRBF(max_kernels=300, seed=0).fit(episodes)
+
+    def planned(cost):
+        generator = MotionGenerator(narrow, curve, epsilon_phase=EPSILON_PHASE, mode="full",
+                                    epsilon_offsets=0.3, out_of_range_cost=cost)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", OutOfRangeWarning)
+            return generator.plan_cycle(*history, command_period=0.01)
+
+    free, bounded = planned(0.0), planned(10.0)
+    assert np.count_nonzero(free.out_of_range) > 0.5 * free.n_steps
+    assert np.count_nonzero(bounded.out_of_range) < 0.1 * bounded.n_steps
+    assert bounded.metadata["out_of_range_cost"] == 10.0
+    # the recorded cost is Γ of the prediction, without the penalty
+    np.testing.assert_allclose(bounded.predicted_cost,
+                               GyroObjective()(bounded.predicted_states), rtol=1e-12)
+    with pytest.raises(SearchSpaceError, match="out_of_range_cost"):
+        MotionGenerator(narrow, curve, epsilon_phase=0.1, out_of_range_cost=-1.0)
+
+
 @pytest.mark.parametrize(("mode", "fast", "reference"), [
     ("phase", ZoomSearch(), BruteForce(n_phase=64)),
     ("full", CrossEntropy(), BruteForce(n_phase=16, n_offset=11)),
