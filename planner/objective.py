@@ -16,15 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from hw.sensors import FOOT_SENSOR_NAMES
+from hw.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
 from planner.exceptions import ShapeError
 
 THESIS_GYRO_WEIGHTS = (1.0, 1.0, 2.0)
 """λ for our gyro (x, y, z): the thesis's doubled vertical axis is our z (yaw rate)."""
-
-FOOT_SENSOR_OFFSETS = {"front": 0.0415, "back": -0.0415, "left": 0.0235, "right": -0.0235}
-"""Position of a sole sensor relative to the sole centre, m (HOAP-3: 47 × 83 mm rectangle)."""
-
 
 class Objective:
     """Base class: ``__call__(states (K, S)) -> (K,)`` costs."""
@@ -136,9 +132,7 @@ class CenterOfPressureObjective(Objective):
         if len(self.columns) != len(FOOT_SENSOR_NAMES):
             raise ShapeError(f"{len(self.columns)} columns, expected {len(FOOT_SENSOR_NAMES)}")
         self.weight, self.min_load = float(weight), float(min_load)
-        self.positions = np.array([[FOOT_SENSOR_OFFSETS[n.split("_")[2]],
-                                    FOOT_SENSOR_OFFSETS[n.split("_")[3]]]
-                                   for n in FOOT_SENSOR_NAMES]).reshape(2, 4, 2)
+        self.positions = FOOT_SENSOR_POSITIONS.reshape(2, 4, 2)  # (foot, sensor, xy) m
 
     def __call__(self, states: np.ndarray) -> np.ndarray:
         forces = np.maximum(self._columns(states, self.columns), 0.0).reshape(-1, 2, 4)
