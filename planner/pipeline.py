@@ -42,10 +42,11 @@ CENTRES = ("origin", "home", "double_support")
 """Scaling centres of ``prepare_motion`` (see ``centre_posture``)."""
 STARTS = ("nearest_home", "double_support")
 """Cycle starts of ``prepare_motion``."""
-ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0}
+ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0, "yaw_weight": 0.01}
 """``retarget.IKOptions`` for a motion the robot is to learn: soles kept level in pitch (the
-robot has no toes) and the centre of mass kept over the support (the robot's mass is
-distributed unlike the human's). See planner/README.md for what each changes."""
+robot has no toes), the centre of mass kept over the support (the robot's mass is
+distributed unlike the human's) and the hip and arm yaw near home (the limb targets leave
+them free to absorb marker error). See planner/README.md for what each changes."""
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,8 @@ from retarget.exceptions import RetargetError
 from retarget.stance import StanceThresholds, detect_stance
 
 SIDES = ("left", "right")
+YAW_JOINTS = tuple(f"{side}_{joint}" for side in SIDES for joint in ("hip_yaw", "arm_yaw"))
+"""The joints ``IKOptions.yaw_weight`` holds toward home."""
 ANKLE_ROLL_JOINTS = {side: f"{side}_ankle_roll" for side in SIDES}
 _TARGET_LINK = "retarget_target_{}"
 _CORNER_LINK = "retarget_{}_sole_corner_{}"
@@ -66,6 +68,11 @@ class IKOptions:
         pitch) in every frame, swing included; 0 (default) lets the foot pitch as the human's
         does. HOAP-2 has no toes: the human's heel strike and toe-off, shrunk by the planner's
         scaling, leave the swing sole tilted while it still touches the floor.
+    yaw_weight: weight (per rad²) of keeping the hip and arm yaw joints at their home angles
+        (feet and arms pointing along the trunk's heading); 0 (default) leaves them to the
+        targets. The leg and arm targets hardly constrain the rotation about the limb's own
+        axis, so without it the yaw joints absorb marker error (on the CMU walk the hips swing
+        44–47° peak to peak, a human's hip rotation about ±8°).
     stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks.
     balance_weight: weight (per m²) of keeping the robot's centre of mass over its support
         (see ``support_path``); 0 (default) follows the human's pelvis instead. The robot's
@@ -89,6 +96,7 @@ class IKOptions:
     upper_body_weight: float = 0.1
     level_weight: float = 1e-3
     pitch_level_weight: float = 0.0
+    yaw_weight: float = 0.0
     stance_weight: float = 1000.0
     stance_settle: float = 0.1
     floor_weight: float = 100.0
@@ -275,6 +283,10 @@ class MarkerIK:
                 task.mask.set_axises("y", "local")
                 task.configure(f"{side}_pitch_level", "soft", self.options.pitch_level_weight)
                 self.pitch_level_tasks[side] = task
+        self.yaw_task = None
+        if self.options.yaw_weight > 0:
+            self.yaw_task = solver.add_joints_task()
+            self.yaw_task.configure("yaw", "soft", self.options.yaw_weight)
         self.balance_task = None
         self.posture_task = solver.add_joints_task()
         self.posture_task.configure("posture", "soft", self.options.posture_weight)
@@ -402,6 +414,10 @@ class MarkerIK:
         robot.state.q = state_q
         robot.update_kinematics()
         self.posture_task.set_joints(dict(zip(self.joint_names, home, strict=True)))
+        if self.yaw_task is not None:
+            self.yaw_task.set_joints({name: float(angle) for name, angle, free
+                                      in zip(self.joint_names, home, self._free, strict=True)
+                                      if free and name in YAW_JOINTS})
 
     def _position(self, frame: str) -> np.ndarray:
         return self.robot.get_T_world_frame(frame)[:3, 3]

@@ -213,3 +213,20 @@ def test_pitch_level_keeps_the_soles_level_in_swing():
         return np.ptp(solution.corner_heights, axis=2).max()
 
     assert tilt(plain) > 0.01 and tilt(level) < 0.3 * tilt(plain)
+
+
+def test_yaw_weight_keeps_hip_and_arm_yaw_near_home():
+    """Marker noise on the limbs turns the yaw joints, which the targets barely constrain."""
+    q, base = _swinging_legs(60)
+    points = _points(q, base)
+    points[:, 1:] += np.random.default_rng(0).normal(0.0, 0.004, points[:, 1:].shape)
+    yaws = [JOINT_NAMES.index(f"{side}_{joint}") for side in ("left", "right")
+            for joint in ("hip_yaw", "arm_yaw")]
+    plain = _solve(points, **NO_STANCE)
+    held = _solve(points, yaw_weight=0.01, **NO_STANCE)
+
+    def swing(solution):
+        return np.ptp(solution.q[:, yaws], axis=0)
+
+    assert np.all(swing(held) < 0.5 * swing(plain))
+    assert np.nanmean(held.residuals) < 1.2 * np.nanmean(plain.residuals)
