@@ -42,11 +42,12 @@ CENTRES = ("origin", "home", "double_support")
 """Scaling centres of ``prepare_motion`` (see ``centre_posture``)."""
 STARTS = ("nearest_home", "double_support")
 """Cycle starts of ``prepare_motion``."""
-ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0, "yaw_weight": 0.01}
+ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0}
 """``retarget.IKOptions`` for a motion the robot is to learn: soles kept level in pitch (the
-robot has no toes), the centre of mass kept over the support (the robot's mass is
-distributed unlike the human's) and the hip and arm yaw near home (the limb targets leave
-them free to absorb marker error). See planner/README.md for what each changes."""
+robot has no toes) and the centre of mass kept over the support (the robot's mass is
+distributed unlike the human's). ``yaw_weight`` (hip and arm yaw held near home) is not used:
+it removes the retargeted hips' 45° swing but made both mocap learning cases worse (see
+planner/README.md, case 3)."""
 
 
 @dataclass(frozen=True)

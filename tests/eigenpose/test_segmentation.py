@@ -4,6 +4,7 @@ import pytest
 from eigenpose.exceptions import ConstantDataError, InsufficientDataError
 from eigenpose.segmentation import (
     SegmentationParameters,
+    _best_path,
     concatenate,
     redundancy,
     save_segmentation,
@@ -11,7 +12,7 @@ from eigenpose.segmentation import (
 )
 from hoap2_description.fileio import load_archive
 
-TOLERANCE = 10  # frames: one step of n points
+TOLERANCE = 5  # frames: half a step of n points
 
 
 def _pattern(kind: int, cycles: int, period: int, rng) -> np.ndarray:
@@ -28,12 +29,17 @@ def _pattern(kind: int, cycles: int, period: int, rng) -> np.ndarray:
     return z @ basis + (1.5 if kind else -1.5) + 0.05 * rng.normal(size=(len(phase), 20))
 
 
-@pytest.fixture(scope="module")
-def sequence():
-    """Pattern A (4 cycles of 60), B (4 of 45), A again (4 of 60): joins at 240 and 420."""
+def synthetic_sequence() -> tuple[np.ndarray, list[int]]:
+    """Pattern A (4 cycles of 60), B (4 of 45), A again (4 of 60): joins at 240 and 420.
+    (Also run by bench/eigenpose_segmentation.py.)"""
     rng = np.random.default_rng(0)
     return concatenate([_pattern(0, 4, 60, rng), _pattern(1, 4, 45, rng),
                         _pattern(0, 4, 60, rng)])
+
+
+@pytest.fixture(scope="module")
+def sequence():
+    return synthetic_sequence()
 
 
 @pytest.fixture(scope="module")
@@ -57,16 +63,42 @@ def test_repeated_pattern_merged_and_different_one_kept(result):
     first, middle, last = result.segments
     assert first.pattern == last.pattern != middle.pattern
     assert result.pattern_count == 2
+    # Table 2.1 alone: three segments, the first A and the last A redundant (Table 2.2).
+    assert len(result.raw_segments) == 3
     assert result.redundancy[0, 2] > result.threshold > result.redundancy[0, 1]
 
 
+def test_reallocation_moves_a_late_boundary_onto_the_change(sequence, result):
+    # Table 2.1 can only end a segment n points at a time, and here it saw the change late.
+    joins = sequence[1]
+    assert abs(result.raw_segments[1].start - joins[0]) > TOLERANCE
+    assert abs(result.boundaries[0] - joins[0]) <= TOLERANCE
+
+
+def _distance(network, points):
+    return np.mean(np.linalg.norm(network.reconstruct(points) - points, axis=1))
+
+
 def test_redundancy_is_inverse_square_distance(result):
-    network = result.networks[0]
-    table = redundancy([network, network])
+    network, other = result.networks
     curve = network.curve(100)
-    distance = np.mean(np.linalg.norm(network.reconstruct(curve) - curve, axis=1))
-    assert table[0, 1] == pytest.approx(1 / distance**2)
+    table = redundancy([network, network])
+    assert table[0, 1] == pytest.approx(1 / _distance(network, curve) ** 2)
     assert table[1, 0] == 0
+    a, b = result.features[:240], result.features[240:420]
+    nearest = min(_distance(other, a), _distance(network, b))
+    assert redundancy([network, other], [a, b])[0, 1] == pytest.approx(1 / nearest**2)
+
+
+def test_best_path_follows_the_cheaper_pattern_and_ignores_blips():
+    rng = np.random.default_rng(0)
+    errors = rng.uniform(0.0, 1.0, (2, 100))
+    errors[0, 37:] += 3.0  # pattern 1 fits from frame 37 on
+    errors[1, :37] += 3.0
+    errors[1, 70] += 6.0  # a one-frame blip where pattern 0 fits better: two switches cost more
+    labels, cost = _best_path(errors, penalty=10.0)
+    assert labels.tolist() == [0] * 37 + [1] * 63
+    assert cost == pytest.approx(errors[labels, np.arange(100)].sum() + 10.0)
 
 
 def test_save(tmp_path, result):
@@ -80,6 +112,10 @@ def test_bad_parameters_and_data():
         SegmentationParameters(alpha=1.5)
     with pytest.raises(InsufficientDataError, match="reduce"):
         SegmentationParameters(reduce="tsne")
+    with pytest.raises(InsufficientDataError, match="merge_metric"):
+        SegmentationParameters(merge_metric="hausdorff")
+    with pytest.raises(InsufficientDataError, match="switch_frames"):
+        SegmentationParameters(switch_frames=-1)
     with pytest.raises(ConstantDataError):
         segment(np.ones((100, 20)))
     with pytest.raises(InsufficientDataError):
