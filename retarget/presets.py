@@ -76,22 +76,26 @@ def opensim_gait() -> MarkerSet:
                   landmarks)
 
 
+LIMB_LANDMARKS = ("hip", "knee", "ankle", "toe", "shoulder", "elbow", "wrist")
+
+
+def _skeleton_limbs(joint_of: dict[str, str], side_name: dict[str, str]
+                    ) -> dict[str, list[Landmark]]:
+    """Per side, each of ``LIMB_LANDMARKS`` at one skeleton joint: ``joint_of`` maps a landmark
+    to a joint name pattern with ``{s}`` for the side's spelling in ``side_name``."""
+    return {f"{side}_{landmark}": [_mean(joint_of[landmark].format(s=side_name[side]))]
+            for side in ("left", "right") for landmark in LIMB_LANDMARKS}
+
+
 def cmu_bvh() -> MarkerSet:
     landmarks: dict[str, list[Landmark]] = {
         "pelvis": [_mean("LeftUpLeg", "RightUpLeg"), _mean("Hips")],
         "torso": [_mean("Neck"), _mean("Spine1")],
         "head": [_mean("Head")],
+        **_skeleton_limbs({"hip": "{s}UpLeg", "knee": "{s}Leg", "ankle": "{s}Foot",
+                           "toe": "{s}ToeBase", "shoulder": "{s}Arm", "elbow": "{s}ForeArm",
+                           "wrist": "{s}Hand"}, {"left": "Left", "right": "Right"}),
     }
-    for side, s in (("left", "Left"), ("right", "Right")):
-        landmarks |= {
-            f"{side}_hip": [_mean(f"{s}UpLeg")],
-            f"{side}_knee": [_mean(f"{s}Leg")],
-            f"{side}_ankle": [_mean(f"{s}Foot")],
-            f"{side}_toe": [_mean(f"{s}ToeBase")],
-            f"{side}_shoulder": [_mean(f"{s}Arm")],
-            f"{side}_elbow": [_mean(f"{s}ForeArm")],
-            f"{side}_wrist": [_mean(f"{s}Hand")],
-        }
     return _build("cmu_bvh", "CMU BVH conversions (Hips, LeftUpLeg, LeftLeg, ...)", landmarks)
 
 
@@ -101,17 +105,11 @@ def iclone_cc() -> MarkerSet:
         "pelvis": [_mean(f"{base}L_Thigh", f"{base}R_Thigh")],
         "torso": [_mean(f"{base}NeckTwist01")],
         "head": [_mean(f"{base}Head")],
+        **_skeleton_limbs({"hip": base + "{s}_Thigh", "knee": base + "{s}_Calf",
+                           "ankle": base + "{s}_Foot", "toe": base + "{s}_ToeBase",
+                           "shoulder": base + "{s}_Upperarm", "elbow": base + "{s}_Forearm",
+                           "wrist": base + "{s}_Hand"}, dict(SIDES)),
     }
-    for side, s in SIDES:
-        landmarks |= {
-            f"{side}_hip": [_mean(f"{base}{s}_Thigh")],
-            f"{side}_knee": [_mean(f"{base}{s}_Calf")],
-            f"{side}_ankle": [_mean(f"{base}{s}_Foot")],
-            f"{side}_toe": [_mean(f"{base}{s}_ToeBase")],
-            f"{side}_shoulder": [_mean(f"{base}{s}_Upperarm")],
-            f"{side}_elbow": [_mean(f"{base}{s}_Forearm")],
-            f"{side}_wrist": [_mean(f"{base}{s}_Hand")],
-        }
     return _build("iclone_cc", "iClone Character Creator CC_Base_* skeleton", landmarks)
 
 
