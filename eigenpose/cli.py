@@ -12,7 +12,13 @@ from pathlib import Path
 
 from eigenpose.cycle import extract_cycle
 from eigenpose.model import EigenposeModel
-from eigenpose.segmentation import SegmentationParameters, concatenate, save_segmentation, segment
+from eigenpose.segmentation import (
+    MERGE_METRICS,
+    SegmentationParameters,
+    concatenate,
+    save_segmentation,
+    segment,
+)
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.exceptions import Hoap2Error
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
@@ -104,6 +110,11 @@ def _embed(args) -> None:
           f"-> {args.output}")
 
 
+SEGMENTATION_NUMBERS = ("n", "alpha", "initial_points", "mse_floor", "merge_distance",
+                        "switch_frames", "rounds", "hidden", "max_iter", "seed")
+"""``SegmentationParameters`` fields the ``segment`` command takes as --options."""
+
+
 def _segment(args) -> None:
     trajectories = [_trajectory(p) for p in args.trajectories]
     names = _joints(args.joints, trajectories[0])
@@ -112,9 +123,8 @@ def _segment(args) -> None:
     joined = " + ".join(args.trajectories)
     data, joins = _about(joined, lambda: concatenate(clips))
     parameters = _about("options", lambda: SegmentationParameters(
-        n=args.n, alpha=args.alpha, initial_points=args.initial_points, mse_floor=args.mse_floor,
-        merge_distance=args.merge_distance, threshold=args.threshold, reduce=args.reduce,
-        hidden=args.hidden, seed=args.seed))
+        threshold=args.threshold, reduce=args.reduce, merge_metric=args.merge_metric,
+        **{name: getattr(args, name) for name in SEGMENTATION_NUMBERS}))
     result = _about(joined, lambda: segment(data, parameters, progress=True))
     print(f"{len(data)} frames, joins at {joins}; threshold D = {result.threshold:.3g}")
     print("segment  start  stop  pattern")
@@ -193,11 +203,14 @@ def _parser() -> argparse.ArgumentParser:
     seg.add_argument("trajectories", nargs="+")
     seg.add_argument("--joints", help=joints_help)
     defaults = SegmentationParameters()
-    for name in ("n", "alpha", "initial_points", "mse_floor", "merge_distance", "hidden", "seed"):
+    for name in SEGMENTATION_NUMBERS:
         value = getattr(defaults, name)
         seg.add_argument(f"--{name.replace('_', '-')}", type=type(value), default=value)
     seg.add_argument("--threshold", type=float, help="D_ij merge threshold (default: derived)")
     seg.add_argument("--reduce", choices=("pca", "nlpca"), default=defaults.reduce)
+    seg.add_argument("--merge-metric", choices=MERGE_METRICS, default=defaults.merge_metric,
+                     help="Table 2.2's distance: points to the other network (default) or "
+                          "curve to curve")
     seg.add_argument("-o", "--output", help="segmentation file (.npz)")
     seg.add_argument("--plot", help="PNG of the segmentation")
     seg.set_defaults(run=_segment)
