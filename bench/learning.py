@@ -44,6 +44,7 @@ from planner.learning import (
     CYCLE_KIND,
     LearningConfig,
     cycle_episode,
+    executed_coords,
     run_summary,
     run_targets,
     scale_coords,
@@ -134,7 +135,7 @@ def predictor_accuracy(out: Path, config: LearningConfig) -> list[str]:
         run_dir = out / "runs" / f"{index:03d}"
         arrays, _ = load_archive(run_dir / "executed.npz", CYCLE_KIND)
         sensor_log = SensorLog.load(run_dir / "log.npz")
-        episodes.append(cycle_episode(sensor_log, arrays["coords"],
+        episodes.append(cycle_episode(sensor_log, executed_coords(arrays),
                                       int(sensor_log.metadata["cycle_start"]),
                                       config.make_predictor().order, config.sensors))
     first = episodes[0]

@@ -137,8 +137,8 @@ def plot_scales(subspace: ActionSubspace, path: str | os.PathLike,
 
 def plot_segmentation(result: Segmentation, path: str | os.PathLike,
                       joins: list[int] | None = None) -> Path:
-    """Features coloured by pattern (after merging) and a timeline of raw segments and patterns;
-    ``joins``: known boundaries to mark."""
+    """Features coloured by pattern (after merging and reallocation) with each pattern's network
+    curve, and a timeline of the final segments; ``joins``: known boundaries to mark."""
     figure = plt.figure(figsize=(12, 5))
     axes = _axes3d(figure, 121, "Segments in feature space", ("f1", "f2", "f3"))
     colours = plt.get_cmap("tab10")

@@ -114,6 +114,11 @@ class LearningConfig:
         falls there (the episodes learn from what was recorded before the fall).
     seed: seeds the predictor fits, the optimiser and the simulation.
     kp, kv, friction: the simulated robot's servo gains and floor friction.
+    exploration: std, eigenpose units, of smooth seeded perturbations added to r, h… of every
+        executed cycle but the first and the last of each episode (``explored_coords``), so
+        that the predictor sees the offsets varied for a given state; 0 (default): the cycle
+        is repeated unchanged, as the thesis.  exploration_smoothing: s, the std of the
+        Gaussian low-pass applied to the perturbations.
     """
 
     mode: str = "phase"
@@ -142,6 +147,8 @@ class LearningConfig:
     kp: float = 300.0
     kv: float = 3.0
     friction: float = 1.0
+    exploration: float = 0.0
+    exploration_smoothing: float = 0.1
 
     def __post_init__(self) -> None:
         if self.mode not in ("phase", "full"):
@@ -175,10 +182,11 @@ class LearningConfig:
         if self.start_scale is not None and self.start_scale > self.target_scale:
             raise LearningError(f"start_scale {self.start_scale} is above target_scale "
                                 f"{self.target_scale}")
-        for name in ("hold_duration", "transition_duration", "settle"):
+        for name in ("hold_duration", "transition_duration", "settle", "exploration",
+                     "exploration_smoothing"):
             if not getattr(self, name) >= 0:
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)}, "
-                                    "expected >= 0 s")
+                                    "expected >= 0")
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(asdict(self)))
@@ -284,6 +292,29 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
     return RunTargets(targets, len(hold) + len(blend), len(cycle))
 
 
+def explored_coords(coords: np.ndarray, n_cycles: int, std: float, smoothing: float,
+                    rng: np.random.Generator) -> np.ndarray:
+    """(n_cycles · L, n): the (L, n) cycle repeated, its r, h… perturbed in every cycle but the
+    first and the last by Gaussian noise low-passed with a Gaussian of ``smoothing`` steps,
+    tapered to 0 at both ends (no jump into or out of the perturbed cycles; the last cycle,
+    the planner's history, is the plain cycle) and scaled to ``std`` per coordinate over
+    the perturbed cycles.
+    ``std`` 0 or fewer than 3 cycles: the plain repetition."""
+    from scipy.ndimage import gaussian_filter1d
+    from scipy.signal.windows import tukey
+
+    repeated = np.tile(coords, (n_cycles, 1))
+    if std <= 0 or n_cycles < 3:
+        return repeated
+    length = len(coords)
+    rows = (n_cycles - 2) * length
+    noise = gaussian_filter1d(rng.standard_normal((rows, coords.shape[1] - 1)),
+                              max(smoothing, 1e-9), axis=0, mode="nearest")
+    noise *= tukey(rows, min(1.0, 6 * max(smoothing, 1.0) / rows))[:, None]
+    repeated[length:length + rows, 1:] += noise * (std / noise.std(axis=0))
+    return repeated
+
+
 def slice_log(sensor_log: SensorLog, start: int, stop: int) -> SensorLog:
     """Rows [start, stop) of a log."""
     return dataclasses.replace(sensor_log, **{name: getattr(sensor_log, name)[start:stop]
@@ -310,6 +341,12 @@ def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
     rows = stop - cycle_start
     tiled = np.tile(coords, (int(np.ceil(rows / len(coords))), 1))[:rows]
     return Episode.from_sensor_log(slice_log(sensor_log, cycle_start, stop), tiled, sensors)
+
+
+def executed_coords(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """The coordinates a checkpointed run executed (``executed.npz``): its explored cycles if
+    it had any, else its cycle."""
+    return arrays.get("explored", arrays["coords"])
 
 
 def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
@@ -431,11 +468,12 @@ class LearningLoop:
             scale = probes[tried]
             coords = scale_coords(self.initial_coords, scale)
             probed = self.subspace.scaled(scale)
-            summary, sensor_log, targets = self._execute(coords, scale, probed)
+            summary, sensor_log, targets, explored = self._execute(coords, scale, probed)
             searching = config.start_scale is None
             if searching and summary["fell"] and tried + 1 < len(probes):
                 summary["kind"] = "probe"
-                self._commit(index, summary, sensor_log, coords, executed=probed)
+                self._commit(index, summary, sensor_log, coords, executed=probed,
+                             explored=explored)
                 return
             if searching and summary["fell"]:
                 raise LearningError(
@@ -448,19 +486,21 @@ class LearningLoop:
         else:
             scale, _ = state.schedule[min(state.stage, len(state.schedule) - 1)]
             coords = self.current_coords
-            summary, sensor_log, targets = self._execute(coords, scale)
-            summary["kind"] = "final" if state.stage >= len(state.schedule) else "episode"
+            final = state.stage >= len(state.schedule)
+            summary, sensor_log, targets, explored = self._execute(coords, scale,
+                                                                   explore=not final)
+            summary["kind"] = "final" if final else "episode"
         if summary["kind"] == "final":
             state.finished = True
             self._commit(index, summary, sensor_log, coords)
             return
-        self._learn(index, summary, sensor_log, coords, targets)
+        self._learn(index, summary, sensor_log, coords, targets, explored)
 
     def _learn(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
-               coords: np.ndarray, targets: RunTargets) -> None:
+               coords: np.ndarray, targets: RunTargets, explored: np.ndarray | None) -> None:
         state, config = self.state, self.config
-        episode = cycle_episode(sensor_log, coords, targets.cycle_start, self.order,
-                                config.sensors)
+        episode = cycle_episode(sensor_log, coords if explored is None else explored,
+                                targets.cycle_start, self.order, config.sensors)
         if episode is not None:
             self.episodes.append(episode)
         if not self.episodes:
@@ -507,14 +547,29 @@ class LearningLoop:
         executed = self.subspace
         self.predictor, self.plan = predictor, plan
         self.subspace, self.current_coords = subspace, next_coords
-        self._commit(index, summary, sensor_log, coords, predictor, plan, executed)
+        self._commit(index, summary, sensor_log, coords, predictor, plan, executed, explored)
 
-    def _execute(self, coords: np.ndarray, scale: float, subspace: ActionSubspace | None = None
-                 ) -> tuple[dict[str, Any], SensorLog, RunTargets]:
+    def _execute(self, coords: np.ndarray, scale: float, subspace: ActionSubspace | None = None,
+                 explore: bool = True
+                 ) -> tuple[dict[str, Any], SensorLog, RunTargets, np.ndarray | None]:
+        """Run ``coords`` (L, n); with ``config.exploration`` (and ``explore``), perturbed by
+        ``explored_coords`` (seeded by the run), returned as the 4th element (else None)."""
         config = self.config
-        targets = run_targets(self.joint_names, (subspace or self.subspace).to_joints(coords),
-                              config.cycles_per_episode, self.command_period,
-                              config.hold_duration, config.transition_duration)
+        subspace = subspace or self.subspace
+        explored = None
+        if explore and config.exploration > 0 and config.cycles_per_episode >= 3:
+            explored = explored_coords(
+                coords, config.cycles_per_episode, config.exploration,
+                config.exploration_smoothing / self.command_period,
+                np.random.default_rng([config.seed, len(self.state.runs)]))
+            targets = dataclasses.replace(
+                run_targets(self.joint_names, subspace.to_joints(explored), 1,
+                            self.command_period, config.hold_duration,
+                            config.transition_duration), cycle_length=len(coords))
+        else:
+            targets = run_targets(self.joint_names, subspace.to_joints(coords),
+                                  config.cycles_per_episode, self.command_period,
+                                  config.hold_duration, config.transition_duration)
         started = time.perf_counter()
         with self.robot_factory(config) as robot:
             sensor_log = execute(robot, targets.targets,
@@ -525,7 +580,7 @@ class LearningLoop:
                    "execute_s": time.perf_counter() - started, **run_summary(sensor_log, targets)}
         log.info("run %d scale %.2f: gyro %s, %s", summary["run"], scale,
                  np.round(summary["gyro_rms"], 3), "fell" if summary["fell"] else "no fall")
-        return summary, sensor_log, targets
+        return summary, sensor_log, targets, explored
 
     # ---------------------------------------------------------------- checkpoints
     def run_dir(self, index: int) -> Path:
@@ -533,8 +588,10 @@ class LearningLoop:
 
     def _commit(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
                 coords: np.ndarray, predictor: Predictor | None = None,
-                plan: Plan | None = None, executed: ActionSubspace | None = None) -> None:
-        """Checkpoint a run; ``executed``: the subspace it ran in (default: the current)."""
+                plan: Plan | None = None, executed: ActionSubspace | None = None,
+                explored: np.ndarray | None = None) -> None:
+        """Checkpoint a run; ``executed``: the subspace it ran in (default: the current);
+        ``explored``: its perturbed coordinates, all cycles (``explored_coords``), if any."""
         self.state.runs.append(summary)
         final = self.run_dir(index)
         staging = final.with_name(final.name + ".partial")
@@ -542,7 +599,8 @@ class LearningLoop:
         staging.mkdir(parents=True)
         sensor_log.save(staging / "log.npz")
         save_archive(staging / "executed.npz", CYCLE_KIND,
-                     {"coords": coords, "q": (executed or self.subspace).to_joints(coords)},
+                     {"coords": coords, "q": (executed or self.subspace).to_joints(coords),
+                      **({} if explored is None else {"explored": explored})},
                      {"kind": summary["kind"], "scale": summary["scale"]})
         if plan is not None:
             plan.save(staging / "plan.npz")
@@ -581,7 +639,7 @@ class LearningLoop:
             arrays, _ = load_archive(run / "executed.npz", CYCLE_KIND)
             require(arrays, run / "executed.npz", "coords")
             sensor_log = SensorLog.load(run / "log.npz")
-            episode = cycle_episode(sensor_log, arrays["coords"],
+            episode = cycle_episode(sensor_log, executed_coords(arrays),
                                     int(sensor_log.metadata["cycle_start"]), self.order,
                                     self.config.sensors)
             if episode is not None and summary["kind"] == "episode":

@@ -18,6 +18,8 @@ from planner.learning import (
     LearningConfig,
     LearningLoop,
     cycle_episode,
+    executed_coords,
+    explored_coords,
     run_targets,
     scale_coords,
     slice_log,
@@ -200,3 +202,48 @@ def test_epsilon_phase_rules_and_the_pressure_term(gentle, tmp_path):
                                         episode.actions[-1:], warn=False)
     assert prediction.shape == (1, 11)
     assert "CenterOfPressureObjective" in json.dumps(loop.plan.metadata["objective"])
+
+
+def test_explored_coords_perturb_the_middle_cycles_smoothly_and_reproducibly():
+    cycle = np.column_stack([np.linspace(0, 2 * np.pi, 50, endpoint=False),
+                             np.sin(np.linspace(0, 2 * np.pi, 50)), np.zeros(50)])
+
+    def explore(std, seed=3, cycles=6):
+        return explored_coords(cycle, cycles, std, 10.0, np.random.default_rng(seed))
+
+    plain = np.tile(cycle, (6, 1))
+    np.testing.assert_array_equal(explore(0.0), plain)
+    np.testing.assert_array_equal(explore(0.3, cycles=2), np.tile(cycle, (2, 1)))
+    explored = explore(0.3)
+    np.testing.assert_array_equal(explored, explore(0.3))
+    assert not np.allclose(explored, explore(0.3, seed=4))
+    np.testing.assert_array_equal(explored[:, 0], plain[:, 0])  # the phase is not perturbed
+    np.testing.assert_array_equal(explored[:50], cycle)  # nor the first and last cycles
+    np.testing.assert_array_equal(explored[-50:], cycle)
+    offsets = (explored - plain)[50:-50, 1:]
+    np.testing.assert_allclose(offsets.std(axis=0), [0.3, 0.3])
+    # low-passed (σ 10 steps) and tapered: steps much smaller than white noise's 0.42
+    assert np.abs(np.diff(explored - plain, axis=0)).max() < 0.1
+    assert np.corrcoef(offsets[:, 0], offsets[:, 1])[0, 1] ** 2 < 0.5
+
+
+def test_loop_learns_from_the_explored_cycles_and_resumes_them(gentle, tmp_path):
+    with pytest.raises(LearningError, match="exploration"):
+        LearningConfig(exploration=-0.1)
+    settings = {"exploration": 0.05, "cycles_per_episode": 3, "episodes_per_scale": 1}
+    loop = _loop(gentle, tmp_path, **settings)
+    state = loop.run(progress=False)
+    episode_run, final_run = (np.load(loop.run_dir(k) / "executed.npz") for k in (0, 1))
+    assert "explored" not in final_run  # the learned motion is measured unperturbed
+    explored, cycle = episode_run["explored"], episode_run["coords"]
+    assert explored.shape == (3 * len(cycle), cycle.shape[1])
+    assert np.abs(explored[len(cycle):2 * len(cycle), 1:]
+                  - cycle[:, 1:]).max() > 0.01
+    # the episode learned from is the executed, perturbed coordinates (a_{t-1} led to s_t)
+    np.testing.assert_array_equal(loop.episodes[0].actions,
+                                  explored[1:len(loop.episodes[0]) + 1])
+    np.testing.assert_array_equal(executed_coords(dict(episode_run)), explored)
+    resumed = _loop(gentle, tmp_path, **settings)
+    resumed._resume()
+    np.testing.assert_array_equal(resumed.episodes[0].actions, loop.episodes[0].actions)
+    assert state.runs[0]["cycle_steps"] == len(cycle)
