@@ -111,17 +111,3 @@ def index_of(names: tuple[str, ...] | list[str]) -> list[int]:
         raise KeyError(f"unknown HOAP-2 joint(s): {', '.join(missing)}")
     return [position[n] for n in names]
 
-
-def lower_limits() -> list[float]:
-    """Lower position limits in canonical order, rad."""
-    return [j.lower for j in JOINTS]
-
-
-def upper_limits() -> list[float]:
-    """Upper position limits in canonical order, rad."""
-    return [j.upper for j in JOINTS]
-
-
-def velocity_limits() -> list[float]:
-    """Speed limits in canonical order, rad/s."""
-    return [j.velocity for j in JOINTS]

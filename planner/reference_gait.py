@@ -33,8 +33,9 @@ from hoap2_description import (
     home_pose,
     load_humanoid_robot,
 )
+from hoap2_description.configuration import VELOCITY_LIMITS
 from hoap2_description.fileio import software_versions
-from hoap2_description.joints import LEG_JOINTS, velocity_limits
+from hoap2_description.joints import LEG_JOINTS
 from planner.exceptions import GaitError
 
 # The walk pattern generator's QP grows fast with its timestep count: 10 per single support plans
@@ -183,14 +184,13 @@ def generate_reference_gait(parameters: GaitParameters | None = None) -> JointTr
     base = np.vstack([start[1], walk_base, end[1]])
 
     speed = np.abs(np.diff(q, axis=0)) * p.rate
-    limits = np.asarray(velocity_limits())
-    peak_frame, peak_joint = np.unravel_index(np.argmax(speed / limits), speed.shape)
+    peak_frame, peak_joint = np.unravel_index(np.argmax(speed / VELOCITY_LIMITS), speed.shape)
     peak = float(speed[peak_frame, peak_joint])
-    if peak >= 0.999 * limits[peak_joint]:
+    if peak >= 0.999 * VELOCITY_LIMITS[peak_joint]:
         raise GaitError(
             f"joint '{JOINT_NAMES[peak_joint]}' reaches its speed limit "
-            f"{limits[peak_joint]} rad/s at t = {peak_frame * dt:.2f} s: the IK clipped it and "
-            "the walk no longer follows the plan; lengthen the support durations or the "
+            f"{VELOCITY_LIMITS[peak_joint]} rad/s at t = {peak_frame * dt:.2f} s: the IK clipped "
+            "it and the walk no longer follows the plan; lengthen the support durations or the "
             "transition, or shorten the steps")
     if foot_error > FOOT_TRACKING_TOLERANCE:
         raise GaitError(f"the IK left a sole {foot_error * 1e3:.1f} mm from its planned pose "

@@ -2,6 +2,7 @@ from math import radians
 
 import pytest
 
+from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import (
     JOINT_NAMES,
     JOINTS,
@@ -9,9 +10,6 @@ from hoap2_description.joints import (
     NATIVE_IDS,
     WALKING_JOINTS,
     index_of,
-    lower_limits,
-    upper_limits,
-    velocity_limits,
 )
 
 NATIVE_ORDER = ([f"RLEG{i}" for i in range(1, 7)] + [f"LLEG{i}" for i in range(1, 7)]
@@ -56,10 +54,10 @@ def test_limits_mirror_between_left_and_right(name):
     assert (right.velocity, right.effort) == (left.velocity, left.effort)
 
 
-def test_limit_getters_follow_the_canonical_order():
-    assert lower_limits() == [j.lower for j in JOINTS]
-    assert upper_limits() == [j.upper for j in JOINTS]
-    assert velocity_limits() == [5.0] * 25
+def test_limit_arrays_follow_the_canonical_order():
+    assert LOWER_LIMITS.tolist() == [j.lower for j in JOINTS]
+    assert UPPER_LIMITS.tolist() == [j.upper for j in JOINTS]
+    assert VELOCITY_LIMITS.tolist() == [5.0] * 25
     knee = JOINTS[JOINT_NAMES.index("left_knee")]
     assert (knee.lower, knee.upper) == pytest.approx((radians(-1), radians(130)))
     assert all(j.lower < j.upper for j in JOINTS)
