@@ -97,7 +97,8 @@ def unoptimised(setup, scale: float, config: LearningConfig) -> dict:
 def executed(joint_names, cycle_q: np.ndarray, config: LearningConfig) -> dict:
     """A (L, m) joint cycle run as the learning loop runs it, once (no learning)."""
     targets = run_targets(joint_names, cycle_q, config.cycles_per_episode, 0.01,
-                          config.hold_duration, config.transition_duration)
+                          config.hold_duration, config.transition_duration,
+                          config.make_balance_filter())
     with simulated_robot(config) as robot:
         log = execute(robot, targets.targets)
     return run_summary(log, targets)

@@ -179,3 +179,10 @@ def _check_base_pose(base_pose: np.ndarray) -> None:
             f"base_pose quaternion (qx, qy, qz, qw) at frame {frame} is {base_pose[frame, 3:]} "
             f"with norm {norms[frame]:.9g}, expected a unit quaternion "
             f"(±{QUATERNION_NORM_TOLERANCE:g})")
+
+
+def minimum_jerk_profile(n: int) -> np.ndarray:
+    """(n,) blend weights from 0 to 1 over n frames, both ends excluded (they are frames of
+    their own), with minimum-jerk timing 10τ³ − 15τ⁴ + 6τ⁵."""
+    tau = np.arange(1, n + 1) / (n + 1)
+    return tau**3 * (10 - 15 * tau + 6 * tau**2)

@@ -46,3 +46,7 @@ class IncompleteCycleWarning(Hoap2Error, UserWarning):
 class LearningError(PlannerError, RuntimeError):
     """A learning run that cannot go on (every probe scale falls, no data, a checkpoint made
     with other settings)."""
+
+
+class BalanceError(PlannerError, ValueError):
+    """The balance filter was given bad targets or options."""

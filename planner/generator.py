@@ -70,6 +70,10 @@ class MotionGenerator:
         searches the whole box. A soft trust region: a model fitted on few episodes
         extrapolates outside its data, and the optimiser seeks out exactly its errors there.
         ``Plan.predicted_cost`` stays the objective alone.
+    max_phase_change: rad, > 0, or None (the thesis: no bound): each step's phase advance
+        differs from the previous step's by at most this much, so the motion's speed changes
+        smoothly. A greedy plan on a learned model otherwise alternates between the slowest
+        and the fastest step the box allows, a jerk at every switch.
     """
 
     def __init__(self, predictor: Predictor, embedding: ActionEmbedding, *,
@@ -77,7 +81,8 @@ class MotionGenerator:
                  epsilon_offsets: float | np.ndarray = 0.5, objective: Objective | None = None,
                  optimiser: Optimiser | None = None,
                  joint_names: tuple[str, ...] | None = None, seed: int = 0,
-                 min_phase_step: float = 0.0, out_of_range_cost: float = 0.0) -> None:
+                 min_phase_step: float = 0.0, out_of_range_cost: float = 0.0,
+                 max_phase_change: float | None = None) -> None:
         if mode not in MODES:
             raise SearchSpaceError(f"mode is {mode!r}, expected one of {MODES}")
         predictor.require_fitted()
@@ -98,6 +103,10 @@ class MotionGenerator:
         if not out_of_range_cost >= 0:
             raise SearchSpaceError(f"out_of_range_cost is {out_of_range_cost}, expected ≥ 0")
         self.out_of_range_cost = float(out_of_range_cost)
+        if max_phase_change is not None and not max_phase_change > 0:
+            raise SearchSpaceError(f"max_phase_change is {max_phase_change}, expected > 0 or "
+                                   "None")
+        self.max_phase_change = None if max_phase_change is None else float(max_phase_change)
         self.objective = objective or GyroObjective()
         self.optimiser = optimiser or default_optimiser(mode)
         names = joint_names if joint_names is not None else getattr(embedding, "joint_names",
@@ -115,10 +124,16 @@ class MotionGenerator:
             on_curve = on_curve + candidates[:, 1:]
         return np.hstack([phi[:, None], on_curve])
 
-    def box(self, previous_phase: float) -> SearchBox:
-        """The search box of the step after ``previous_phase`` (unwrapped φ_{t−1}, rad)."""
-        return SearchBox(previous_phase + self.min_phase_step,
-                         self.epsilon_phase - self.min_phase_step, self.epsilon_offsets)
+    def box(self, previous_phase: float, previous_step: float | None = None) -> SearchBox:
+        """The search box of the step after ``previous_phase`` (unwrapped φ_{t−1}, rad);
+        ``previous_step`` (rad, φ_{t−1} − φ_{t−2}) narrows it by ``max_phase_change``."""
+        low, high = self.min_phase_step, self.epsilon_phase
+        if self.max_phase_change is not None and previous_step is not None:
+            # Clamped into the box first, so a step outside it still leaves a valid range.
+            step = min(max(previous_step, low), high)
+            low = max(low, step - self.max_phase_change)
+            high = min(high, step + self.max_phase_change)
+        return SearchBox(previous_phase + low, high - low, self.epsilon_offsets)
 
     def step_cost(self, state_history: np.ndarray, action_history: np.ndarray) -> Cost:
         """The cost the optimiser minimises in one step: candidates (K, d) → Γ of the predicted
@@ -135,7 +150,8 @@ class MotionGenerator:
 
     def plan_cycle(self, state_history: np.ndarray, action_history: np.ndarray,
                    command_period: float, *, start_phase: float | None = None,
-                   max_steps: int = 2000, episode: int | None = None) -> Plan:
+                   max_steps: int = 2000, episode: int | None = None,
+                   previous_step: float | None = None) -> Plan:
         """Plan one cycle from a history.
 
         state_history: (order, S) latest readings, oldest first (e.g. the end of the last run).
@@ -143,6 +159,8 @@ class MotionGenerator:
         command_period: s per action.  start_phase: φ the cycle starts after, rad (default: the
         last action's φ; 0 when there is none).  max_steps: stop (and warn) after this many.
         episode: learning-loop episode number, recorded in the metadata.
+        previous_step: rad, the phase step of the last executed action, which bounds the first
+        step's with ``max_phase_change`` (None: the first step is not bounded by it).
         """
         order, predictor = self.predictor.order, self.predictor
         states = list(np.asarray(state_history, dtype=float).reshape(order, -1))
@@ -155,17 +173,18 @@ class MotionGenerator:
         rng = np.random.default_rng(self.seed)
         phases, chosen, predicted, costs, flags = [], [], [], [], []
         evaluations, started = 0, time.perf_counter()
-        phase = start_phase
+        phase, step_size = start_phase, previous_step
         while len(chosen) < max_steps:
             history = (np.array(states[-order:]),
                        np.array(past[len(past) - order + 1:]).reshape(order - 1, self.n_coords))
             cost = self.step_cost(*history)
-            result = self.optimiser.minimise(cost, self.box(phase), rng)
+            result = self.optimiser.minimise(cost, self.box(phase, step_size), rng)
             evaluations += result.evaluations
             if result.candidate[0] >= end_phase:
                 break
             action = self.coords(result.candidate[None, :])
             step = predictor.predict(*history, action, warn=False, return_out_of_range=True)
+            step_size = float(result.candidate[0]) - phase
             phase = float(result.candidate[0])
             phases.append(phase)
             chosen.append(action[0])
@@ -194,8 +213,8 @@ class MotionGenerator:
             predicted_states=np.array(predicted).reshape(len(coords), -1),
             predicted_cost=np.array(costs), out_of_range=np.array(flags, dtype=int),
             initial_states=initial_states, initial_actions=initial_actions,
-            metadata=self._metadata(start_phase, completed, elapsed, evaluations, len(coords),
-                                    episode))
+            metadata={**self._metadata(start_phase, completed, elapsed, evaluations,
+                                       len(coords), episode), "previous_step": previous_step})
 
     def resolve(self, plan: Plan, optimiser: Optimiser) -> np.ndarray:
         """(T,) the best cost ``optimiser`` finds in each step of ``plan``, from the same history
@@ -204,11 +223,12 @@ class MotionGenerator:
         states = np.vstack([plan.initial_states, plan.predicted_states])
         actions = np.vstack([plan.initial_actions, plan.coords])
         phases = np.concatenate([[plan.metadata["start_phase"]], plan.phase])
+        steps = np.concatenate([[plan.metadata.get("previous_step")], np.diff(phases)])
         rng = np.random.default_rng(self.seed)
         costs = np.empty(plan.n_steps)
         for k in range(plan.n_steps):
             cost = self.step_cost(states[k:k + order], actions[k:k + order - 1])
-            costs[k] = optimiser.minimise(cost, self.box(phases[k]), rng).cost
+            costs[k] = optimiser.minimise(cost, self.box(phases[k], steps[k]), rng).cost
         return costs
 
     def _metadata(self, start_phase: float, completed: bool, elapsed: float, evaluations: int,
@@ -216,7 +236,8 @@ class MotionGenerator:
         return {
             "mode": self.mode, "search_dims": 1 + len(self.epsilon_offsets),
             "optimiser": self.optimiser.describe(), "epsilon_phase": self.epsilon_phase,
-            "min_phase_step": self.min_phase_step, "out_of_range_cost": self.out_of_range_cost,
+            "min_phase_step": self.min_phase_step, "max_phase_change": self.max_phase_change,
+            "out_of_range_cost": self.out_of_range_cost,
             "epsilon_offsets": list(self.epsilon_offsets), "objective": self.objective.describe(),
             "predictor": self.predictor.describe(), "seed": self.seed,
             "scale": getattr(self.embedding, "scale", None), "episode": episode,

@@ -50,8 +50,10 @@ from hoap2_description.fileio import (
 )
 from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
+from hoap2_description.trajectory import minimum_jerk_profile
 from hw.robot import Robot, execute
 from hw.sensors import SensorLog
+from planner.balance import BalanceFilter, BalanceOptions
 from planner.episode import Episode
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator
@@ -94,6 +96,10 @@ class LearningConfig:
     min_phase_step_factor: the phase advances at least this fraction of the initial cycle's
         mean step (2π / L) per step, so that a plan completes its cycle in at most L / factor
         steps: Γ alone would be least for a motion that stops (see planner/README.md).
+    max_phase_change_factor: consecutive phase steps of a plan differ by at most this
+        fraction of the initial cycle's mean step (``MotionGenerator(max_phase_change=…)``);
+        None (the thesis): unbounded, and greedy plans switch between the slowest and the
+        fastest step the box allows.
     epsilon_offsets: ε of r, h… in "full" mode (thesis: 0.5), eigenpose units.
     out_of_range_cost: the planner's cost per predictor input outside the training range
         (``MotionGenerator(out_of_range_cost=…)``; 0 = the thesis's unbounded search).
@@ -114,6 +120,11 @@ class LearningConfig:
         falls there (the episodes learn from what was recorded before the fall).
     seed: seeds the predictor fits, the optimiser and the simulation.
     kp, kv, friction: the simulated robot's servo gains and floor friction.
+    balance: run every run's joint targets through the ``planner.balance.BalanceFilter``
+        (feet planted, the CoM on a pendulum path over the support, the heading smoothed) with
+        ``balance_options`` (``BalanceOptions`` fields); False (the thesis): the motion as
+        scaled and planned. The episodes' actions stay the planned coordinates: the filter is
+        part of the plant the predictor learns.
     exploration: std, eigenpose units, of smooth seeded perturbations added to r, h… of every
         executed cycle but the first and the last of each episode (``explored_coords``), so
         that the predictor sees the offsets varied for a given state; 0 (default): the cycle
@@ -128,6 +139,7 @@ class LearningConfig:
     epsilon_phase_factor: float = 2.0
     epsilon_phase_rule: str = "max"
     min_phase_step_factor: float = 0.5
+    max_phase_change_factor: float | None = None
     epsilon_offsets: float = 0.5
     out_of_range_cost: float = 0.0
     objective_weights: tuple[float, float, float] = THESIS_GYRO_WEIGHTS
@@ -149,6 +161,8 @@ class LearningConfig:
     friction: float = 1.0
     exploration: float = 0.0
     exploration_smoothing: float = 0.1
+    balance: bool = False
+    balance_options: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.mode not in ("phase", "full"):
@@ -187,6 +201,16 @@ class LearningConfig:
             if not getattr(self, name) >= 0:
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)}, "
                                     "expected >= 0")
+
+        if self.max_phase_change_factor is not None and not self.max_phase_change_factor > 0:
+            raise LearningError(f"LearningConfig.max_phase_change_factor is "
+                                f"{self.max_phase_change_factor}, expected > 0 or None")
+        known = {f.name for f in dataclasses.fields(BalanceOptions)}
+        unknown = sorted(set(self.balance_options) - known)
+        if unknown:
+            raise LearningError(f"LearningConfig.balance_options has unknown settings "
+                                f"{unknown}; expected some of {sorted(known)}")
+        BalanceOptions(**self.balance_options)  # validates the values now, not at a run
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(asdict(self)))
@@ -228,6 +252,10 @@ class LearningConfig:
             return gyro
         return gyro + self.pressure_weight * CenterOfPressureObjective(range(3, 11))
 
+    def make_balance_filter(self) -> BalanceFilter | None:
+        """The run's ``BalanceFilter`` if ``balance``, else None."""
+        return BalanceFilter(BalanceOptions(**self.balance_options)) if self.balance else None
+
     def make_predictor(self) -> Predictor:
         if self.predictor == "narx":
             return NARX(**{"action_columns": (0,), "seed": self.seed, **self.predictor_options})
@@ -263,9 +291,7 @@ def scale_coords(coords: np.ndarray, factor: float) -> np.ndarray:
 
 def minimum_jerk(q_from: np.ndarray, q_to: np.ndarray, n: int) -> np.ndarray:
     """(n, J) blend strictly between two poses (both ends excluded), minimum-jerk timing."""
-    tau = np.arange(1, n + 1) / (n + 1)
-    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
-    return q_from + s[:, None] * (q_to - q_from)
+    return q_from + minimum_jerk_profile(n)[:, None] * (q_to - q_from)
 
 
 @dataclass(frozen=True)
@@ -280,15 +306,19 @@ class RunTargets:
 
 def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int,
                 command_period: float, hold_duration: float,
-                transition_duration: float) -> RunTargets:
+                transition_duration: float, balance: BalanceFilter | None = None
+                ) -> RunTargets:
     """Home (held), a blend into the cycle's first posture, then the (L, m) cycle n times;
-    joints not in ``joint_names`` hold the home pose."""
+    joints not in ``joint_names`` hold the home pose. With ``balance`` the whole run is passed
+    through that filter."""
     home = home_pose()
     cycle = np.tile(home, (len(cycle_q), 1))
     cycle[:, index_of(list(joint_names))] = cycle_q
     hold = np.tile(home, (round(hold_duration / command_period), 1))
     blend = minimum_jerk(home, cycle[0], round(transition_duration / command_period))
     targets = np.vstack([hold, blend, np.tile(cycle, (n_cycles, 1))])
+    if balance is not None:
+        targets = balance(targets, 1.0 / command_period).q
     return RunTargets(targets, len(hold) + len(blend), len(cycle))
 
 
@@ -413,7 +443,11 @@ class LearningLoop:
             raise LearningError(f"the minimum phase step {self.min_phase_step:.4f} rad is not "
                                 f"below ε_φ = {self.epsilon_phase:.4f} rad: lower "
                                 "min_phase_step_factor")
+        mean_step = 2 * np.pi / len(self.initial_coords)
+        factor = self.config.max_phase_change_factor
+        self.max_phase_change = None if factor is None else factor * mean_step
         self.objective = self.config.make_objective()
+        self.balance_filter = self.config.make_balance_filter()
         self.order = self.config.make_predictor().order
         self.episodes: list[Episode] = []
         self.state = LearningState()
@@ -449,6 +483,7 @@ class LearningLoop:
         return {
             "source": self.source, "config": self.config.to_dict(),
             "epsilon_phase": self.epsilon_phase, "min_phase_step": self.min_phase_step,
+            "max_phase_change": self.max_phase_change,
             "joint_names": list(self.joint_names),
             "dim": self.subspace.dim, "method": self.subspace.method,
             "command_period": self.command_period,
@@ -516,14 +551,20 @@ class LearningLoop:
             epsilon_offsets=config.epsilon_offsets, objective=self.objective,
             optimiser=BruteForce() if config.optimiser == "brute_force" else None,
             joint_names=self.joint_names, seed=config.seed + index,
-            min_phase_step=self.min_phase_step, out_of_range_cost=config.out_of_range_cost)
+            min_phase_step=self.min_phase_step, out_of_range_cost=config.out_of_range_cost,
+            max_phase_change=self.max_phase_change)
+        # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
+        last = len(history) - 1
+        previous_step = (float(np.angle(np.exp(1j * (history.actions[last - 1, 0]
+                                                      - history.actions[last - 2, 0]))))
+                         if last >= 2 else None)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
             plan = generator.plan_cycle(history.states[-order:],
-                                        history.actions[len(history) - order:len(history) - 1],
+                                        history.actions[len(history) - order:last],
                                         self.command_period,
-                                        max_steps=4 * len(self.initial_coords), episode=index)
+                                        max_steps=4 * len(self.initial_coords), episode=index,
+                                        previous_step=previous_step)
         summary["warnings"] = [str(w.message) for w in caught]
         timings = plan.metadata["timings"]
         summary.update(planning_s=timings["planning_s"], plan_steps=plan.n_steps,
@@ -565,11 +606,13 @@ class LearningLoop:
             targets = dataclasses.replace(
                 run_targets(self.joint_names, subspace.to_joints(explored), 1,
                             self.command_period, config.hold_duration,
-                            config.transition_duration), cycle_length=len(coords))
+                            config.transition_duration, self.balance_filter),
+                cycle_length=len(coords))
         else:
             targets = run_targets(self.joint_names, subspace.to_joints(coords),
                                   config.cycles_per_episode, self.command_period,
-                                  config.hold_duration, config.transition_duration)
+                                  config.hold_duration, config.transition_duration,
+                                  self.balance_filter)
         started = time.perf_counter()
         with self.robot_factory(config) as robot:
             sensor_log = execute(robot, targets.targets,

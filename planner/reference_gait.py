@@ -36,6 +36,7 @@ from hoap2_description import (
 from hoap2_description.configuration import VELOCITY_LIMITS
 from hoap2_description.fileio import software_versions
 from hoap2_description.joints import LEG_JOINTS
+from hoap2_description.trajectory import minimum_jerk_profile
 from planner.exceptions import GaitError
 
 # The walk pattern generator's QP grows fast with its timestep count: 10 per single support plans
@@ -299,9 +300,7 @@ def _blend(robot, q_from: np.ndarray, q_to: np.ndarray, base_anchor: np.ndarray,
     """
     n_blend = round(p.transition_duration * p.rate)
     n_hold = round(p.hold_duration * p.rate)
-    tau = np.arange(1, n_blend + 1) / (n_blend + 1)  # both ends are frames of their own
-    s = tau**3 * (10 - 15 * tau + 6 * tau**2)  # minimum-jerk profile
-    blend = q_from + s[:, None] * (q_to - q_from)
+    blend = q_from + minimum_jerk_profile(n_blend)[:, None] * (q_to - q_from)
     hold = np.tile(q_to if rising else q_from, (n_hold, 1))
     q = np.vstack([blend, hold]) if rising else np.vstack([hold, blend])
 

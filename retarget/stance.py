@@ -47,8 +47,8 @@ def detect_stance(positions: np.ndarray, valid: np.ndarray, rate: float,
         speed = _nanmean_rows(_horizontal_speed(positions, valid, rate))
         stance = (height < thresholds.height) & (speed < thresholds.speed)
     min_run = max(1, round(thresholds.min_duration * rate))
-    stance = _drop_short_runs(stance, value=False, min_run=min_run)
-    return _drop_short_runs(stance, value=True, min_run=min_run)
+    stance = drop_short_runs(stance, value=False, min_run=min_run)
+    return drop_short_runs(stance, value=True, min_run=min_run)
 
 
 def _horizontal_speed(positions: np.ndarray, valid: np.ndarray, rate: float) -> np.ndarray:
@@ -81,7 +81,7 @@ def _nanmean_rows(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def _drop_short_runs(mask: np.ndarray, value: bool, min_run: int) -> np.ndarray:
+def drop_short_runs(mask: np.ndarray, value: bool, min_run: int) -> np.ndarray:
     """Flip interior runs equal to ``value`` shorter than ``min_run`` frames."""
     mask = mask.copy()
     edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1

@@ -90,6 +90,24 @@ def test_min_phase_step_keeps_the_phase_moving(bowl_rbf, curve, history):
         MotionGenerator(bowl_rbf, curve, epsilon_phase=0.1, min_phase_step=0.1)
 
 
+def test_max_phase_change_makes_the_speed_change_gradually(bowl_rbf, curve, history, synthetic):
+    best = true_phase_optimum(curve, synthetic)
+    generator = MotionGenerator(bowl_rbf, curve, epsilon_phase=EPSILON_PHASE,
+                                max_phase_change=0.004)
+    result = generator.plan_cycle(*history, command_period=0.01, previous_step=0.01)
+    steps = np.diff(np.concatenate([[result.metadata["start_phase"]], result.phase]))
+    assert abs(steps[0] - 0.01) <= 0.004 + 1e-12
+    assert np.all(np.abs(np.diff(steps)) <= 0.004 + 1e-12)
+    assert abs(np.median(steps) - best) < 0.01  # it still gets to the best speed
+    assert result.metadata["max_phase_change"] == 0.004
+    assert result.metadata["previous_step"] == 0.01
+    assert np.all(np.isfinite(generator.resolve(result, ZoomSearch())))
+    _, free = plan(bowl_rbf, curve, history)  # without it the first step jumps to the best
+    assert abs(free.phase[0] - free.metadata["start_phase"] - best) < 0.01 < best - 0.014
+    with pytest.raises(SearchSpaceError, match="max_phase_change"):
+        MotionGenerator(bowl_rbf, curve, epsilon_phase=0.1, max_phase_change=0.0)
+
+
 def test_out_of_range_cost_keeps_the_plan_inside_the_training_data(curve, history, synthetic):
     # recorded offsets reach 0.04 only: the system's best offsets (0.1, −0.05) lie outside them
     rng = np.random.default_rng(5)

@@ -1,0 +1,415 @@
+"""``BalanceFilter``: make a run of joint targets one the robot can stand through.
+
+A motion retargeted from a human, scaled about the home pose and re-timed by the planner is not
+balanced for HOAP-2: its centre of mass does not travel over the soles the way a walk needs,
+the sole that should carry the robot is tilted or slides, and the trunk twists faster than the
+stance foot's friction can hold. The filter keeps where and when the feet step and what the
+rest of the body does, and corrects the legs so that, frame by frame:
+
+1. **Where the robot is** (``sole_odometry``): the lower sole is taken flat on the floor and not
+   slipping; the other sole takes over when it is lower by ``contact_height``. Chaining the
+   support soles gives the world poses of the trunk and both soles. With ``straighten`` the
+   mean turn per step of the motion is removed (a cycle that turns a few degrees per cycle,
+   repeated, walks in a circle).
+2. **Where the feet are** (``plant_feet``): a sole within ``contact_height`` of the floor is in
+   stance and held flat where it landed; a lift shorter than ``min_swing`` is contact noise and
+   the foot stays planted; in swing the sole follows the motion, moved smoothly from where it
+   lifted off to where it will land, never below the floor.
+3. **Where the centre of mass goes**: its zero-moment point should follow the support soles
+   (``retarget.ik.support_path``); the linear-inverted-pendulum path of that ZMP
+   (``retarget.ik.com_path``) is the horizontal target. The CoM height is the motion's own,
+   low-passed (``com_height_smoothing``): the jerks of a fast human motion on a small robot
+   otherwise come out as vertical bounces.
+4. **The whole body** (placo ``KinematicsSolver``): soles at their poses (``feet_weight``), CoM
+   at its target (``com_weight``), trunk at the motion's orientation with its heading
+   low-passed (``heading_smoothing``: the twist of the pelvis at each step is what spins the
+   robot on its stance foot), the joints near the motion's (``posture_weight``). Only the
+   walking joints move; the others keep their targets.
+
+This is a kinematic filter in the family of Nakaoka's and Yamane's dynamics filters for
+humanoid motion retargeting, with the linear inverted pendulum standing in for full dynamics.
+It is not in the thesis, whose robot stood through its scaled motions; ours did not (see
+planner/README.md, "Balance filter").
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
+from hoap2_description.poses import SOLE_FRAMES
+from hoap2_description.trajectory import minimum_jerk_profile
+from planner.exceptions import BalanceError
+from retarget.ik import com_path, support_path
+from retarget.stance import drop_short_runs
+
+SIDES = ("left", "right")
+"""Sole order of every (…, 2, …) array here."""
+MAX_ZMP_CORRECTION = 0.05
+"""m: a larger ZMP error (a frame with almost no load, whose ZMP is ill-defined) is clipped."""
+ZMP_ERROR_SMOOTHING = 0.03
+"""s: σ of the Gaussian that smooths the ZMP error before it corrects the reference."""
+
+
+@dataclass(frozen=True)
+class BalanceOptions:
+    """Settings of the ``BalanceFilter`` (SI units).
+
+    contact_height: m, a sole this close to the floor (in the odometry's world) carries weight.
+    min_swing: s, a lift shorter than this is noise: the foot stays planted.
+    zmp_smoothing: s, σ of the Gaussian that smooths the support path (the ZMP reference).
+    com_height_smoothing: s, σ of the low-pass of the CoM height (0: the motion's own height).
+    heading_smoothing: s, σ of the low-pass of the trunk's heading (0: the motion's own).
+    odometry_smoothing: s, σ of the low-pass of the odometry's trunk poses: where the support
+        passes to a sole that is not coplanar with the last one, pressing the new sole flat
+        turns the world by their relative tilt in one frame (0: no smoothing).
+    straighten: remove the motion's mean turn per step.
+    feet_weight, com_weight, trunk_weight, posture_weight: the solver's task weights (feet
+        per m² and rad², CoM per m², trunk per rad², posture per rad²).
+    iterations: solver steps per frame, from the motion's own posture.
+    zmp_iterations: passes that correct the CoM path by the multibody ZMP's error (the
+        pendulum ignores the limbs' and trunk's momentum): each re-plans the CoM for the ZMP
+        reference moved against the error the last pass left (``multibody_zmp``).
+    zmp_gain: fraction of that error each pass corrects.
+    """
+
+    contact_height: float = 0.003
+    min_swing: float = 0.05
+    zmp_smoothing: float = 0.1
+    com_height_smoothing: float = 0.05
+    heading_smoothing: float = 0.2
+    odometry_smoothing: float = 0.05
+    straighten: bool = True
+    feet_weight: float = 1e5
+    com_weight: float = 100.0
+    trunk_weight: float = 1.0
+    posture_weight: float = 0.1
+    iterations: int = 6
+    zmp_iterations: int = 0
+    zmp_gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if field.name == "straighten":
+                if not isinstance(value, bool):
+                    raise BalanceError(f"BalanceOptions.straighten is {value!r}, expected a "
+                                       "bool")
+            elif not (np.isfinite(value) and value >= 0):
+                raise BalanceError(f"BalanceOptions.{field.name} is {value!r}, expected a "
+                                   "finite number >= 0")
+        if self.contact_height <= 0 or self.iterations < 1:
+            raise BalanceError("BalanceOptions.contact_height must be > 0 and iterations >= 1")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Odometry:
+    """World poses of a run assuming the support sole is flat and does not slip.
+
+    trunk: (T, 4, 4) trunk poses.  soles: (T, 2, 4, 4) sole poses (``SIDES`` order).
+    support: (T,) index of the support sole.  com_in_trunk: (T, 3) CoM in the trunk frame, m.
+    turn_removed: rad per step taken out by ``straighten`` (0 without it).
+    """
+
+    trunk: np.ndarray
+    soles: np.ndarray
+    support: np.ndarray
+    com_in_trunk: np.ndarray
+    turn_removed: float
+
+    @property
+    def com(self) -> np.ndarray:
+        """(T, 3) CoM in the world, m."""
+        return (np.einsum("tij,tj->ti", self.trunk[:, :3, :3], self.com_in_trunk)
+                + self.trunk[:, :3, 3])
+
+
+@dataclass(frozen=True)
+class BalancedRun:
+    """q: (T, 25) the balanced joint targets, rad, canonical order.
+    stance: (T, 2) bool, soles planted.  soles: (T, 2, 4, 4) their world poses.
+    zmp_reference: (T, 2) m, the ZMP path the CoM target was planned for.
+    com_target, com: (T, 3) m, the CoM target and the CoM the solver reached.
+    base_pose: (T, 7) the solved trunk pose (x, y, z, qx, qy, qz, qw).
+    odometry: the motion's ``Odometry`` before the correction.
+    """
+
+    q: np.ndarray
+    stance: np.ndarray
+    soles: np.ndarray
+    zmp_reference: np.ndarray
+    com_target: np.ndarray
+    com: np.ndarray
+    base_pose: np.ndarray
+    odometry: Odometry
+
+    @property
+    def com_error(self) -> np.ndarray:
+        """(T,) horizontal distance of the reached CoM from its target, m."""
+        return np.linalg.norm(self.com[:, :2] - self.com_target[:, :2], axis=1)
+
+
+def flat(pose: np.ndarray) -> np.ndarray:
+    """(4, 4) the pose on the floor under ``pose``: same x, y and heading, z = 0, level."""
+    heading = np.arctan2(pose[1, 0], pose[0, 0])
+    result = np.eye(4)
+    result[:2, :2] = rotation_z(heading)[:2, :2]
+    result[:2, 3] = pose[:2, 3]
+    return result
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` rad about z."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def heading(rotation: np.ndarray) -> float:
+    """Yaw of a (3, 3) rotation, rad."""
+    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+
+
+def smooth_poses(poses: np.ndarray, sigma: float) -> np.ndarray:
+    """(T, 4, 4) poses low-passed by a Gaussian of ``sigma`` frames: positions and rotation
+    matrices filtered entry by entry, each rotation then projected back onto SO(3) (the
+    nearest rotation, by SVD)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    smooth = gaussian_filter1d(poses, sigma, axis=0, mode="nearest")
+    u, _, vt = np.linalg.svd(smooth[:, :3, :3])
+    smooth[:, :3, :3] = u @ vt
+    smooth[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    return smooth
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
+    """[(start, stop, value)] of the constant stretches of a (T,) bool mask."""
+    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [len(mask)]])
+    return [(int(a), int(b), bool(mask[a])) for a, b in itertools.pairwise(bounds)]
+
+
+class BalanceFilter:
+    """Balances runs of joint targets (see the module docstring); holds one placo solver."""
+
+    def __init__(self, options: BalanceOptions | None = None) -> None:
+        import placo
+
+        from hoap2_description.models import URDF_PATH
+
+        self.options = options or BalanceOptions()
+        self.robot = placo.RobotWrapper(str(URDF_PATH), placo.Flags.ignore_collisions)
+        self._q_index = np.array([self.robot.get_joint_offset(n) for n in JOINT_NAMES])
+        solver = placo.KinematicsSolver(self.robot)
+        solver.enable_joint_limits(True)
+        solver.enable_velocity_limits(False)  # a filtered frame starts from its own posture
+        for name in JOINT_NAMES:
+            if name not in WALKING_JOINTS:
+                solver.mask_dof(name)
+        o = self.options
+        self.sole_tasks = []
+        for side in SIDES:
+            task = solver.add_frame_task(SOLE_FRAMES[side], np.eye(4))
+            task.configure(f"{side}_sole", "soft", o.feet_weight, o.feet_weight)
+            self.sole_tasks.append(task)
+        self.com_task = solver.add_com_task(np.zeros(3))
+        self.com_task.configure("com", "soft", o.com_weight)
+        self.trunk_task = solver.add_orientation_task("trunk", np.eye(3))
+        self.trunk_task.configure("trunk", "soft", o.trunk_weight)
+        self.posture_task = solver.add_joints_task()
+        self.posture_task.configure("posture", "soft", o.posture_weight)
+        solver.add_regularization_task(1e-6)
+        self.solver = solver
+        self._walking = [i for i, n in enumerate(JOINT_NAMES) if n in WALKING_JOINTS]
+
+    def __call__(self, targets: np.ndarray, rate: float) -> BalancedRun:
+        """Balance (T, 25) joint targets, rad, commanded at ``rate`` Hz, starting at rest."""
+        from scipy.ndimage import gaussian_filter1d
+
+        targets = np.asarray(targets, dtype=float)
+        if targets.ndim != 2 or targets.shape[1] != len(JOINT_NAMES) or len(targets) < 2:
+            raise BalanceError(f"targets have shape {targets.shape}, expected (T ≥ 2, "
+                               f"{len(JOINT_NAMES)})")
+        if not np.all(np.isfinite(targets)):
+            raise BalanceError("targets contain NaN or infinite values")
+        if not (np.isfinite(rate) and rate > 0):
+            raise BalanceError(f"rate is {rate}, expected Hz > 0")
+        o = self.options
+        odometry = self.odometry(targets, rate)
+        soles, stance = plant_feet(odometry, o.contact_height, round(o.min_swing * rate))
+        zmp = support_path(soles[:, :, :3, 3], stance, rate, o.zmp_smoothing)
+        com = odometry.com
+        height = float(np.mean(com[:, 2]))
+        com_target = np.column_stack([
+            com_path(zmp, rate, height),
+            gaussian_filter1d(com[:, 2], o.com_height_smoothing * rate, mode="nearest")
+            if o.com_height_smoothing > 0 else com[:, 2]])
+        trunk = odometry.trunk[:, :3, :3].copy()
+        if o.heading_smoothing > 0:
+            yaw = np.unwrap([heading(r) for r in trunk])
+            smooth = gaussian_filter1d(yaw, o.heading_smoothing * rate, mode="nearest")
+            trunk = np.einsum("tij,tjk->tik", np.array([rotation_z(a) for a in smooth - yaw]),
+                              trunk)
+        q, reached, base = self._solve(targets, odometry.trunk, soles, com_target, trunk)
+        reference = zmp
+        for _ in range(o.zmp_iterations):
+            # the ZMP the solved motion needs, against the support path it should follow
+            error = np.clip(np.nan_to_num(multibody_zmp(q, base, rate)[0] - zmp),
+                            -MAX_ZMP_CORRECTION, MAX_ZMP_CORRECTION)
+            reference = reference - o.zmp_gain * gaussian_filter1d(
+                error, ZMP_ERROR_SMOOTHING * rate, axis=0, mode="nearest")
+            com_target[:, :2] = com_path(reference, rate, height)
+            q, reached, base = self._solve(targets, odometry.trunk, soles, com_target, trunk)
+        return BalancedRun(q, stance, soles, zmp, com_target, reached, base, odometry)
+
+    def odometry(self, targets: np.ndarray, rate: float) -> Odometry:
+        """``Odometry`` of (T, 25) targets at ``rate`` Hz (the module docstring, step 1)."""
+        n = len(targets)
+        local = np.empty((n, 2, 4, 4))
+        com_in_trunk = np.empty((n, 3))
+        for t in range(n):
+            self._set_configuration(targets[t], np.eye(4))
+            for s, side in enumerate(SIDES):
+                local[t, s] = self.robot.get_T_world_frame(SOLE_FRAMES[side])
+            com_in_trunk[t] = self.robot.com_world()
+        support = np.empty(n, dtype=int)
+        side = int(np.argmin(local[0, :, 2, 3]))
+        for t in range(n):
+            heights = local[t, :, 2, 3]
+            if heights[1 - side] < heights[side] - self.options.contact_height:
+                side = 1 - side
+            support[t] = side
+        switches = np.flatnonzero(np.diff(support)) + 1
+        steps = {t: flat(np.linalg.inv(local[t, support[t - 1]]) @ local[t, support[t]])
+                 for t in switches}
+        turn = (float(np.mean([heading(step[:3, :3]) for step in steps.values()]))
+                if self.options.straighten and steps else 0.0)
+        anchor = np.eye(4)
+        trunk = np.empty((n, 4, 4))
+        for t in range(n):
+            if t in steps:
+                step = steps[t].copy()
+                # the heading turns less by `turn`; the step's direction by half of it
+                step[:3, :3] = rotation_z(-turn) @ step[:3, :3]
+                step[:3, 3] = rotation_z(-turn / 2) @ step[:3, 3]
+                anchor = anchor @ step
+            trunk[t] = anchor @ np.linalg.inv(local[t, support[t]])
+        if self.options.odometry_smoothing > 0:
+            trunk = smooth_poses(trunk, self.options.odometry_smoothing * rate)
+        soles = np.einsum("tij,tsjk->tsik", trunk, local)
+        return Odometry(trunk, soles, support, com_in_trunk, turn)
+
+    def _set_configuration(self, q: np.ndarray, trunk: np.ndarray) -> None:
+        import pinocchio
+
+        state = self.robot.state.q.copy()
+        state[self._q_index] = q
+        state[:3] = trunk[:3, 3]
+        state[3:7] = pinocchio.Quaternion(trunk[:3, :3]).coeffs()
+        self.robot.state.q = state
+        self.robot.update_kinematics()
+
+    def _solve(self, targets, trunk_poses, soles, com_target, trunk_rotations):
+        n = len(targets)
+        q = targets.copy()
+        reached = np.empty((n, 3))
+        base = np.empty((n, 7))
+        for t in range(n):
+            self._set_configuration(targets[t], trunk_poses[t])
+            for s, task in enumerate(self.sole_tasks):
+                task.T_world_frame = soles[t, s]
+            self.com_task.target_world = com_target[t]
+            self.trunk_task.R_world_frame = trunk_rotations[t]
+            self.posture_task.set_joints({JOINT_NAMES[i]: float(targets[t, i])
+                                          for i in self._walking})
+            for _ in range(self.options.iterations):
+                self.solver.solve(True)
+                self.robot.update_kinematics()
+            state = self.robot.state.q
+            q[t] = state[self._q_index]
+            reached[t] = self.robot.com_world()
+            base[t] = state[:7]
+        return q, reached, base
+
+
+def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """((T, 2, 4, 4) sole poses, (T, 2) stance) from the odometry's soles: planted flat where
+    they land, swings moved smoothly from lift-off to landing (module docstring, step 2)."""
+    import pinocchio
+
+    soles = odometry.soles
+    planted = soles.copy()
+    stance = np.zeros(soles.shape[:2], dtype=bool)
+    for s in range(2):
+        low = (soles[:, s, 2, 3] < contact_height) | (odometry.support == s)
+        stance[:, s] = drop_short_runs(low, value=False, min_run=max(min_swing_frames, 1))
+        segments = runs(stance[:, s])
+        placed = {}
+        for start, stop, on in segments:
+            if on:
+                carried = np.flatnonzero(odometry.support[start:stop] == s)
+                # where the odometry put it as the support sole, else where it came down
+                placed[start] = flat(soles[start + (carried[0] if len(carried) else 0), s])
+                planted[start:stop, s] = placed[start]
+        for k, (start, stop, on) in enumerate(segments):
+            if on:
+                continue
+            lift = (_offset(placed[segments[k - 1][0]], soles[start - 1, s]) if k > 0
+                    else None)
+            land = (_offset(placed[segments[k + 1][0]], soles[stop, s])
+                    if k + 1 < len(segments) else None)
+            lift, land = lift or land, land or lift
+            if lift is None:  # never in stance: the motion's own sole path
+                continue
+            for w, t in zip(minimum_jerk_profile(stop - start), range(start, stop), strict=True):
+                pose = soles[t, s].copy()
+                pose[:3, :3] = pinocchio.exp3((1 - w) * lift[1] + w * land[1]) @ pose[:3, :3]
+                pose[:3, 3] += (1 - w) * lift[0] + w * land[0]
+                pose[2, 3] = max(pose[2, 3], 0.0)
+                planted[t, s] = pose
+    return planted, stance
+
+
+def _offset(target: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(translation (3,) m, rotation vector (3,) rad, world frame) taking ``pose`` to
+    ``target`` (both (4, 4))."""
+    import pinocchio
+
+    return target[:3, 3] - pose[:3, 3], pinocchio.log3(target[:3, :3] @ pose[:3, :3].T)
+
+
+def multibody_zmp(q: np.ndarray, base_pose: np.ndarray, rate: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """((T, 2) m, (T,) N): the zero-moment point on the floor (z = 0) and the vertical contact
+    force a motion needs, from floating-base inverse dynamics (Pinocchio RNEA) of (T, 25) joint
+    angles and (T, 7) trunk poses sampled at ``rate`` Hz (velocities and accelerations by
+    central differences)."""
+    import pinocchio
+
+    from hoap2_description.configuration import to_pinocchio_q
+    from hoap2_description.models import load_pinocchio_model
+
+    model = load_pinocchio_model()
+    data = model.createData()
+    states = np.array([to_pinocchio_q(model, qt, bt) for qt, bt in zip(q, base_pose, strict=True)])
+    n = len(states)
+    before, after = np.maximum(np.arange(n) - 1, 0), np.minimum(np.arange(n) + 1, n - 1)
+    velocity = np.array([pinocchio.difference(model, states[b], states[a]) * rate / (a - b)
+                         for b, a in zip(before, after, strict=True)])
+    acceleration = np.gradient(velocity, 1.0 / rate, axis=0)
+    zmp, vertical = np.empty((n, 2)), np.empty(n)
+    for t in range(n):
+        tau = pinocchio.rnea(model, data, states[t], velocity[t], acceleration[t])
+        pinocchio.forwardKinematics(model, data, states[t])  # RNEA leaves oMi unset
+        wrench = data.oMi[1].act(pinocchio.Force(tau[:3], tau[3:6]))  # about the world origin
+        force, moment = wrench.linear, wrench.angular
+        vertical[t] = force[2]
+        zmp[t] = (-moment[1] / force[2], moment[0] / force[2])
+    return zmp, vertical

@@ -1,0 +1,203 @@
+"""The balance filter: odometry, planted feet, the multibody ZMP, and a retargeted human walk
+that falls in MuJoCo without the filter and stands through it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio
+import pytest
+
+from hoap2_description.configuration import to_pinocchio_q
+from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.models import load_pinocchio_model
+from hoap2_description.poses import base_pose_on_floor, home_pose
+from hw.robot import execute
+from planner.balance import (
+    BalanceFilter,
+    BalanceOptions,
+    Odometry,
+    flat,
+    multibody_zmp,
+    plant_feet,
+    rotation_z,
+    runs,
+    smooth_poses,
+)
+from planner.exceptions import BalanceError, LearningError
+from planner.learning import LearningConfig, run_summary, run_targets, scale_coords, simulated_robot
+
+WALK = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
+        / "cmu_07_01_walk_iclone.bvh")
+
+
+@pytest.fixture(scope="module")
+def balance_filter():
+    return BalanceFilter()
+
+
+@pytest.fixture(scope="module")
+def human_walk():
+    """The CMU walk retargeted and prepared as the learning loop prepares it."""
+    from planner.pipeline import load_motion, prepare_motion
+
+    trajectory, description = load_motion(WALK)
+    return prepare_motion(trajectory, 3, description=description)
+
+
+def scaled_run(setup, scale: float, cycles: int, balance=None):
+    subspace = setup.subspace.scaled(scale)
+    cycle = subspace.to_joints(scale_coords(setup.initial_coords, scale))
+    return run_targets(subspace.model.joint_names, cycle, cycles, 0.01, 0.5, 1.0, balance)
+
+
+def test_options_are_checked_by_name():
+    with pytest.raises(BalanceError, match="min_swing"):
+        BalanceOptions(min_swing=-0.1)
+    with pytest.raises(BalanceError, match="straighten"):
+        BalanceOptions(straighten=1)
+    with pytest.raises(BalanceError, match="contact_height"):
+        BalanceOptions(contact_height=0.0)
+    with pytest.raises(LearningError, match="unknown settings"):
+        LearningConfig(balance=True, balance_options={"feet_wieght": 1.0})
+    with pytest.raises(BalanceError, match="shape"):
+        BalanceFilter()(np.zeros((5, 3)), 100.0)
+
+
+def test_helpers():
+    pose = np.eye(4)
+    pose[:3, :3] = rotation_z(0.4) @ pinocchio.exp3(np.array([0.1, -0.2, 0.0]))
+    pose[:3, 3] = [0.1, 0.2, 0.03]
+    level = flat(pose)
+    np.testing.assert_allclose(level[:3, 2], [0, 0, 1], atol=1e-12)
+    assert level[2, 3] == 0 and np.allclose(level[:2, 3], [0.1, 0.2])
+    np.testing.assert_allclose(np.arctan2(level[1, 0], level[0, 0]),
+                               np.arctan2(pose[1, 0], pose[0, 0]))
+    assert runs(np.array([1, 1, 0, 1], dtype=bool)) == [(0, 2, True), (2, 3, False),
+                                                        (3, 4, True)]
+    jumpy = np.tile(np.eye(4), (40, 1, 1))
+    jumpy[20:, :3, :3] = rotation_z(0.3)
+    smooth = smooth_poses(jumpy, 3.0)
+    np.testing.assert_allclose(smooth[:, :3, :3] @ smooth[:, :3, :3].transpose(0, 2, 1),
+                               np.tile(np.eye(3), (40, 1, 1)), atol=1e-12)
+    yaw = np.arctan2(smooth[:, 1, 0], smooth[:, 0, 0])
+    assert np.all(np.diff(yaw) >= -1e-12) and np.max(np.diff(yaw)) < 0.1
+
+
+def test_odometry_of_standing_still_is_the_pose_on_the_floor(balance_filter):
+    targets = np.tile(home_pose(), (30, 1))
+    odometry = balance_filter.odometry(targets, 100.0)
+    np.testing.assert_allclose(odometry.soles[:, :, 2, 3], 0.0, atol=1e-9)
+    np.testing.assert_allclose(odometry.soles[:, :, :3, 2], np.tile([0, 0, 1], (30, 2, 1)),
+                               atol=1e-9)
+    np.testing.assert_allclose(odometry.trunk[:, 2, 3], base_pose_on_floor(home_pose())[2],
+                               atol=1e-6)
+    assert odometry.turn_removed == 0.0
+
+
+def test_standing_still_passes_through_almost_unchanged(balance_filter):
+    targets = np.tile(home_pose(), (40, 1))
+    run = balance_filter(targets, 100.0)
+    assert run.stance.all()
+    assert np.max(np.abs(run.q - targets)) < 0.05  # the CoM moved over the soles' middle
+    np.testing.assert_allclose(run.com[:, :2], run.com_target[:, :2], atol=2e-3)
+    np.testing.assert_allclose(run.zmp_reference, run.soles[:, :, :2, 3].mean(axis=1),
+                               atol=1e-9)
+
+
+def _odometry_of(sole_heights: np.ndarray, slide: np.ndarray) -> Odometry:
+    """An odometry whose right sole (index 1) is the support throughout and whose left sole
+    has the given heights (T,) m and forward positions (T,) m."""
+    n = len(sole_heights)
+    soles = np.tile(np.eye(4), (n, 2, 1, 1))
+    soles[:, 0, 0, 3] = slide
+    soles[:, 0, 1, 3] = 0.078
+    soles[:, 0, 2, 3] = sole_heights
+    return Odometry(np.tile(np.eye(4), (n, 1, 1)), soles, np.ones(n, dtype=int),
+                    np.zeros((n, 3)), 0.0)
+
+
+def test_planted_feet_hold_still_and_swings_join_their_landings():
+    n = 60
+    heights = np.zeros(n)
+    heights[10:13] = 0.005  # a 3-frame flicker: noise, not a step
+    heights[30:45] = 0.02 * np.sin(np.linspace(0, np.pi, 17)[1:-1]) - 0.004  # dips below
+    # the sole steps 5 cm forward in the swing and creeps 1 mm per frame in stance
+    slide = 0.05 * np.clip((np.arange(n) - 30) / 15, 0, 1) + 0.001 * np.arange(n)
+    odometry = _odometry_of(heights, slide)
+    soles, stance = plant_feet(odometry, 0.003, 5)
+    assert stance[:, 1].all()
+    swing = np.flatnonzero(~stance[:, 0])
+    assert swing.min() >= 29 and swing.max() <= 45  # the flicker was filled
+    left = soles[:, 0]
+    np.testing.assert_allclose(left[:swing.min(), :3, 3], np.tile(left[0, :3, 3],
+                                                                   (swing.min(), 1)))
+    after = swing.max() + 1
+    np.testing.assert_allclose(left[after:, :3, 3], np.tile(left[after, :3, 3],
+                                                            (n - after, 1)))
+    assert np.all(left[:, 2, 3] >= 0.0)
+    steps = np.linalg.norm(np.diff(left[:, :3, 3], axis=0), axis=1)
+    own = np.linalg.norm(np.diff(odometry.soles[:, 0, :3, 3], axis=0), axis=1)
+    # no jump at either end: the swing leaves and lands at the motion's own speed
+    assert steps[swing.min() - 1] <= own[swing.min() - 1] + 1e-3
+    assert steps[swing.max()] <= own[swing.max()] + 1e-3
+    assert steps.max() < 2.5 * (0.05 + 0.016) / len(swing)  # a min-jerk swing's peak speed
+
+
+def test_multibody_zmp_matches_the_pendulum_under_a_constant_push():
+    """Fixed joints, trunk translating with constant acceleration a: ZMP x = c_x − c_z a / g
+    (no rotation, so no angular momentum term); y = c_y; vertical force = m g."""
+    q = np.tile(home_pose(), (21, 1))
+    base = np.tile(base_pose_on_floor(home_pose()), (21, 1))
+    t = np.arange(21) / 100.0
+    acceleration = 1.5
+    base[:, 0] += 0.5 * acceleration * t**2
+    zmp, vertical = multibody_zmp(q, base, 100.0)
+    model = load_pinocchio_model()
+    data = model.createData()
+    com = pinocchio.centerOfMass(model, data, to_pinocchio_q(model, q[10], base[10]))
+    mass = pinocchio.computeTotalMass(model)
+    np.testing.assert_allclose(vertical[5:-5], mass * 9.81, rtol=1e-3)
+    np.testing.assert_allclose(zmp[10], [com[0] - com[2] * acceleration / 9.81, com[1]],
+                               atol=1e-4)
+
+
+def test_a_retargeted_walk_that_falls_stands_through_the_filter(human_walk, balance_filter):
+    """CMU 07_01 at scale 0.8 falls within its first step; balanced, it walks three cycles."""
+    config = LearningConfig()
+    outcomes = {}
+    for name, balance in (("raw", None), ("balanced", balance_filter)):
+        run = scaled_run(human_walk, 0.8, 3, balance)
+        with simulated_robot(config) as robot:
+            log = execute(robot, run.targets)
+        outcomes[name] = run_summary(log, run)
+    assert outcomes["raw"]["fell"]
+    assert not outcomes["balanced"]["fell"]
+    assert outcomes["balanced"]["distance"] > 0.15 and outcomes["balanced"]["steps"] >= 8
+
+
+def test_the_balanced_walk_keeps_its_feet_and_its_zmp_over_them(human_walk, balance_filter):
+    run = scaled_run(human_walk, 0.8, 3)
+    balanced = balance_filter(run.targets, 100.0)
+    assert balanced.q.shape == (len(run.targets), len(JOINT_NAMES))
+    walking = slice(run.cycle_start, len(run.targets) - 20)  # the last frames stop abruptly
+    assert np.percentile(balanced.com_error[walking], 90) < 0.01
+    zmp, vertical = multibody_zmp(balanced.q, balanced.base_pose, 100.0)
+    raw_odometry = balance_filter.odometry(run.targets, 100.0)
+    raw_zmp, _ = multibody_zmp(run.targets, _base_poses(raw_odometry), 100.0)
+    error = np.linalg.norm(zmp - balanced.zmp_reference, axis=1)[walking]
+    raw_error = np.linalg.norm(raw_zmp - balanced.zmp_reference, axis=1)[walking]
+    assert np.median(error) < 0.5 * np.median(raw_error)
+    assert vertical[walking].min() > 0.5 * np.median(vertical)  # no planned free fall
+    # the straightened odometry does not turn from cycle to cycle
+    yaw = np.unwrap(np.arctan2(balanced.odometry.trunk[:, 1, 0],
+                               balanced.odometry.trunk[:, 0, 0]))
+    start, length = run.cycle_start, run.cycle_length
+    assert abs(yaw[start + 2 * length] - yaw[start + length]) < np.radians(1.0)
+    assert abs(balanced.odometry.turn_removed) > np.radians(0.5)
+
+
+def _base_poses(odometry: Odometry) -> np.ndarray:
+    return np.array([np.concatenate([pose[:3, 3], pinocchio.Quaternion(pose[:3, :3]).coeffs()])
+                     for pose in odometry.trunk])
