@@ -7,13 +7,13 @@ Cases (thesis figures printed beside ours):
    our z) gyro RMS of the learned motion below the unoptimised one's (thesis 0.4509 → 0.3221).
 2. Reference gait, 3-D optimisation (φ, r, h), 3 episodes: every axis ≥ 3× lower than the
    unoptimised motion at the same scale, still walking forward (thesis ≈ 6–9×).
-3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at 0.3 (also
-   slowed 1.5×); then the thesis's schedule (start scale found automatically, 0.3/0.5/0.7/0.8,
-   5/5/5/10 episodes; 1-D optimisation in the trust region): ≥ 10 steps and ≥ 0.3 m without
-   falling at scale ≥ 0.8.
+3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at 0.8, as
+   retargeted and through the balance filter; then the thesis's schedule (start scale found
+   automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust region;
+   every run balanced): ≥ 10 steps and ≥ 0.3 m without falling at scale ≥ 0.8.
 4. Human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale 0.5, 5 episodes,
-   1-D optimisation: ≥ 0.1 m sideways, no fall, |yaw| < 15°, where the unoptimised motion
-   turns or falls (thesis Ch. 6).
+   1-D optimisation, every run balanced: ≥ 0.1 m sideways, no fall, max |yaw| < 15°, where the
+   unoptimised motion turns or falls (thesis Ch. 6).
 5. Planning time of one cycle on one core, fast optimisers and the thesis's brute force
    (thesis: 1-D about 3 min, 3-D 20–30 min); wall time of case 3.
 """
@@ -25,6 +25,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core, as the thesis's figures
 
 import argparse
+import dataclasses
 import json
 import shutil
 import sys
@@ -61,7 +62,8 @@ WALK = DATA / "cmu_07_01_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
 # The first plan is made from one episode: without a trust region it leaves the predictor's
 # training range (most of its steps) and the next run can fall (planner/README.md, case 2).
-REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0)
+# Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
+REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False)
 # The mocap cycles' phase jumps in one step (3-D walk, 20-D sidestep), so ε_φ from the largest
 # step lets plans skip most of the cycle; the median step bounds it (planner/README.md).
 PHASE_RULE = "median"
@@ -207,44 +209,36 @@ def case3(out: Path) -> None:
     started = time.perf_counter()
     trajectory, description = load_motion(WALK)
     setup = prepare_motion(trajectory, 3, description=description)
-    # 1-D motion-phase optimisation inside the trust region: with the thesis's 3-D
-    # optimisation every learned run at 0.3 fell (plans 97–159 of 104–158 steps out of range);
-    # like this the learned runs at 0.3 walk forward and the schedule reaches 0.5
-    # (planner/README.md, human walk).
+    # The thesis's schedule, 1-D motion-phase optimisation inside the trust region, every run
+    # through the balance filter (planner/README.md, "Balance filter"; without it every scale
+    # from 0.5 falls in the first step).
     config = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
                             episodes_per_scale=5, final_episodes=10,
-                            epsilon_phase_rule=PHASE_RULE, out_of_range_cost=1.0)
-    for scale in (1.0, 0.3):
-        run = unoptimised(setup, scale, config)
-        record("3 human walk", f"unoptimised at scale {scale:.1f}", describe_walk(run),
-               "unstable", None)
-    # the human's 1.08 s cycle on a robot a third its size: the executed cycle 1.5× slower
-    cycle_q = setup.subspace.scaled(0.3).to_joints(scale_coords(setup.initial_coords, 0.3))
-    steps = round(1.5 * len(cycle_q))
-    frames = np.arange(steps) * len(cycle_q) / steps
-    closed = np.vstack([cycle_q, cycle_q[:1]])
-    stretched = np.column_stack([np.interp(frames, np.arange(len(closed)), column)
-                                 for column in closed.T])
-    record("3 human walk", f"unoptimised at 0.3, its cycle slowed to {steps} steps",
-           describe_walk(executed(setup.subspace.model.joint_names, stretched, config)), "-",
-           None)
+                            epsilon_phase_rule=PHASE_RULE, out_of_range_cost=1.0,
+                            balance=True)
+    raw = dataclasses.replace(config, balance=False)
+    for scale in (1.0, 0.8):
+        record("3 human walk", f"unoptimised at scale {scale:.1f}, as retargeted",
+               describe_walk(unoptimised(setup, scale, raw)), "unstable", None)
+        record("3 human walk", f"unoptimised at scale {scale:.1f}, balance filter",
+               describe_walk(unoptimised(setup, scale, config)), "-", None)
     try:
-        _, _, final = run_case("3-walk", setup, config, out)
+        _, first, final = run_case("3-walk", setup, config, out)
     except LearningError as exc:
         record("3 human walk", "learning", f"stopped: {exc}", "0.3→0.8 in 25 episodes", False)
-        mean = unoptimised(setup, 1e-6, config)
-        record("3 human walk", "scaling centre held (scale → 0)",
-               f"fell at {mean['fall_time']:.1f} s" if mean["fell"] else "stands", "-", None)
         record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-",
                None)
         return
     episodes = sum(r["kind"] == "episode" for r in _runs(out / "3-walk"))
     ok = (not final["fell"] and final["steps"] >= 10 and final["distance"] >= 0.3
           and final["scale"] >= 0.8 - 1e-9 and episodes <= 25)
+    record("3 human walk", f"start scale (found) {first['scale']:.2f}, gyro x/y/z",
+           f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}", "-", None)
     record("3 human walk", f"learned, scale {final['scale']:.2f}, {episodes} episodes",
            ("FELL, " if final["fell"] else "no fall, ")
-           + f"{final['steps']} steps, {final['distance']:.3f} m, gyro {gyro(final['gyro_rms'])}",
+           + f"{final['steps']} steps, {final['distance']:.3f} m, yaw "
+           f"{final['yaw_drift_deg']:+.0f}° (max {final['max_yaw_deg']:.0f}°)",
            "walks at 0.8", ok)
     record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-", None)
 
@@ -260,7 +254,9 @@ def case4(out: Path) -> None:
     setup = prepare_motion(trajectory, 20, "spline", description=description)
     config = LearningConfig(mode="phase", predictor="narx", start_scale=0.5, target_scale=0.5,
                             scale_ladder=(), episodes_per_scale=5,
-                            epsilon_phase_rule=PHASE_RULE, pressure_weight=PRESSURE_WEIGHT)
+                            epsilon_phase_rule=PHASE_RULE, pressure_weight=PRESSURE_WEIGHT,
+                            balance=True)
+    raw = unoptimised(setup, 0.5, dataclasses.replace(config, balance=False))
     _, first, final = run_case("4-sidestep", setup, config, out)
 
     def describe(run):
@@ -268,7 +264,9 @@ def case4(out: Path) -> None:
                 + f"sideways {run['lateral_drift']:+.3f} m, yaw {run['yaw_drift_deg']:+.0f}° "
                 f"(max {run['max_yaw_deg']:.0f}°)")
 
-    record("4 sidestep", "unoptimised, scale 0.5", describe(first), "turns", None)
+    record("4 sidestep", "unoptimised, scale 0.5, as retargeted", describe(raw), "turns", None)
+    record("4 sidestep", "unoptimised, scale 0.5, balance filter", describe(first), "turns",
+           None)
     ok = (not final["fell"] and abs(final["lateral_drift"]) >= 0.1
           and final["max_yaw_deg"] < 15
           and (first["fell"] or first["max_yaw_deg"] >= 15))

@@ -34,10 +34,12 @@ def main(source: str | None = None, out_dir: str = "learn-walk-out") -> int:
 
     # 3. The learning settings. ADAPT: the optimisation (mode "phase" = 1-D motion phase,
     #    "full" = φ and every offset), the predictor ("rbf" or "narx"), the scale schedule
-    #    (the thesis's mocap walk: ladder 0.3/0.5/0.7/0.8, 5/5/5/10 episodes, target 0.8).
+    #    (the thesis's mocap walk: ladder 0.3/0.5/0.7/0.8, 5/5/5/10 episodes, target 0.8), and
+    #    balance (every run through planner.balance.BalanceFilter; False runs the eigenposes
+    #    as they are, as the thesis did).
     config = LearningConfig(mode="full", predictor="rbf", episodes_per_scale=3,
                             target_scale=1.0, scale_ladder=(0.3, 0.5, 0.7, 0.8, 1.0),
-                            cycles_per_episode=8, seed=0)
+                            cycles_per_episode=8, balance=True, seed=0)
 
     # 4. Learn. ``learn_setup`` also writes the plan, report, plots and a meshcat replay;
     #    for the loop alone use LearningLoop(setup.subspace, setup.initial_coords, out_dir,

@@ -76,7 +76,7 @@ class BalanceOptions:
     zmp_gain: fraction of that error each pass corrects.
     """
 
-    contact_height: float = 0.003
+    contact_height: float = 0.005
     min_swing: float = 0.05
     zmp_smoothing: float = 0.1
     com_height_smoothing: float = 0.05

@@ -78,6 +78,13 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--min-phase-step-factor", type=float,
                         default=d.min_phase_step_factor)
     parser.add_argument("--epsilon-offsets", type=float, default=d.epsilon_offsets)
+    parser.add_argument("--balance", choices=("on", "off"), default="on" if d.balance else "off",
+                        help="pass every run through the balance filter (planner.balance); "
+                             "off: the motion as scaled and planned, as the thesis "
+                             "(default %(default)s)")
+    parser.add_argument("--max-phase-change-factor", type=float, default=None,
+                        help="bound on the change of a plan's phase step from one step to "
+                             "the next, as a fraction of the cycle's mean step (default: none)")
     parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument("--no-replay", action="store_true", help="skip the meshcat HTML")
@@ -95,7 +102,9 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
         epsilon_phase_factor=args.epsilon_phase_factor,
         epsilon_phase_rule=args.epsilon_phase_rule, pressure_weight=args.pressure_weight,
         min_phase_step_factor=args.min_phase_step_factor,
-        epsilon_offsets=args.epsilon_offsets, seed=args.seed)
+        epsilon_offsets=args.epsilon_offsets, seed=args.seed,
+        max_phase_change_factor=args.max_phase_change_factor,
+        balance=args.balance == "on")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -122,9 +122,9 @@ class LearningConfig:
     kp, kv, friction: the simulated robot's servo gains and floor friction.
     balance: run every run's joint targets through the ``planner.balance.BalanceFilter``
         (feet planted, the CoM on a pendulum path over the support, the heading smoothed) with
-        ``balance_options`` (``BalanceOptions`` fields); False (the thesis): the motion as
-        scaled and planned. The episodes' actions stay the planned coordinates: the filter is
-        part of the plant the predictor learns.
+        ``balance_options`` (``BalanceOptions`` fields; default True, beyond the thesis);
+        False (the thesis): the motion as scaled and planned. The episodes' actions stay the
+        planned coordinates: the filter is part of the plant the predictor learns.
     exploration: std, eigenpose units, of smooth seeded perturbations added to r, h… of every
         executed cycle but the first and the last of each episode (``explored_coords``), so
         that the predictor sees the offsets varied for a given state; 0 (default): the cycle
@@ -161,7 +161,7 @@ class LearningConfig:
     friction: float = 1.0
     exploration: float = 0.0
     exploration_smoothing: float = 0.1
-    balance: bool = False
+    balance: bool = True
     balance_options: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:

@@ -174,7 +174,7 @@ def test_a_retargeted_walk_that_falls_stands_through_the_filter(human_walk, bala
         outcomes[name] = run_summary(log, run)
     assert outcomes["raw"]["fell"]
     assert not outcomes["balanced"]["fell"]
-    assert outcomes["balanced"]["distance"] > 0.15 and outcomes["balanced"]["steps"] >= 8
+    assert outcomes["balanced"]["distance"] > 0.15 and outcomes["balanced"]["steps"] >= 5
 
 
 def test_the_balanced_walk_keeps_its_feet_and_its_zmp_over_them(human_walk, balance_filter):

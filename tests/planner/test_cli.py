@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from planner.cli import main
+from planner.cli import _parser, config_from_args, main
 
 SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "", "--start-scale", "1.0",
          "--no-plots", "--no-replay", "--quiet"]
@@ -27,3 +27,16 @@ def test_bad_input_exits_1_naming_the_problem(tmp_path, capsys):
     assert "missing.npz" in capsys.readouterr().err
     assert main(["--out", str(tmp_path / "o"), "--episodes", "0", *SHORT[4:]]) == 1
     assert "episodes_per_scale" in capsys.readouterr().err
+
+
+def test_balance_is_on_by_default_and_can_be_turned_off(sway_motion, tmp_path, capsys):
+    def config(*argv):
+        return config_from_args(_parser().parse_args(list(argv)))
+
+    assert config().balance and config("walk.bvh").balance
+    assert not config("walk.bvh", "--balance", "off").balance
+    assert config("--max-phase-change-factor", "0.05").max_phase_change_factor == 0.05
+    path = sway_motion(0.5).save(tmp_path / "sway.npz")
+    assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--balance", "off",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["config"]["balance"] is False

@@ -27,8 +27,10 @@ from planner.learning import (
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
 
+# The loop's mechanics as the thesis runs it (no balance filter: the targets are the motion's).
 SHORT = {"cycles_per_episode": 2, "hold_duration": 0.1, "transition_duration": 0.3,
-         "settle": 0.1, "episodes_per_scale": 2, "scale_ladder": (), "seed": 1}
+         "settle": 0.1, "episodes_per_scale": 2, "scale_ladder": (), "seed": 1,
+         "balance": False}
 TIMING_FIELDS = ("execute_s", "fit_s", "planning_s")
 
 
@@ -161,6 +163,22 @@ def test_start_scale_search_scales_down_until_the_motion_stands(sway_motion, tmp
     with pytest.raises(LearningError, match="every probe scale"):
         LearningLoop(setup.subspace, setup.initial_coords, tmp_path,
                      LearningConfig(**{**SHORT, "probe_scales": (1.0,)})).run(progress=False)
+
+
+def test_balanced_runs_command_the_filtered_targets_and_learn_the_planned_coords(
+        sway_motion, tmp_path):
+    setup = prepare_motion(sway_motion(1.0))
+    loop = _loop(setup, tmp_path, balance=True, episodes_per_scale=1)
+    state = loop.run(progress=False)
+    assert state.finished and not state.runs[0]["fell"]  # raw, this motion falls (above)
+    logged = SensorLog.load(loop.run_dir(0) / "log.npz")
+    start = int(logged.metadata["cycle_start"])
+    executed = np.load(loop.run_dir(0) / "executed.npz")
+    columns = index_of(list(setup.subspace.model.joint_names))
+    commanded = logged.q_cmd[start:start + len(executed["q"]), columns]
+    assert 0.005 < np.max(np.abs(commanded - executed["q"])) < 0.5  # corrected, not replaced
+    np.testing.assert_allclose(executed["coords"], setup.initial_coords)
+    assert loop.report()["config"]["balance"] is True
 
 
 def test_probes_run_the_motion_scaled_about_its_centre(sway_motion, tmp_path):
