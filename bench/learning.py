@@ -9,8 +9,9 @@ Cases (thesis figures printed beside ours):
    unoptimised motion at the same scale, still walking forward (thesis ≈ 6–9×).
 3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at 0.8, as
    retargeted and through the balance filter; then the thesis's schedule (start scale found
-   automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust region;
-   every run balanced): ≥ 10 steps and ≥ 0.3 m without falling at scale ≥ 0.8.
+   automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust region,
+   gyro and foot-pressure objective; every run balanced): ≥ 10 steps and ≥ 0.3 m without
+   falling at scale ≥ 0.8.
 4. Human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale 0.5, 5 episodes,
    1-D optimisation, every run balanced: ≥ 0.1 m sideways, no fall, max |yaw| < 15°, where the
    unoptimised motion turns or falls (thesis Ch. 6).
@@ -51,7 +52,7 @@ from planner.learning import (
     scale_coords,
     simulated_robot,
 )
-from planner.pipeline import learn_setup, load_motion, prepare_motion
+from planner.pipeline import MOCAP_LEARNING, learn_setup, load_motion, prepare_motion
 from planner.plan import Plan
 from planner.predictor import Predictor
 from planner.report import format_report, format_table
@@ -64,11 +65,6 @@ SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
 # training range (most of its steps) and the next run can fall (planner/README.md, case 2).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
 REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False)
-# The mocap cycles' phase jumps in one step (3-D walk, 20-D sidestep), so ε_φ from the largest
-# step lets plans skip most of the cycle; the median step bounds it (planner/README.md).
-PHASE_RULE = "median"
-# Case 4 adds the foot-pressure term to Γ (§7.8): 2 cm of CoP offset weigh as 1 rad/s of gyro.
-PRESSURE_WEIGHT = 2500.0
 rows: list[list[str]] = []
 
 
@@ -214,9 +210,8 @@ def case3(out: Path) -> None:
     # from 0.5 falls in the first step).
     config = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
-                            episodes_per_scale=5, final_episodes=10,
-                            epsilon_phase_rule=PHASE_RULE, out_of_range_cost=1.0,
-                            balance=True)
+                            episodes_per_scale=5, final_episodes=10, balance=True,
+                            **MOCAP_LEARNING)
     raw = dataclasses.replace(config, balance=False)
     for scale in (1.0, 0.8):
         record("3 human walk", f"unoptimised at scale {scale:.1f}, as retargeted",
@@ -253,9 +248,8 @@ def case4(out: Path) -> None:
     trajectory, description = load_motion(SIDESTEP)
     setup = prepare_motion(trajectory, 20, "spline", description=description)
     config = LearningConfig(mode="phase", predictor="narx", start_scale=0.5, target_scale=0.5,
-                            scale_ladder=(), episodes_per_scale=5,
-                            epsilon_phase_rule=PHASE_RULE, pressure_weight=PRESSURE_WEIGHT,
-                            balance=True)
+                            scale_ladder=(), episodes_per_scale=5, balance=True,
+                            **MOCAP_LEARNING)
     raw = unoptimised(setup, 0.5, dataclasses.replace(config, balance=False))
     _, first, final = run_case("4-sidestep", setup, config, out)
 

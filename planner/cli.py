@@ -27,7 +27,7 @@ from collections.abc import Sequence
 
 from hoap2_description.exceptions import Hoap2Error
 from planner.learning import EPSILON_PHASE_RULES, LearningConfig
-from planner.pipeline import REFERENCE_GAIT, learn
+from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, learn
 from planner.report import format_report
 
 
@@ -68,13 +68,17 @@ def _parser() -> argparse.ArgumentParser:
                         help="scale ladder, comma-separated; '' learns at the start scale "
                              "only (default %(default)s)")
     parser.add_argument("--epsilon-phase-factor", type=float, default=d.epsilon_phase_factor)
-    parser.add_argument("--epsilon-phase-rule", choices=EPSILON_PHASE_RULES,
-                        default=d.epsilon_phase_rule,
+    parser.add_argument("--epsilon-phase-rule", choices=EPSILON_PHASE_RULES, default=None,
                         help="ε_φ = factor × the initial cycle's max (thesis) or median phase "
-                             "step")
-    parser.add_argument("--pressure-weight", type=float, default=d.pressure_weight,
+                             "step (default: median for a mocap file, else max)")
+    parser.add_argument("--pressure-weight", type=float, default=None,
                         help="weight (per m²) of the feet's centre-of-pressure term in the "
-                             "objective; 0: gyro only, as the thesis")
+                             "objective; 0: gyro only, as the thesis (default: "
+                             f"{MOCAP_LEARNING['pressure_weight']:g} for a mocap file, else 0)")
+    parser.add_argument("--out-of-range-cost", type=float, default=None,
+                        help="the planner's cost per predictor input outside its training "
+                             "range (trust region; 0: none, as the thesis; default: "
+                             f"{MOCAP_LEARNING['out_of_range_cost']:g} for a mocap file, else 0)")
     parser.add_argument("--min-phase-step-factor", type=float,
                         default=d.min_phase_step_factor)
     parser.add_argument("--epsilon-offsets", type=float, default=d.epsilon_offsets)
@@ -94,17 +98,26 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> LearningConfig:
+    """The ``LearningConfig`` of the command line: the defaults are ``LearningConfig``'s (the
+    thesis's), with ``MOCAP_LEARNING`` for a mocap file; every flag given overrides them."""
+    defaults = {**LearningConfig().to_dict(), **(MOCAP_LEARNING if is_mocap(args.motion) else {})}
+    chosen = {name: defaults[name] if getattr(args, name) is None else getattr(args, name)
+              for name in MOCAP_LEARNING}
     return LearningConfig(
         mode=args.mode, predictor=args.predictor, optimiser=args.optimiser,
         episodes_per_scale=args.episodes, final_episodes=args.final_episodes,
         cycles_per_episode=args.cycles, target_scale=args.target_scale,
         start_scale=args.start_scale, scale_ladder=args.scales,
         epsilon_phase_factor=args.epsilon_phase_factor,
-        epsilon_phase_rule=args.epsilon_phase_rule, pressure_weight=args.pressure_weight,
         min_phase_step_factor=args.min_phase_step_factor,
         epsilon_offsets=args.epsilon_offsets, seed=args.seed,
         max_phase_change_factor=args.max_phase_change_factor,
-        balance=args.balance == "on")
+        balance=args.balance == "on", **chosen)
+
+
+def is_mocap(motion: str) -> bool:
+    """True for a motion argument naming a mocap file (not the reference gait, not a .npz)."""
+    return motion != REFERENCE_GAIT and not motion.lower().endswith(".npz")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -49,6 +49,16 @@ distributed unlike the human's). ``yaw_weight`` (hip and arm yaw held near home)
 it removes the retargeted hips' 45° swing but made both mocap learning cases worse (see
 planner/README.md, case 3)."""
 
+MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
+                  "pressure_weight": 1000.0}
+"""``LearningConfig`` settings for a motion from mocap (``hoap2-learn`` uses them for a mocap
+file unless told otherwise; ``bench/learning.py``'s cases 3–4 use them): ε_φ from the median
+phase step (a mocap cycle's frame phase jumps), the trust region, and the foot-pressure term
+(3.2 cm of centre-of-pressure offset weigh as 1 rad/s of gyro), which keeps the stance soles
+off their edges, where balanced mocap runs fall: over seeds 0–5 the bench's walk passes 5 of 6
+with it and 3 of 6 without, its sidestep 6 of 6 (4 of 6 with 2500); planner/README.md, "What
+must be shown"."""
+
 
 @dataclass(frozen=True)
 class MotionSetup:

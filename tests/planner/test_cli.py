@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 
 from planner.cli import _parser, config_from_args, main
+from planner.learning import LearningConfig
+from planner.pipeline import MOCAP_LEARNING
 
 SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "", "--start-scale", "1.0",
          "--no-plots", "--no-replay", "--quiet"]
@@ -40,3 +42,16 @@ def test_balance_is_on_by_default_and_can_be_turned_off(sway_motion, tmp_path, c
     assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--balance", "off",
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["config"]["balance"] is False
+
+
+def test_a_mocap_file_gets_the_mocap_settings_unless_told_otherwise():
+    def config(*argv):
+        return config_from_args(_parser().parse_args(list(argv)))
+
+    thesis, mocap = LearningConfig(), config("walk.bvh")
+    assert all(getattr(mocap, k) == v for k, v in MOCAP_LEARNING.items())
+    assert all(getattr(config(), k) == getattr(thesis, k) for k in MOCAP_LEARNING)
+    assert all(getattr(config("walk.npz"), k) == getattr(thesis, k) for k in MOCAP_LEARNING)
+    told = config("walk.bvh", "--pressure-weight", "0", "--epsilon-phase-rule", "max")
+    assert told.pressure_weight == 0 and told.epsilon_phase_rule == "max"
+    assert told.out_of_range_cost == MOCAP_LEARNING["out_of_range_cost"]
