@@ -124,16 +124,19 @@ def test_loop_learns_two_episodes_and_checkpoints_each_run(gentle, tmp_path):
     assert state.runs[1]["cycle_steps"] == first_plan.n_steps
 
 
-def test_interrupted_run_resumes_with_identical_results(gentle, tmp_path):
-    whole = _loop(gentle, tmp_path / "whole")
+@pytest.mark.parametrize("balance", [False, True])
+def test_interrupted_run_resumes_with_identical_results(gentle, tmp_path, balance):
+    whole = _loop(gentle, tmp_path / "whole", balance=balance)
     whole.run(progress=False)
-    first = _loop(gentle, tmp_path / "parts")
+    first = _loop(gentle, tmp_path / "parts", balance=balance)
     first.run(progress=False, max_runs=1)
     # A half-written run directory (killed while saving) is ignored and redone.
     (tmp_path / "parts" / "runs" / "001.partial").mkdir()
-    resumed = _loop(gentle, tmp_path / "parts")
+    resumed = _loop(gentle, tmp_path / "parts", balance=balance)
     state = resumed.run(progress=False)
-    assert _without_timings(state.runs) == _without_timings(whole.state.runs)
+    # compared as JSON text: a run with no steps has a NaN speed, and NaN != NaN
+    assert (json.dumps(_without_timings(state.runs))
+            == json.dumps(_without_timings(whole.state.runs)))
     np.testing.assert_array_equal(resumed.plan.coords, whole.plan.coords)
     assert len(resumed.episodes) == len(whole.episodes) == 2
 
