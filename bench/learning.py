@@ -102,14 +102,17 @@ def executed(joint_names, cycle_q: np.ndarray, config: LearningConfig) -> dict:
     return run_summary(log, targets)
 
 
-def slowed(setup, scale: float, steps: int, config: LearningConfig) -> dict:
-    """The unoptimised cycle at ``scale`` on its curve g, its phase stretched uniformly over
-    ``steps`` commands: what slowing down alone does."""
+def slowed(setup, scale: float, steps: int, config: LearningConfig,
+           offsets: tuple[float, float] = (0.0, 0.0)) -> dict:
+    """The unoptimised cycle at ``scale`` on its curve g, moved by constant ``offsets`` (δr, δh)
+    and its phase stretched uniformly over ``steps`` commands: what slowing down (and a
+    constant shift in the subspace) alone do."""
     phase = np.unwrap(setup.initial_coords[:, 0])
     phase = np.interp(np.arange(steps) * len(phase) / steps, np.arange(len(phase)), phase)
     subspace = setup.subspace.scaled(scale)
-    return executed(subspace.model.joint_names,
-                    subspace.to_joints(subspace.loop(np.mod(phase, 2 * np.pi))), config)
+    coords = subspace.loop(np.mod(phase, 2 * np.pi))
+    coords[:, 1:] += offsets
+    return executed(subspace.model.joint_names, subspace.to_joints(coords), config)
 
 
 def components(setup, keep: list[int], config: LearningConfig) -> str:
@@ -154,10 +157,11 @@ def ratios(table) -> str:
     return "/".join(f"{r:.2f}" for r in table.ratio[:3])
 
 
-def case_reference(out: Path, mode: str, name: str):
+def case_reference(out: Path, mode: str, name: str, **settings):
     trajectory, description = load_motion(None)
     setup = prepare_motion(trajectory, 3, description=description)
-    _, first, final = run_case(name, setup, LearningConfig(mode=mode, **REFERENCE), out)
+    _, first, final = run_case(name, setup,
+                               LearningConfig(mode=mode, **{**REFERENCE, **settings}), out)
     return setup, first, final
 
 
@@ -174,8 +178,13 @@ def case1(out: Path) -> None:
            "faster gait", None)
 
 
+# Case 2's phase floor lets a plan run 3.3× slower than the cycle (the default, 0.5, 2×): the
+# gyro is ≥ 3× lower on every axis only about 3× slower (the rows without learning below).
+CASE2 = dict(min_phase_step_factor=0.3)
+
+
 def case2(out: Path) -> None:
-    setup, first, final = case_reference(out, "full", "2-full")
+    setup, first, final = case_reference(out, "full", "2-full", **CASE2)
     ratio = np.array(first["gyro_rms"]) / np.array(final["gyro_rms"])
     ok = bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0)
     record("2 ref gait 3-D", f"gyro RMS x/y/z, scale {final['scale']:.2f}",
@@ -184,7 +193,7 @@ def case2(out: Path) -> None:
            "0.324/0.451/0.380 → 0.052/0.050/0.053", None)
     record("2 ref gait 3-D", "cycle steps initial → learned",
            f"{first['cycle_steps']} → {final['cycle_steps']}", "slower gait", None)
-    config = LearningConfig(mode="full", **REFERENCE)
+    config = LearningConfig(mode="full", **{**REFERENCE, **CASE2})
     slow = slowed(setup, final["scale"], final["cycle_steps"], config)
     record("2 ref gait 3-D", f"unoptimised slowed to {final['cycle_steps']} steps (no learning)",
            f"{gyro(slow['gyro_rms'])} ("
@@ -193,6 +202,15 @@ def case2(out: Path) -> None:
     for line in predictor_accuracy(out / "2-full", config):
         record("2 ref gait 3-D", "predictor RMS / next=current, x/y/z", line, "good (Fig 4.2)",
                None)
+    # No predictor: the curve moved to the edge of the box (smaller r, higher h) and slowed
+    # uniformly — the thesis's "larger step, slower" gait lies in the subspace at 3× slower.
+    epsilon = config.epsilon_offsets
+    for factor in (2, 3):
+        run = slowed(setup, final["scale"], factor * first["cycle_steps"], config,
+                     (-epsilon, epsilon))
+        record("2 ref gait 3-D", f"δr −{epsilon}, δh +{epsilon}, {factor}× slower, no learning",
+               " / ".join(f"{r:.1f}×" for r in np.array(first["gyro_rms"]) / run["gyro_rms"])
+               + f", {run['distance']:.3f} m" + (" FELL" if run["fell"] else ""), "-", None)
     for keep in ([0, 1, 2], [0, 1, 2, 4], [0, 1, 2, 3, 4]):
         record("2 ref gait 3-D", "unoptimised, scale 1.0", components(setup, keep, config),
                "3 PCs walk", None)
