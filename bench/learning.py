@@ -111,7 +111,7 @@ def slowed(setup, scale: float, steps: int, config: LearningConfig,
     phase = np.interp(np.arange(steps) * len(phase) / steps, np.arange(len(phase)), phase)
     subspace = setup.subspace.scaled(scale)
     coords = subspace.loop(np.mod(phase, 2 * np.pi))
-    coords[:, 1:] += offsets
+    coords[:, 1:1 + len(offsets)] += offsets
     return executed(subspace.model.joint_names, subspace.to_joints(coords), config)
 
 
@@ -223,36 +223,46 @@ def case3(out: Path) -> None:
     started = time.perf_counter()
     trajectory, description = load_motion(WALK)
     setup = prepare_motion(trajectory, 3, description=description)
-    # The thesis's schedule, 1-D motion-phase optimisation inside the trust region, every run
-    # through the balance filter (planner/README.md, "Balance filter"; without it every scale
-    # from 0.5 falls in the first step).
-    config = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
+    # 1-D motion-phase optimisation inside the trust region, every run through the balance
+    # filter (planner/README.md, "Balance filter"; without it every scale from 0.5 falls in the
+    # first step). Two schedules: the thesis's (start scale found by the probes, then the
+    # ladder 0.3/0.5/0.7/0.8, 5/5/5/10 episodes), and 10 episodes at 0.8 from the start.
+    thesis = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
                             episodes_per_scale=5, final_episodes=10, balance=True,
                             **MOCAP_LEARNING)
-    raw = dataclasses.replace(config, balance=False)
+    at_target = dataclasses.replace(thesis, start_scale=0.8, episodes_per_scale=10)
+    raw = dataclasses.replace(thesis, balance=False)
     for scale in (1.0, 0.8):
         record("3 human walk", f"unoptimised at scale {scale:.1f}, as retargeted",
                describe_walk(unoptimised(setup, scale, raw)), "unstable", None)
         record("3 human walk", f"unoptimised at scale {scale:.1f}, balance filter",
-               describe_walk(unoptimised(setup, scale, config)), "-", None)
-    try:
-        _, first, final = run_case("3-walk", setup, config, out)
-    except LearningError as exc:
-        record("3 human walk", "learning", f"stopped: {exc}", "0.3→0.8 in 25 episodes", False)
-        record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-",
-               None)
-        return
-    episodes = sum(r["kind"] == "episode" for r in _runs(out / "3-walk"))
-    ok = (not final["fell"] and final["steps"] >= 10 and final["distance"] >= 0.3
-          and final["scale"] >= 0.8 - 1e-9 and episodes <= 25)
-    record("3 human walk", f"start scale (found) {first['scale']:.2f}, gyro x/y/z",
-           f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}", "-", None)
-    record("3 human walk", f"learned, scale {final['scale']:.2f}, {episodes} episodes",
-           ("FELL, " if final["fell"] else "no fall, ")
-           + f"{final['steps']} steps, {final['distance']:.3f} m, yaw "
-           f"{final['yaw_drift_deg']:+.0f}° (max {final['max_yaw_deg']:.0f}°)",
-           "walks at 0.8", ok)
+               describe_walk(unoptimised(setup, scale, thesis)), "-", None)
+    slow = slowed(setup, 0.8, round(1.5 * len(setup.initial_coords)), thesis)
+    record("3 human walk", "unoptimised at 0.8, balanced, 1.5× slower (no learning)",
+           describe_walk(slow), "-", None)
+    for name, config, schedule in (("3-walk", thesis, "thesis's schedule"),
+                                   ("3-walk-0.8", at_target, "10 episodes at 0.8")):
+        try:
+            _, first, final = run_case(name, setup, config, out)
+        except LearningError as exc:
+            record("3 human walk", f"learning, {schedule}", f"stopped: {exc}",
+                   "0.3→0.8 in 25 episodes", False)
+            continue
+        runs = _runs(out / name)
+        episodes = sum(r["kind"] == "episode" for r in runs)
+        ok = (not final["fell"] and final["steps"] >= 10 and final["distance"] >= 0.3
+              and final["scale"] >= 0.8 - 1e-9 and episodes <= 25)
+        record("3 human walk", f"{schedule}: start {first['scale']:.2f}, gyro x/y/z",
+               f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}; "
+               f"{sum(r['fell'] for r in runs if r['kind'] == 'episode')} of {episodes} "
+               "episodes fell", "-", None)
+        record("3 human walk", f"{schedule}: learned, scale {final['scale']:.2f}, "
+               f"{episodes} episodes",
+               ("FELL, " if final["fell"] else "no fall, ")
+               + f"{final['steps']} steps, {final['distance']:.3f} m, yaw "
+               f"{final['yaw_drift_deg']:+.0f}° (max {final['max_yaw_deg']:.0f}°)",
+               "walks at 0.8", ok)
     record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-", None)
 
 
@@ -279,9 +289,10 @@ def case4(out: Path) -> None:
     record("4 sidestep", "unoptimised, scale 0.5, as retargeted", describe(raw), "turns", None)
     record("4 sidestep", "unoptimised, scale 0.5, balance filter", describe(first), "turns",
            None)
+    # "the unoptimised motion": the eigenposes executed as the thesis did, without the filter
     ok = (not final["fell"] and abs(final["lateral_drift"]) >= 0.1
           and final["max_yaw_deg"] < 15
-          and (first["fell"] or first["max_yaw_deg"] >= 15))
+          and (raw["fell"] or raw["max_yaw_deg"] >= 15))
     record("4 sidestep", "learned, 5 episodes", describe(final), "no turn", ok)
 
 

@@ -54,10 +54,9 @@ MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
 """``LearningConfig`` settings for a motion from mocap (``hoap2-learn`` uses them for a mocap
 file unless told otherwise; ``bench/learning.py``'s cases 3–4 use them): ε_φ from the median
 phase step (a mocap cycle's frame phase jumps), the trust region, and the foot-pressure term
-(3.2 cm of centre-of-pressure offset weigh as 1 rad/s of gyro), which keeps the stance soles
-off their edges, where balanced mocap runs fall: over seeds 0–5 the bench's walk passes 5 of 6
-with it and 3 of 6 without, its sidestep 6 of 6 (4 of 6 with 2500); planner/README.md, "What
-must be shown"."""
+(3.2 cm of centre-of-pressure offset weigh as 1 rad/s of gyro), meant to keep the stance
+soles off their edges, where balanced mocap runs fall (planner/README.md, "What must be
+shown")."""
 
 
 @dataclass(frozen=True)
@@ -103,6 +102,18 @@ def load_motion(source: str | os.PathLike | None = None, retarget_options: dict 
     trajectory, quality = retarget_file(path, **options)
     return trajectory, {"kind": "mocap", "path": str(path), "quality": quality.to_dict(),
                         "retarget_options": options}
+
+
+def close_cycle(samples: np.ndarray) -> np.ndarray:
+    """(L, m) one cycle from (L + 1, m) samples whose last is one period after the first: the
+    difference between them (a recorded motion is never exactly periodic) is spread linearly
+    over the cycle, so that the cycle repeats without a jump. Without it the CMU walk's cycle
+    jumped by up to 1.6 rad (its left arm yaw) from its last posture to its first, in one
+    command, at every repetition."""
+    samples = np.asarray(samples, dtype=float)
+    length = len(samples) - 1
+    drift = samples[-1] - samples[0]
+    return samples[:-1] - np.arange(length)[:, None] / length * drift
 
 
 def double_support_row(cycle_q: np.ndarray, joints: tuple[str, ...]) -> int:
@@ -157,9 +168,10 @@ def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None
     theta = trajectory.select(joints)
     cycle = extract_cycle(theta, trajectory.rate)  # the period of the joints that are learned
     n = max(round(cycle.period / command_period), 8)
-    frames = cycle.start + np.arange(n) * cycle.period_frames / n
+    frames = cycle.start + np.arange(n + 1) * cycle.period_frames / n
     cycle_q = np.column_stack([np.interp(frames, np.arange(len(theta)), column)
                                for column in theta.T])
+    cycle_q = close_cycle(cycle_q)
     home = home_pose()[index_of(list(joints))]
     first = (int(np.argmin(np.sum((cycle_q - home) ** 2, axis=1))) if start == "nearest_home"
              else double_support_row(cycle_q, joints))

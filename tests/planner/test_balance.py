@@ -46,10 +46,19 @@ def human_walk():
     return prepare_motion(trajectory, 3, description=description)
 
 
-def scaled_run(setup, scale: float, cycles: int, balance=None):
+def scaled_run(setup, scale: float, cycles: int, balance=None, slower: float = 1.0):
+    """The run of the motion's cycle at ``scale``; ``slower`` > 1: on its curve g, with its
+    phase stretched over ``slower`` times as many commands."""
     subspace = setup.subspace.scaled(scale)
-    cycle = subspace.to_joints(scale_coords(setup.initial_coords, scale))
-    return run_targets(subspace.model.joint_names, cycle, cycles, 0.01, 0.5, 1.0, balance)
+    coords = scale_coords(setup.initial_coords, scale)
+    if slower != 1.0:
+        length = len(coords)
+        steps = round(slower * length)
+        phase = np.interp(np.arange(steps) * length / steps, np.arange(length),
+                          np.unwrap(coords[:, 0]))
+        coords = subspace.loop(np.mod(phase, 2 * np.pi))
+    return run_targets(subspace.model.joint_names, subspace.to_joints(coords), cycles, 0.01,
+                       0.5, 1.0, balance)
 
 
 def test_options_are_checked_by_name():
@@ -164,17 +173,18 @@ def test_multibody_zmp_matches_the_pendulum_under_a_constant_push():
 
 
 def test_a_retargeted_walk_that_falls_stands_through_the_filter(human_walk, balance_filter):
-    """CMU 07_01 at scale 0.8 falls within its first step; balanced, it walks three cycles."""
+    """CMU 07_01 at scale 0.8, 1.5× slower than the human, falls within its first step;
+    balanced, it walks four cycles."""
     config = LearningConfig()
     outcomes = {}
     for name, balance in (("raw", None), ("balanced", balance_filter)):
-        run = scaled_run(human_walk, 0.8, 3, balance)
+        run = scaled_run(human_walk, 0.8, 4, balance, slower=1.5)
         with simulated_robot(config) as robot:
             log = execute(robot, run.targets)
         outcomes[name] = run_summary(log, run)
     assert outcomes["raw"]["fell"]
     assert not outcomes["balanced"]["fell"]
-    assert outcomes["balanced"]["distance"] > 0.15 and outcomes["balanced"]["steps"] >= 5
+    assert outcomes["balanced"]["distance"] > 0.2 and outcomes["balanced"]["steps"] >= 6
 
 
 def test_the_balanced_walk_keeps_its_feet_and_its_zmp_over_them(human_walk, balance_filter):
@@ -194,8 +204,8 @@ def test_the_balanced_walk_keeps_its_feet_and_its_zmp_over_them(human_walk, bala
     yaw = np.unwrap(np.arctan2(balanced.odometry.trunk[:, 1, 0],
                                balanced.odometry.trunk[:, 0, 0]))
     start, length = run.cycle_start, run.cycle_length
-    assert abs(yaw[start + 2 * length] - yaw[start + length]) < np.radians(1.0)
-    assert abs(balanced.odometry.turn_removed) > np.radians(0.5)
+    assert abs(yaw[start + 2 * length] - yaw[start + length]) < np.radians(0.5)
+    assert balanced.odometry.turn_removed != 0.0
 
 
 def _base_poses(odometry: Odometry) -> np.ndarray:

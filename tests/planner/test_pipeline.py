@@ -13,7 +13,14 @@ from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from planner.exceptions import LearningError
 from planner.learning import LearningConfig
-from planner.pipeline import double_support_row, learn, learn_setup, load_motion, prepare_motion
+from planner.pipeline import (
+    close_cycle,
+    double_support_row,
+    learn,
+    learn_setup,
+    load_motion,
+    prepare_motion,
+)
 from planner.plan import Plan
 
 SHORT = LearningConfig(cycles_per_episode=2, hold_duration=0.1, transition_duration=0.3,
@@ -103,3 +110,28 @@ def test_prepare_motion_scales_a_mocap_motion_about_home_from_double_support(swa
         prepare_motion(motion, centre="mean")
     with pytest.raises(LearningError, match="cycle start"):
         prepare_motion(motion, start="middle")
+
+
+def test_close_cycle_spreads_the_drift_so_the_cycle_repeats_without_a_jump():
+    t = np.arange(41) / 40
+    samples = np.column_stack([np.sin(2 * np.pi * t) + 0.8 * t, np.cos(2 * np.pi * t)])
+    cycle = close_cycle(samples)
+    assert cycle.shape == (40, 2)
+    np.testing.assert_allclose(cycle[0], samples[0])
+    repeated = np.vstack([cycle, cycle])
+    steps = np.abs(np.diff(repeated, axis=0))
+    assert steps.max() < 0.2  # the seam step is like any other (it was 0.8 + 0.16)
+    np.testing.assert_allclose(cycle[:, 1], samples[:-1, 1], atol=1e-12)  # no drift, no change
+
+
+def test_a_mocap_cycle_has_no_jump_where_it_repeats():
+    """The CMU walk's cycle ends 1.6 rad (left arm yaw) away from where it starts; closed, its
+    seam is no bigger than its other steps."""
+    from pathlib import Path
+
+    walk = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
+            / "cmu_07_01_walk_iclone.bvh")
+    trajectory, description = load_motion(walk)
+    setup = prepare_motion(trajectory, 3, description=description)
+    steps = np.abs(np.diff(np.vstack([setup.cycle_q, setup.cycle_q[:1]]), axis=0)).max(axis=1)
+    assert steps[-1] <= 1.5 * np.percentile(steps[:-1], 99)
