@@ -90,9 +90,9 @@ class LearningConfig:
         predictor_options: keyword arguments of its class.
     epsilon_phase: ε_φ, rad; None = ``epsilon_phase_factor`` × the initial cycle's per-step
         phase change by ``epsilon_phase_rule``: "max" its largest (§5.2: ε_φ above the
-        motion's largest phase step), "median" its median — robust to the phase jumps an n-D
-        frame's phase can make in one step (the sidestep's 20-D phase jumps 0.74 rad where its
-        median step is 0.07 rad, and "max" lets plans run the cycle 4× fast).
+        motion's largest phase step), "median" its median — robust to a few large steps
+        (the closed 20-D sidestep cycle: largest 0.30 rad, median 0.09; with "max" its plans
+        ran the cycle 2–3× fast and stood still; see planner/README.md).
     min_phase_step_factor: the phase advances at least this fraction of the initial cycle's
         mean step (2π / L) per step, so that a plan completes its cycle in at most L / factor
         steps: Γ alone would be least for a motion that stops (see planner/README.md).

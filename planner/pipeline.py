@@ -53,10 +53,10 @@ MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
                   "pressure_weight": 1000.0}
 """``LearningConfig`` settings for a motion from mocap (``hoap2-learn`` uses them for a mocap
 file unless told otherwise; ``bench/learning.py``'s cases 3–4 use them): ε_φ from the median
-phase step (a mocap cycle's frame phase jumps), the trust region, and the foot-pressure term
-(3.2 cm of centre-of-pressure offset weigh as 1 rad/s of gyro), meant to keep the stance
-soles off their edges, where balanced mocap runs fall (planner/README.md, "What must be
-shown")."""
+phase step (robust to a mocap cycle's few large phase steps), the trust region, and the
+foot-pressure term (3.2 cm of centre-of-pressure offset weigh as 1 rad/s of gyro), meant to
+keep the stance soles off their edges, where balanced mocap runs fall (planner/README.md,
+"What must be shown")."""
 
 
 @dataclass(frozen=True)
