@@ -60,6 +60,8 @@ class BalanceOptions:
 
     contact_height: m, a sole this close to the floor (in the odometry's world) carries weight.
     min_swing: s, a lift shorter than this is noise: the foot stays planted.
+    min_clearance: m, the least height of a swinging sole at mid-swing (a half sine over the
+        swing; 0: the motion's own height, never below the floor).
     zmp_smoothing: s, σ of the Gaussian that smooths the support path (the ZMP reference).
     com_height_smoothing: s, σ of the low-pass of the CoM height (0: the motion's own height).
     heading_smoothing: s, σ of the low-pass of the trunk's heading (0: the motion's own).
@@ -78,6 +80,7 @@ class BalanceOptions:
 
     contact_height: float = 0.005
     min_swing: float = 0.05
+    min_clearance: float = 0.0
     zmp_smoothing: float = 0.1
     com_height_smoothing: float = 0.05
     heading_smoothing: float = 0.2
@@ -242,7 +245,8 @@ class BalanceFilter:
             raise BalanceError(f"rate is {rate}, expected Hz > 0")
         o = self.options
         odometry = self.odometry(targets, rate)
-        soles, stance = plant_feet(odometry, o.contact_height, round(o.min_swing * rate))
+        soles, stance = plant_feet(odometry, o.contact_height, round(o.min_swing * rate),
+                                   o.min_clearance)
         zmp = support_path(soles[:, :, :3, 3], stance, rate, o.zmp_smoothing)
         com = odometry.com
         height = float(np.mean(com[:, 2]))
@@ -338,8 +342,8 @@ class BalanceFilter:
         return q, reached, base
 
 
-def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int
-               ) -> tuple[np.ndarray, np.ndarray]:
+def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int,
+               min_clearance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """((T, 2, 4, 4) sole poses, (T, 2) stance) from the odometry's soles: planted flat where
     they land, swings moved smoothly from lift-off to landing (module docstring, step 2)."""
     import pinocchio
@@ -368,11 +372,14 @@ def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int
             lift, land = lift or land, land or lift
             if lift is None:  # never in stance: the motion's own sole path
                 continue
-            for w, t in zip(minimum_jerk_profile(stop - start), range(start, stop), strict=True):
+            clearance = min_clearance * np.sin(np.pi * (np.arange(stop - start) + 1)
+                                               / (stop - start + 1))
+            for w, t, least in zip(minimum_jerk_profile(stop - start), range(start, stop),
+                                   clearance, strict=True):
                 pose = soles[t, s].copy()
                 pose[:3, :3] = pinocchio.exp3((1 - w) * lift[1] + w * land[1]) @ pose[:3, :3]
                 pose[:3, 3] += (1 - w) * lift[0] + w * land[0]
-                pose[2, 3] = max(pose[2, 3], 0.0)
+                pose[2, 3] = max(pose[2, 3], least)
                 planted[t, s] = pose
     return planted, stance
 

@@ -152,6 +152,11 @@ def test_planted_feet_hold_still_and_swings_join_their_landings():
     assert steps[swing.min() - 1] <= own[swing.min() - 1] + 1e-3
     assert steps[swing.max()] <= own[swing.max()] + 1e-3
     assert steps.max() < 2.5 * (0.05 + 0.016) / len(swing)  # a min-jerk swing's peak speed
+    lifted, _ = plant_feet(odometry, 0.003, 5, min_clearance=0.03)
+    middle = (swing.min() + swing.max()) // 2
+    assert lifted[middle, 0, 2, 3] >= 0.029 > left[middle, 2, 3]
+    np.testing.assert_allclose(lifted[~np.isin(np.arange(n), swing), 0],
+                               left[~np.isin(np.arange(n), swing)])
 
 
 def test_multibody_zmp_matches_the_pendulum_under_a_constant_push():
