@@ -157,16 +157,15 @@ def ratios(table) -> str:
     return "/".join(f"{r:.2f}" for r in table.ratio[:3])
 
 
-def case_reference(out: Path, mode: str, name: str, **settings):
+def case_reference(out: Path, config: LearningConfig, name: str):
     trajectory, description = load_motion(None)
     setup = prepare_motion(trajectory, 3, description=description)
-    _, first, final = run_case(name, setup,
-                               LearningConfig(mode=mode, **{**REFERENCE, **settings}), out)
+    _, first, final = run_case(name, setup, config, out)
     return setup, first, final
 
 
 def case1(out: Path) -> None:
-    _, first, final = case_reference(out, "phase", "1-phase")
+    _, first, final = case_reference(out, LearningConfig(mode="phase", **REFERENCE), "1-phase")
     ok = final["gyro_rms"][2] < first["gyro_rms"][2] and not final["fell"]
     record("1 ref gait 1-D", f"vertical (z) gyro RMS, scale {final['scale']:.2f}",
            f"{first['gyro_rms'][2]:.3f} → {final['gyro_rms'][2]:.3f}"
@@ -184,7 +183,8 @@ CASE2 = dict(min_phase_step_factor=0.3)
 
 
 def case2(out: Path) -> None:
-    setup, first, final = case_reference(out, "full", "2-full", **CASE2)
+    config = LearningConfig(mode="full", **REFERENCE, **CASE2)
+    setup, first, final = case_reference(out, config, "2-full")
     ratio = np.array(first["gyro_rms"]) / np.array(final["gyro_rms"])
     ok = bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0)
     record("2 ref gait 3-D", f"gyro RMS x/y/z, scale {final['scale']:.2f}",
@@ -193,7 +193,6 @@ def case2(out: Path) -> None:
            "0.324/0.451/0.380 → 0.052/0.050/0.053", None)
     record("2 ref gait 3-D", "cycle steps initial → learned",
            f"{first['cycle_steps']} → {final['cycle_steps']}", "slower gait", None)
-    config = LearningConfig(mode="full", **{**REFERENCE, **CASE2})
     slow = slowed(setup, final["scale"], final["cycle_steps"], config)
     record("2 ref gait 3-D", f"unoptimised slowed to {final['cycle_steps']} steps (no learning)",
            f"{gyro(slow['gyro_rms'])} ("

@@ -34,8 +34,7 @@ planner/README.md, "Balance filter").
 
 from __future__ import annotations
 
-import itertools
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -44,7 +43,7 @@ from hoap2_description.poses import SOLE_FRAMES
 from hoap2_description.trajectory import minimum_jerk_profile
 from planner.exceptions import BalanceError
 from retarget.ik import com_path, support_path
-from retarget.stance import drop_short_runs
+from retarget.stance import drop_short_runs, runs
 
 SIDES = ("left", "right")
 """Sole order of every (…, 2, …) array here."""
@@ -107,9 +106,6 @@ class BalanceOptions:
         if self.contact_height <= 0 or self.iterations < 1:
             raise BalanceError("BalanceOptions.contact_height must be > 0 and iterations >= 1")
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 @dataclass(frozen=True)
 class Odometry:
@@ -160,9 +156,8 @@ class BalancedRun:
 
 def flat(pose: np.ndarray) -> np.ndarray:
     """(4, 4) the pose on the floor under ``pose``: same x, y and heading, z = 0, level."""
-    heading = np.arctan2(pose[1, 0], pose[0, 0])
     result = np.eye(4)
-    result[:2, :2] = rotation_z(heading)[:2, :2]
+    result[:2, :2] = rotation_z(heading(pose[:3, :3]))[:2, :2]
     result[:2, 3] = pose[:2, 3]
     return result
 
@@ -189,13 +184,6 @@ def smooth_poses(poses: np.ndarray, sigma: float) -> np.ndarray:
     smooth[:, :3, :3] = u @ vt
     smooth[:, 3] = (0.0, 0.0, 0.0, 1.0)
     return smooth
-
-
-def runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
-    """[(start, stop, value)] of the constant stretches of a (T,) bool mask."""
-    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
-    bounds = np.concatenate([[0], edges, [len(mask)]])
-    return [(int(a), int(b), bool(mask[a])) for a, b in itertools.pairwise(bounds)]
 
 
 class BalanceFilter:

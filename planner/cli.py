@@ -27,7 +27,7 @@ from collections.abc import Sequence
 
 from hoap2_description.exceptions import Hoap2Error
 from planner.learning import EPSILON_PHASE_RULES, LearningConfig
-from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, learn
+from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, learn
 from planner.report import format_report
 
 
@@ -113,11 +113,6 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
         epsilon_offsets=args.epsilon_offsets, seed=args.seed,
         max_phase_change_factor=args.max_phase_change_factor,
         balance=args.balance == "on", **chosen)
-
-
-def is_mocap(motion: str) -> bool:
-    """True for a motion argument naming a mocap file (not the reference gait, not a .npz)."""
-    return motion != REFERENCE_GAIT and not motion.lower().endswith(".npz")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

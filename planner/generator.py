@@ -223,7 +223,7 @@ class MotionGenerator:
         states = np.vstack([plan.initial_states, plan.predicted_states])
         actions = np.vstack([plan.initial_actions, plan.coords])
         phases = np.concatenate([[plan.metadata["start_phase"]], plan.phase])
-        steps = np.concatenate([[plan.metadata.get("previous_step")], np.diff(phases)])
+        steps = [plan.metadata.get("previous_step"), *np.diff(phases)]
         rng = np.random.default_rng(self.seed)
         costs = np.empty(plan.n_steps)
         for k in range(plan.n_steps):

@@ -94,7 +94,7 @@ def load_motion(source: str | os.PathLike | None = None, retarget_options: dict 
     if not path.is_file():
         raise LearningError(f"{path}: no such motion file (expected a mocap file or a "
                             "JointTrajectory .npz)")
-    if path.suffix.lower() == ".npz":
+    if not is_mocap(path):  # a saved JointTrajectory
         return JointTrajectory.load(path), {"kind": "trajectory", "path": str(path)}
     from retarget.pipeline import retarget_file
 
@@ -102,6 +102,13 @@ def load_motion(source: str | os.PathLike | None = None, retarget_options: dict 
     trajectory, quality = retarget_file(path, **options)
     return trajectory, {"kind": "mocap", "path": str(path), "quality": quality.to_dict(),
                         "retarget_options": options}
+
+
+def is_mocap(source: str | os.PathLike | None) -> bool:
+    """True when ``load_motion(source)`` retargets a mocap file: not the reference gait (None or
+    ``REFERENCE_GAIT``), not a ``.npz`` trajectory."""
+    return (source is not None and str(source) != REFERENCE_GAIT
+            and Path(source).suffix.lower() != ".npz")
 
 
 def close_cycle(samples: np.ndarray) -> np.ndarray:

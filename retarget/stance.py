@@ -81,14 +81,19 @@ def _nanmean_rows(values: np.ndarray) -> np.ndarray:
     return out
 
 
+def runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
+    """[(start, stop, value)] of the constant stretches of a (T,) bool mask."""
+    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [len(mask)]])
+    return [(int(a), int(b), bool(mask[a])) for a, b in itertools.pairwise(bounds)]
+
+
 def drop_short_runs(mask: np.ndarray, value: bool, min_run: int) -> np.ndarray:
     """Flip interior runs equal to ``value`` shorter than ``min_run`` frames."""
     mask = mask.copy()
-    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
-    bounds = np.concatenate([[0], edges, [len(mask)]])
-    for start, stop in itertools.pairwise(bounds):
+    for start, stop, run_value in runs(mask):
         # A swing gap only counts as noise between two stance runs, not at the clip's ends.
         bounded = value or (start > 0 and stop < len(mask))
-        if mask[start] == value and stop - start < min_run and bounded:
+        if run_value == value and stop - start < min_run and bounded:
             mask[start:stop] = not value
     return mask

@@ -22,7 +22,6 @@ from planner.balance import (
     multibody_zmp,
     plant_feet,
     rotation_z,
-    runs,
     smooth_poses,
 )
 from planner.exceptions import BalanceError, LearningError
@@ -83,8 +82,6 @@ def test_helpers():
     assert level[2, 3] == 0 and np.allclose(level[:2, 3], [0.1, 0.2])
     np.testing.assert_allclose(np.arctan2(level[1, 0], level[0, 0]),
                                np.arctan2(pose[1, 0], pose[0, 0]))
-    assert runs(np.array([1, 1, 0, 1], dtype=bool)) == [(0, 2, True), (2, 3, False),
-                                                        (3, 4, True)]
     jumpy = np.tile(np.eye(4), (40, 1, 1))
     jumpy[20:, :3, :3] = rotation_z(0.3)
     smooth = smooth_poses(jumpy, 3.0)
