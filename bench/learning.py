@@ -55,7 +55,7 @@ from planner.learning import (
 from planner.pipeline import MOCAP_LEARNING, learn_setup, load_motion, prepare_motion
 from planner.plan import Plan
 from planner.predictor import Predictor
-from planner.report import format_report, format_table
+from planner.report import format_report, format_table, learned
 from planner.search import BruteForce
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
@@ -82,21 +82,30 @@ def run_case(name: str, setup, config: LearningConfig, out: Path):
     result = learn_setup(setup, out / name, config, progress=False, replay=False)
     print(format_report(result.report), flush=True)
     runs = [r for r in result.report["runs"] if r["kind"] != "probe"]
-    return result, runs[0], runs[-1]
+    return result, runs[0], learned(result.report)
 
 
 def unoptimised(setup, scale: float, config: LearningConfig) -> dict:
     """The motion's initial cycle at ``scale`` executed once (no learning)."""
     coords = scale_coords(setup.initial_coords, scale)
     subspace = setup.subspace.scaled(scale)
-    return executed(subspace.model.joint_names, subspace.to_joints(coords), config)
+    return executed(subspace.model.joint_names, subspace.to_joints(coords), config,
+                    contacts(setup, coords, config))
 
 
-def executed(joint_names, cycle_q: np.ndarray, config: LearningConfig) -> dict:
+def contacts(setup, coords: np.ndarray, config: LearningConfig) -> np.ndarray | None:
+    """The soles on the floor at the phases of (L, n) ``coords``, as the loop gives the filter."""
+    if config.contacts != "motion" or setup.contacts is None:
+        return None
+    return setup.contacts.at(coords[:, 0])
+
+
+def executed(joint_names, cycle_q: np.ndarray, config: LearningConfig,
+             cycle_contacts: np.ndarray | None = None) -> dict:
     """A (L, m) joint cycle run as the learning loop runs it, once (no learning)."""
     targets = run_targets(joint_names, cycle_q, config.cycles_per_episode, 0.01,
                           config.hold_duration, config.transition_duration,
-                          config.make_balance_filter())
+                          config.make_balance_filter(), cycle_contacts)
     with simulated_robot(config) as robot:
         log = execute(robot, targets.targets)
     return run_summary(log, targets)
@@ -112,7 +121,8 @@ def slowed(setup, scale: float, steps: int, config: LearningConfig,
     subspace = setup.subspace.scaled(scale)
     coords = subspace.loop(np.mod(phase, 2 * np.pi))
     coords[:, 1:1 + len(offsets)] += offsets
-    return executed(subspace.model.joint_names, subspace.to_joints(coords), config)
+    return executed(subspace.model.joint_names, subspace.to_joints(coords), config,
+                    contacts(setup, coords, config))
 
 
 def components(setup, keep: list[int], config: LearningConfig) -> str:
@@ -278,6 +288,8 @@ def case4(out: Path) -> None:
                             scale_ladder=(), episodes_per_scale=5, balance=True,
                             **MOCAP_LEARNING)
     raw = unoptimised(setup, 0.5, dataclasses.replace(config, balance=False))
+    # the human's side: the retargeted trunk's sideways travel (+0.79 m, to its left)
+    side = np.sign(trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1])
     _, first, final = run_case("4-sidestep", setup, config, out)
 
     def describe(run):
@@ -285,14 +297,24 @@ def case4(out: Path) -> None:
                 + f"sideways {run['lateral_drift']:+.3f} m, yaw {run['yaw_drift_deg']:+.0f}° "
                 f"(max {run['max_yaw_deg']:.0f}°)")
 
+    def sidesteps(run):
+        return (not run["fell"] and side * run["lateral_drift"] >= 0.1
+                and run["max_yaw_deg"] < 15)
+
+    record("4 sidestep", "human (retargeted trunk), 2.5 s",
+           f"sideways {trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1]:+.3f} m", "-",
+           None)
     record("4 sidestep", "unoptimised, scale 0.5, as retargeted", describe(raw), "turns", None)
     record("4 sidestep", "unoptimised, scale 0.5, balance filter", describe(first), "turns",
            None)
     # "the unoptimised motion": the eigenposes executed as the thesis did, without the filter
-    ok = (not final["fell"] and abs(final["lateral_drift"]) >= 0.1
-          and final["max_yaw_deg"] < 15
-          and (raw["fell"] or raw["max_yaw_deg"] >= 15))
-    record("4 sidestep", "learned, 5 episodes", describe(final), "no turn", ok)
+    ok = sidesteps(final) and not sidesteps(raw)
+    record("4 sidestep", "learned, 5 episodes (≥ 0.1 m the human's way, max yaw < 15°)",
+           describe(final), "no turn", ok)
+    passed = [seed for seed in (1, 2, 3) if sidesteps(run_case(
+        f"4-sidestep-seed{seed}", setup, dataclasses.replace(config, seed=seed), out)[2])]
+    record("4 sidestep", "learned with seeds 1, 2, 3: seeds meeting the goal",
+           f"{len(passed)} of 3 {passed}", "-", None)
 
 
 def case5(out: Path) -> None:

@@ -25,6 +25,7 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from hoap2_description.angles import wrap_angle  # noqa: E402
 from planner.accuracy import prediction_accuracy  # noqa: E402
 from planner.episode import Episode  # noqa: E402
 from planner.exceptions import OutOfRangeWarning  # noqa: E402
@@ -64,7 +65,7 @@ def plant(coords, loop, rng):
     response to the posture point's velocity, to the phase speed's distance from a natural
     0.04 rad a step, and to leaving the curve (offsets (0.05, −0.04) are best)."""
     velocity = np.diff(point(coords), axis=0) / COMMAND_PERIOD  # (T−1, 3) units/s
-    speed = np.angle(np.exp(1j * np.diff(coords[:, 0]))) - 0.04
+    speed = wrap_angle(np.diff(coords[:, 0])) - 0.04
     off_curve = coords[1:, 1:] - loop.g(coords[1:, 0]) - np.array([0.05, -0.04])
     drive = np.column_stack([
         np.tanh(0.3 * velocity[:, 1]) * 0.5 + 8 * speed + 2 * off_curve[:, 0],

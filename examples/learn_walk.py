@@ -17,7 +17,7 @@ import sys
 
 from planner.learning import LearningConfig
 from planner.pipeline import learn_setup, load_motion, prepare_motion
-from planner.report import format_report
+from planner.report import format_report, learned
 
 
 def main(source: str | None = None, out_dir: str = "learn-walk-out") -> int:
@@ -51,9 +51,10 @@ def main(source: str | None = None, out_dir: str = "learn-walk-out") -> int:
 
     # 5. Use the result: the learned cycle as joint targets, or the loop's state.
     if result.plan is not None:
-        learned = result.plan.to_joint_trajectory()
-        print(f"learned cycle: {learned.n_frames} commands of {1 / learned.rate:.3f} s")
-    return 0 if result.final_log is not None and not result.report["runs"][-1]["fell"] else 2
+        cycle = result.plan.to_joint_trajectory()
+        print(f"learned cycle: {cycle.n_frames} commands of {1 / cycle.rate:.3f} s")
+    final = learned(result.report)
+    return 0 if final is not None and not final["fell"] else 2
 
 
 if __name__ == "__main__":

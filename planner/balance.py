@@ -6,15 +6,19 @@ the sole that should carry the robot is tilted or slides, and the trunk twists f
 stance foot's friction can hold. The filter keeps where and when the feet step and what the
 rest of the body does, and corrects the legs so that, frame by frame:
 
-1. **Where the robot is** (``sole_odometry``): the lower sole is taken flat on the floor and not
-   slipping; the other sole takes over when it is lower by ``contact_height``. Chaining the
+1. **Where the robot is** (``sole_odometry``): the support sole is taken flat on the floor and
+   not slipping. Which sole supports comes from the motion's own contacts when the run has them
+   (a ``ContactSchedule`` of the source's stance, by phase); otherwise the lower sole supports
+   and the other takes over when it is lower by ``contact_height``: in the trunk's frame, which
+   misjudges splayed, rolled soles (the sidestep, planner/README.md). Chaining the
    support soles gives the world poses of the trunk and both soles. With ``straighten`` the
    mean turn per step of the motion is removed (a cycle that turns a few degrees per cycle,
    repeated, walks in a circle).
-2. **Where the feet are** (``plant_feet``): a sole within ``contact_height`` of the floor is in
-   stance and held flat where it landed; a lift shorter than ``min_swing`` is contact noise and
-   the foot stays planted; in swing the sole follows the motion, moved smoothly from where it
-   lifted off to where it will land, never below the floor.
+2. **Where the feet are** (``plant_feet``): a sole in contact (the run's contacts, else within
+   ``contact_height`` of the floor) is in stance and held flat where it landed; a lift shorter
+   than ``min_swing`` is contact noise and the foot stays planted; in swing the sole follows the
+   motion, moved smoothly from where it lifted off to where it will land, never below the
+   floor.
 3. **Where the centre of mass goes**: its zero-moment point should follow the support soles
    (``retarget.ik.support_path``); the linear-inverted-pendulum path of that ZMP
    (``retarget.ik.com_path``) is the horizontal target. The CoM height is the motion's own,
@@ -34,10 +38,12 @@ planner/README.md, "Balance filter").
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 
 import numpy as np
 
+from hoap2_description.angles import wrap_angle
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
 from hoap2_description.poses import SOLE_FRAMES
 from hoap2_description.trajectory import minimum_jerk_profile
@@ -103,8 +109,41 @@ class BalanceOptions:
             elif not (np.isfinite(value) and value >= 0):
                 raise BalanceError(f"BalanceOptions.{field.name} is {value!r}, expected a "
                                    "finite number >= 0")
+        for name in ("iterations", "zmp_iterations"):
+            if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
+                raise BalanceError(f"BalanceOptions.{name} is {getattr(self, name)!r}, "
+                                   "expected an int")
         if self.contact_height <= 0 or self.iterations < 1:
             raise BalanceError("BalanceOptions.contact_height must be > 0 and iterations >= 1")
+
+
+@dataclass(frozen=True)
+class ContactSchedule:
+    """Which soles are on the floor along a cycle, by motion phase: the source motion's stance
+    (``planner.pipeline.motion_contacts``), for runs whose phase timing a plan changed.
+
+    phase: (K,) rad, the φ of the cycle's rows, in [0, 2π).
+    contacts: (K, 2) bool, the soles on the floor at those rows (``SIDES`` order).
+    """
+
+    phase: np.ndarray
+    contacts: np.ndarray
+
+    def __post_init__(self) -> None:
+        phase = np.asarray(self.phase, dtype=float)
+        contacts = np.asarray(self.contacts, dtype=bool)
+        if phase.ndim != 1 or len(phase) < 1 or contacts.shape != (len(phase), 2):
+            raise BalanceError(f"ContactSchedule has phase {phase.shape} and contacts "
+                               f"{contacts.shape}, expected (K,) and (K, 2)")
+        if not np.all(np.isfinite(phase)):
+            raise BalanceError("ContactSchedule.phase is not finite")
+        object.__setattr__(self, "phase", np.mod(phase, 2 * np.pi))
+        object.__setattr__(self, "contacts", contacts)
+
+    def at(self, phase: np.ndarray) -> np.ndarray:
+        """(N, 2) bool contacts at (N,) phases, rad: those of the nearest row by phase."""
+        gap = np.abs(wrap_angle(np.asarray(phase, dtype=float)[:, None] - self.phase[None]))
+        return self.contacts[np.argmin(gap, axis=1)]
 
 
 @dataclass(frozen=True)
@@ -219,8 +258,11 @@ class BalanceFilter:
         self.solver = solver
         self._walking = [i for i, n in enumerate(JOINT_NAMES) if n in WALKING_JOINTS]
 
-    def __call__(self, targets: np.ndarray, rate: float) -> BalancedRun:
-        """Balance (T, 25) joint targets, rad, commanded at ``rate`` Hz, starting at rest."""
+    def __call__(self, targets: np.ndarray, rate: float,
+                 contacts: np.ndarray | None = None) -> BalancedRun:
+        """Balance (T, 25) joint targets, rad, commanded at ``rate`` Hz, starting at rest;
+        ``contacts``: (T, 2) bool, the soles on the floor in each frame (``SIDES`` order), if
+        known (else judged from the soles' heights)."""
         from scipy.ndimage import gaussian_filter1d
 
         targets = np.asarray(targets, dtype=float)
@@ -231,10 +273,15 @@ class BalanceFilter:
             raise BalanceError("targets contain NaN or infinite values")
         if not (np.isfinite(rate) and rate > 0):
             raise BalanceError(f"rate is {rate}, expected Hz > 0")
+        if contacts is not None:
+            contacts = np.asarray(contacts, dtype=bool)
+            if contacts.shape != (len(targets), 2):
+                raise BalanceError(f"contacts have shape {contacts.shape}, expected "
+                                   f"({len(targets)}, 2)")
         o = self.options
-        odometry = self.odometry(targets, rate)
+        odometry = self.odometry(targets, rate, contacts)
         soles, stance = plant_feet(odometry, o.contact_height, round(o.min_swing * rate),
-                                   o.min_clearance)
+                                   o.min_clearance, contacts)
         zmp = support_path(soles[:, :, :3, 3], stance, rate, o.zmp_smoothing)
         com = odometry.com
         height = float(np.mean(com[:, 2]))
@@ -260,8 +307,10 @@ class BalanceFilter:
             q, reached, base = self._solve(targets, odometry.trunk, soles, com_target, trunk)
         return BalancedRun(q, stance, soles, zmp, com_target, reached, base, odometry)
 
-    def odometry(self, targets: np.ndarray, rate: float) -> Odometry:
-        """``Odometry`` of (T, 25) targets at ``rate`` Hz (the module docstring, step 1)."""
+    def odometry(self, targets: np.ndarray, rate: float,
+                 contacts: np.ndarray | None = None) -> Odometry:
+        """``Odometry`` of (T, 25) targets at ``rate`` Hz (the module docstring, step 1);
+        ``contacts`` as ``__call__``'s."""
         n = len(targets)
         local = np.empty((n, 2, 4, 4))
         com_in_trunk = np.empty((n, 3))
@@ -272,9 +321,14 @@ class BalanceFilter:
             com_in_trunk[t] = self.robot.com_world()
         support = np.empty(n, dtype=int)
         side = int(np.argmin(local[0, :, 2, 3]))
+        if contacts is not None and contacts[0].sum() == 1:
+            side = int(np.argmax(contacts[0]))
         for t in range(n):
-            heights = local[t, :, 2, 3]
-            if heights[1 - side] < heights[side] - self.options.contact_height:
+            if contacts is not None:
+                # the support passes when its sole lifts while the other is down
+                if contacts[t, 1 - side] and not contacts[t, side]:
+                    side = 1 - side
+            elif local[t, 1 - side, 2, 3] < local[t, side, 2, 3] - self.options.contact_height:
                 side = 1 - side
             support[t] = side
         switches = np.flatnonzero(np.diff(support)) + 1
@@ -331,16 +385,19 @@ class BalanceFilter:
 
 
 def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int,
-               min_clearance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+               min_clearance: float = 0.0, contacts: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """((T, 2, 4, 4) sole poses, (T, 2) stance) from the odometry's soles: planted flat where
-    they land, swings moved smoothly from lift-off to landing (module docstring, step 2)."""
+    they land, swings moved smoothly from lift-off to landing (module docstring, step 2).
+    ``contacts``: (T, 2) bool soles on the floor, if known (else below ``contact_height``)."""
     import pinocchio
 
     soles = odometry.soles
     planted = soles.copy()
     stance = np.zeros(soles.shape[:2], dtype=bool)
     for s in range(2):
-        low = (soles[:, s, 2, 3] < contact_height) | (odometry.support == s)
+        down = soles[:, s, 2, 3] < contact_height if contacts is None else contacts[:, s]
+        low = down | (odometry.support == s)
         stance[:, s] = drop_short_runs(low, value=False, min_run=max(min_swing_frames, 1))
         segments = runs(stance[:, s])
         placed = {}
@@ -380,6 +437,14 @@ def _offset(target: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return target[:3, 3] - pose[:3, 3], pinocchio.log3(target[:3, :3] @ pose[:3, :3].T)
 
 
+@functools.cache
+def _floating_base_model():
+    """The floating-base Pinocchio model, loaded once: ``multibody_zmp`` runs once per pass."""
+    from hoap2_description.models import load_pinocchio_model
+
+    return load_pinocchio_model()
+
+
 def multibody_zmp(q: np.ndarray, base_pose: np.ndarray, rate: float
                   ) -> tuple[np.ndarray, np.ndarray]:
     """((T, 2) m, (T,) N): the zero-moment point on the floor (z = 0) and the vertical contact
@@ -389,9 +454,8 @@ def multibody_zmp(q: np.ndarray, base_pose: np.ndarray, rate: float
     import pinocchio
 
     from hoap2_description.configuration import to_pinocchio_q
-    from hoap2_description.models import load_pinocchio_model
 
-    model = load_pinocchio_model()
+    model = _floating_base_model()
     data = model.createData()
     states = np.array([to_pinocchio_q(model, qt, bt) for qt, bt in zip(q, base_pose, strict=True)])
     n = len(states)

@@ -26,9 +26,9 @@ import sys
 from collections.abc import Sequence
 
 from hoap2_description.exceptions import Hoap2Error
-from planner.learning import EPSILON_PHASE_RULES, LearningConfig
+from planner.learning import EPSILON_PHASE_RULES, LEARNED_PLAN_RULES, LearningConfig
 from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, learn
-from planner.report import format_report
+from planner.report import format_report, learned
 
 
 def _scales(text: str) -> tuple[float, ...]:
@@ -89,6 +89,10 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--max-phase-change-factor", type=float, default=None,
                         help="bound on the change of a plan's phase step from one step to "
                              "the next, as a fraction of the cycle's mean step (default: none)")
+    parser.add_argument("--learned-plan", choices=LEARNED_PLAN_RULES, default=d.learned_plan,
+                        help="the plan given as the learned one: 'best', the lowest measured "
+                             "objective of the runs at the last scale that did not fall; "
+                             "'last', the last plan, as the thesis (default %(default)s)")
     parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument("--no-replay", action="store_true", help="skip the meshcat HTML")
@@ -112,7 +116,7 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
         min_phase_step_factor=args.min_phase_step_factor,
         epsilon_offsets=args.epsilon_offsets, seed=args.seed,
         max_phase_change_factor=args.max_phase_change_factor,
-        balance=args.balance == "on", **chosen)
+        balance=args.balance == "on", learned_plan=args.learned_plan, **chosen)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -136,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(format_report(result.report))
         for name, path in result.files.items():
             print(f"{name:<20}{path}")
-    final = result.report["runs"][-1] if result.report["runs"] else None
+    final = learned(result.report)
     return 2 if final is None or final["fell"] else 0
 
 

@@ -41,6 +41,7 @@ import numpy as np
 from tqdm import tqdm
 
 from eigenpose.subspace import ActionSubspace
+from hoap2_description.angles import wrap_angle
 from hoap2_description.fileio import (
     atomic_write_bytes,
     load_archive,
@@ -53,7 +54,7 @@ from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import minimum_jerk_profile
 from hw.robot import Robot, execute
 from hw.sensors import SensorLog
-from planner.balance import BalanceFilter, BalanceOptions
+from planner.balance import BalanceFilter, BalanceOptions, ContactSchedule
 from planner.episode import Episode
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator
@@ -78,6 +79,8 @@ CYCLE_KIND = "ExecutedCycle"
 PREDICTORS = ("rbf", "narx")
 OPTIMISERS = ("fast", "brute_force")
 EPSILON_PHASE_RULES = {"max": np.max, "median": np.median}
+LEARNED_PLAN_RULES = ("best", "last")
+CONTACT_SOURCES = ("motion", "heights")
 
 
 @dataclass(frozen=True)
@@ -125,6 +128,19 @@ class LearningConfig:
         ``balance_options`` (``BalanceOptions`` fields; default True, beyond the thesis);
         False (the thesis): the motion as scaled and planned. The episodes' actions stay the
         planned coordinates: the filter is part of the plant the predictor learns.
+    contacts: which soles the balance filter takes to be on the floor. "heights" (default):
+        judged from the soles' heights in the trunk's frame (``BalanceFilter``); "motion": the
+        source motion's own stance at each command's phase (the loop's ``contacts``, a
+        ``ContactSchedule``), where the source has one. "motion" makes the filtered cycles
+        step as the human did (the sidestep to its side, the walk at 0.5 forward where
+        "heights" steps in place) but in the simulation they fall or slide more
+        (planner/README.md, "Contacts"), so it is not the default.
+    learned_plan: which plan the job gives as the learned one. "last" (the thesis): the
+        last plan, which the final run executes. "best" (default): of the runs at the last
+        scale that executed, unperturbed, a plan made at that scale (the final run is one)
+        and did not fall, the one whose measured Γ (``measured_cost``: the objective's mean
+        over the run's cycles) is least; the last plan if none qualifies. Episodes of the
+        learned cycles alternate between falling and walking (planner/README.md, case 3).
     exploration: std, eigenpose units, of smooth seeded perturbations added to r, h… of every
         executed cycle but the first and the last of each episode (``explored_coords``), so
         that the predictor sees the offsets varied for a given state; 0 (default): the cycle
@@ -163,6 +179,8 @@ class LearningConfig:
     exploration_smoothing: float = 0.1
     balance: bool = True
     balance_options: dict[str, Any] = field(default_factory=dict)
+    contacts: str = "heights"
+    learned_plan: str = "best"
 
     def __post_init__(self) -> None:
         if self.mode not in ("phase", "full"):
@@ -175,6 +193,12 @@ class LearningConfig:
             raise LearningError(f"LearningConfig.epsilon_phase_rule is "
                                 f"{self.epsilon_phase_rule!r}, expected one of "
                                 f"{tuple(EPSILON_PHASE_RULES)}")
+        if self.contacts not in CONTACT_SOURCES:
+            raise LearningError(f"LearningConfig.contacts is {self.contacts!r}, expected one "
+                                f"of {CONTACT_SOURCES}")
+        if self.learned_plan not in LEARNED_PLAN_RULES:
+            raise LearningError(f"LearningConfig.learned_plan is {self.learned_plan!r}, "
+                                f"expected one of {LEARNED_PLAN_RULES}")
         if self.optimiser not in OPTIMISERS:
             raise LearningError(f"LearningConfig.optimiser is {self.optimiser!r}, expected one "
                                 f"of {OPTIMISERS}")
@@ -306,11 +330,13 @@ class RunTargets:
 
 def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int,
                 command_period: float, hold_duration: float,
-                transition_duration: float, balance: BalanceFilter | None = None
-                ) -> RunTargets:
+                transition_duration: float, balance: BalanceFilter | None = None,
+                cycle_contacts: np.ndarray | None = None) -> RunTargets:
     """Home (held), a blend into the cycle's first posture, then the (L, m) cycle n times;
     joints not in ``joint_names`` hold the home pose. With ``balance`` the whole run is passed
-    through that filter."""
+    through that filter, with ``cycle_contacts`` ((L, 2) bool, the soles on the floor at the
+    cycle's rows, if known; both at home, the first row's in the blend toward it: held on both
+    soles, the blend of the CMU walk fell in 0.6 s)."""
     home = home_pose()
     cycle = np.tile(home, (len(cycle_q), 1))
     cycle[:, index_of(list(joint_names))] = cycle_q
@@ -318,7 +344,10 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
     blend = minimum_jerk(home, cycle[0], round(transition_duration / command_period))
     targets = np.vstack([hold, blend, np.tile(cycle, (n_cycles, 1))])
     if balance is not None:
-        targets = balance(targets, 1.0 / command_period).q
+        contacts = None if cycle_contacts is None else np.vstack([
+            np.ones((len(hold), 2), dtype=bool), np.tile(cycle_contacts[0], (len(blend), 1)),
+            np.tile(cycle_contacts, (n_cycles, 1))])
+        targets = balance(targets, 1.0 / command_period, contacts).q
     return RunTargets(targets, len(hold) + len(blend), len(cycle))
 
 
@@ -415,12 +444,15 @@ class LearningLoop:
     out_dir: checkpoint directory (created).  config: ``LearningConfig``.
     command_period: s per command.  robot_factory: a fresh robot at home for each run
     (default: ``simulated_robot``).  source: a description of the motion, for the report.
+    contacts: the motion's ``ContactSchedule`` (``planner.pipeline.motion_contacts``), used by
+    the balance filter when ``config.contacts`` is "motion"; None: judged from heights.
     """
 
     def __init__(self, subspace: ActionSubspace, initial_coords: np.ndarray,
                  out_dir: str | Path, config: LearningConfig | None = None, *,
                  command_period: float = 0.01, robot_factory: RobotFactory | None = None,
-                 source: dict[str, Any] | None = None) -> None:
+                 source: dict[str, Any] | None = None,
+                 contacts: ContactSchedule | None = None) -> None:
         self.subspace = subspace
         self.initial_coords = np.asarray(initial_coords, dtype=float)
         if self.initial_coords.ndim != 2 or self.initial_coords.shape[1] != subspace.dim:
@@ -432,6 +464,7 @@ class LearningLoop:
         self.robot_factory = robot_factory or (
             lambda cfg: simulated_robot(cfg, self.command_period))
         self.source = dict(source or {})
+        self.contacts = contacts if self.config.contacts == "motion" else None
         self.joint_names = tuple(subspace.model.joint_names)
         steps = np.diff(np.unwrap(self.initial_coords[:, 0]))
         typical = EPSILON_PHASE_RULES[self.config.epsilon_phase_rule](np.abs(steps))
@@ -489,9 +522,36 @@ class LearningLoop:
             "command_period": self.command_period,
             "start_scale": episodes[0]["scale"] if episodes else None,
             "schedule": [list(s) for s in self.state.schedule],
-            "finished": self.state.finished, "runs": self.state.runs,
+            "finished": self.state.finished, "learned_run": self.learned_run(),
+            "runs": self.state.runs,
             "software_versions": software_versions(),
         }
+
+    def learned_run(self) -> int | None:
+        """Index (into ``state.runs``) of the run that executed the learned plan, by
+        ``config.learned_plan``; None until the final run."""
+        runs = self.state.runs
+        if not self.state.finished:
+            return None
+        last = len(runs) - 1
+        if self.config.learned_plan == "last":
+            return last
+        scale = runs[last]["scale"]
+        candidates = [k for k in range(1, last + 1)
+                      if runs[k - 1]["kind"] == "episode"  # made the plan run k executed
+                      and runs[k - 1]["scale"] == runs[k]["scale"] == scale
+                      and not runs[k]["fell"] and not runs[k].get("explored")
+                      and runs[k].get("measured_cost") is not None]
+        return min(candidates, key=lambda k: runs[k]["measured_cost"]) if candidates else last
+
+    def learned_plan(self) -> tuple[Plan, ActionSubspace] | None:
+        """The learned ``Plan`` (``learned_run``'s) and the subspace it was executed in; None
+        until the final run or if no plan was made."""
+        run = self.learned_run()
+        if run is None or run == 0 or self.state.runs[run - 1]["kind"] != "episode":
+            return None
+        planned = self.run_dir(run - 1)
+        return Plan.load(planned / "plan.npz"), ActionSubspace.load(planned / "subspace.npz")
 
     # ---------------------------------------------------------------- one run
     def _step(self) -> None:
@@ -555,8 +615,8 @@ class LearningLoop:
             max_phase_change=self.max_phase_change)
         # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
         last = len(history) - 1
-        previous_step = (float(np.angle(np.exp(1j * (history.actions[last - 1, 0]
-                                                      - history.actions[last - 2, 0]))))
+        previous_step = (float(wrap_angle(history.actions[last - 1, 0]
+                                          - history.actions[last - 2, 0]))
                          if last >= 2 else None)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -606,24 +666,34 @@ class LearningLoop:
             targets = dataclasses.replace(
                 run_targets(self.joint_names, subspace.to_joints(explored), 1,
                             self.command_period, config.hold_duration,
-                            config.transition_duration, self.balance_filter),
+                            config.transition_duration, self.balance_filter,
+                            self._contacts(explored)),
                 cycle_length=len(coords))
         else:
             targets = run_targets(self.joint_names, subspace.to_joints(coords),
                                   config.cycles_per_episode, self.command_period,
                                   config.hold_duration, config.transition_duration,
-                                  self.balance_filter)
+                                  self.balance_filter, self._contacts(coords))
         started = time.perf_counter()
         with self.robot_factory(config) as robot:
             sensor_log = execute(robot, targets.targets,
                                  {"cycle_start": targets.cycle_start,
                                   "cycle_length": targets.cycle_length, "scale": scale})
+        measured = cycle_episode(sensor_log, coords, targets.cycle_start, self.order,
+                                 config.sensors)
         summary = {"run": len(self.state.runs), "scale": float(scale),
                    "cycle_steps": len(coords), "cycle_duration": len(coords) * self.command_period,
-                   "execute_s": time.perf_counter() - started, **run_summary(sensor_log, targets)}
+                   "execute_s": time.perf_counter() - started, "explored": explored is not None,
+                   "measured_cost": None if measured is None
+                   else float(self.objective(measured.states).mean()),
+                   **run_summary(sensor_log, targets)}
         log.info("run %d scale %.2f: gyro %s, %s", summary["run"], scale,
                  np.round(summary["gyro_rms"], 3), "fell" if summary["fell"] else "no fall")
         return summary, sensor_log, targets, explored
+
+    def _contacts(self, coords: np.ndarray) -> np.ndarray | None:
+        """(N, 2) soles on the floor at the phases of (N, n) coordinates, if known."""
+        return None if self.contacts is None else self.contacts.at(coords[:, 0])
 
     # ---------------------------------------------------------------- checkpoints
     def run_dir(self, index: int) -> Path:

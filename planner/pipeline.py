@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from eigenpose.cycle import extract_cycle
 from eigenpose.model import EigenposeModel
@@ -32,9 +33,11 @@ from hoap2_description.joints import WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose, sole_poses_in_trunk
 from hoap2_description.trajectory import JointTrajectory
 from hw.sensors import SensorLog
+from planner.balance import SIDES, ContactSchedule
 from planner.exceptions import LearningError
 from planner.learning import RUNS_DIR, LearningConfig, LearningLoop, RobotFactory
 from planner.plan import Plan
+from retarget.stance import detect_stance
 
 REFERENCE_GAIT = "reference-gait"
 """The ``source`` name of the built-in default motion."""
@@ -67,6 +70,8 @@ class MotionSetup:
     the command rate, rad, starting at the posture nearest home.  subspace: its
     ``ActionSubspace`` (scale 1).  initial_coords: (L, n) the cycle's coordinates.
     source: where it came from, the cycle's frames and period, the subspace's accuracy.
+    contacts: the cycle's ``ContactSchedule`` (``motion_contacts``), None when the motion has no
+    trunk pose to tell where its feet are.
     """
 
     trajectory: JointTrajectory
@@ -74,6 +79,7 @@ class MotionSetup:
     subspace: ActionSubspace
     initial_coords: np.ndarray
     source: dict[str, Any] = field(default_factory=dict)
+    contacts: ContactSchedule | None = None
 
 
 def load_motion(source: str | os.PathLike | None = None, retarget_options: dict | None = None
@@ -121,6 +127,26 @@ def close_cycle(samples: np.ndarray) -> np.ndarray:
     length = len(samples) - 1
     drift = samples[-1] - samples[0]
     return samples[:-1] - np.arange(length)[:, None] / length * drift
+
+
+def motion_contacts(trajectory: JointTrajectory) -> np.ndarray | None:
+    """(T, 2) bool: the soles (``SIDES`` order) on the floor in each frame of a motion with a
+    trunk pose, by ``retarget.stance.detect_stance`` (low and slow) on the soles' world
+    positions; None without a (finite) trunk pose."""
+    base = trajectory.base_pose
+    if base is None or not np.all(np.isfinite(base)):
+        return None
+    pose = home_pose()
+    columns = index_of(list(trajectory.joint_names))
+    positions = np.empty((len(base), 2, 3))
+    for t, (q, trunk) in enumerate(zip(trajectory.q, base, strict=True)):
+        pose[columns] = q
+        soles = sole_poses_in_trunk(pose)
+        rotation = Rotation.from_quat(trunk[3:])
+        positions[t] = [rotation.apply(soles[side][1]) + trunk[:3] for side in SIDES]
+    valid = np.ones((len(base), 1), dtype=bool)
+    return np.column_stack([detect_stance(positions[:, [s]], valid, trajectory.rate)
+                            for s in range(2)])
 
 
 def double_support_row(cycle_q: np.ndarray, joints: tuple[str, ...]) -> int:
@@ -186,21 +212,29 @@ def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None
     model = EigenposeModel.fit(cycle_q, joints)
     subspace = ActionSubspace.from_joint_cycle(model, cycle_q, dim, method).with_centre(
         centre_posture(centre, cycle_q, joints))
+    stance = motion_contacts(trajectory)
+    contacts = None if stance is None else ContactSchedule(
+        subspace.coords[:, 0],
+        np.roll(stance[np.clip(np.round(frames[:-1]).astype(int), 0, len(stance) - 1)],
+                -first, axis=0))
     accuracy = float(model.accuracy()[dim - 1])
     source = {**(description or {}), "cycle_frames": [cycle.start, cycle.stop],
               "cycle_period": cycle.period, "cycle_steps": n, "cycle_first_frame": first,
               "cycle_start": start, "scaling_centre": centre,
               "dim": dim, "method": subspace.method, "accuracy": accuracy,
-              "joint_names": list(joints)}
-    return MotionSetup(trajectory, cycle_q, subspace, subspace.coords.copy(), source)
+              "joint_names": list(joints),
+              "contacts": None if contacts is None else {
+                  "left_share": float(contacts.contacts[:, 0].mean()),
+                  "right_share": float(contacts.contacts[:, 1].mean())}}
+    return MotionSetup(trajectory, cycle_q, subspace, subspace.coords.copy(), source, contacts)
 
 
 @dataclass
 class LearningResult:
     """out_dir: where everything was written.  report: the report dict (``report.json``).
-    plan: the learned ``Plan`` (None if no episode was planned).  final_log: the final run's
-    ``SensorLog``.  initial_log: the first episode's (the unoptimised motion at the start
-    scale).  wall_time: s."""
+    plan: the learned ``Plan`` (``LearningConfig.learned_plan``; None if no episode was
+    planned).  final_log: the ``SensorLog`` of the run that executed it.  initial_log: the
+    first episode's (the unoptimised motion at the start scale).  wall_time: s."""
 
     out_dir: Path
     report: dict[str, Any]
@@ -237,23 +271,26 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
     out = Path(out_dir)
     loop = LearningLoop(setup.subspace, setup.initial_coords, out, config,
                         command_period=command_period, robot_factory=robot_factory,
-                        source=setup.source)
+                        source=setup.source, contacts=setup.contacts)
     state = loop.run(progress=progress, max_runs=max_runs)
     report = loop.report()
     report["wall_time_s"] = time.perf_counter() - started
     files: dict[str, Path] = {}
     episodes = [i for i, r in enumerate(state.runs) if r["kind"] != "probe"]
     initial_log = SensorLog.load(loop.run_dir(episodes[0]) / "log.npz") if episodes else None
-    final_log = SensorLog.load(loop.run_dir(len(state.runs) - 1) / "log.npz") if episodes \
-        else None
-    if loop.plan is not None:
-        files["plan"] = loop.plan.save(out / "plan.npz")
-        last = loop.run_dir(len(state.runs) - 1)
-        files["subspace"] = loop.subspace.save(out / "subspace.npz")
-        learned = JointTrajectory(final_log.joint_names, 1.0 / command_period,
-                                  final_log.q_cmd, metadata={"source": "planner.learn",
-                                                             "run": str(last)})
-        files["learned_trajectory"] = learned.save(out / "learned_trajectory.npz")
+    # before the final run (max_runs) the outputs show the last run and the last plan
+    shown = loop.learned_run() if state.finished else len(state.runs) - 1
+    final_log = SensorLog.load(loop.run_dir(shown) / "log.npz") if episodes else None
+    learned = loop.learned_plan() if state.finished else (
+        None if loop.plan is None else (loop.plan, loop.subspace))
+    if learned is not None:
+        plan, subspace = learned
+        files["plan"] = plan.save(out / "plan.npz")
+        files["subspace"] = subspace.save(out / "subspace.npz")
+        trajectory = JointTrajectory(final_log.joint_names, 1.0 / command_period,
+                                     final_log.q_cmd, metadata={"source": "planner.learn",
+                                                                "run": str(loop.run_dir(shown))})
+        files["learned_trajectory"] = trajectory.save(out / "learned_trajectory.npz")
     if plots and initial_log is not None:
         from planner.plots import plot_gyro_comparison, plot_plans_in_eigenpose_space
 
@@ -266,8 +303,8 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
     report["files"] = {k: str(v) for k, v in files.items()}
     files["report"] = atomic_write_bytes(out / "report.json",
                                          json.dumps(report, indent=1, default=str).encode())
-    return LearningResult(out, report, loop.plan, final_log, initial_log,
-                          report["wall_time_s"], files)
+    return LearningResult(out, report, None if learned is None else learned[0], final_log,
+                          initial_log, report["wall_time_s"], files)
 
 
 def write_replay(sensor_log: SensorLog, path: str | os.PathLike) -> Path:

@@ -13,6 +13,7 @@ import numpy as np
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import atomic_write_bytes, load_archive
 from hw.sensors import SensorLog
+from planner.report import learned
 
 
 def _save(figure, path: str | os.PathLike) -> Path:
@@ -39,7 +40,9 @@ def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str,
     import matplotlib.pyplot as plt
 
     runs = [r for r in report["runs"] if r["kind"] != "probe"]
-    labels = (f"initial (scale {runs[0]['scale']:.2f})", f"learned (scale {runs[-1]['scale']:.2f})")
+    shown = learned(report) or runs[-1]
+    labels = (f"initial (scale {runs[0]['scale']:.2f})",
+              f"learned, run {shown['run']} (scale {shown['scale']:.2f})")
     figure, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for label, sensor_log in zip(labels, (initial, final), strict=True):
         time, gyro = _cycle_part(sensor_log)
@@ -59,7 +62,7 @@ def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str,
 def plot_plans_in_eigenpose_space(runs_dir: str | os.PathLike, report: dict[str, Any],
                                   path: str | os.PathLike) -> Path:
     """The executed cycle of every episode as a curve through its first three eigenpose
-    components (the initial one dashed, the learned one bold)."""
+    components (the initial one dashed, the learned run's bold)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,12 +73,13 @@ def plot_plans_in_eigenpose_space(runs_dir: str | os.PathLike, report: dict[str,
     subspace = ActionSubspace.load(runs_dir / f"{runs[0]['run']:03d}" / "subspace.npz")
     figure = plt.figure(figsize=(7, 6))
     ax = figure.add_subplot(projection="3d")
+    shown = learned(report) or runs[-1]
     colours = plt.cm.viridis(np.linspace(0, 1, len(runs)))
     for colour, run in zip(colours, runs, strict=True):
         arrays, _ = load_archive(runs_dir / f"{run['run']:03d}" / "executed.npz",
                                  "ExecutedCycle")
         points = subspace.to_points(arrays["coords"])[:, :3]
-        first, last = run is runs[0], run is runs[-1]
+        first, last = run is runs[0], run["run"] == shown["run"]
         ax.plot(*points.T, color="k" if first else colour, lw=2.2 if last else 0.9,
                 ls="--" if first else "-",
                 label=f"{run['kind']} {run['run']} (scale {run['scale']:.2f})"

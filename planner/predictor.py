@@ -36,6 +36,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from hoap2_description.angles import wrap_angle
 from hoap2_description.exceptions import FileFormatError
 from hoap2_description.fileio import load_archive, require, save_archive, software_versions
 from planner.episode import Episode, as_episodes
@@ -309,7 +310,7 @@ class Predictor:
         step = newer[..., columns] - older[..., columns]
         if self.phase_column in columns:
             i = columns.index(self.phase_column)
-            step[..., i] = np.angle(np.exp(1j * step[..., i]))
+            step[..., i] = wrap_angle(step[..., i])
         return step
 
     def _shared_inputs(self, states: np.ndarray, past: np.ndarray) -> np.ndarray:

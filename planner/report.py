@@ -28,13 +28,24 @@ def format_table(rows: list[list[str]], header: tuple[str, ...] | list[str],
     return "\n".join([line(header), line("-" * w for w in widths), *map(line, rows)])
 
 
-def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
-    """The first episode (the unoptimised motion at the start scale) against the final run
-    (the learned motion, at the last scale). None before the final run."""
-    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+def learned(report: dict[str, Any]) -> dict[str, Any] | None:
+    """The run that executed the learned plan (``report["learned_run"]``; older reports: the
+    final run). None before the final run."""
+    runs = report["runs"]
     if not runs or runs[-1]["kind"] != "final":
         return None
-    first, last = runs[0], runs[-1]
+    index = report.get("learned_run")
+    return runs[-1] if index is None else runs[index]
+
+
+def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
+    """The first episode (the unoptimised motion at the start scale) against the learned run
+    (``learned``, at the last scale). None before the final run."""
+    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    last = learned(report)
+    if last is None:
+        return None
+    first = runs[0]
     same_scale = [r for r in runs if abs(r["scale"] - last["scale"]) < 1e-9]
     return {"initial": first, "final": last, "first_at_final_scale": same_scale[0],
             "gyro_ratio": [a / b if b > 0 else float("inf")
@@ -55,8 +66,8 @@ def format_report(report: dict[str, Any]) -> str:
                                                            first["gyro_rms"])
                      + f" (scale {first['scale']:.2f}) → learned "
                      + " / ".join(f"{v:.3f}" for v in last["gyro_rms"])
-                     + f" (scale {last['scale']:.2f}); learned run "
-                     + ("fell" if last["fell"] else "did not fall")
+                     + f" (scale {last['scale']:.2f}); learned run {last['run']} "
+                     + f"({last['kind']}) " + ("fell" if last["fell"] else "did not fall")
                      + f", {last['distance']:.3f} m, {last['steps']} steps")
     if "wall_time_s" in report:
         lines.append(f"wall time {report['wall_time_s']:.1f} s")

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from hoap2_description.angles import wrap_angle
 from hoap2_description.exceptions import Hoap2Error
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
@@ -45,7 +46,7 @@ def summary(log: SensorLog) -> dict[str, float | bool | list[float]]:
         "fell": bool(len(down)),
         "fall_time": float(log.time[down[0]]) if len(down) else float("nan"),
         "base_drift": float(np.linalg.norm(end[:2] - start[:2])),
-        "yaw_drift_deg": float(np.degrees(np.angle(np.exp(1j * (yaw[1] - yaw[0]))))),
+        "yaw_drift_deg": float(np.degrees(wrap_angle(yaw[1] - yaw[0]))),
         "gyro_rms": log.gyro_rms().tolist(),
         "mean_foot_force": log.foot_force_totals.mean(axis=0).tolist(),
     }

@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from hoap2_description.angles import wrap_angle
 from hoap2_description.joints import WALKING_JOINTS
 from planner.episode import Episode
 
@@ -73,7 +74,7 @@ def bowl_gyro(actions: np.ndarray, curve: ClosedCurve, rng: np.random.Generator,
     by ``BEST_STEP`` and the action sits ``BEST_OFFSETS`` off the curve. s_{t+1} depends on
     a_t, a_{t−1}, so Γ's optimum in every step is known."""
     states = np.zeros((len(actions), 3))
-    step = np.angle(np.exp(1j * np.diff(actions[:, 0])))
+    step = wrap_angle(np.diff(actions[:, 0]))
     offsets = actions[1:, 1:] - curve.g(actions[1:, 0]) - BEST_OFFSETS
     states[2:] = np.column_stack([
         5 * (step - BEST_STEP) + 2 * offsets[:, 0] * offsets[:, 1],

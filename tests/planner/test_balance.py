@@ -17,6 +17,7 @@ from hw.robot import execute
 from planner.balance import (
     BalanceFilter,
     BalanceOptions,
+    ContactSchedule,
     Odometry,
     flat,
     multibody_zmp,
@@ -67,6 +68,8 @@ def test_options_are_checked_by_name():
         BalanceOptions(straighten=1)
     with pytest.raises(BalanceError, match="contact_height"):
         BalanceOptions(contact_height=0.0)
+    with pytest.raises(BalanceError, match=r"zmp_iterations is 1\.5"):
+        BalanceOptions(zmp_iterations=1.5)
     with pytest.raises(LearningError, match="unknown settings"):
         LearningConfig(balance=True, balance_options={"feet_wieght": 1.0})
     with pytest.raises(BalanceError, match="shape"):
@@ -213,3 +216,15 @@ def test_the_balanced_walk_keeps_its_feet_and_its_zmp_over_them(human_walk, bala
 def _base_poses(odometry: Odometry) -> np.ndarray:
     return np.array([np.concatenate([pose[:3, 3], pinocchio.Quaternion(pose[:3, :3]).coeffs()])
                      for pose in odometry.trunk])
+
+
+def test_contact_schedule_gives_the_contacts_of_the_nearest_phase():
+    schedule = ContactSchedule(np.array([0.0, 2.0, 4.0, 2 * np.pi - 0.1]),
+                               np.array([[1, 1], [1, 0], [0, 1], [0, 0]], dtype=bool))
+    np.testing.assert_array_equal(
+        schedule.at(np.array([0.2, 2.9, 3.1, 6.2, 2 * np.pi + 1.9, -0.06])),
+        [[1, 1], [1, 0], [0, 1], [0, 0], [1, 0], [0, 0]])
+    with pytest.raises(BalanceError, match="expected"):
+        ContactSchedule(np.zeros(3), np.zeros((3, 3), dtype=bool))
+    with pytest.raises(BalanceError, match="contacts have shape"):
+        BalanceFilter()(np.tile(home_pose(), (5, 1)), 100.0, np.ones((4, 2), dtype=bool))

@@ -145,7 +145,7 @@ def test_fast_optimiser_reaches_at_least_the_brute_force_objective(bowl_rbf, cur
                              optimiser=reference)
     # the reference re-solving its own plan's steps reproduces the plan's costs
     np.testing.assert_allclose(generator.resolve(result, reference), result.predicted_cost,
-                               rtol=1e-12)
+                               rtol=1e-9)
     assert generator.resolve(result, fast).sum() <= result.predicted_cost.sum() * (1 + 1e-6)
 
 

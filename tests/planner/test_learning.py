@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 
@@ -56,6 +57,8 @@ def test_config_rejects_bad_settings_by_name():
         LearningConfig(episodes_per_scale=0)
     with pytest.raises(LearningError, match="start_scale"):
         LearningConfig(start_scale=0.9, target_scale=0.8)
+    with pytest.raises(LearningError, match="learned_plan"):
+        LearningConfig(learned_plan="first")
     with pytest.raises(LearningError, match="unknown learning settings"):
         LearningConfig.from_dict({"mdoe": "phase"})
 
@@ -122,6 +125,29 @@ def test_loop_learns_two_episodes_and_checkpoints_each_run(gentle, tmp_path):
     first_plan = Plan.load(loop.run_dir(0) / "plan.npz")
     assert np.shape(executed["coords"]) == first_plan.coords.shape
     assert state.runs[1]["cycle_steps"] == first_plan.n_steps
+
+
+def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(gentle,
+                                                                                 tmp_path):
+    loop = _loop(gentle, tmp_path, episodes_per_scale=3)
+    runs = loop.run(progress=False).runs
+    assert [r["kind"] for r in runs] == ["episode"] * 3 + ["final"]
+    # measured Γ: the objective's mean over the run's cycle part
+    log = SensorLog.load(loop.run_dir(2) / "log.npz")
+    cycle = log.gyro[int(log.metadata["cycle_start"]):-1]
+    assert runs[2]["measured_cost"] == pytest.approx(loop.objective(cycle).mean(), rel=1e-9)
+    # run 0 executed no plan: runs 1–3 (the final) are the candidates
+    costs = {k: runs[k]["measured_cost"] for k in (1, 2, 3)}
+    best = min(costs, key=costs.get)
+    assert loop.learned_run() == best == loop.report()["learned_run"]
+    plan, subspace = loop.learned_plan()
+    executed = np.load(loop.run_dir(best) / "executed.npz")
+    np.testing.assert_array_equal(executed["coords"], plan.coords)
+    np.testing.assert_allclose(executed["q"], subspace.to_joints(plan.coords))
+    runs[best]["fell"] = True  # a run that fell is never the learned one
+    assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
+    loop.config = dataclasses.replace(loop.config, learned_plan="last")
+    assert loop.learned_run() == 3
 
 
 @pytest.mark.parametrize("balance", [False, True])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -135,3 +136,35 @@ def test_a_mocap_cycle_has_no_jump_where_it_repeats():
     setup = prepare_motion(trajectory, 3, description=description)
     steps = np.abs(np.diff(np.vstack([setup.cycle_q, setup.cycle_q[:1]]), axis=0)).max(axis=1)
     assert steps[-1] <= 1.5 * np.percentile(steps[:-1], 99)
+
+
+def test_the_sidesteps_contacts_make_the_filtered_cycle_step_the_humans_way():
+    """The retargeted sidestep moves to +y. Judged by sole heights in the trunk's frame, its
+    splayed, rolled soles give the wrong support and the filtered cycle goes nowhere; with
+    the mocap's own stance it steps to +y, in the human's stance order."""
+    from pathlib import Path
+
+    from planner.balance import BalanceFilter
+    from planner.learning import run_targets
+
+    sidestep = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
+                / "cmu_06_09_sideways_iclone.bvh")
+    trajectory, description = load_motion(sidestep)
+    setup = prepare_motion(trajectory, 20, "spline", description=description)
+    assert trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1] > 0.5  # the human's way
+    contacts = setup.contacts.contacts
+    assert contacts.shape == (len(setup.cycle_q), 2)
+    # one sole at a time carries the robot for most of the cycle: right, then left
+    single = [("L" if c[0] else "R") for c in contacts if c.sum() == 1]
+    assert len(single) > len(contacts) / 2
+    assert sum(a != b for a, b in itertools.pairwise(single)) == 1  # one run each
+    filter_ = BalanceFilter()
+    moved = {}
+    for name, cycle_contacts in (("heights", None), ("motion", contacts)):
+        targets = run_targets(setup.subspace.model.joint_names, setup.cycle_q, 4, 0.01, 0.1,
+                              0.3)
+        full = None if cycle_contacts is None else np.vstack([
+            np.ones((40, 2), dtype=bool), np.tile(cycle_contacts, (4, 1))])
+        soles = filter_(targets.targets, 100.0, full).soles
+        moved[name] = soles[-1, :, 1, 3].mean() - soles[0, :, 1, 3].mean()
+    assert moved["motion"] > 0.3 and abs(moved["heights"]) < 0.1, moved
