@@ -260,19 +260,29 @@ def case3(out: Path) -> None:
             continue
         runs = _runs(out / name)
         episodes = sum(r["kind"] == "episode" for r in runs)
-        ok = (not final["fell"] and final["steps"] >= 10 and final["distance"] >= 0.3
-              and final["scale"] >= 0.8 - 1e-9 and episodes <= 25)
+        ok = walks(final) and episodes <= 25
         record("3 human walk", f"{schedule}: start {first['scale']:.2f}, gyro x/y/z",
                f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}; "
                f"{sum(r['fell'] for r in runs if r['kind'] == 'episode')} of {episodes} "
                "episodes fell", "-", None)
         record("3 human walk", f"{schedule}: learned, scale {final['scale']:.2f}, "
                f"{episodes} episodes",
-               ("FELL, " if final["fell"] else "no fall, ")
+               f"run {final['run']} ({final['kind']}): "
+               + ("FELL, " if final["fell"] else "no fall, ")
                + f"{final['steps']} steps, {final['distance']:.3f} m, yaw "
                f"{final['yaw_drift_deg']:+.0f}° (max {final['max_yaw_deg']:.0f}°)",
                "walks at 0.8", ok)
+    passed = [seed for seed in (1, 2) if walks(run_case(
+        f"3-walk-seed{seed}", setup, dataclasses.replace(thesis, seed=seed), out)[2])]
+    record("3 human walk", "thesis's schedule with seeds 1, 2: seeds meeting the goal",
+           f"{len(passed)} of 2 {passed}", "-", None)
     record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-", None)
+
+
+def walks(run: dict) -> bool:
+    """Case 3's goal: ≥ 10 steps and ≥ 0.3 m forward without falling, at scale ≥ 0.8."""
+    return (not run["fell"] and run["steps"] >= 10 and run["distance"] >= 0.3
+            and run["scale"] >= 0.8 - 1e-9)
 
 
 def describe_walk(run: dict) -> str:
@@ -293,7 +303,8 @@ def case4(out: Path) -> None:
     _, first, final = run_case("4-sidestep", setup, config, out)
 
     def describe(run):
-        return (("FELL at " f"{run['fall_time']:.1f} s, " if run["fell"] else "no fall, ")
+        return ((f"run {run['run']} ({run['kind']}): " if "kind" in run else "")
+                + ("FELL at " f"{run['fall_time']:.1f} s, " if run["fell"] else "no fall, ")
                 + f"sideways {run['lateral_drift']:+.3f} m, yaw {run['yaw_drift_deg']:+.0f}° "
                 f"(max {run['max_yaw_deg']:.0f}°)")
 

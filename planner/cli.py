@@ -26,7 +26,12 @@ import sys
 from collections.abc import Sequence
 
 from hoap2_description.exceptions import Hoap2Error
-from planner.learning import EPSILON_PHASE_RULES, LEARNED_PLAN_RULES, LearningConfig
+from planner.learning import (
+    CONTACT_SOURCES,
+    EPSILON_PHASE_RULES,
+    LEARNED_PLAN_RULES,
+    LearningConfig,
+)
 from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, learn
 from planner.report import format_report, learned
 
@@ -89,6 +94,13 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--max-phase-change-factor", type=float, default=None,
                         help="bound on the change of a plan's phase step from one step to "
                              "the next, as a fraction of the cycle's mean step (default: none)")
+    parser.add_argument("--contacts", choices=CONTACT_SOURCES, default=d.contacts,
+                        help="which soles the balance filter takes to be on the floor: "
+                             "'heights' (their heights), 'motion' (the source's own stance; "
+                             "planner/README.md, 'Contacts') (default %(default)s)")
+    parser.add_argument("--min-clearance", type=float, default=None,
+                        help="m, least mid-swing height of a swinging sole in the balance "
+                             "filter (default: the motion's own)")
     parser.add_argument("--learned-plan", choices=LEARNED_PLAN_RULES, default=d.learned_plan,
                         help="the plan given as the learned one: 'best', the lowest measured "
                              "objective of the runs at the last scale that did not fall; "
@@ -116,7 +128,9 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
         min_phase_step_factor=args.min_phase_step_factor,
         epsilon_offsets=args.epsilon_offsets, seed=args.seed,
         max_phase_change_factor=args.max_phase_change_factor,
-        balance=args.balance == "on", learned_plan=args.learned_plan, **chosen)
+        balance=args.balance == "on", learned_plan=args.learned_plan, contacts=args.contacts,
+        balance_options={} if args.min_clearance is None else {
+            "min_clearance": args.min_clearance}, **chosen)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
