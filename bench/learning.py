@@ -253,7 +253,7 @@ def case3(out: Path) -> None:
     for name, config, schedule in (("3-walk", thesis, "thesis's schedule"),
                                    ("3-walk-0.8", at_target, "10 episodes at 0.8")):
         try:
-            _, first, final = run_case(name, setup, config, out)
+            result, first, final = run_case(name, setup, config, out)
         except LearningError as exc:
             record("3 human walk", f"learning, {schedule}", f"stopped: {exc}",
                    "0.3→0.8 in 25 episodes", False)
@@ -272,11 +272,14 @@ def case3(out: Path) -> None:
                + f"{final['steps']} steps, {final['distance']:.3f} m, yaw "
                f"{final['yaw_drift_deg']:+.0f}° (max {final['max_yaw_deg']:.0f}°)",
                "walks at 0.8", ok)
+        record("5 timing", f"wall time of case 3's learning run, {schedule}",
+               f"{result.report['wall_time_s']:.0f} s ({len(runs)} runs)", "-", None)
     passed = [seed for seed in (1, 2) if walks(run_case(
         f"3-walk-seed{seed}", setup, dataclasses.replace(thesis, seed=seed), out)[2])]
     record("3 human walk", "thesis's schedule with seeds 1, 2: seeds meeting the goal",
            f"{len(passed)} of 2 {passed}", "-", None)
-    record("5 timing", "wall time case 3", f"{time.perf_counter() - started:.0f} s", "-", None)
+    record("5 timing", "wall time of case 3 in all (4 learning runs, 5 unoptimised)",
+           f"{time.perf_counter() - started:.0f} s", "-", None)
 
 
 def walks(run: dict) -> bool:
