@@ -13,8 +13,9 @@ Cases (thesis figures printed beside ours):
    gyro and foot-pressure objective; every run balanced): ≥ 10 steps and ≥ 0.3 m without
    falling at scale ≥ 0.8.
 4. Human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale 0.5, 5 episodes,
-   1-D optimisation, every run balanced: ≥ 0.1 m sideways, no fall, max |yaw| < 15°, where the
-   unoptimised motion turns or falls (thesis Ch. 6).
+   1-D optimisation, every run balanced with the mocap's own contacts (``SIDESTEP_LEARNING``):
+   ≥ 0.1 m sideways the human's way, no fall, max |yaw| < 15°, where the unoptimised motion
+   turns or falls (thesis Ch. 6).
 5. Planning time of one cycle on one core, fast optimisers and the thesis's brute force
    (thesis: 1-D about 3 min, 3-D 20–30 min); wall time of case 3.
 """
@@ -294,16 +295,24 @@ def describe_walk(run: dict) -> str:
             f"{run['yaw_drift_deg']:+.0f}°")
 
 
+# The sidestep's soles are splayed and rolled: judged by their heights in the trunk's frame its
+# filtered cycle goes nowhere (planner/README.md, "Contacts"). With the mocap's own stance, a
+# 10 mm floor under the swing sole and the phase step's change bounded, it steps the human's way.
+SIDESTEP_LEARNING = dict(contacts="motion", balance_options={"min_clearance": 0.01},
+                         max_phase_change_factor=0.05)
+
+
 def case4(out: Path) -> None:
     trajectory, description = load_motion(SIDESTEP)
     setup = prepare_motion(trajectory, 20, "spline", description=description)
     config = LearningConfig(mode="phase", predictor="narx", start_scale=0.5, target_scale=0.5,
                             scale_ladder=(), episodes_per_scale=5, balance=True,
-                            **MOCAP_LEARNING)
-    raw = unoptimised(setup, 0.5, dataclasses.replace(config, balance=False))
-    # the human's side: the retargeted trunk's sideways travel (+0.79 m, to its left)
-    side = np.sign(trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1])
-    _, first, final = run_case("4-sidestep", setup, config, out)
+                            **MOCAP_LEARNING, **SIDESTEP_LEARNING)
+    heights = dataclasses.replace(config, contacts="heights", balance_options={},
+                                  max_phase_change_factor=None)
+    raw = unoptimised(setup, 0.5, dataclasses.replace(heights, balance=False))
+    # the human's side: the retargeted trunk's sideways travel (+0.80 m, to its left)
+    travel = trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1]
 
     def describe(run):
         return ((f"run {run['run']} ({run['kind']}): " if "kind" in run else "")
@@ -312,23 +321,33 @@ def case4(out: Path) -> None:
                 f"(max {run['max_yaw_deg']:.0f}°)")
 
     def sidesteps(run):
-        return (not run["fell"] and side * run["lateral_drift"] >= 0.1
+        return (not run["fell"] and np.sign(travel) * run["lateral_drift"] >= 0.1
                 and run["max_yaw_deg"] < 15)
 
-    record("4 sidestep", "human (retargeted trunk), 2.5 s",
-           f"sideways {trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1]:+.3f} m", "-",
+    def seeds(name, settings, chosen):
+        passed = [seed for seed in chosen if sidesteps(run_case(
+            f"{name}-seed{seed}", setup, dataclasses.replace(settings, seed=seed), out)[2])]
+        return f"{len(passed)} of {len(chosen)} {passed}"
+
+    record("4 sidestep", "human (retargeted trunk), 2.5 s", f"sideways {travel:+.3f} m", "-",
            None)
     record("4 sidestep", "unoptimised, scale 0.5, as retargeted", describe(raw), "turns", None)
-    record("4 sidestep", "unoptimised, scale 0.5, balance filter", describe(first), "turns",
-           None)
+    record("4 sidestep", "unoptimised, balanced, contacts by heights",
+           describe(unoptimised(setup, 0.5, heights)), "-", None)
+    _, _, by_heights = run_case("4-sidestep-heights", setup, heights, out)
+    record("4 sidestep", "learned, contacts by heights (bench's earlier setting)",
+           describe(by_heights), "-", None)
+    record("4 sidestep", "the same, seeds 1, 2, 3: seeds meeting the goal",
+           seeds("4-sidestep-heights", heights, (1, 2, 3)), "-", None)
+    _, first, final = run_case("4-sidestep", setup, config, out)
+    record("4 sidestep", "unoptimised, balanced, the mocap's contacts (SIDESTEP_LEARNING)",
+           describe(first), "-", None)
     # "the unoptimised motion": the eigenposes executed as the thesis did, without the filter
     ok = sidesteps(final) and not sidesteps(raw)
     record("4 sidestep", "learned, 5 episodes (≥ 0.1 m the human's way, max yaw < 15°)",
            describe(final), "no turn", ok)
-    passed = [seed for seed in (1, 2, 3) if sidesteps(run_case(
-        f"4-sidestep-seed{seed}", setup, dataclasses.replace(config, seed=seed), out)[2])]
-    record("4 sidestep", "learned with seeds 1, 2, 3: seeds meeting the goal",
-           f"{len(passed)} of 3 {passed}", "-", None)
+    record("4 sidestep", "the same, seeds 1–5: seeds meeting the goal",
+           seeds("4-sidestep", config, (1, 2, 3, 4, 5)), "-", None)
 
 
 def case5(out: Path) -> None:
