@@ -133,8 +133,9 @@ class LearningConfig:
         source motion's own stance at each command's phase (the loop's ``contacts``, a
         ``ContactSchedule``), where the source has one. "motion" makes the filtered cycles
         step as the human did (the sidestep to its side, the walk at 0.5 forward where
-        "heights" steps in place) but in the simulation they fall or slide more
-        (planner/README.md, "Contacts"), so it is not the default.
+        "heights" steps in place); in the simulation the sidestep then needs a swing floor
+        (``balance_options={"min_clearance": 0.01}``) and walks the human's way, the walk
+        falls (planner/README.md, "Contacts"), so it is not the default.
     learned_plan: which plan the job gives as the learned one. "last" (the thesis): the
         last plan, which the final run executes. "best" (default): of the runs at the last
         scale that executed, unperturbed, a plan made at that scale (the final run is one)
