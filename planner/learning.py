@@ -564,7 +564,7 @@ class LearningLoop:
             scale = probes[tried]
             coords = scale_coords(self.initial_coords, scale)
             probed = self.subspace.scaled(scale)
-            summary, sensor_log, targets, explored = self._execute(coords, scale, probed)
+            summary, sensor_log, episode, explored = self._execute(coords, scale, probed)
             searching = config.start_scale is None
             if searching and summary["fell"] and tried + 1 < len(probes):
                 summary["kind"] = "probe"
@@ -583,20 +583,19 @@ class LearningLoop:
             scale, _ = state.schedule[min(state.stage, len(state.schedule) - 1)]
             coords = self.current_coords
             final = state.stage >= len(state.schedule)
-            summary, sensor_log, targets, explored = self._execute(coords, scale,
+            summary, sensor_log, episode, explored = self._execute(coords, scale,
                                                                    explore=not final)
             summary["kind"] = "final" if final else "episode"
         if summary["kind"] == "final":
             state.finished = True
             self._commit(index, summary, sensor_log, coords)
             return
-        self._learn(index, summary, sensor_log, coords, targets, explored)
+        self._learn(index, summary, sensor_log, coords, episode, explored)
 
     def _learn(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
-               coords: np.ndarray, targets: RunTargets, explored: np.ndarray | None) -> None:
+               coords: np.ndarray, episode: Episode | None,
+               explored: np.ndarray | None) -> None:
         state, config = self.state, self.config
-        episode = cycle_episode(sensor_log, coords if explored is None else explored,
-                                targets.cycle_start, self.order, config.sensors)
         if episode is not None:
             self.episodes.append(episode)
         if not self.episodes:
@@ -653,9 +652,11 @@ class LearningLoop:
 
     def _execute(self, coords: np.ndarray, scale: float, subspace: ActionSubspace | None = None,
                  explore: bool = True
-                 ) -> tuple[dict[str, Any], SensorLog, RunTargets, np.ndarray | None]:
+                 ) -> tuple[dict[str, Any], SensorLog, Episode | None, np.ndarray | None]:
         """Run ``coords`` (L, n); with ``config.exploration`` (and ``explore``), perturbed by
-        ``explored_coords`` (seeded by the run), returned as the 4th element (else None)."""
+        ``explored_coords`` (seeded by the run), returned as the 4th element (else None). The
+        3rd is the run's ``cycle_episode`` (the executed coordinates paired with the readings),
+        also the source of its ``measured_cost``."""
         config = self.config
         subspace = subspace or self.subspace
         explored = None
@@ -680,17 +681,17 @@ class LearningLoop:
             sensor_log = execute(robot, targets.targets,
                                  {"cycle_start": targets.cycle_start,
                                   "cycle_length": targets.cycle_length, "scale": scale})
-        measured = cycle_episode(sensor_log, coords, targets.cycle_start, self.order,
-                                 config.sensors)
+        episode = cycle_episode(sensor_log, coords if explored is None else explored,
+                                targets.cycle_start, self.order, config.sensors)
         summary = {"run": len(self.state.runs), "scale": float(scale),
                    "cycle_steps": len(coords), "cycle_duration": len(coords) * self.command_period,
                    "execute_s": time.perf_counter() - started, "explored": explored is not None,
-                   "measured_cost": None if measured is None
-                   else float(self.objective(measured.states).mean()),
+                   "measured_cost": None if episode is None
+                   else float(self.objective(episode.states).mean()),
                    **run_summary(sensor_log, targets)}
         log.info("run %d scale %.2f: gyro %s, %s", summary["run"], scale,
                  np.round(summary["gyro_rms"], 3), "fell" if summary["fell"] else "no fall")
-        return summary, sensor_log, targets, explored
+        return summary, sensor_log, episode, explored
 
     def _contacts(self, coords: np.ndarray) -> np.ndarray | None:
         """(N, 2) soles on the floor at the phases of (N, n) coordinates, if known."""

@@ -217,6 +217,6 @@ class ClosedLoopWindows:
                 future.append(following[window])
         if not initial:
             return None
-        state_std = np.concatenate([f for f in future]).std(axis=0)
+        state_std = np.concatenate(future).std(axis=0)
         state_std[state_std < 1e-12] = 1.0
         return cls(np.array(initial), np.array(fixed), np.array(future), state_std)
