@@ -275,12 +275,19 @@ def case3(out: Path) -> None:
                "walks at 0.8", ok)
         record("5 timing", f"wall time of case 3's learning run, {schedule}",
                f"{result.report['wall_time_s']:.0f} s ({len(runs)} runs)", "-", None)
-    passed = [seed for seed in (1, 2) if walks(run_case(
-        f"3-walk-seed{seed}", setup, dataclasses.replace(thesis, seed=seed), out)[2])]
     record("3 human walk", "thesis's schedule with seeds 1, 2: seeds meeting the goal",
-           f"{len(passed)} of 2 {passed}", "-", None)
+           seeds_meeting(walks, "3-walk", setup, thesis, (1, 2), out), "-", None)
     record("5 timing", "wall time of case 3 in all (4 learning runs, 5 unoptimised)",
            f"{time.perf_counter() - started:.0f} s", "-", None)
+
+
+def seeds_meeting(goal, name: str, setup, config: LearningConfig, seeds: tuple[int, ...],
+                  out: Path) -> str:
+    """Learns ``setup`` with each of ``seeds``; "k of n [seeds]" whose learned run meets
+    ``goal`` (a run summary → bool)."""
+    passed = [seed for seed in seeds if goal(run_case(
+        f"{name}-seed{seed}", setup, dataclasses.replace(config, seed=seed), out)[2])]
+    return f"{len(passed)} of {len(seeds)} {passed}"
 
 
 def walks(run: dict) -> bool:
@@ -324,11 +331,6 @@ def case4(out: Path) -> None:
         return (not run["fell"] and np.sign(travel) * run["lateral_drift"] >= 0.1
                 and run["max_yaw_deg"] < 15)
 
-    def seeds(name, settings, chosen):
-        passed = [seed for seed in chosen if sidesteps(run_case(
-            f"{name}-seed{seed}", setup, dataclasses.replace(settings, seed=seed), out)[2])]
-        return f"{len(passed)} of {len(chosen)} {passed}"
-
     record("4 sidestep", "human (retargeted trunk), 2.5 s", f"sideways {travel:+.3f} m", "-",
            None)
     record("4 sidestep", "unoptimised, scale 0.5, as retargeted", describe(raw), "turns", None)
@@ -338,7 +340,8 @@ def case4(out: Path) -> None:
     record("4 sidestep", "learned, contacts by heights (bench's earlier setting)",
            describe(by_heights), "-", None)
     record("4 sidestep", "the same, seeds 1, 2, 3: seeds meeting the goal",
-           seeds("4-sidestep-heights", heights, (1, 2, 3)), "-", None)
+           seeds_meeting(sidesteps, "4-sidestep-heights", setup, heights, (1, 2, 3), out),
+           "-", None)
     _, first, final = run_case("4-sidestep", setup, config, out)
     record("4 sidestep", "unoptimised, balanced, the mocap's contacts (SIDESTEP_LEARNING)",
            describe(first), "-", None)
@@ -347,7 +350,8 @@ def case4(out: Path) -> None:
     record("4 sidestep", "learned, 5 episodes (≥ 0.1 m the human's way, max yaw < 15°)",
            describe(final), "no turn", ok)
     record("4 sidestep", "the same, seeds 1–5: seeds meeting the goal",
-           seeds("4-sidestep", config, (1, 2, 3, 4, 5)), "-", None)
+           seeds_meeting(sidesteps, "4-sidestep", setup, config, (1, 2, 3, 4, 5), out),
+           "-", None)
 
 
 def case5(out: Path) -> None:
