@@ -204,18 +204,18 @@ def _merge(features, raw, networks, threshold, p):
     members = [[k] for k in range(len(raw))]
     patterns = list(networks)
 
-    def points():
-        return [np.vstack([features[raw[k].start:raw[k].stop] for k in group])
-                for group in members]
+    def points(group: list[int]) -> np.ndarray:
+        return np.vstack([features[raw[k].start:raw[k].stop] for k in group])
 
     while len(patterns) > 1:
-        scores = redundancy(patterns, points() if p.merge_metric == "points" else None)
+        scores = redundancy(patterns, [points(group) for group in members]
+                            if p.merge_metric == "points" else None)
         i, j = np.unravel_index(np.argmax(scores), scores.shape)
         if scores[i, j] <= threshold:
             break
         members[i] += members.pop(j)
         patterns.pop(j)
-        patterns[i] = patterns[i].trained(points()[i], p.max_iter)
+        patterns[i] = patterns[i].trained(points(members[i]), p.max_iter)
     label = {k: index for index, group in enumerate(members) for k in group}
     return [label[k] for k in range(len(raw))], patterns
 
