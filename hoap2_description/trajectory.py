@@ -24,7 +24,6 @@ from hoap2_description.joints import JOINT_NAMES, index_of
 KIND = "JointTrajectory"
 
 
-
 @dataclass
 class JointTrajectory:
     """A joint trajectory sampled at a constant rate.
