@@ -16,6 +16,13 @@ What the base class owns, so that each model only supplies its regression:
   wrapped to (−π, π], is the same information as e(a') given e(a), but scaled on its own it
   makes the speed of the motion (dφ/dt, §3.3) a full-range input: per-step phase changes are a
   few hundredths of a radian, invisible to Gaussian kernels as a difference of two encodings.
+- with ``radius_column`` (r of the cylindrical coordinates, eq 3.22) the pair (φ, r) becomes
+  the point (r cos φ, r sin φ) of the loop's rotation plane instead, and its step the
+  difference of two such points: the posture's own position and velocity in the eigenpose
+  frame. In polar form a smaller loop run at the same dφ is a different input from a slower
+  one, though both move the joints more slowly; as points, both are the same feature — a
+  shorter step — so what the model learns from one (re-timing) carries over to the other
+  (shrinking). Measured on bench case 2 (planner/README.md, "Predictors").
 - input scaling (zero mean, unit variance over the training rows) and the target: the increment
   s_{t+1} − s_t, scaled per state column. Predicting the increment makes "next = current" the
   zero model, which regularisation shrinks towards.
@@ -66,6 +73,8 @@ class Predictor:
 
     order: n of eq 4.1 (number of past states, and of actions including the candidate).
     phase_column: index of φ in the action coordinates, or None when no column is an angle.
+    radius_column: index of r, encoded with φ as a point of the rotation plane (above), or
+        None for the polar encoding (the thesis's inputs). Requires ``phase_column``.
     action_columns: which coordinate columns the model sees (None = all); e.g. (0,) for the
         φ-only NARX of thesis eq 6.11.
     range_margin: widening of the training range, as a fraction of each feature's span.
@@ -82,11 +91,15 @@ class Predictor:
 
     def __init__(self, order: int = 2, phase_column: int | None = 0,
                  action_columns: Sequence[int] | None = None, range_margin: float = 0.1,
-                 seed: int = 0) -> None:
+                 seed: int = 0, radius_column: int | None = None) -> None:
         if order < 1:
             raise ShapeError(f"order is {order}, expected ≥ 1")
+        if radius_column is not None and (phase_column is None or radius_column == phase_column):
+            raise ShapeError(f"radius_column {radius_column} needs a distinct phase_column "
+                             f"(got {phase_column})")
         self.order = int(order)
         self.phase_column = None if phase_column is None else int(phase_column)
+        self.radius_column = None if radius_column is None else int(radius_column)
         self.action_columns = None if action_columns is None else tuple(int(c) for c in
                                                                        action_columns)
         self.range_margin = float(range_margin)
@@ -226,8 +239,9 @@ class Predictor:
     def describe(self) -> dict[str, Any]:
         """Kind, hyper-parameters and fit summary, for metadata."""
         return {"kind": self.kind, "order": self.order, "phase_column": self.phase_column,
-                "action_columns": self.action_columns, "range_margin": self.range_margin,
-                "seed": self.seed, "parameters": self._parameters(), "fit": dict(self.fit_info)}
+                "radius_column": self.radius_column, "action_columns": self.action_columns,
+                "range_margin": self.range_margin, "seed": self.seed,
+                "parameters": self._parameters(), "fit": dict(self.fit_info)}
 
     def save(self, path: str | os.PathLike) -> Path:
         self.require_fitted()
@@ -248,6 +262,7 @@ class Predictor:
         require(arrays, path, "state_names", *_SCALING_FIELDS, *cls.weight_fields)
         base = {k: metadata[k] for k in ("order", "phase_column", "action_columns",
                                          "range_margin", "seed")}
+        base["radius_column"] = metadata.get("radius_column")  # absent before it existed
         model = cls(**base, **metadata.get("parameters", {}))
         model.state_names = tuple(str(n) for n in arrays["state_names"])
         model.action_dim = int(metadata["action_dim"])
@@ -288,24 +303,37 @@ class Predictor:
             range(self.action_dim))
 
     def _check_action_columns(self) -> None:
-        bad = [c for c in self._used_columns() if not 0 <= c < self.action_dim]
-        if bad or (self.phase_column is not None and not 0 <= self.phase_column < self.action_dim):
+        columns = self._used_columns()
+        phase = () if self.phase_column is None else (self.phase_column,)
+        bad = [c for c in (*columns, *phase) if not 0 <= c < self.action_dim]
+        if bad or (self.radius_column in columns and self.phase_column not in columns):
             raise InvalidEpisodeError(
-                f"action columns {self._used_columns()} / phase column {self.phase_column} do "
-                f"not fit actions with {self.action_dim} columns")
+                f"action columns {columns} / phase column {self.phase_column} / radius column "
+                f"{self.radius_column} do not fit actions with {self.action_dim} columns (r is "
+                f"encoded with φ, so a model that sees r sees φ)")
+
+    def _as_point(self) -> bool:
+        """(φ, r) encoded as a point: both are seen (a φ-only model keeps (cos φ, sin φ))."""
+        return self.radius_column is not None and self.radius_column in self._used_columns()
 
     def _encode(self, actions: np.ndarray) -> np.ndarray:
-        """(..., A) coordinates → (..., E) used columns, φ → (cos φ, sin φ)."""
+        """(..., A) coordinates → (..., E) used columns, φ → (cos φ, sin φ), or (φ, r) →
+        (r cos φ, r sin φ) with a radius column."""
+        as_point = self._as_point()
         parts = []
         for c in self._used_columns():
             if c == self.phase_column:
-                parts += [np.cos(actions[..., c]), np.sin(actions[..., c])]
-            else:
+                radius = actions[..., self.radius_column] if as_point else 1.0
+                parts += [radius * np.cos(actions[..., c]), radius * np.sin(actions[..., c])]
+            elif not (as_point and c == self.radius_column):
                 parts.append(actions[..., c])
         return np.stack(parts, axis=-1)
 
     def _difference(self, newer: np.ndarray, older: np.ndarray) -> np.ndarray:
-        """(..., A) pairs of coordinates → (..., len(used columns)) steps, φ's wrapped."""
+        """(..., A) pairs of coordinates → (..., len(used columns)) steps, φ's wrapped; with a
+        radius column, (φ, r)'s step is the difference of their points."""
+        if self._as_point():
+            return self._encode(newer) - self._encode(older)
         columns = self._used_columns()
         step = newer[..., columns] - older[..., columns]
         if self.phase_column in columns:

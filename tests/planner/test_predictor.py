@@ -7,6 +7,7 @@ import pytest
 
 from hoap2_description.exceptions import FileFormatError
 from hoap2_description.fileio import save_archive
+from planner.episode import Episode
 from planner.exceptions import NotFittedError, OutOfRangeWarning, ShapeError
 from planner.narx import NARX
 from planner.predictor import Predictor
@@ -101,3 +102,82 @@ def test_action_columns_restrict_the_inputs(resonant_episodes):
     # order 2: states 6 + encoded past action + past step + candidate + candidate step
     assert len(phase_only.scaling["input_mean"]) == 6 + 2 + 2 + 1
     assert len(full.scaling["input_mean"]) == 6 + 4 + 4 + 3
+
+
+def speed_drive(speed: np.ndarray, phase: np.ndarray) -> np.ndarray:
+    """(T, 3) input of ``posture_speed_gyro`` for posture speeds and phases (T,)."""
+    return np.column_stack([10 * speed, 50 * speed**2, 10 * speed * np.cos(phase)])
+
+
+def posture_speed_gyro(actions: np.ndarray) -> np.ndarray:
+    """(T, 3) "gyro" driven by how far the point (r cos φ, r sin φ) moved in the last step,
+    s_{t+1} = 0.6 s_t + drive: a system that, like the robot, feels the posture's speed, not φ
+    and r separately."""
+    speed = np.r_[0.0, np.linalg.norm(np.diff(plane_points(actions), axis=0), axis=1)]
+    drive = speed_drive(speed, actions[:, 0])
+    states = np.zeros((len(actions), 3))
+    for t in range(len(actions) - 1):
+        states[t + 1] = 0.6 * states[t] + drive[t]
+    return states
+
+
+def plane_points(actions: np.ndarray) -> np.ndarray:
+    """(T, 2) points (r cos φ, r sin φ) of (T, ≥ 2) coordinates [φ, r, …]."""
+    return actions[:, 1:2] * np.column_stack([np.cos(actions[:, 0]), np.sin(actions[:, 0])])
+
+
+@pytest.fixture(scope="module")
+def retimed_episodes():
+    """Three episodes of ``posture_speed_gyro`` on one loop (r ≈ 1) run at random phase rates."""
+    rng = np.random.default_rng(5)
+    out = []
+    for _ in range(3):
+        phase = np.cumsum(rng.uniform(0.01, 0.15, 1500))
+        actions = np.column_stack([np.mod(phase, 2 * np.pi), 1 + 0.02 * rng.normal(size=1500),
+                                   0.1 * np.sin(phase)])
+        out.append(Episode(posture_speed_gyro(actions), actions))
+    return out
+
+
+def test_radius_column_encodes_phase_and_radius_as_a_point(retimed_episodes):
+    model = TimeDelayRBF(max_kernels=100, seed=1, radius_column=1).fit(retimed_episodes[:1])
+    actions = retimed_episodes[0].actions
+    points = np.column_stack([plane_points(actions), actions[:, 2]])
+    # order 2: states 6, then the past point, the candidate point and its step (3 each)
+    mean = model.scaling["input_mean"]
+    assert len(mean) == 6 + 3 * 3
+    np.testing.assert_allclose(mean[6:9], points[:-2].mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(mean[9:12], points[1:-1].mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(mean[12:15], np.diff(points, axis=0)[:-1].mean(axis=0),
+                               atol=1e-12)
+    assert model.describe()["radius_column"] == 1
+    with pytest.raises(ShapeError, match="radius_column"):
+        TimeDelayRBF(radius_column=0)
+    # a φ-only model keeps (cos φ, sin φ): r is not among its inputs
+    phase_only = NARX(hidden=2, max_iterations=5, action_columns=(0,), radius_column=1)
+    assert len(phase_only.fit(retimed_episodes[:1]).scaling["input_mean"]) == 6 + 2 + 2 + 1
+
+
+def test_a_point_encoded_model_carries_retiming_over_to_a_smaller_loop(retimed_episodes):
+    """Trained only on one loop re-timed, asked about the loop shrunk to 0.6 at the same phase
+    rate (a slower posture, so a calmer one): the point encoding ranks it below the full loop
+    and near the truth; the polar encoding, for which r = 0.6 is a new input, does not."""
+    episode, t = retimed_episodes[0], 400
+    models = {column: TimeDelayRBF(max_kernels=300, seed=1, radius_column=column).fit(
+        retimed_episodes) for column in (None, 1)}
+    predictions, truths = {}, {}
+    for radius in (1.0, 0.6):
+        past = episode.actions[t - 1:t].copy()
+        past[:, 1] = radius
+        phase = np.mod(past[0, 0] + 0.1, 2 * np.pi)
+        candidate = np.array([[phase, radius, 0.1 * np.sin(phase)]])
+        speed = np.linalg.norm(plane_points(candidate) - plane_points(past), axis=1)
+        truths[radius] = 0.6 * episode.states[t] + speed_drive(speed, candidate[:, 0])[0]
+        for column, model in models.items():
+            predictions[column, radius] = model.predict(episode.states[t - 1:t + 1], past,
+                                                        candidate, warn=False)[0]
+    assert np.all(predictions[1, 0.6] < predictions[1, 1.0])
+    point_error = np.abs(predictions[1, 0.6] - truths[0.6])
+    polar_error = np.abs(predictions[None, 0.6] - truths[0.6])
+    assert np.all(point_error < 0.2 * truths[0.6])
+    assert np.all(point_error < polar_error)
