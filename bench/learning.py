@@ -5,8 +5,9 @@
 Cases (thesis figures printed beside ours):
 1. Reference gait, 3-D eigenposes, 1-D motion-phase optimisation, 3 episodes: vertical (yaw,
    our z) gyro RMS of the learned motion below the unoptimised one's (thesis 0.4509 → 0.3221).
-2. Reference gait, 3-D optimisation (φ, r, h), 3 episodes: every axis ≥ 3× lower than the
-   unoptimised motion at the same scale, still walking forward (thesis ≈ 6–9×).
+2. Reference gait, 3-D optimisation (φ, r, h), 5 episodes, phase floor 0.25: every axis ≥ 3×
+   lower than the unoptimised motion at the same scale, still walking forward (thesis ≈ 6–9×);
+   seeds 1–5, and the same with the thesis's polar predictor inputs.
 3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at 0.8, as
    retargeted and through the balance filter; then the thesis's schedule (start scale found
    automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust region,
@@ -188,16 +189,28 @@ def case1(out: Path) -> None:
            "faster gait", None)
 
 
-# Case 2's phase floor lets a plan run 3.3× slower than the cycle (the default, 0.5, 2×): the
+# Case 2's phase floor lets a plan run 4× slower than the cycle (the default, 0.5, 2×): the
 # gyro is ≥ 3× lower on every axis only about 3× slower (the rows without learning below).
-CASE2 = dict(min_phase_step_factor=0.3)
+CASE2 = dict(min_phase_step_factor=0.25, episodes_per_scale=5)
+
+
+def reduces_3x(first: dict, final: dict) -> bool:
+    """Case 2's goal: every axis's gyro RMS ≥ 3× below the unoptimised run's, no fall, forward."""
+    ratio = np.array(first["gyro_rms"]) / np.array(final["gyro_rms"])
+    return bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0)
+
+
+def reduction(first: dict, run: dict) -> str:
+    """``run``'s gyro RMS reduction per axis from ``first``'s, and how it walked."""
+    return (" / ".join(f"{r:.1f}×" for r in np.array(first["gyro_rms"]) / run["gyro_rms"])
+            + f", {run['distance']:.3f} m, {run['steps']} steps, {run['single_support']:.0%} "
+            "on one sole" + (" FELL" if run["fell"] else ""))
 
 
 def case2(out: Path) -> None:
-    config = LearningConfig(mode="full", **REFERENCE, **CASE2)
+    config = LearningConfig(mode="full", **{**REFERENCE, **CASE2})
     setup, first, final = case_reference(out, config, "2-full")
-    ratio = np.array(first["gyro_rms"]) / np.array(final["gyro_rms"])
-    ok = bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0)
+    ok = reduces_3x(first, final)
     record("2 ref gait 3-D", f"gyro RMS x/y/z, scale {final['scale']:.2f}",
            f"{gyro(first['gyro_rms'])} → {gyro(final['gyro_rms'])}"
            + (" FELL" if final["fell"] else ""),
@@ -206,27 +219,35 @@ def case2(out: Path) -> None:
            f"{first['cycle_steps']} → {final['cycle_steps']}", "slower gait", None)
     slow = slowed(setup, final["scale"], final["cycle_steps"], config)
     record("2 ref gait 3-D", f"unoptimised slowed to {final['cycle_steps']} steps (no learning)",
-           f"{gyro(slow['gyro_rms'])} ("
-           + " / ".join(f"{r:.1f}×" for r in np.array(first["gyro_rms"]) / slow["gyro_rms"])
-           + f"), {slow['distance']:.3f} m" + (" FELL" if slow["fell"] else ""), "-", None)
+           f"{gyro(slow['gyro_rms'])}: {reduction(first, slow)}", "-", None)
     for line in predictor_accuracy(out / "2-full", config):
         record("2 ref gait 3-D", "predictor RMS / next=current, x/y/z", line, "good (Fig 4.2)",
                None)
     # No predictor: the curve moved to the edge of the box (smaller r, higher h) and slowed
     # uniformly — the thesis's "larger step, slower" gait lies in the subspace at 3× slower.
     epsilon = config.epsilon_offsets
-    for factor in (2, 3):
+    for factor in (2, 3, 4):
         run = slowed(setup, final["scale"], factor * first["cycle_steps"], config,
                      (-epsilon, epsilon))
         record("2 ref gait 3-D", f"δr −{epsilon}, δh +{epsilon}, {factor}× slower, no learning",
-               " / ".join(f"{r:.1f}×" for r in np.array(first["gyro_rms"]) / run["gyro_rms"])
-               + f", {run['distance']:.3f} m" + (" FELL" if run["fell"] else ""), "-", None)
+               reduction(first, run), "-", None)
     for keep in ([0, 1, 2], [0, 1, 2, 4], [0, 1, 2, 3, 4]):
         record("2 ref gait 3-D", "unoptimised, scale 1.0", components(setup, keep, config),
                "3 PCs walk", None)
-    record("2 ref gait 3-D", "reduction per axis (≥ 3×), forward",
-           " / ".join(f"{r:.1f}×" for r in ratio) + f", {final['distance']:.3f} m",
+    # how it walks too: slow, shrunk cycles keep both soles loaded most of the time
+    record("2 ref gait 3-D", "unoptimised: steps, time on one sole",
+           f"{first['steps']} steps, {first['single_support']:.0%} on one sole", "-", None)
+    record("2 ref gait 3-D", "reduction per axis (≥ 3×), forward", reduction(first, final),
            "6.2× / 9.0× / 7.1×", ok)
+    record("2 ref gait 3-D", "the same, seeds 1–5: seeds meeting the goal",
+           seeds_meeting(reduces_3x, "2-full", setup, config, (1, 2, 3, 4, 5), out), "-", None)
+    # the thesis's inputs: (cos φ, sin φ, r) and per-coordinate steps instead of the points
+    polar = dataclasses.replace(config, predictor_inputs="polar")
+    _, polar_first, polar_final = run_case("2-full-polar", setup, polar, out)
+    polar_seeds = seeds_meeting(reduces_3x, "2-full-polar", setup, polar, (1, 2, 3, 4, 5), out)
+    record("2 ref gait 3-D", "the same, predictor on polar (φ, r) inputs (the thesis's)",
+           f"{reduction(polar_first, polar_final)}; seeds 1–5 meeting the goal: {polar_seeds}",
+           "-", None)
 
 
 def case3(out: Path) -> None:
@@ -276,7 +297,8 @@ def case3(out: Path) -> None:
         record("5 timing", f"wall time of case 3's learning run, {schedule}",
                f"{result.report['wall_time_s']:.0f} s ({len(runs)} runs)", "-", None)
     record("3 human walk", "thesis's schedule with seeds 1, 2: seeds meeting the goal",
-           seeds_meeting(walks, "3-walk", setup, thesis, (1, 2), out), "-", None)
+           seeds_meeting(lambda _, run: walks(run), "3-walk", setup, thesis, (1, 2), out),
+           "-", None)
     record("5 timing", "wall time of case 3 in all (4 learning runs, 5 unoptimised)",
            f"{time.perf_counter() - started:.0f} s", "-", None)
 
@@ -284,9 +306,9 @@ def case3(out: Path) -> None:
 def seeds_meeting(goal, name: str, setup, config: LearningConfig, seeds: tuple[int, ...],
                   out: Path) -> str:
     """Learns ``setup`` with each of ``seeds``; "k of n [seeds]" whose learned run meets
-    ``goal`` (a run summary → bool)."""
-    passed = [seed for seed in seeds if goal(run_case(
-        f"{name}-seed{seed}", setup, dataclasses.replace(config, seed=seed), out)[2])]
+    ``goal`` ((first run's summary, learned run's summary) → bool)."""
+    passed = [seed for seed in seeds if goal(*run_case(
+        f"{name}-seed{seed}", setup, dataclasses.replace(config, seed=seed), out)[1:])]
     return f"{len(passed)} of {len(seeds)} {passed}"
 
 
@@ -340,7 +362,8 @@ def case4(out: Path) -> None:
     record("4 sidestep", "learned, contacts by heights (bench's earlier setting)",
            describe(by_heights), "-", None)
     record("4 sidestep", "the same, seeds 1, 2, 3: seeds meeting the goal",
-           seeds_meeting(sidesteps, "4-sidestep-heights", setup, heights, (1, 2, 3), out),
+           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep-heights", setup, heights,
+                         (1, 2, 3), out),
            "-", None)
     _, first, final = run_case("4-sidestep", setup, config, out)
     record("4 sidestep", "unoptimised, balanced, the mocap's contacts (SIDESTEP_LEARNING)",
@@ -350,7 +373,8 @@ def case4(out: Path) -> None:
     record("4 sidestep", "learned, 5 episodes (≥ 0.1 m the human's way, max yaw < 15°)",
            describe(final), "no turn", ok)
     record("4 sidestep", "the same, seeds 1–5: seeds meeting the goal",
-           seeds_meeting(sidesteps, "4-sidestep", setup, config, (1, 2, 3, 4, 5), out),
+           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep", setup, config,
+                         (1, 2, 3, 4, 5), out),
            "-", None)
 
 

@@ -33,7 +33,8 @@ def main(source: str | None = None, out_dir: str = "learn-walk-out") -> int:
           f"recover {100 * setup.source['accuracy']:.1f} % of it")
 
     # 3. The learning settings. ADAPT: the optimisation (mode "phase" = 1-D motion phase,
-    #    "full" = φ and every offset), the predictor ("rbf" or "narx"), the scale schedule
+    #    "full" = φ and every offset), the predictor ("rbf" or "narx") and how it sees (φ, r)
+    #    (predictor_inputs "points", or "polar" as the thesis), the scale schedule
     #    (the thesis's mocap walk: ladder 0.3/0.5/0.7/0.8, 5/5/5/10 episodes, target 0.8), and
     #    balance (every run through planner.balance.BalanceFilter; False runs the eigenposes
     #    as they are, as the thesis did).

@@ -30,6 +30,7 @@ from planner.learning import (
     CONTACT_SOURCES,
     EPSILON_PHASE_RULES,
     LEARNED_PLAN_RULES,
+    PREDICTOR_INPUTS,
     LearningConfig,
 )
 from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, learn
@@ -59,6 +60,11 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--mode", choices=("phase", "full"), default=d.mode,
                         help="phase: 1-D motion-phase optimisation; full: φ and every offset")
     parser.add_argument("--predictor", choices=("rbf", "narx"), default=d.predictor)
+    parser.add_argument("--predictor-inputs", choices=PREDICTOR_INPUTS,
+                        default=d.predictor_inputs,
+                        help="how the predictor sees (φ, r): 'points' (r cos φ, r sin φ) and "
+                             "their steps, 'polar' (cos φ, sin φ, r) as the thesis "
+                             "(default %(default)s)")
     parser.add_argument("--optimiser", choices=("fast", "brute_force"), default=d.optimiser)
     parser.add_argument("--episodes", type=int, default=d.episodes_per_scale,
                         help="learning episodes per scale")
@@ -103,7 +109,8 @@ def _parser() -> argparse.ArgumentParser:
                              "filter (default: the motion's own)")
     parser.add_argument("--learned-plan", choices=LEARNED_PLAN_RULES, default=d.learned_plan,
                         help="the plan given as the learned one: 'best', the lowest measured "
-                             "objective of the runs at the last scale that did not fall; "
+                             "objective of the runs that did not fall, at the highest "
+                             "scale where a plan stood; "
                              "'last', the last plan, as the thesis (default %(default)s)")
     parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--no-plots", action="store_true")
@@ -120,7 +127,8 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
     chosen = {name: defaults[name] if getattr(args, name) is None else getattr(args, name)
               for name in MOCAP_LEARNING}
     return LearningConfig(
-        mode=args.mode, predictor=args.predictor, optimiser=args.optimiser,
+        mode=args.mode, predictor=args.predictor, predictor_inputs=args.predictor_inputs,
+        optimiser=args.optimiser,
         episodes_per_scale=args.episodes, final_episodes=args.final_episodes,
         cycles_per_episode=args.cycles, target_scale=args.target_scale,
         start_scale=args.start_scale, scale_ladder=args.scales,

@@ -81,6 +81,7 @@ OPTIMISERS = ("fast", "brute_force")
 EPSILON_PHASE_RULES = {"max": np.max, "median": np.median}
 LEARNED_PLAN_RULES = ("best", "last")
 CONTACT_SOURCES = ("motion", "heights")
+PREDICTOR_INPUTS = ("points", "polar")
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,10 @@ class LearningConfig:
         the thesis's 3-D optimisation for 3-D eigenposes).
     predictor: "rbf" (time-delay RBF, Ch. 4) or "narx" (Ch. 6; sees φ only, eq 6.11);
         predictor_options: keyword arguments of its class.
+    predictor_inputs: "points", (φ, r) as the point (r cos φ, r sin φ) and its step
+        (``Predictor(radius_column=1)``: shrinking the loop and slowing it are then the same
+        input, a shorter step; planner/README.md, "Predictors"), or "polar", the thesis's
+        (cos φ, sin φ, r) and per-coordinate steps. A φ-only model is the same either way.
     epsilon_phase: ε_φ, rad; None = ``epsilon_phase_factor`` × the initial cycle's per-step
         phase change by ``epsilon_phase_rule``: "max" its largest (§5.2: ε_φ above the
         motion's largest phase step), "median" its median — robust to a few large steps
@@ -137,11 +142,12 @@ class LearningConfig:
         (``balance_options={"min_clearance": 0.01}``) and walks the human's way, the walk
         falls (planner/README.md, "Contacts"), so it is not the default.
     learned_plan: which plan the job gives as the learned one. "last" (the thesis): the
-        last plan, which the final run executes. "best" (default): of the runs at the last
-        scale that executed, unperturbed, a plan made at that scale (the final run is one)
-        and did not fall, the one whose measured Γ (``measured_cost``: the objective's mean
-        over the run's cycles) is least; the last plan if none qualifies. Episodes of the
-        learned cycles alternate between falling and walking (planner/README.md, case 3).
+        last plan, which the final run executes. "best" (default): of the runs that executed,
+        unperturbed, a plan made at their scale (the final run is one) and did not fall, those
+        at the highest such scale — the last one unless every plan there fell — and of them
+        the one whose measured Γ (``measured_cost``: the objective's mean over the run's
+        cycles) is least; the last plan if none qualifies. Episodes of the learned cycles
+        alternate between falling and walking (planner/README.md, case 3).
     exploration: std, eigenpose units, of smooth seeded perturbations added to r, h… of every
         executed cycle but the first and the last of each episode (``explored_coords``), so
         that the predictor sees the offsets varied for a given state; 0 (default): the cycle
@@ -152,6 +158,7 @@ class LearningConfig:
     mode: str = "phase"
     predictor: str = "rbf"
     predictor_options: dict[str, Any] = field(default_factory=dict)
+    predictor_inputs: str = "points"
     epsilon_phase: float | None = None
     epsilon_phase_factor: float = 2.0
     epsilon_phase_rule: str = "max"
@@ -197,6 +204,9 @@ class LearningConfig:
         if self.contacts not in CONTACT_SOURCES:
             raise LearningError(f"LearningConfig.contacts is {self.contacts!r}, expected one "
                                 f"of {CONTACT_SOURCES}")
+        if self.predictor_inputs not in PREDICTOR_INPUTS:
+            raise LearningError(f"LearningConfig.predictor_inputs is {self.predictor_inputs!r}, "
+                                f"expected one of {PREDICTOR_INPUTS}")
         if self.learned_plan not in LEARNED_PLAN_RULES:
             raise LearningError(f"LearningConfig.learned_plan is {self.learned_plan!r}, "
                                 f"expected one of {LEARNED_PLAN_RULES}")
@@ -282,9 +292,13 @@ class LearningConfig:
         return BalanceFilter(BalanceOptions(**self.balance_options)) if self.balance else None
 
     def make_predictor(self) -> Predictor:
+        # the coordinates are [φ, r, h…] (eigenpose.cylindrical), so r is column 1
+        chosen = {"seed": self.seed,
+                  "radius_column": 1 if self.predictor_inputs == "points" else None,
+                  **self.predictor_options}
         if self.predictor == "narx":
-            return NARX(**{"action_columns": (0,), "seed": self.seed, **self.predictor_options})
-        return TimeDelayRBF(**{"seed": self.seed, **self.predictor_options})
+            return NARX(**{"action_columns": (0,), **chosen})
+        return TimeDelayRBF(**chosen)
 
 
 RobotFactory = Callable[[LearningConfig], Robot]
@@ -410,7 +424,8 @@ def executed_coords(arrays: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
-    """Figures of a run's cycle part: gyro RMS per axis, fall, distance, drift, steps."""
+    """Figures of a run's cycle part: gyro RMS per axis, fall, distance, drift, steps and the
+    share of the time one sole alone carries the robot (``single_support``)."""
     walk = reference_walk_report(slice_log(sensor_log, targets.cycle_start, len(sensor_log)))
     fall = first_fall(sensor_log)
     return {
@@ -418,7 +433,8 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
         "fall_time": None if fall is None else float(sensor_log.time[fall]),
         "distance": walk.distance, "lateral_drift": walk.lateral_drift,
         "yaw_drift_deg": walk.yaw_drift_deg, "max_yaw_deg": walk.max_yaw_deg,
-        "steps": walk.steps, "speed": walk.speed, "duration": walk.duration,
+        "steps": walk.steps, "single_support": walk.single_support_fraction,
+        "speed": walk.speed, "duration": walk.duration,
     }
 
 
@@ -537,13 +553,16 @@ class LearningLoop:
         last = len(runs) - 1
         if self.config.learned_plan == "last":
             return last
-        scale = runs[last]["scale"]
-        candidates = [k for k in range(1, last + 1)
-                      if runs[k - 1]["kind"] == "episode"  # made the plan run k executed
-                      and runs[k - 1]["scale"] == runs[k]["scale"] == scale
-                      and not runs[k]["fell"] and not runs[k].get("explored")
-                      and runs[k].get("measured_cost") is not None]
-        return min(candidates, key=lambda k: runs[k]["measured_cost"]) if candidates else last
+        standing = [k for k in range(1, last + 1)
+                    if runs[k - 1]["kind"] == "episode"  # made the plan run k executed
+                    and runs[k - 1]["scale"] == runs[k]["scale"]
+                    and not runs[k]["fell"] and not runs[k].get("explored")
+                    and runs[k].get("measured_cost") is not None]
+        if not standing:
+            return last
+        scale = max(runs[k]["scale"] for k in standing)
+        return min((k for k in standing if runs[k]["scale"] == scale),
+                   key=lambda k: runs[k]["measured_cost"])
 
     def learned_plan(self) -> tuple[Plan, ActionSubspace] | None:
         """The learned ``Plan`` (``learned_run``'s) and the subspace it was executed in; None

@@ -40,7 +40,7 @@ def learned(report: dict[str, Any]) -> dict[str, Any] | None:
 
 def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
     """The first episode (the unoptimised motion at the start scale) against the learned run
-    (``learned``, at the last scale). None before the final run."""
+    (``learned``, at the highest scale where a plan stood). None before the final run."""
     runs = [r for r in report["runs"] if r["kind"] != "probe"]
     last = learned(report)
     if last is None:

@@ -40,6 +40,8 @@ def test_balance_is_on_by_default_and_can_be_turned_off(sway_motion, tmp_path, c
     assert config("--max-phase-change-factor", "0.05").max_phase_change_factor == 0.05
     assert config().learned_plan == "best"
     assert config("--learned-plan", "last").learned_plan == "last"
+    assert config().predictor_inputs == "points"
+    assert config("--predictor-inputs", "polar").predictor_inputs == "polar"
     chosen = config("side.bvh", "--contacts", "motion", "--min-clearance", "0.01")
     assert chosen.contacts == "motion" and chosen.balance_options == {"min_clearance": 0.01}
     path = sway_motion(0.5).save(tmp_path / "sway.npz")

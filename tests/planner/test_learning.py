@@ -59,8 +59,19 @@ def test_config_rejects_bad_settings_by_name():
         LearningConfig(start_scale=0.9, target_scale=0.8)
     with pytest.raises(LearningError, match="learned_plan"):
         LearningConfig(learned_plan="first")
+    with pytest.raises(LearningError, match="predictor_inputs"):
+        LearningConfig(predictor_inputs="cartesian")
     with pytest.raises(LearningError, match="unknown learning settings"):
         LearningConfig.from_dict({"mdoe": "phase"})
+
+
+def test_predictor_inputs_choose_points_or_the_thesis_polar_inputs():
+    assert LearningConfig().make_predictor().radius_column == 1
+    assert LearningConfig(predictor_inputs="polar").make_predictor().radius_column is None
+    narx = LearningConfig(predictor="narx").make_predictor()
+    assert narx.radius_column == 1 and narx.action_columns == (0,)  # φ-only: no r to encode
+    told = LearningConfig(predictor_options={"radius_column": None}).make_predictor()
+    assert told.radius_column is None
 
 
 def test_schedule_follows_the_ladder_from_the_start_scale():
@@ -146,6 +157,12 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     np.testing.assert_allclose(executed["q"], subspace.to_joints(plan.coords))
     runs[best]["fell"] = True  # a run that fell is never the learned one
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
+    # scaled up to where every plan fell: the best of the scale below
+    runs[best]["fell"] = False
+    runs[3].update(scale=2 * runs[3]["scale"], fell=True)
+    assert loop.learned_run() == min(set(costs) - {3}, key=costs.get)
+    runs[1]["fell"] = runs[2]["fell"] = True  # nothing stood: the last plan
+    assert loop.learned_run() == 3
     loop.config = dataclasses.replace(loop.config, learned_plan="last")
     assert loop.learned_run() == 3
 
