@@ -5,9 +5,10 @@
 Cases (thesis figures printed beside ours):
 1. Reference gait, 3-D eigenposes, 1-D motion-phase optimisation, 3 episodes: vertical (yaw,
    our z) gyro RMS of the learned motion below the unoptimised one's (thesis 0.4509 → 0.3221).
-2. Reference gait, 3-D optimisation (φ, r, h), 5 episodes, phase floor 0.25: every axis ≥ 3×
-   lower than the unoptimised motion at the same scale, still walking forward (thesis ≈ 6–9×);
-   seeds 1–5, and the same with the thesis's polar predictor inputs.
+2. Reference gait, 3-D optimisation (φ, r, h), 5 episodes, phase floor 0.25, phase-step change
+   ≤ 0.1 of the mean step: every axis ≥ 3× lower than the unoptimised motion at the same
+   scale, still walking forward and stepping (thesis ≈ 6–9×); seeds 1–5, and the same with
+   the thesis's polar predictor inputs.
 3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at 0.8, as
    retargeted and through the balance filter; then the thesis's schedule (start scale found
    automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust region,
@@ -190,14 +191,17 @@ def case1(out: Path) -> None:
 
 
 # Case 2's phase floor lets a plan run 4× slower than the cycle (the default, 0.5, 2×): the
-# gyro is ≥ 3× lower on every axis only about 3× slower (the rows without learning below).
-CASE2 = dict(min_phase_step_factor=0.25, episodes_per_scale=5)
+# gyro is ≥ 3× lower on every axis only about 3× slower (the rows without learning below). The
+# bound on the phase step's change keeps the greedy plans from jerking between slow and fast.
+CASE2 = dict(min_phase_step_factor=0.25, episodes_per_scale=5, max_phase_change_factor=0.1)
 
 
 def reduces_3x(first: dict, final: dict) -> bool:
-    """Case 2's goal: every axis's gyro RMS ≥ 3× below the unoptimised run's, no fall, forward."""
+    """Case 2's goal: every axis's gyro RMS ≥ 3× below the unoptimised run's, no fall, still
+    walking forward: forward, and stepping (half the unoptimised run's touch-downs or more)."""
     ratio = np.array(first["gyro_rms"]) / np.array(final["gyro_rms"])
-    return bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0)
+    return bool(np.all(ratio >= 3) and not final["fell"] and final["distance"] > 0
+                and final["steps"] >= 0.5 * first["steps"])
 
 
 def reduction(first: dict, run: dict) -> str:

@@ -112,6 +112,9 @@ def _parser() -> argparse.ArgumentParser:
                              "objective of the runs that did not fall, at the highest "
                              "scale where a plan stood; "
                              "'last', the last plan, as the thesis (default %(default)s)")
+    parser.add_argument("--min-step-fraction", type=float, default=d.min_step_fraction,
+                        help="'best' takes only runs with at least this fraction of the first "
+                             "episode's touch-downs (0: any) (default %(default)s)")
     parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument("--no-replay", action="store_true", help="skip the meshcat HTML")
@@ -136,7 +139,8 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
         min_phase_step_factor=args.min_phase_step_factor,
         epsilon_offsets=args.epsilon_offsets, seed=args.seed,
         max_phase_change_factor=args.max_phase_change_factor,
-        balance=args.balance == "on", learned_plan=args.learned_plan, contacts=args.contacts,
+        balance=args.balance == "on", learned_plan=args.learned_plan,
+        min_step_fraction=args.min_step_fraction, contacts=args.contacts,
         balance_options={} if args.min_clearance is None else {
             "min_clearance": args.min_clearance}, **chosen)
 

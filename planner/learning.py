@@ -148,6 +148,10 @@ class LearningConfig:
         the one whose measured Γ (``measured_cost``: the objective's mean over the run's
         cycles) is least; the last plan if none qualifies. Episodes of the learned cycles
         alternate between falling and walking (planner/README.md, case 3).
+    min_step_fraction: a "best" candidate must also take at least this fraction of the
+        touch-downs of the first episode (the unoptimised motion): a plan that calms the gyro
+        by sliding its soles instead of stepping has given up the motion (planner/README.md,
+        case 2: 0 touch-downs in 8 cycles). 0 = any run.
     exploration: std, eigenpose units, of smooth seeded perturbations added to r, h… of every
         executed cycle but the first and the last of each episode (``explored_coords``), so
         that the predictor sees the offsets varied for a given state; 0 (default): the cycle
@@ -189,6 +193,7 @@ class LearningConfig:
     balance_options: dict[str, Any] = field(default_factory=dict)
     contacts: str = "heights"
     learned_plan: str = "best"
+    min_step_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         if self.mode not in ("phase", "full"):
@@ -232,7 +237,7 @@ class LearningConfig:
             raise LearningError(f"start_scale {self.start_scale} is above target_scale "
                                 f"{self.target_scale}")
         for name in ("hold_duration", "transition_duration", "settle", "exploration",
-                     "exploration_smoothing"):
+                     "exploration_smoothing", "min_step_fraction"):
             if not getattr(self, name) >= 0:
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)}, "
                                     "expected >= 0")
@@ -553,10 +558,13 @@ class LearningLoop:
         last = len(runs) - 1
         if self.config.learned_plan == "last":
             return last
+        first = next(r for r in runs if r["kind"] != "probe")
+        min_steps = self.config.min_step_fraction * first["steps"]
         standing = [k for k in range(1, last + 1)
                     if runs[k - 1]["kind"] == "episode"  # made the plan run k executed
                     and runs[k - 1]["scale"] == runs[k]["scale"]
                     and not runs[k]["fell"] and not runs[k].get("explored")
+                    and runs[k]["steps"] >= min_steps
                     and runs[k].get("measured_cost") is not None]
         if not standing:
             return last

@@ -42,6 +42,7 @@ def test_balance_is_on_by_default_and_can_be_turned_off(sway_motion, tmp_path, c
     assert config("--learned-plan", "last").learned_plan == "last"
     assert config().predictor_inputs == "points"
     assert config("--predictor-inputs", "polar").predictor_inputs == "polar"
+    assert config("--min-step-fraction", "0").min_step_fraction == 0
     chosen = config("side.bvh", "--contacts", "motion", "--min-clearance", "0.01")
     assert chosen.contacts == "motion" and chosen.balance_options == {"min_clearance": 0.01}
     path = sway_motion(0.5).save(tmp_path / "sway.npz")

@@ -59,6 +59,8 @@ def test_config_rejects_bad_settings_by_name():
         LearningConfig(start_scale=0.9, target_scale=0.8)
     with pytest.raises(LearningError, match="learned_plan"):
         LearningConfig(learned_plan="first")
+    with pytest.raises(LearningError, match="min_step_fraction"):
+        LearningConfig(min_step_fraction=-0.5)
     with pytest.raises(LearningError, match="predictor_inputs"):
         LearningConfig(predictor_inputs="cartesian")
     with pytest.raises(LearningError, match="unknown learning settings"):
@@ -147,7 +149,10 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     log = SensorLog.load(loop.run_dir(2) / "log.npz")
     cycle = log.gyro[int(log.metadata["cycle_start"]):-1]
     assert runs[2]["measured_cost"] == pytest.approx(loop.objective(cycle).mean(), rel=1e-9)
-    # run 0 executed no plan: runs 1–3 (the final) are the candidates
+    # run 0 executed no plan: runs 1–3 (the final) are the candidates (the gentle sway's
+    # touch-downs are scuffs: set them equal, the stepping rule is tested below)
+    for run in runs:
+        run["steps"] = 10
     costs = {k: runs[k]["measured_cost"] for k in (1, 2, 3)}
     best = min(costs, key=costs.get)
     assert loop.learned_run() == best == loop.report()["learned_run"]
@@ -157,6 +162,12 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     np.testing.assert_allclose(executed["q"], subspace.to_joints(plan.coords))
     runs[best]["fell"] = True  # a run that fell is never the learned one
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
+    runs[best]["fell"] = False  # nor one that stopped stepping (half the first run's steps)
+    runs[best]["steps"] = 4
+    assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
+    loop.config = dataclasses.replace(loop.config, min_step_fraction=0.0)
+    assert loop.learned_run() == best
+    runs[best]["steps"] = 10
     # scaled up to where every plan fell: the best of the scale below
     runs[best]["fell"] = False
     runs[3].update(scale=2 * runs[3]["scale"], fell=True)
