@@ -241,8 +241,8 @@ def case2(out: Path) -> None:
     # how it walks too: slow, shrunk cycles keep both soles loaded most of the time
     record("2 ref gait 3-D", "unoptimised: steps, time on one sole",
            f"{first['steps']} steps, {first['single_support']:.0%} on one sole", "-", None)
-    record("2 ref gait 3-D", "reduction per axis (≥ 3×), forward", reduction(first, final),
-           "6.2× / 9.0× / 7.1×", ok)
+    record("2 ref gait 3-D", "reduction per axis (≥ 3×), forward, stepping",
+           reduction(first, final), "6.2× / 9.0× / 7.1×", ok)
     record("2 ref gait 3-D", "the same, seeds 1–5: seeds meeting the goal",
            seeds_meeting(reduces_3x, "2-full", setup, config, (1, 2, 3, 4, 5), out), "-", None)
     # the thesis's inputs: (cos φ, sin φ, r) and per-coordinate steps instead of the points
