@@ -196,28 +196,14 @@ class LearningConfig:
     min_step_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        if self.mode not in ("phase", "full"):
-            raise LearningError(f"LearningConfig.mode is {self.mode!r}, expected 'phase' or "
-                                "'full'")
-        if self.predictor not in PREDICTORS:
-            raise LearningError(f"LearningConfig.predictor is {self.predictor!r}, expected one "
-                                f"of {PREDICTORS}")
-        if self.epsilon_phase_rule not in EPSILON_PHASE_RULES:
-            raise LearningError(f"LearningConfig.epsilon_phase_rule is "
-                                f"{self.epsilon_phase_rule!r}, expected one of "
-                                f"{tuple(EPSILON_PHASE_RULES)}")
-        if self.contacts not in CONTACT_SOURCES:
-            raise LearningError(f"LearningConfig.contacts is {self.contacts!r}, expected one "
-                                f"of {CONTACT_SOURCES}")
-        if self.predictor_inputs not in PREDICTOR_INPUTS:
-            raise LearningError(f"LearningConfig.predictor_inputs is {self.predictor_inputs!r}, "
-                                f"expected one of {PREDICTOR_INPUTS}")
-        if self.learned_plan not in LEARNED_PLAN_RULES:
-            raise LearningError(f"LearningConfig.learned_plan is {self.learned_plan!r}, "
-                                f"expected one of {LEARNED_PLAN_RULES}")
-        if self.optimiser not in OPTIMISERS:
-            raise LearningError(f"LearningConfig.optimiser is {self.optimiser!r}, expected one "
-                                f"of {OPTIMISERS}")
+        choices = {"mode": ("phase", "full"), "predictor": PREDICTORS,
+                   "epsilon_phase_rule": tuple(EPSILON_PHASE_RULES),
+                   "contacts": CONTACT_SOURCES, "predictor_inputs": PREDICTOR_INPUTS,
+                   "learned_plan": LEARNED_PLAN_RULES, "optimiser": OPTIMISERS}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
+                                    f"expected one of {tuple(allowed)}")
         for name in ("cycles_per_episode", "episodes_per_scale"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
