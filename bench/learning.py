@@ -40,8 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from hoap2_description.fileio import load_archive
+from hoap2_description.sensors import SensorLog
 from hw.robot import execute
-from hw.sensors import SensorLog
 from planner.accuracy import prediction_accuracy
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator, default_optimiser

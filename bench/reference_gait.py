@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from hw.sensors import FOOT_SENSOR_NAMES, SensorLog
+from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorLog
 from planner.gait_cli import replay
 from planner.reference_gait import generate_reference_gait
 from planner.walk_report import reference_walk_report, sole_contacts

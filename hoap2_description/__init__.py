@@ -1,4 +1,5 @@
-"""HOAP-2's description: joint space, generated URDF, model loaders, poses, ``JointTrajectory``."""
+"""HOAP-2's description: joint space, generated URDF, model loaders, poses, ``JointTrajectory``,
+and what the robot senses (``SensorFrame``, ``SensorLog``, the foot-sensor layout)."""
 
 from hoap2_description.configuration import (
     EFFORT_LIMITS,
@@ -37,10 +38,18 @@ from hoap2_description.poses import (
     home_pose,
     sole_poses_in_trunk,
 )
+from hoap2_description.sensors import (
+    FOOT_SENSOR_NAMES,
+    FOOT_SENSOR_POSITIONS,
+    SensorFrame,
+    SensorLog,
+)
 from hoap2_description.trajectory import JointTrajectory
 
 __all__ = [
     "EFFORT_LIMITS",
+    "FOOT_SENSOR_NAMES",
+    "FOOT_SENSOR_POSITIONS",
     "JOINTS",
     "JOINT_NAMES",
     "LEG_JOINTS",
@@ -55,6 +64,8 @@ __all__ = [
     "WALKING_JOINTS",
     "JointSpec",
     "JointTrajectory",
+    "SensorFrame",
+    "SensorLog",
     "base_pose_on_floor",
     "from_mujoco_qpos",
     "from_pinocchio_q",

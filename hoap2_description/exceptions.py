@@ -15,3 +15,7 @@ class FileFormatError(Hoap2Error, ValueError):
 
 class InvalidConfigurationError(Hoap2Error, ValueError):
     """A joint vector, base pose or model that does not fit HOAP-2's joint space."""
+
+
+class SensorLogError(Hoap2Error, ValueError):
+    """A ``SensorLog`` whose arrays disagree in shape with each other, or whose time runs back."""

@@ -1,13 +1,12 @@
 """hw: the one actuator interface (``Robot``), its safety layer, and the UDP bridge to the HOAP-2.
 
-``sim`` (the MuJoCo backend) is never imported here; ``hw.emulated`` imports it when used.
+``hw`` never imports ``sim``: the simulation plugs in from above (``sim.backend.MujocoRobot``
+behind ``Robot``, ``sim.bridge_adapter.SimulationAdapter`` behind the bridge).
 """
 
 from hw.hoap2 import Hoap2Robot
 from hw.limits import JointLimits
 from hw.robot import Robot, execute
 from hw.safety import SafeRobot
-from hw.sensors import FOOT_SENSOR_NAMES, SensorFrame, SensorLog
 
-__all__ = ["FOOT_SENSOR_NAMES", "Hoap2Robot", "JointLimits", "Robot", "SafeRobot", "SensorFrame",
-           "SensorLog", "execute"]
+__all__ = ["Hoap2Robot", "JointLimits", "Robot", "SafeRobot", "execute"]

@@ -11,8 +11,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from hoap2_description.sensors import SensorFrame
 from hw.limits import JointLimits
-from hw.sensors import SensorFrame
 
 
 class RobotAdapter(ABC):

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hoap2_description.sensors import SensorFrame
 from hw.adapter import RobotAdapter
-from hw.sensors import SensorFrame
 
 
 class EmulatedRobot(RobotAdapter):

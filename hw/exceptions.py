@@ -23,10 +23,6 @@ class EmergencyStopError(RobotError):
     """A command sent while the emergency stop is latched."""
 
 
-class SensorLogError(RobotError, ValueError):
-    """A ``SensorLog`` whose arrays disagree in shape with each other, or whose time runs back."""
-
-
 class RobotConnectionError(RobotError, ConnectionError):
     """The robot (or its bridge) cannot be reached or stopped answering."""
 

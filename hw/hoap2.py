@@ -24,6 +24,7 @@ from collections import deque
 import numpy as np
 
 from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.sensors import SensorFrame
 from hw.exceptions import PacketError, RobotConnectionError
 from hw.limits import JointLimits
 from hw.protocol import (
@@ -40,7 +41,6 @@ from hw.protocol import (
     joint_count_payload,
     mode_payload,
 )
-from hw.sensors import SensorFrame
 
 HOST_COUNTERS = ("received", "accepted", *PACKET_REJECTIONS, "sent", "send_errors",
                  "reconnect_attempts", "bridge_sessions", "ack_timeouts", "overruns")

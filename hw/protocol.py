@@ -21,8 +21,8 @@ from enum import IntEnum, IntFlag
 
 import numpy as np
 
+from hoap2_description.sensors import SensorFrame
 from hw.exceptions import PacketError
-from hw.sensors import SensorFrame
 
 MAGIC = b"H2"
 VERSION = 1

@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from hw.sensors import SensorFrame, SensorLog
+from hoap2_description.sensors import SensorFrame, SensorLog
 
 
 @runtime_checkable

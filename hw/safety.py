@@ -24,10 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from hoap2_description.sensors import SensorFrame
 from hw.exceptions import CommandShapeError, EmergencyStopError, NonFiniteCommandError
 from hw.limits import JointLimits
 from hw.robot import Robot
-from hw.sensors import SensorFrame
 
 COUNTERS = (
     "commands",            # calls to command()

@@ -15,9 +15,9 @@ from math import pi
 import numpy as np
 
 from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.sensors import SensorFrame
 from hw.adapter import RobotAdapter
 from hw.exceptions import AdapterError
-from hw.sensors import SensorFrame
 
 TICKS_PER_DEGREE = 209.0
 INT32 = (-(2**31), 2**31 - 1)
@@ -118,7 +118,7 @@ class VendorInterface(ABC):
 
     @abstractmethod
     def read_foot_forces(self) -> np.ndarray:
-        """(8,) sole forces, N, in ``hw.sensors.FOOT_SENSOR_NAMES`` order."""
+        """(8,) sole forces, N, in ``hoap2_description.sensors.FOOT_SENSOR_NAMES`` order."""
 
     @abstractmethod
     def write_servo_targets(self, ticks: np.ndarray) -> None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hw.sensors import FOOT_SENSOR_NAMES, SensorLog
+from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorLog
 from planner.exceptions import InvalidEpisodeError
 
 SENSOR_COLUMNS: dict[str, tuple[str, ...]] = {

@@ -19,8 +19,8 @@ from collections.abc import Sequence
 from dataclasses import fields
 
 from hoap2_description.exceptions import Hoap2Error
+from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
-from hw.sensors import SensorLog
 from planner.reference_gait import GaitParameters, generate_reference_gait
 from planner.walk_report import WalkReport, reference_walk_report
 from sim.cli import command_targets

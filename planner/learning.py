@@ -51,9 +51,9 @@ from hoap2_description.fileio import (
 )
 from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
+from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import minimum_jerk_profile
 from hw.robot import Robot, execute
-from hw.sensors import SensorLog
 from planner.balance import BalanceFilter, BalanceOptions, ContactSchedule
 from planner.episode import Episode
 from planner.exceptions import LearningError

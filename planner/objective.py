@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from hw.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
+from hoap2_description.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
 from planner.exceptions import ShapeError
 
 THESIS_GYRO_WEIGHTS = (1.0, 1.0, 2.0)

@@ -31,8 +31,8 @@ from hoap2_description.build_urdf import SOLE_SIZE
 from hoap2_description.fileio import atomic_write_bytes
 from hoap2_description.joints import WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose, sole_poses_in_trunk
+from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
-from hw.sensors import SensorLog
 from planner.balance import SIDES, ContactSchedule
 from planner.exceptions import LearningError
 from planner.learning import RUNS_DIR, LearningConfig, LearningLoop, RobotFactory

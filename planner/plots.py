@@ -12,7 +12,7 @@ import numpy as np
 
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import atomic_write_bytes, load_archive
-from hw.sensors import SensorLog
+from hoap2_description.sensors import SensorLog
 from planner.report import learned
 
 

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hw.sensors import SensorLog
+from hoap2_description.sensors import SensorLog
 from planner.exceptions import InvalidLogError
 from sim.simulation import trunk_down
 

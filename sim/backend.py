@@ -11,7 +11,7 @@ import numpy as np
 
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES
-from hw.sensors import SensorFrame
+from hoap2_description.sensors import SensorFrame
 from sim.exceptions import SimulationError
 from sim.simulation import Simulation, checked_joint_vector
 

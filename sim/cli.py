@@ -20,8 +20,8 @@ from scipy.spatial.transform import Rotation
 from hoap2_description.angles import wrap_angle
 from hoap2_description.exceptions import Hoap2Error
 from hoap2_description.poses import home_pose
+from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
-from hw.sensors import SensorLog
 from sim.exceptions import SimulationParameterError
 from sim.model import ServoGains
 from sim.simulation import Simulation, trunk_down

@@ -16,7 +16,7 @@ import numpy as np
 from hoap2_description.joints import JOINTS
 from hoap2_description.models import ROOT_LINK, load_mujoco_spec
 from hoap2_description.poses import SOLE_FRAMES
-from hw.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
+from hoap2_description.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
 from sim.exceptions import ModelBuildError, SimulationParameterError
 
 FRICTION = 1.0
@@ -25,10 +25,11 @@ FRICTION = 1.0
 IMU_FRAME = "imu"
 """The description's gyroscope frame, at the centre of the torso (thesis), axes as ``torso``."""
 
-# The sole touches the floor through its four force sensors (hw.sensors.FOOT_SENSOR_POSITIONS,
-# HOAP-3's 83 x 47 mm rectangle): one small sphere per sensor (one contact each, which keeps the
-# physics fast; boxes cost 4 contacts a pad and ran 3x slower). So the support polygon is the
-# sensors' rectangle, inside the 94 x 62 mm plate.
+# The sole touches the floor through its four force sensors
+# (hoap2_description.sensors.FOOT_SENSOR_POSITIONS, HOAP-3's 83 x 47 mm rectangle): one small
+# sphere per sensor (one contact each, which keeps the physics fast; a box costs 4 contacts a
+# pad, 3x the time). So the support polygon is the sensors' rectangle, inside the 94 x 62 mm
+# plate.
 PAD_RADIUS = 0.004  # m
 
 # Collision filtering: the floor collides with every body geom and nothing else does, so the

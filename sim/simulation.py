@@ -25,7 +25,7 @@ from hoap2_description.fileio import software_versions
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.models import ROOT_LINK
 from hoap2_description.poses import base_pose_on_floor, home_pose
-from hw.sensors import FOOT_SENSOR_NAMES, SensorFrame, SensorLog
+from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorFrame, SensorLog
 from sim.exceptions import InvalidCommandError, SimulationParameterError
 from sim.model import (
     ACCEL_SENSOR,

@@ -4,6 +4,7 @@ import zlib
 import numpy as np
 import pytest
 
+from hoap2_description.sensors import SensorFrame
 from hw.exceptions import PacketError
 from hw.protocol import (
     BRIDGE_COUNTERS,
@@ -20,7 +21,6 @@ from hw.protocol import (
     mode_payload,
     sensor_payload,
 )
-from hw.sensors import SensorFrame
 
 
 def sensors_datagram(n=25):

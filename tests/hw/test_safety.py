@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.sensors import SensorFrame
 from hw.exceptions import (
     CommandShapeError,
     EmergencyStopError,
@@ -15,7 +16,6 @@ from hw.exceptions import (
 from hw.limits import JointLimits
 from hw.robot import Robot, execute
 from hw.safety import SafeRobot
-from hw.sensors import SensorFrame
 
 PERIOD = 0.01
 LIMITS = JointLimits.for_joints(JOINT_NAMES)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from hw.sensors import SensorFrame, SensorLog
+from hoap2_description.sensors import SensorFrame, SensorLog
 from planner.episode import Episode, as_episodes
 from planner.exceptions import InvalidEpisodeError
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from hoap2_description import JointTrajectory
-from hw.sensors import SensorLog
+from hoap2_description.sensors import SensorLog
 from planner.gait_cli import main
 
 

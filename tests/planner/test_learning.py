@@ -12,7 +12,7 @@ import pytest
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose
-from hw.sensors import SensorLog
+from hoap2_description.sensors import SensorLog
 from planner.exceptions import LearningError
 from planner.learning import (
     STATE_FILE,

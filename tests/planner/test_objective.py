@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from hw.sensors import FOOT_SENSOR_NAMES
+from hoap2_description.sensors import FOOT_SENSOR_NAMES
 from planner.exceptions import ShapeError
 from planner.objective import (
     THESIS_GYRO_WEIGHTS,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hw.sensors import SensorLog
+from hoap2_description.sensors import SensorLog
 from planner.learning import LearningConfig, LearningLoop
 from planner.pipeline import prepare_motion
 from planner.plots import plot_gyro_comparison, plot_plans_in_eigenpose_space

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hoap2_description import JOINT_NAMES
-from hw.sensors import SensorLog
+from hoap2_description.sensors import SensorLog
 from planner.exceptions import InvalidLogError
 from planner.walk_report import reference_walk_report
 

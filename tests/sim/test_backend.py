@@ -4,8 +4,8 @@ import pytest
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.poses import home_pose
+from hoap2_description.sensors import SensorLog
 from hw.robot import Robot, execute
-from hw.sensors import SensorLog
 from sim.backend import MujocoRobot
 from sim.exceptions import InvalidCommandError, SimulationError
 from sim.simulation import Simulation

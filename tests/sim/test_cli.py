@@ -3,8 +3,8 @@ import pytest
 
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose
+from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
-from hw.sensors import SensorLog
 from sim import cli
 
 

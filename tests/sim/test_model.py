@@ -10,7 +10,7 @@ from hoap2_description.configuration import (
 )
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.poses import SOLE_FRAMES
-from hw.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
+from hoap2_description.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
 from sim.exceptions import SimulationParameterError
 from sim.model import ServoGains, build_model, pad_name
 

@@ -5,7 +5,7 @@ from scipy.spatial.transform import Rotation
 
 from hoap2_description.joints import JOINT_NAMES, index_of
 from hoap2_description.poses import home_pose
-from hw.sensors import FOOT_SENSOR_NAMES, SensorLog
+from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorLog
 from sim.exceptions import InvalidCommandError, SimulationParameterError
 from sim.model import IMU_FRAME, pad_name
 from sim.simulation import FALL_HEIGHT, SensorNoise, Simulation

@@ -14,9 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from hoap2_description.exceptions import FileFormatError
+from hoap2_description.exceptions import FileFormatError, SensorLogError
 from hoap2_description.fileio import load_archive, require, save_archive
-from hw.exceptions import SensorLogError
 
 FOOT_SENSOR_NAMES: tuple[str, ...] = tuple(
     f"{side}_foot_{corner}"

@@ -1,10 +1,14 @@
 import numpy as np
 import pytest
 
-from hoap2_description.exceptions import FileFormatError
+from hoap2_description.exceptions import FileFormatError, SensorLogError
 from hoap2_description.fileio import save_archive
-from hw.exceptions import SensorLogError
-from hw.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS, SensorFrame, SensorLog
+from hoap2_description.sensors import (
+    FOOT_SENSOR_NAMES,
+    FOOT_SENSOR_POSITIONS,
+    SensorFrame,
+    SensorLog,
+)
 
 NAMES = ("left_knee", "right_knee")
 
