@@ -21,9 +21,10 @@ import time
 import numpy as np
 
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorLog
+from hoap2_description.walk import sole_contacts
 from planner.gait_cli import replay
 from planner.reference_gait import generate_reference_gait
-from planner.walk_report import reference_walk_report, sole_contacts
+from planner.walk_report import reference_walk_report
 from sim.model import ServoGains
 from sim.simulation import Simulation
 

@@ -19,3 +19,7 @@ class InvalidConfigurationError(Hoap2Error, ValueError):
 
 class SensorLogError(Hoap2Error, ValueError):
     """A ``SensorLog`` whose arrays disagree in shape with each other, or whose time runs back."""
+
+
+class InvalidLogError(Hoap2Error, ValueError):
+    """A sensor log too short to measure a walk on."""

@@ -31,10 +31,6 @@ class GaitError(PlannerError, ValueError):
     """Reference-gait parameters that cannot work, or a gait the IK could not follow."""
 
 
-class InvalidLogError(PlannerError, ValueError):
-    """A sensor log too short or too inconsistent to measure."""
-
-
 class InvalidPlanError(PlannerError, ValueError):
     """A ``Plan`` whose arrays, names or timing are inconsistent or not finite."""
 

@@ -53,6 +53,7 @@ from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import minimum_jerk_profile
+from hoap2_description.walk import analyse_walk, first_fall
 from hw.robot import Robot, execute
 from planner.balance import BalanceFilter, BalanceOptions, ContactSchedule
 from planner.episode import Episode
@@ -69,7 +70,6 @@ from planner.plan import Plan
 from planner.predictor import Predictor
 from planner.rbf import TimeDelayRBF
 from planner.search import BruteForce
-from planner.walk_report import reference_walk_report
 
 log = logging.getLogger(__name__)
 
@@ -386,15 +386,6 @@ def slice_log(sensor_log: SensorLog, start: int, stop: int) -> SensorLog:
                                               for name in SensorLog.ARRAYS})
 
 
-def first_fall(sensor_log: SensorLog) -> int | None:
-    """Row of the first fallen frame (``sim.simulation.trunk_down``), None if none."""
-    from sim.simulation import trunk_down
-
-    down = [k for k, pose in enumerate(sensor_log.base_pose)
-            if np.all(np.isfinite(pose)) and trunk_down(pose)]
-    return down[0] if down else None
-
-
 def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
                   order: int, sensors: tuple[str, ...] = ("gyro",)) -> Episode | None:
     """The cycle part of a run's log, up to its first fall, paired with the (L, n) coordinates
@@ -417,7 +408,7 @@ def executed_coords(arrays: dict[str, np.ndarray]) -> np.ndarray:
 def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
     """Figures of a run's cycle part: gyro RMS per axis, fall, distance, drift, steps and the
     share of the time one sole alone carries the robot (``single_support``)."""
-    walk = reference_walk_report(slice_log(sensor_log, targets.cycle_start, len(sensor_log)))
+    walk = analyse_walk(slice_log(sensor_log, targets.cycle_start, len(sensor_log)))
     fall = first_fall(sensor_log)
     return {
         "gyro_rms": list(walk.gyro_rms), "fell": fall is not None,

@@ -3,7 +3,7 @@
 
 from sim.backend import MujocoRobot
 from sim.model import DEFAULT_GAINS, FRICTION, ServoGains, build_model, build_spec
-from sim.simulation import FALL_HEIGHT, FALL_TILT, NO_NOISE, SensorNoise, Simulation
+from sim.simulation import NO_NOISE, SensorNoise, Simulation
 
-__all__ = ["DEFAULT_GAINS", "FALL_HEIGHT", "FALL_TILT", "FRICTION", "NO_NOISE", "MujocoRobot",
+__all__ = ["DEFAULT_GAINS", "FRICTION", "NO_NOISE", "MujocoRobot",
            "SensorNoise", "ServoGains", "Simulation", "build_model", "build_spec"]

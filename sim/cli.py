@@ -15,16 +15,15 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from hoap2_description.angles import wrap_angle
 from hoap2_description.exceptions import Hoap2Error
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
+from hoap2_description.walk import analyse_walk
 from sim.exceptions import SimulationParameterError
 from sim.model import ServoGains
-from sim.simulation import Simulation, trunk_down
+from sim.simulation import Simulation
 
 
 def command_targets(trajectory: JointTrajectory, command_period: float) -> np.ndarray:
@@ -35,20 +34,18 @@ def command_targets(trajectory: JointTrajectory, command_period: float) -> np.nd
 
 
 def summary(log: SensorLog) -> dict[str, float | bool | list[float]]:
-    """What a replay did: duration s, fall and its time s (NaN if none), base drift m (horizontal)
-    and yaw drift deg from the first frame to the last, gyro RMS per axis rad/s, mean summed
-    foot force left/right N."""
-    down = np.flatnonzero([trunk_down(pose) for pose in log.base_pose])
-    start, end = log.base_pose[0], log.base_pose[-1]
-    yaw = Rotation.from_quat([start[3:], end[3:]]).as_euler("ZYX")[:, 0]
+    """What a replay did (``hoap2_description.walk.analyse_walk``): duration s, fall and its time
+    s (NaN if none), base drift m (horizontal) and yaw drift deg from the first frame to the
+    last, gyro RMS per axis rad/s, mean summed foot force left/right N."""
+    walk = analyse_walk(log)
     return {
-        "duration": float(log.time[-1] - log.time[0] + log.metadata.get("command_period", 0.0)),
-        "fell": bool(len(down)),
-        "fall_time": float(log.time[down[0]]) if len(down) else float("nan"),
-        "base_drift": float(np.linalg.norm(end[:2] - start[:2])),
-        "yaw_drift_deg": float(np.degrees(wrap_angle(yaw[1] - yaw[0]))),
-        "gyro_rms": log.gyro_rms().tolist(),
-        "mean_foot_force": log.foot_force_totals.mean(axis=0).tolist(),
+        "duration": walk.duration,
+        "fell": walk.fell,
+        "fall_time": walk.fall_time,
+        "base_drift": float(np.hypot(walk.distance, walk.lateral_drift)),
+        "yaw_drift_deg": walk.yaw_drift_deg,
+        "gyro_rms": list(walk.gyro_rms),
+        "mean_foot_force": list(walk.mean_foot_force),
     }
 
 

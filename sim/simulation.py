@@ -26,6 +26,7 @@ from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.models import ROOT_LINK
 from hoap2_description.poses import base_pose_on_floor, home_pose
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorFrame, SensorLog
+from hoap2_description.walk import FALL_HEIGHT, FALL_TILT, trunk_down
 from sim.exceptions import InvalidCommandError, SimulationParameterError
 from sim.model import (
     ACCEL_SENSOR,
@@ -38,13 +39,6 @@ from sim.model import (
     ServoGains,
     build_model,
 )
-
-FALL_HEIGHT = 0.12
-"""m: the trunk (pelvis) origin below this height means a fall. It stands at 0.228 m at the home
-pose and 0.18 m in a deep crouch (knees at 1.6 rad); lying on the floor it is below 0.07 m."""
-FALL_TILT = np.radians(45)
-"""rad: the trunk's z axis tilted further than this from vertical means a fall. The home pose
-leans 0.09 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
 
 _ENDS = np.cumsum([len(JOINT_NAMES), 3, 3, len(FOOT_SENSOR_NAMES), 7])
 FRAME_SLICES = tuple(slice(start, end) for start, end in zip((0, *_ENDS[:-1]), _ENDS,
@@ -64,14 +58,6 @@ def advance(model: mujoco.MjModel, data: mujoco.MjData, nstep: int) -> None:
         finally:
             model.opt.disableflags &= ~SENSORS_OFF
     mujoco.mj_step(model, data)
-
-
-def trunk_down(base_pose: np.ndarray) -> bool:
-    """Whether a (7,) trunk pose (x, y, z m; qx, qy, qz, qw) is fallen: below ``FALL_HEIGHT`` or
-    tilted past ``FALL_TILT``."""
-    qx, qy = base_pose[3], base_pose[4]
-    cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)  # z component of the trunk's z axis
-    return bool(base_pose[2] < FALL_HEIGHT or cos_tilt < np.cos(FALL_TILT))
 
 
 def checked_joint_vector(q: np.ndarray, what: str) -> np.ndarray:
@@ -155,8 +141,8 @@ class Simulation:
 
     @property
     def fallen(self) -> bool:
-        """True once the trunk went below ``FALL_HEIGHT`` or tilted past ``FALL_TILT`` since the
-        last ``reset`` (it stays true: a robot that fell and bounced still fell)."""
+        """True once a frame since the last ``reset`` was a fall (``hoap2_description.walk``'s
+        ``trunk_down``; it stays true: a robot that fell and bounced still fell)."""
         return self._fallen
 
     @property

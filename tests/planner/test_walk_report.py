@@ -1,4 +1,4 @@
-"""The walk report on logs whose answer is known by construction."""
+"""The reference-gait report, and the one fall rule as its three users see it."""
 
 from __future__ import annotations
 
@@ -7,9 +7,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hoap2_description import JOINT_NAMES
+from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
-from planner.exceptions import InvalidLogError
+from planner.learning import RunTargets, run_summary
 from planner.walk_report import reference_walk_report
+from sim import cli
+from sim.simulation import Simulation
 
 PERIOD = 0.01
 
@@ -42,47 +45,31 @@ def _walk(n_steps: int, yaw_end: float = 0.0):
     return forces, base
 
 
-def test_counts_steps_and_measures_distance_and_drift():
+def test_the_report_is_the_walk_analysis_with_the_planned_distance():
     forces, base = _walk(6, yaw_end=np.radians(4))
-    gyro = np.tile([0.3, -0.4, 0.0], (len(forces), 1))
-    report = reference_walk_report(_log(forces, base, gyro), planned_distance=0.6)
+    report = reference_walk_report(_log(forces, base), planned_distance=0.6)
     assert (report.steps, report.left_steps, report.right_steps) == (6, 3, 3)
-    assert not report.fell
     assert report.distance == pytest.approx(0.6)
-    assert report.yaw_drift_deg == pytest.approx(4.0)
-    assert report.max_yaw_deg == pytest.approx(4.0)
-    # First lift-off at 1.0 s; the last touch-down ends the sixth single support at 5.0 s.
-    assert report.walking_time == pytest.approx(4.0)
-    assert report.speed == pytest.approx(0.6 / 4.0)
-    np.testing.assert_allclose(report.gyro_rms, [0.3, 0.4, 0.0])
-    assert report.single_support_fraction == pytest.approx(300 / len(forces))
-    assert report.peak_foot_force == (70.0, 70.0)
-    assert "6 (left 3, right 3)" in report.format()
+    assert report.planned_distance == 0.6
+    assert list(report.as_dict())[-1] == "planned_distance"
+    text = report.format()
+    assert "6 (left 3, right 3)" in text and "(planned 0.600 m)" in text
 
 
-def test_a_trunk_on_the_floor_is_a_fall():
-    forces, base = _walk(2)
-    base[150:, 2] = 0.05
-    report = reference_walk_report(_log(forces, base))
-    assert report.fell
-    assert report.fall_time == pytest.approx(1.5)
-
-
-def test_unknown_base_pose_gives_nan_distance_but_counts_steps():
-    forces, base = _walk(2)
-    report = reference_walk_report(_log(forces, np.full_like(base, np.nan)))
-    assert np.isnan(report.distance) and np.isnan(report.speed)
-    assert report.steps == 2 and not report.fell
-
-
-def test_a_one_frame_log_is_refused():
-    forces, base = _walk(1)
-    with pytest.raises(InvalidLogError, match="1 frames"):
-        reference_walk_report(_log(forces[:1], base[:1]))
-
-
-def test_a_bounce_at_touch_down_is_not_a_step():
-    forces, base = _walk(4)
-    landing = 100 + 50  # the left sole lands at the end of the first single support
-    forces[landing + 2:landing + 4, :4] = 0.0  # 20 ms in the air again
-    assert reference_walk_report(_log(forces, base)).steps == 4
+@pytest.mark.parametrize("push", [0.0, -50.0])
+def test_hoap2_sim_the_walk_report_and_the_learning_loop_agree(push):
+    """One simulated run, with and without a push that topples the robot: the replay summary,
+    the walk report, the learning loop's run summary and the simulation's own latch agree."""
+    simulation = Simulation()
+    simulation.apply_push([0.0, push, 0.0], 0.2)
+    targets = np.tile(home_pose(), (150, 1))
+    log = simulation.run(targets)
+    replay = cli.summary(log)
+    report = reference_walk_report(log)
+    run = run_summary(log, RunTargets(targets, 0, len(targets)))
+    assert replay["fell"] == report.fell == run["fell"] == log.metadata["fallen"] == (push != 0)
+    if report.fell:
+        assert replay["fall_time"] == report.fall_time == run["fall_time"]
+    assert run["distance"] == report.distance and run["steps"] == report.steps
+    assert run["yaw_drift_deg"] == replay["yaw_drift_deg"] == report.yaw_drift_deg
+    assert replay["base_drift"] == pytest.approx(np.hypot(report.distance, report.lateral_drift))

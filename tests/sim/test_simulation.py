@@ -6,9 +6,10 @@ from scipy.spatial.transform import Rotation
 from hoap2_description.joints import JOINT_NAMES, index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorLog
+from hoap2_description.walk import FALL_HEIGHT
 from sim.exceptions import InvalidCommandError, SimulationParameterError
 from sim.model import IMU_FRAME, pad_name
-from sim.simulation import FALL_HEIGHT, SensorNoise, Simulation
+from sim.simulation import SensorNoise, Simulation
 
 GRAVITY = 9.81
 

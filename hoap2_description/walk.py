@@ -1,0 +1,165 @@
+"""What a walk did, from its ``SensorLog``: the one fall rule and the one walk analysis.
+
+A fall is a frame whose trunk pose is known and down (``trunk_down``): the simulation latches its
+``fallen`` flag by the same rule over the same frames, and a log without trunk poses (the
+physical robot without motion capture) cannot show one. Steps are counted from the foot force
+sensors (a sole touching down after carrying less than ``CONTACT_FRACTION`` of the robot's
+weight), so the count means the same on the simulation and on the physical robot. Distance,
+speed, drift and yaw need the trunk pose; they are NaN when a frame lacks it.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hoap2_description.exceptions import InvalidLogError
+from hoap2_description.sensors import SensorLog
+
+FALL_HEIGHT = 0.12
+"""m: the trunk (pelvis) origin below this height means a fall. It stands at 0.228 m at the home
+pose and 0.18 m in a deep crouch (knees at 1.6 rad); lying on the floor it is below 0.07 m."""
+FALL_TILT = np.radians(45)
+"""rad: the trunk's z axis tilted further than this from vertical means a fall. The home pose
+leans 0.09 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
+
+CONTACT_FRACTION = 0.1
+"""A sole carrying more than this fraction of the mean total foot force is in contact."""
+
+MIN_PHASE = 0.05
+"""s: a contact or a lift shorter than this is a bounce or a scuff, not a step."""
+
+
+def trunk_down(base_pose: np.ndarray) -> bool:
+    """Whether a (7,) trunk pose (x, y, z m; qx, qy, qz, qw) is fallen: below ``FALL_HEIGHT`` or
+    tilted past ``FALL_TILT``."""
+    qx, qy = base_pose[3], base_pose[4]
+    cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)  # z component of the trunk's z axis
+    return bool(base_pose[2] < FALL_HEIGHT or cos_tilt < np.cos(FALL_TILT))
+
+
+def first_fall(log: SensorLog) -> int | None:
+    """Row of the first frame whose trunk pose is known (finite) and down (``trunk_down``), None
+    if there is none."""
+    down = [k for k, pose in enumerate(log.base_pose)
+            if np.all(np.isfinite(pose)) and trunk_down(pose)]
+    return down[0] if down else None
+
+
+def sole_contacts(log: SensorLog, period: float) -> np.ndarray:
+    """(T, 2) whether the left and the right sole are on the floor, with bounces and scuffs
+    shorter than ``MIN_PHASE`` merged into the phase around them. ``period``: s per row."""
+    forces = log.foot_force_totals
+    contact = forces > CONTACT_FRACTION * forces.sum(axis=1).mean()
+    shortest = max(1, round(MIN_PHASE / period))
+    for side in range(2):
+        column = contact[:, side]
+        edges = np.flatnonzero(np.diff(column.astype(int))) + 1
+        # Interior phases only: the first and the last are as long as the log lets them be.
+        for start, stop in itertools.pairwise(edges):
+            if stop - start < shortest:
+                column[start:stop] = column[start - 1]
+    return contact
+
+
+@dataclass(frozen=True)
+class WalkAnalysis:
+    """Figures of one walk. SI units; angles in degrees (a user-facing summary).
+
+    duration: s of log (its rows times the command period).
+    fell: whether some frame is a fall (``first_fall``).
+    fall_time: s of the first fallen frame, NaN if none.
+    distance: forward displacement of the trunk from the first frame to the last, in the
+        robot's starting heading, m.
+    lateral_drift: sideways (left) displacement in the same heading, m.
+    yaw_drift_deg: heading change from the first frame to the last, degrees.
+    max_yaw_deg: largest heading deviation from the start at any time, degrees.
+    steps: touch-downs of either sole (``left_steps`` + ``right_steps``).
+    walking_time: s from the first lift-off to the last touch-down.
+    speed: ``distance / walking_time``, m/s (NaN without walking time).
+    gyro_rms: (3,) RMS of the torso gyro per axis x/y/z over the log, rad/s.
+    mean_foot_force, peak_foot_force: (2,) left/right summed sole force, N.
+    double_support_fraction, single_support_fraction, no_support_fraction: share of the log
+        with both, one or no soles in contact.
+    """
+
+    duration: float
+    fell: bool
+    fall_time: float
+    distance: float
+    lateral_drift: float
+    yaw_drift_deg: float
+    max_yaw_deg: float
+    steps: int
+    left_steps: int
+    right_steps: int
+    walking_time: float
+    speed: float
+    gyro_rms: tuple[float, float, float]
+    mean_foot_force: tuple[float, float]
+    peak_foot_force: tuple[float, float]
+    double_support_fraction: float
+    single_support_fraction: float
+    no_support_fraction: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def analyse_walk(log: SensorLog) -> WalkAnalysis:
+    """Measure the walk recorded in ``log`` (see ``WalkAnalysis``); ``InvalidLogError`` for a log
+    of fewer than 2 frames. The command period is the log's ``command_period`` metadata, else
+    its first time step."""
+    if len(log) < 2:
+        raise InvalidLogError(f"the log has {len(log)} frames, a walk analysis needs at least 2")
+    period = float(log.metadata.get("command_period", log.time[1] - log.time[0]))
+    forces = log.foot_force_totals
+    contact = sole_contacts(log, period)
+    touchdowns = [np.flatnonzero(np.diff(contact[:, side].astype(int)) == 1) + 1
+                  for side in range(2)]
+    liftoffs = [np.flatnonzero(np.diff(contact[:, side].astype(int)) == -1) + 1
+                for side in range(2)]
+    first_liftoff = min((lo[0] for lo in liftoffs if len(lo)), default=None)
+    last_touchdown = max((td[-1] for td in touchdowns if len(td)), default=None)
+    if first_liftoff is None or last_touchdown is None or last_touchdown <= first_liftoff:
+        walking_time = 0.0
+    else:
+        walking_time = float(log.time[last_touchdown] - log.time[first_liftoff])
+
+    fall = first_fall(log)
+    start, end = log.base_pose[0], log.base_pose[-1]
+    known = np.all(np.isfinite(log.base_pose), axis=1)
+    if known.all():
+        yaw = np.unwrap(Rotation.from_quat(log.base_pose[:, 3:]).as_euler("ZYX")[:, 0])
+        yaw_drift, max_yaw = np.degrees(yaw[-1] - yaw[0]), np.degrees(np.abs(yaw - yaw[0]).max())
+        # Drift and distance in the robot's starting heading, so a robot set down turned
+        # still reports forward as forward.
+        heading = Rotation.from_euler("z", yaw[0])
+        displacement = heading.inv().apply(np.r_[end[:3] - start[:3]])
+        distance, lateral = float(displacement[0]), float(displacement[1])
+    else:
+        yaw_drift = max_yaw = distance = lateral = float("nan")
+    n_contacts = contact.sum(axis=1)
+    return WalkAnalysis(
+        duration=float(log.time[-1] - log.time[0] + period),
+        fell=fall is not None,
+        fall_time=float("nan") if fall is None else float(log.time[fall]),
+        distance=distance,
+        lateral_drift=lateral,
+        yaw_drift_deg=float(yaw_drift),
+        max_yaw_deg=float(max_yaw),
+        steps=len(touchdowns[0]) + len(touchdowns[1]),
+        left_steps=len(touchdowns[0]),
+        right_steps=len(touchdowns[1]),
+        walking_time=walking_time,
+        speed=distance / walking_time if walking_time > 0 else float("nan"),
+        gyro_rms=tuple(float(v) for v in log.gyro_rms()),
+        mean_foot_force=tuple(float(v) for v in forces.mean(axis=0)),
+        peak_foot_force=tuple(float(v) for v in forces.max(axis=0)),
+        double_support_fraction=float(np.mean(n_contacts == 2)),
+        single_support_fraction=float(np.mean(n_contacts == 1)),
+        no_support_fraction=float(np.mean(n_contacts == 0)),
+    )
