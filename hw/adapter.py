@@ -1,8 +1,9 @@
 """The robot side of the bridge: what the bridge drives, one servo tick at a time.
 
 Two kinds plug in: ``hw.vendor.VendorAdapter`` (the physical HOAP-2's control PC, a real-time
-1 ms loop) and ``hw.emulated.EmulatedRobot`` (the MuJoCo simulation, which advances only when
-told to). The bridge applies its own safety rules before ``write``; an adapter only converts.
+1 ms loop) and ``sim.bridge_adapter.SimulationAdapter`` (the MuJoCo simulation, which advances
+only when told to; the bridge loads it by name, ``hw`` never imports ``sim``). The bridge
+applies its own safety rules before ``write``; an adapter only converts.
 """
 
 from __future__ import annotations

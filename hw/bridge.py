@@ -329,18 +329,30 @@ class BridgeServer(BackgroundLoop):
 
 # -- command line -------------------------------------------------------------------------
 
-def load_vendor(spec: str):
-    """``package.module:ClassName`` → an instance of that ``VendorInterface`` subclass."""
-    from hw.vendor import VendorInterface
+EMULATED_ADAPTER = "sim.bridge_adapter:SimulationAdapter"
+"""The adapter ``--emulated`` drives: the MuJoCo simulation, loaded by name like a vendor class
+because ``sim`` sits above ``hw`` and is never imported by it."""
 
+
+def load_class(spec: str, base: type, option: str) -> type:
+    """``package.module:ClassName`` → that class, which must subclass ``base``; ``option`` (the
+    command-line flag) names the source in the ``AdapterError`` raised otherwise."""
     module_name, _, class_name = spec.partition(":")
     try:
         cls = getattr(importlib.import_module(module_name), class_name)
     except (ImportError, AttributeError, ValueError) as error:
-        raise AdapterError(f"--vendor {spec}: cannot load it ({error})") from error
-    if not (isinstance(cls, type) and issubclass(cls, VendorInterface)):
-        raise AdapterError(f"--vendor {spec}: not a hw.vendor.VendorInterface subclass")
-    return cls()
+        raise AdapterError(f"{option} {spec}: cannot load it ({error})") from error
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise AdapterError(f"{option} {spec}: not a {base.__module__}.{base.__qualname__} "
+                           "subclass")
+    return cls
+
+
+def load_vendor(spec: str):
+    """``package.module:ClassName`` → an instance of that ``VendorInterface`` subclass."""
+    from hw.vendor import VendorInterface
+
+    return load_class(spec, VendorInterface, "--vendor")()
 
 
 def set_realtime_priority(priority: int) -> None:
@@ -354,9 +366,8 @@ def set_realtime_priority(priority: int) -> None:
 
 def make_adapter(args) -> RobotAdapter:
     if args.emulated:
-        from hw.emulated import EmulatedRobot
-
-        return EmulatedRobot(servo_period=args.period, physics_dt=args.physics_dt, seed=args.seed)
+        emulation = load_class(EMULATED_ADAPTER, RobotAdapter, "--emulated")
+        return emulation(servo_period=args.period, physics_dt=args.physics_dt, seed=args.seed)
     from hw.vendor import EncoderScale, VendorAdapter
 
     offsets = None

@@ -1,4 +1,5 @@
-"""Shared pieces of the hw tests: the emulated robot (real MuJoCo), a bridge, a raw UDP host."""
+"""Shared pieces of the hw tests: the emulated robot (``sim.bridge_adapter.SimulationAdapter``,
+real MuJoCo), a bridge, a raw UDP host. Tests may import upward; ``hw`` itself never imports sim."""
 
 from __future__ import annotations
 
@@ -9,15 +10,15 @@ import numpy as np
 import pytest
 
 from hw.bridge import BridgeConfig, BridgeServer
-from hw.emulated import EmulatedRobot
 from hw.protocol import PacketType, decode, encode
+from sim.bridge_adapter import SimulationAdapter
 
 FAST = BridgeConfig(watchdog_timeout=0.05, ramp_after=0.3, ramp_velocity=0.5, max_age=0.05)
 
 
 @pytest.fixture
 def emulated():
-    robot = EmulatedRobot(record_targets=True)
+    robot = SimulationAdapter(record_targets=True)
     robot.open()
     yield robot
     robot.close()
@@ -88,7 +89,7 @@ def _wait_until(condition, timeout=2.0):
     return True
 
 
-def _assert_servo_targets_safe(adapter: EmulatedRobot, limits_tolerance=1e-12):
+def _assert_servo_targets_safe(adapter: SimulationAdapter, limits_tolerance=1e-12):
     """Every target the emulated servos received was in range and within the speed limit."""
     targets = np.array([adapter.safe_pose, *adapter.written_targets])
     limits = adapter.limits

@@ -1,7 +1,8 @@
-"""An emulated HOAP-2 for the bridge: the MuJoCo simulation behind the robot side of the link.
+"""The MuJoCo simulation behind the robot side of the bridge: what ``hoap2-bridge --emulated``
+drives in place of the HOAP-2's control PC.
 
-``sim`` is imported when an ``EmulatedRobot`` is created, never when ``hw`` is imported
-(``sim`` itself depends on ``hw``).
+``hw.bridge`` loads ``SimulationAdapter`` by name (``hw.bridge.EMULATED_ADAPTER``) because ``sim``
+sits above ``hw``: ``hw`` never imports ``sim``.
 """
 
 from __future__ import annotations
@@ -10,13 +11,15 @@ import numpy as np
 
 from hoap2_description.sensors import SensorFrame
 from hw.adapter import RobotAdapter
+from sim.simulation import Simulation
 
 
-class EmulatedRobot(RobotAdapter):
-    """``sim.Simulation`` as a lockstep ``RobotAdapter``.
+class SimulationAdapter(RobotAdapter):
+    """A ``Simulation`` as a lockstep ``hw.adapter.RobotAdapter``: the bridge writes the servo
+    targets and steps the physics one servo tick at a time.
 
     servo_period: s simulated per ``step`` (the simulation's command period).
-    physics_dt, seed: passed to ``sim.Simulation``.
+    physics_dt, seed: passed to ``Simulation``.
     q0: (J,) rad initial pose; default the simulation's home pose, which is also ``safe_pose``.
     record_targets: keep every target written, (J,) rad each, in ``written_targets``.
     """
@@ -25,10 +28,8 @@ class EmulatedRobot(RobotAdapter):
 
     def __init__(self, servo_period: float = 0.01, physics_dt: float = 0.001, seed: int = 0,
                  q0: np.ndarray | None = None, record_targets: bool = False):
-        import sim
-
-        self.simulation = sim.Simulation(command_period=servo_period, physics_dt=physics_dt,
-                                         seed=seed)
+        self.simulation = Simulation(command_period=servo_period, physics_dt=physics_dt,
+                                     seed=seed)
         self.servo_period = servo_period
         self.joint_names = tuple(self.simulation.joint_names)
         self._q0 = q0

@@ -4,14 +4,27 @@ import sys
 import numpy as np
 import pytest
 
-from hw.emulated import EmulatedRobot
+from hw.adapter import RobotAdapter
+from hw.bridge import EMULATED_ADAPTER, load_class
+from sim.bridge_adapter import SimulationAdapter
 
 
-def test_hw_does_not_import_sim_until_the_emulation_is_chosen():
-    code = ("import sys, hw, hw.bridge, hw.hoap2, hw.safety, hw.emulated, hw.vendor, "
-            "hw.faultproxy; assert 'sim' not in sys.modules, 'sim imported'; "
-            "hw.emulated.EmulatedRobot(); assert 'sim' in sys.modules")
+@pytest.fixture
+def emulated():
+    robot = SimulationAdapter(record_targets=True)
+    robot.open()
+    yield robot
+    robot.close()
+
+
+def test_hw_never_imports_sim_and_the_bridge_loads_the_emulation_by_name():
+    code = ("import sys, hw, hw.bridge, hw.hoap2, hw.safety, hw.vendor, hw.faultproxy; "
+            "assert 'sim' not in sys.modules, 'sim imported'; "
+            "from hw.adapter import RobotAdapter; "
+            "cls = hw.bridge.load_class(hw.bridge.EMULATED_ADAPTER, RobotAdapter, '--emulated'); "
+            "assert cls.__name__ == 'SimulationAdapter' and 'sim' in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+    assert load_class(EMULATED_ADAPTER, RobotAdapter, "--emulated") is SimulationAdapter
 
 
 def test_the_emulation_is_the_simulation_stepped_one_period_at_a_time(emulated):
@@ -32,6 +45,6 @@ def test_the_emulation_is_the_simulation_stepped_one_period_at_a_time(emulated):
 
 
 def test_a_start_pose_can_be_given():
-    robot = EmulatedRobot(q0=np.zeros(25))
+    robot = SimulationAdapter(q0=np.zeros(25))
     robot.open()
     np.testing.assert_allclose(robot.read().q, 0.0, atol=1e-9)
