@@ -78,9 +78,6 @@ class Hoap2Robot:
         self.max_age = max_age
         self.ack_timeout = ack_timeout
         self.limits = JointLimits.for_joints(self.joint_names)
-        self.lower_limits = self.limits.lower
-        self.upper_limits = self.limits.upper
-        self.velocity_limits = self.limits.velocity
         self.session = secrets.randbits(32) or 1
         self.counters = dict.fromkeys(HOST_COUNTERS, 0)
         self._socket: socket.socket | None = None

@@ -58,12 +58,6 @@ class JointLimits:
         return cls(tuple(joint_names), np.array([s.lower for s in specs]),
                    np.array([s.upper for s in specs]), np.array([s.velocity for s in specs]))
 
-    @classmethod
-    def of(cls, robot) -> JointLimits:
-        """The limits a ``Robot`` (or adapter) declares."""
-        return cls(tuple(robot.joint_names), robot.lower_limits, robot.upper_limits,
-                   robot.velocity_limits)
-
     def validate(self, q_target) -> np.ndarray:
         """``q_target`` as a (J,) float array; raises on a wrong size, NaN or inf."""
         n = len(self.joint_names)

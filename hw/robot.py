@@ -15,6 +15,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from hoap2_description.sensors import SensorFrame, SensorLog
+from hw.limits import JointLimits
 
 
 @runtime_checkable
@@ -23,14 +24,13 @@ class Robot(Protocol):
 
     joint_names: the commanded joints, in the order of every (J,) array below.
     command_period: s between two commands.
-    lower_limits, upper_limits: (J,) rad.   velocity_limits: (J,) rad/s.
+    limits: the joints' position and speed limits (``limits.joint_names == joint_names``), the
+        same type and name as the bridge side's ``hw.adapter.RobotAdapter.limits``.
     """
 
     joint_names: tuple[str, ...]
     command_period: float
-    lower_limits: np.ndarray
-    upper_limits: np.ndarray
-    velocity_limits: np.ndarray
+    limits: JointLimits
 
     def command(self, q_target: np.ndarray) -> None:
         """Submit (J,) joint targets, rad, for the current period."""

@@ -57,7 +57,7 @@ class SafeRobot:
         if watchdog_periods < 1:
             raise ValueError(f"watchdog_periods: expected >= 1, got {watchdog_periods}")
         self.backend = backend
-        self.limits = limits if limits is not None else JointLimits.of(backend)
+        self.limits = limits if limits is not None else backend.limits
         if self.limits.joint_names != tuple(backend.joint_names):
             raise ValueError("SafeRobot: limits.joint_names differ from the backend's joint_names")
         self.watchdog_periods = watchdog_periods
@@ -67,7 +67,7 @@ class SafeRobot:
         self._missed = 0
         self._estopped = False
 
-    # The Robot protocol's attributes, from the limits actually enforced.
+    # The Robot protocol's attributes; ``limits`` are the ones actually enforced.
     @property
     def joint_names(self) -> tuple[str, ...]:
         return self.limits.joint_names
@@ -75,18 +75,6 @@ class SafeRobot:
     @property
     def command_period(self) -> float:
         return self.backend.command_period
-
-    @property
-    def lower_limits(self) -> np.ndarray:
-        return self.limits.lower
-
-    @property
-    def upper_limits(self) -> np.ndarray:
-        return self.limits.upper
-
-    @property
-    def velocity_limits(self) -> np.ndarray:
-        return self.limits.velocity
 
     @property
     def estopped(self) -> bool:

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.sensors import SensorFrame
+from hw.limits import JointLimits
 from sim.exceptions import SimulationError
 from sim.simulation import Simulation, checked_joint_vector
 
@@ -25,9 +25,7 @@ class MujocoRobot:
     def __init__(self, simulation: Simulation | None = None) -> None:
         self.simulation = Simulation() if simulation is None else simulation
         self.command_period = self.simulation.command_period
-        self.lower_limits = LOWER_LIMITS.copy()
-        self.upper_limits = UPPER_LIMITS.copy()
-        self.velocity_limits = VELOCITY_LIMITS.copy()
+        self.limits = JointLimits.for_joints(self.joint_names)
         self._target = self.simulation.read().q.copy()
         self._closed = False
 

@@ -26,9 +26,9 @@ def test_q_cmd_records_what_the_safety_layer_let_through(plan):
     log = execute(robot, plan, metadata={"run": "test"})
     assert len(log) == len(plan) and log.joint_names == backend.joint_names
     np.testing.assert_array_equal(log.q_cmd[:10], plan[:10])  # safe commands pass unchanged
-    step = backend.velocity_limits[KNEE] * backend.command_period
+    step = backend.limits.velocity[KNEE] * backend.command_period
     np.testing.assert_allclose(np.diff(log.q_cmd[9:, KNEE]), step)  # ramps at the speed limit
-    assert np.all(log.q_cmd[:, KNEE] <= backend.upper_limits[KNEE])
+    assert np.all(log.q_cmd[:, KNEE] <= backend.limits.upper[KNEE])
     np.testing.assert_array_equal(log.q_cmd[-1], robot.last_safe_command)
     assert np.all(log.q_cmd[10:, KNEE] < plan[10:, KNEE])
     np.testing.assert_allclose(np.diff(log.time), backend.command_period)

@@ -27,9 +27,7 @@ class RecordingBackend:
 
     joint_names = JOINT_NAMES
     command_period = PERIOD
-    lower_limits = LIMITS.lower
-    upper_limits = LIMITS.upper
-    velocity_limits = LIMITS.velocity
+    limits = LIMITS
 
     def __init__(self, q0=None):
         self.q = np.zeros(N) if q0 is None else np.array(q0, dtype=float)
@@ -66,7 +64,7 @@ def test_safe_robot_is_a_robot_with_the_backends_limits():
     robot = SafeRobot(RecordingBackend())
     assert isinstance(robot, Robot)
     assert robot.joint_names == JOINT_NAMES
-    np.testing.assert_array_equal(robot.upper_limits, LIMITS.upper)
+    assert robot.limits is LIMITS
     assert robot.command_period == PERIOD
 
 

@@ -24,9 +24,10 @@ def test_is_a_robot_with_the_canonical_joints_and_their_limits():
     assert isinstance(robot, Robot)
     assert robot.joint_names == JOINT_NAMES
     assert robot.command_period == 0.01
-    np.testing.assert_array_equal(robot.lower_limits, LOWER_LIMITS)
-    np.testing.assert_array_equal(robot.upper_limits, UPPER_LIMITS)
-    np.testing.assert_array_equal(robot.velocity_limits, VELOCITY_LIMITS)
+    assert robot.limits.joint_names == JOINT_NAMES
+    np.testing.assert_array_equal(robot.limits.lower, LOWER_LIMITS)
+    np.testing.assert_array_equal(robot.limits.upper, UPPER_LIMITS)
+    np.testing.assert_array_equal(robot.limits.velocity, VELOCITY_LIMITS)
 
 
 def test_execute_gives_the_same_log_as_running_the_simulation():
