@@ -309,7 +309,7 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
 
 def write_replay(sensor_log: SensorLog, path: str | os.PathLike) -> Path:
     """A self-contained meshcat HTML replay of a run (measured joints and trunk pose)."""
-    from sim.viewer import Viewer
+    from hoap2_description.viewer import Viewer
 
     with Viewer() as viewer:
         rate = 1.0 / float(sensor_log.metadata.get("command_period", 0.01))

@@ -113,7 +113,7 @@ def run_file(args: argparse.Namespace) -> int:
     print(run.report.table())
     print(f"wrote {output}" + (f" and {output.with_suffix('.csv')}" if args.csv else ""))
     if args.html or args.view:
-        from sim.viewer import Viewer
+        from hoap2_description.viewer import Viewer
 
         with Viewer() as viewer:
             show_run(viewer, run)

@@ -1,4 +1,4 @@
-"""sim.viewer against a real meshcat server and a real headless Chromium."""
+"""hoap2_description.viewer against a real meshcat server and a real headless Chromium."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 
 from hoap2_description import URDF_PATH, home_pose
 from hoap2_description.poses import base_pose_on_floor
-from sim.viewer import Viewer, robot_shapes
+from hoap2_description.viewer import Viewer, robot_shapes
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 
