@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from hoap2_description.fileio import atomic_write_bytes
+from hoap2_description.geometry import ANKLE_TO_SOLE, SOLE_AHEAD_OF_ANKLE, SOLE_SIZE
 from hoap2_description.inertia import Inertial, box_inertia, combine
 from hoap2_description.joints import JOINTS
 from hoap2_description.models import URDF_PATH
@@ -28,9 +29,6 @@ from hoap2_description.models import URDF_PATH
 HIP_HALF_SPACING = 0.039  # hip-yaw axes at y = ±0.039 from the pelvis centre
 THIGH_LENGTH = 0.100
 SHANK_LENGTH = 0.100
-ANKLE_TO_SOLE = 0.0405  # [W]: bottom of the force plate; [V6] says 0.037 without the plate
-SOLE_AHEAD_OF_ANKLE = 0.011  # [W]: force plate centre ahead of the ankle axes
-SOLE_SIZE = (0.094, 0.062)  # [W] force plate, x by y
 FORCE_PLATE_THICKNESS = 0.0035  # ANKLE_TO_SOLE - [V6]'s 0.037
 FORCE_PLATE_MASS = 0.02  # [W]
 WAIST_IN_PELVIS = (0.034, 0.0, 0.055)

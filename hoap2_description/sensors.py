@@ -16,6 +16,7 @@ import numpy as np
 
 from hoap2_description.exceptions import FileFormatError, SensorLogError
 from hoap2_description.fileio import load_archive, require, save_archive
+from hoap2_description.geometry import FOOT_SENSOR_SPAN
 
 FOOT_SENSOR_NAMES: tuple[str, ...] = tuple(
     f"{side}_foot_{corner}"
@@ -28,7 +29,8 @@ _CORNER_SIGNS = {"front": 1.0, "back": -1.0, "left": 1.0, "right": -1.0}
 
 def _sensor_position(name: str) -> tuple[float, float]:
     along, across = name.split("_foot_")[1].split("_")
-    return (_CORNER_SIGNS[along] * 0.083 / 2, _CORNER_SIGNS[across] * 0.047 / 2)
+    return (_CORNER_SIGNS[along] * FOOT_SENSOR_SPAN[0] / 2,
+            _CORNER_SIGNS[across] * FOOT_SENSOR_SPAN[1] / 2)
 
 
 FOOT_SENSOR_POSITIONS: np.ndarray = np.array([_sensor_position(n) for n in FOOT_SENSOR_NAMES])

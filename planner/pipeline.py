@@ -27,8 +27,8 @@ from scipy.spatial.transform import Rotation
 from eigenpose.cycle import extract_cycle
 from eigenpose.model import EigenposeModel
 from eigenpose.subspace import ActionSubspace
-from hoap2_description.build_urdf import SOLE_SIZE
 from hoap2_description.fileio import atomic_write_bytes
+from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.joints import WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose, sole_poses_in_trunk
 from hoap2_description.sensors import SensorLog

@@ -29,9 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hoap2_description.build_urdf import SOLE_SIZE, URDF_PATH
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
+from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.joints import JOINT_NAMES, LEG_JOINTS, WALKING_JOINTS
+from hoap2_description.models import URDF_PATH
 from hoap2_description.poses import SOLE_FRAMES
 from retarget.exceptions import RetargetError
 from retarget.stance import StanceThresholds, detect_stance

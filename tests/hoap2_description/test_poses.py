@@ -2,9 +2,9 @@ import numpy as np
 import pinocchio
 import pytest
 
-from hoap2_description.build_urdf import SOLE_SIZE
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, to_pinocchio_q
 from hoap2_description.exceptions import InvalidConfigurationError
+from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.joints import JOINT_NAMES, index_of
 from hoap2_description.models import load_pinocchio_model
 from hoap2_description.poses import base_pose_on_floor, home_pose
