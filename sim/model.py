@@ -52,10 +52,10 @@ class ServoGains:
     armature: reflected rotor inertia added to each joint, kg·m².
     damping: passive viscous friction of the gear train, N·m·s/rad.
 
-    Defaults: kp 300 / kv 3. In measured-notes both kp 100 / kv 2 and kp 300 / kv 3 walked a
-    placo gait 20/20 steps, but the stiffer servo halved the gyro RMS, so the gyro (the
-    planner's learning signal) shows the whole body's motion rather than servo compliance; here
-    kp 50 / kv 1 falls standing on one foot. With armature 0.02 ([V6]'s 0.0187, rounded) the
+    Defaults: kp 300 / kv 3, a stiff servo, so that the gyro (the planner's learning signal)
+    shows the whole body's motion rather than servo compliance; a much softer one (kp 50 /
+    kv 1) cannot hold the robot on one foot. ``bench/reference_gait.py`` compares the default
+    with kp 100 / kv 2 on the reference walk. With armature 0.02 ([V6]'s 0.0187, rounded) the
     servo's natural frequency is at most sqrt(kp / armature) = 122 rad/s and its damping ratio
     at most kv / (2 sqrt(kp armature)) = 0.61 (the links' inertia adds to the armature); 9 N·m
     saturates at 1.7° of error, a stiff geared servo.
