@@ -15,7 +15,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads on
 
 import sys
 
-from planner.learning import LearningConfig
+from planner.config import LearningConfig
 from planner.pipeline import learn_setup, load_motion, prepare_motion
 from planner.report import format_report, learned
 

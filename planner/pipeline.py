@@ -34,9 +34,11 @@ from hoap2_description.poses import home_pose, sole_poses_in_trunk
 from hoap2_description.trajectory import JointTrajectory
 from hw.sensors import SensorLog
 from planner.balance import SIDES, ContactSchedule
+from planner.config import LearningConfig
 from planner.exceptions import LearningError
-from planner.learning import RUNS_DIR, LearningConfig, LearningLoop, RobotFactory
+from planner.learning import LearningLoop
 from planner.plan import Plan
+from planner.runner import RobotFactory
 from retarget.stance import detect_stance
 
 REFERENCE_GAIT = "reference-gait"
@@ -49,8 +51,8 @@ ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0}
 """``retarget.IKOptions`` for a motion the robot is to learn: soles kept level in pitch (the
 robot has no toes) and the centre of mass kept over the support (the robot's mass is
 distributed unlike the human's). ``yaw_weight`` (hip and arm yaw held near home) is not used:
-it removes the retargeted hips' 45° swing but made both mocap learning cases worse (see
-planner/README.md, case 3)."""
+it removes the retargeted hips' swing but makes the mocap motions learn worse (see
+docs/experiments/)."""
 
 MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
                   "pressure_weight": 1000.0}
@@ -58,8 +60,8 @@ MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
 file unless told otherwise; ``bench/learning.py``'s cases 3–4 use them): ε_φ from the median
 phase step (robust to a mocap cycle's few large phase steps), the trust region, and the
 foot-pressure term (3.2 cm of centre-of-pressure offset weigh as 1 rad/s of gyro), meant to
-keep the stance soles off their edges, where balanced mocap runs fall (planner/README.md,
-"What must be shown")."""
+keep the stance soles off their edges, where balanced mocap runs fall (see
+docs/experiments/)."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,7 @@ class MotionSetup:
     trajectory: the whole motion as loaded.  cycle_q: (L, m) one cycle of its walking joints at
     the command rate, rad, starting at the posture nearest home.  subspace: its
     ``ActionSubspace`` (scale 1).  initial_coords: (L, n) the cycle's coordinates.
+    command_period: s per command, the period of the cycle's rows.
     source: where it came from, the cycle's frames and period, the subspace's accuracy.
     contacts: the cycle's ``ContactSchedule`` (``motion_contacts``), None when the motion has no
     trunk pose to tell where its feet are.
@@ -78,6 +81,7 @@ class MotionSetup:
     cycle_q: np.ndarray
     subspace: ActionSubspace
     initial_coords: np.ndarray
+    command_period: float
     source: dict[str, Any] = field(default_factory=dict)
     contacts: ContactSchedule | None = None
 
@@ -120,9 +124,9 @@ def is_mocap(source: str | os.PathLike | None) -> bool:
 def close_cycle(samples: np.ndarray) -> np.ndarray:
     """(L, m) one cycle from (L + 1, m) samples whose last is one period after the first: the
     difference between them (a recorded motion is never exactly periodic) is spread linearly
-    over the cycle, so that the cycle repeats without a jump. Without it the CMU walk's cycle
-    jumped by up to 1.6 rad (its left arm yaw) from its last posture to its first, in one
-    command, at every repetition."""
+    over the cycle, so that the cycle repeats without a jump. Without it a recorded cycle
+    can jump by more than a radian from its last posture to its first, in one command, at
+    every repetition."""
     samples = np.asarray(samples, dtype=float)
     length = len(samples) - 1
     drift = samples[-1] - samples[0]
@@ -226,7 +230,8 @@ def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None
               "contacts": None if contacts is None else {
                   "left_share": float(contacts.contacts[:, 0].mean()),
                   "right_share": float(contacts.contacts[:, 1].mean())}}
-    return MotionSetup(trajectory, cycle_q, subspace, subspace.coords.copy(), source, contacts)
+    return MotionSetup(trajectory, cycle_q, subspace, subspace.coords.copy(), command_period,
+                       source, contacts)
 
 
 @dataclass
@@ -256,47 +261,47 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
     started = time.perf_counter()
     trajectory, description = load_motion(source)
     setup = prepare_motion(trajectory, dim, method, command_period, description)
-    return learn_setup(setup, out_dir, config, command_period=command_period,
-                       robot_factory=robot_factory, plots=plots, replay=replay,
-                       progress=progress, max_runs=max_runs, started=started)
+    return learn_setup(setup, out_dir, config, robot_factory=robot_factory, plots=plots,
+                       replay=replay, progress=progress, max_runs=max_runs, started=started)
 
 
 def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
-                config: LearningConfig | None = None, *, command_period: float = 0.01,
+                config: LearningConfig | None = None, *,
                 robot_factory: RobotFactory | None = None, plots: bool = True,
                 replay: bool = True, progress: bool = True, max_runs: int | None = None,
                 started: float | None = None) -> LearningResult:
-    """``learn`` for a prepared motion."""
+    """``learn`` for a prepared motion (commanded at its ``command_period``)."""
     started = time.perf_counter() if started is None else started
     out = Path(out_dir)
     loop = LearningLoop(setup.subspace, setup.initial_coords, out, config,
-                        command_period=command_period, robot_factory=robot_factory,
+                        command_period=setup.command_period, robot_factory=robot_factory,
                         source=setup.source, contacts=setup.contacts)
     state = loop.run(progress=progress, max_runs=max_runs)
     report = loop.report()
     report["wall_time_s"] = time.perf_counter() - started
     files: dict[str, Path] = {}
     episodes = [i for i, r in enumerate(state.runs) if r["kind"] != "probe"]
-    initial_log = SensorLog.load(loop.run_dir(episodes[0]) / "log.npz") if episodes else None
+    initial_log = loop.store.log(episodes[0]) if episodes else None
     # before the final run (max_runs) the outputs show the last run and the last plan
     shown = loop.learned_run() if state.finished else len(state.runs) - 1
-    final_log = SensorLog.load(loop.run_dir(shown) / "log.npz") if episodes else None
+    final_log = loop.store.log(shown) if episodes else None
     learned = loop.learned_plan() if state.finished else (
         None if loop.plan is None else (loop.plan, loop.subspace))
     if learned is not None:
         plan, subspace = learned
         files["plan"] = plan.save(out / "plan.npz")
         files["subspace"] = subspace.save(out / "subspace.npz")
-        trajectory = JointTrajectory(final_log.joint_names, 1.0 / command_period,
-                                     final_log.q_cmd, metadata={"source": "planner.learn",
-                                                                "run": str(loop.run_dir(shown))})
+        trajectory = JointTrajectory(final_log.joint_names, 1.0 / setup.command_period,
+                                     final_log.q_cmd,
+                                     metadata={"source": "planner.learn",
+                                               "run": str(loop.store.run_dir(shown))})
         files["learned_trajectory"] = trajectory.save(out / "learned_trajectory.npz")
     if plots and initial_log is not None:
         from planner.plots import plot_gyro_comparison, plot_plans_in_eigenpose_space
 
         files["gyro_plot"] = plot_gyro_comparison(initial_log, final_log, report,
                                                   out / "gyro.png")
-        files["eigenpose_plot"] = plot_plans_in_eigenpose_space(out / RUNS_DIR, report,
+        files["eigenpose_plot"] = plot_plans_in_eigenpose_space(loop.store.runs_dir, report,
                                                                 out / "eigenposes.png")
     if replay and final_log is not None:
         files["replay"] = write_replay(final_log, out / "replay.html")

@@ -25,8 +25,9 @@ from planner.balance import (
     rotation_z,
     smooth_poses,
 )
+from planner.config import LearningConfig
 from planner.exceptions import BalanceError, LearningError
-from planner.learning import LearningConfig, run_summary, run_targets, scale_coords, simulated_robot
+from planner.runner import run_summary, run_targets, scale_coords, simulated_robot
 
 WALK = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
         / "cmu_07_01_walk_iclone.bvh")
@@ -184,7 +185,7 @@ def test_a_retargeted_walk_that_falls_stands_through_the_filter(human_walk, bala
     outcomes = {}
     for name, balance in (("raw", None), ("balanced", balance_filter)):
         run = scaled_run(human_walk, 0.8, 4, balance, slower=1.5)
-        with simulated_robot(config) as robot:
+        with simulated_robot(config, 0.01) as robot:
             log = execute(robot, run.targets)
         outcomes[name] = run_summary(log, run)
     assert outcomes["raw"]["fell"]

@@ -2,12 +2,64 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
-from planner.cli import _parser, config_from_args, main
-from planner.learning import LearningConfig
+import pytest
+
+from planner.cli import NOT_FLAGS, _parser, config_from_args, main
+from planner.config import LearningConfig
 from planner.pipeline import MOCAP_LEARNING
 
+# argv → the settings that differ from LearningConfig()'s, as the hand-written parser gave
+# them before the flags were generated from LearningConfig (to_dict form).
+OLD_FLAGS = [
+    ([], {}),
+    (['walk.bvh'],
+     {'epsilon_phase_rule': 'median', 'out_of_range_cost': 1.0, 'pressure_weight': 1000.0}),
+    (['walk.npz'], {}),
+    (['--mode', 'full'], {'mode': 'full'}),
+    (['--predictor', 'narx'], {'predictor': 'narx'}),
+    (['--predictor-inputs', 'polar'], {'predictor_inputs': 'polar'}),
+    (['--optimiser', 'brute_force'], {'optimiser': 'brute_force'}),
+    (['--episodes', '5'], {'episodes_per_scale': 5}),
+    (['--final-episodes', '10'], {'final_episodes': 10}),
+    (['--cycles', '4'], {'cycles_per_episode': 4}),
+    (['--target-scale', '0.8'], {'target_scale': 0.8}),
+    (['--start-scale', '0.5', '--target-scale', '0.5'], {'target_scale': 0.5, 'start_scale': 0.5}),
+    (['--scales', '0.3,0.5,0.7,0.8', '--target-scale', '0.8'],
+     {'target_scale': 0.8, 'scale_ladder': [0.3, 0.5, 0.7, 0.8]}),
+    (['--scales', ''], {'scale_ladder': []}),
+    (['--epsilon-phase-factor', '3'], {'epsilon_phase_factor': 3.0}),
+    (['--epsilon-phase-rule', 'median'], {'epsilon_phase_rule': 'median'}),
+    (['walk.bvh', '--epsilon-phase-rule', 'max'],
+     {'out_of_range_cost': 1.0, 'pressure_weight': 1000.0}),
+    (['--pressure-weight', '2500'], {'pressure_weight': 2500.0}),
+    (['walk.bvh', '--pressure-weight', '0'],
+     {'epsilon_phase_rule': 'median', 'out_of_range_cost': 1.0}),
+    (['--out-of-range-cost', '1'], {'out_of_range_cost': 1.0}),
+    (['walk.c3d', '--out-of-range-cost', '0.5'],
+     {'epsilon_phase_rule': 'median', 'out_of_range_cost': 0.5, 'pressure_weight': 1000.0}),
+    (['--min-phase-step-factor', '0.25'], {'min_phase_step_factor': 0.25}),
+    (['--epsilon-offsets', '0.3'], {'epsilon_offsets': 0.3}),
+    (['--balance', 'off'], {'balance': False}),
+    (['walk.bvh', '--balance', 'on'],
+     {'epsilon_phase_rule': 'median', 'out_of_range_cost': 1.0, 'pressure_weight': 1000.0}),
+    (['--max-phase-change-factor', '0.05'], {'max_phase_change_factor': 0.05}),
+    (['--contacts', 'motion'], {'contacts': 'motion'}),
+    (['--min-clearance', '0.01'], {'balance_options': {'min_clearance': 0.01}}),
+    (['--learned-plan', 'last'], {'learned_plan': 'last'}),
+    (['--min-step-fraction', '0'], {'min_step_fraction': 0.0}),
+    (['--seed', '3'], {'seed': 3}),
+    (['side.bvh', '--dims', '20', '--embedding', 'spline', '--predictor', 'narx', '--start-scale',
+     '0.5', '--target-scale', '0.5', '--scales', '', '--episodes', '5', '--contacts', 'motion',
+     '--min-clearance', '0.01', '--max-phase-change-factor', '0.05'],
+     {'predictor': 'narx', 'epsilon_phase_rule': 'median', 'max_phase_change_factor': 0.05,
+      'out_of_range_cost': 1.0, 'pressure_weight': 1000.0, 'target_scale': 0.5, 'scale_ladder': [],
+      'episodes_per_scale': 5, 'start_scale': 0.5, 'balance_options': {'min_clearance': 0.01},
+      'contacts': 'motion'}),
+    (['--out', 'o', '--no-plots', '--no-replay', '--json', '--quiet'], {}),
+]
 SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "", "--start-scale", "1.0",
          "--no-plots", "--no-replay", "--quiet"]
 
@@ -62,3 +114,40 @@ def test_a_mocap_file_gets_the_mocap_settings_unless_told_otherwise():
     told = config("walk.bvh", "--pressure-weight", "0", "--epsilon-phase-rule", "max")
     assert told.pressure_weight == 0 and told.epsilon_phase_rule == "max"
     assert told.out_of_range_cost == MOCAP_LEARNING["out_of_range_cost"]
+
+
+@pytest.mark.parametrize(("argv", "changed"), OLD_FLAGS, ids=lambda v: " ".join(v)
+                         if isinstance(v, list) else None)
+def test_every_old_flag_parses_to_the_same_config_as_before(argv, changed):
+    config = config_from_args(_parser().parse_args(argv))
+    assert config == LearningConfig.from_dict({**LearningConfig().to_dict(), **changed})
+
+
+def test_the_flags_outside_the_config_parse_as_before():
+    args = _parser().parse_args(["side.bvh", "--dims", "20", "--embedding", "spline", "--out",
+                                 "o", "--no-plots", "--no-replay", "--json", "--quiet"])
+    assert (args.motion, args.dims, args.embedding, args.out) == ("side.bvh", 20, "spline", "o")
+    assert args.no_plots and args.no_replay and args.json and args.quiet
+    args = _parser().parse_args([])
+    assert (args.motion, args.dims, args.embedding, args.out) == (
+        "reference-gait", 3, None, "learn-out")
+    assert not (args.no_plots or args.no_replay or args.json or args.quiet)
+
+
+def test_every_field_has_a_flag_with_its_help_or_is_excluded_by_name(capsys):
+    parser = _parser()
+    dests = {action.dest for action in parser._actions}
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--help"])
+    shown = "".join(capsys.readouterr().out.split())
+    for f in dataclasses.fields(LearningConfig):
+        assert (f.name in dests) != (f.name in NOT_FLAGS), f.name
+        if f.name in dests:
+            assert "".join(LearningConfig.help(f.name).split()) in shown, f.name
+    # flags only added: the new ones parse into their fields
+    added = config_from_args(parser.parse_args(
+        ["--kp", "200", "--exploration", "0.05", "--hold-duration", "0.2",
+         "--probe-scales", "0.5,0.2", "--objective-weights", "1,1,1", "--epsilon-phase", "0.1"]))
+    assert (added.kp, added.exploration, added.hold_duration) == (200.0, 0.05, 0.2)
+    assert added.probe_scales == (0.5, 0.2) and added.objective_weights == (1.0, 1.0, 1.0)
+    assert added.epsilon_phase == 0.1

@@ -10,23 +10,15 @@ import numpy as np
 import pytest
 
 from eigenpose.subspace import ActionSubspace
-from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
+from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from hw.sensors import SensorLog
+from planner.config import LearningConfig
 from planner.exceptions import LearningError
-from planner.learning import (
-    STATE_FILE,
-    LearningConfig,
-    LearningLoop,
-    cycle_episode,
-    executed_coords,
-    explored_coords,
-    run_targets,
-    scale_coords,
-    slice_log,
-)
+from planner.learning import LearningLoop
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
+from planner.runner import scale_coords
 
 # The loop's mechanics as the thesis runs it (no balance filter: the targets are the motion's).
 SHORT = {"cycles_per_episode": 2, "hold_duration": 0.1, "transition_duration": 0.3,
@@ -50,92 +42,25 @@ def _without_timings(runs):
     return [{k: v for k, v in run.items() if k not in TIMING_FIELDS} for run in runs]
 
 
-def test_config_rejects_bad_settings_by_name():
-    with pytest.raises(LearningError, match="mode"):
-        LearningConfig(mode="sideways")
-    with pytest.raises(LearningError, match="episodes_per_scale"):
-        LearningConfig(episodes_per_scale=0)
-    with pytest.raises(LearningError, match="start_scale"):
-        LearningConfig(start_scale=0.9, target_scale=0.8)
-    with pytest.raises(LearningError, match="learned_plan"):
-        LearningConfig(learned_plan="first")
-    with pytest.raises(LearningError, match="min_step_fraction"):
-        LearningConfig(min_step_fraction=-0.5)
-    with pytest.raises(LearningError, match="predictor_inputs"):
-        LearningConfig(predictor_inputs="cartesian")
-    with pytest.raises(LearningError, match="unknown learning settings"):
-        LearningConfig.from_dict({"mdoe": "phase"})
-
-
-def test_predictor_inputs_choose_points_or_the_thesis_polar_inputs():
-    assert LearningConfig().make_predictor().radius_column == 1
-    assert LearningConfig(predictor_inputs="polar").make_predictor().radius_column is None
-    narx = LearningConfig(predictor="narx").make_predictor()
-    assert narx.radius_column == 1 and narx.action_columns == (0,)  # φ-only: no r to encode
-    told = LearningConfig(predictor_options={"radius_column": None}).make_predictor()
-    assert told.radius_column is None
-
-
-def test_schedule_follows_the_ladder_from_the_start_scale():
-    config = LearningConfig(scale_ladder=(0.3, 0.5, 0.7, 0.8), target_scale=0.8,
-                            episodes_per_scale=5, final_episodes=10)
-    assert config.schedule(0.3) == [(0.3, 5), (0.5, 5), (0.7, 5), (0.8, 10)]
-    assert config.schedule(0.6) == [(0.6, 5), (0.7, 5), (0.8, 10)]
-    assert LearningConfig(scale_ladder=()).schedule(0.5) == [(0.5, 3)]
-    assert config.probes() == [0.8, 0.7, 0.5, 0.3, 0.2, 0.1]
-    assert LearningConfig.from_dict(config.to_dict()) == config
-
-
-def test_run_targets_start_at_home_blend_smoothly_and_hold_other_joints():
-    cycle = np.tile(home_pose()[index_of(list(WALKING_JOINTS))], (50, 1))
-    cycle[:, 0] += 0.2 * np.sin(np.linspace(0, 2 * np.pi, 50, endpoint=False))
-    cycle[:, 3] += 0.3
-    run = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.5)
-    assert run.targets.shape == (20 + 50 + 3 * 50, len(JOINT_NAMES))
-    assert run.cycle_start == 70 and run.cycle_length == 50
-    np.testing.assert_allclose(run.targets[:20], np.tile(home_pose(), (20, 1)))
-    np.testing.assert_allclose(run.targets[70:120, index_of(list(WALKING_JOINTS))], cycle)
-    still = [i for i, n in enumerate(JOINT_NAMES) if n not in WALKING_JOINTS]
-    np.testing.assert_allclose(run.targets[:, still], np.tile(home_pose()[still], (220, 1)))
-    # Minimum-jerk blend: no step into the cycle larger than the blend's peak rate.
-    assert np.abs(np.diff(run.targets[:71], axis=0)).max() < 1.9 * 0.3 / 50
-
-
-def test_cycle_episode_stops_at_the_first_fall(gentle):
-    n = 40
-    pose = np.tile([0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 1.0], (n, 1))
-    pose[30:, 2] = 0.05  # trunk on the floor from row 30
-    log = SensorLog(JOINT_NAMES, np.arange(n) * 0.01, np.zeros((n, 25)), np.zeros((n, 25)),
-                    np.random.default_rng(0).normal(size=(n, 3)), np.zeros((n, 3)),
-                    np.zeros((n, 8)), pose)
-    coords = gentle.initial_coords[:7]
-    episode = cycle_episode(log, coords, 10, order=2)
-    assert len(episode) == 30 - 10 - 1
-    np.testing.assert_array_equal(episode.states, log.gyro[10:29])
-    np.testing.assert_array_equal(episode.actions, np.tile(coords, (3, 1))[1:20])
-    assert cycle_episode(log, coords, 28, order=2) is None
-    assert len(slice_log(log, 5, 9)) == 4
-
-
 def test_loop_learns_two_episodes_and_checkpoints_each_run(gentle, tmp_path):
     loop = _loop(gentle, tmp_path)
     state = loop.run(progress=False)
     assert [r["kind"] for r in state.runs] == ["episode", "episode", "final"]
     assert state.finished and all(not r["fell"] for r in state.runs)
     for index in range(2):
-        run = loop.run_dir(index)
+        run = loop.store.run_dir(index)
         assert {p.name for p in run.iterdir()} >= {"log.npz", "executed.npz", "plan.npz",
                                                    "predictor.npz", "subspace.npz",
                                                    "report.json"}
         assert json.loads((run / "report.json").read_text())["runs"][-1]["run"] == index
-    plan = Plan.load(loop.run_dir(1) / "plan.npz")
+    plan = Plan.load(loop.store.run_dir(1) / "plan.npz")
     assert plan.metadata["completed"] and plan.metadata["episode"] == 1
     # The subspace's curve is refitted to the plan: g passes near the planned coordinates.
-    refitted = ActionSubspace.load(loop.run_dir(1) / "subspace.npz")
+    refitted = ActionSubspace.load(loop.store.run_dir(1) / "subspace.npz")
     np.testing.assert_allclose(refitted.coords, plan.coords)
     # The second episode executes the first plan.
-    executed = np.load(loop.run_dir(1) / "executed.npz")
-    first_plan = Plan.load(loop.run_dir(0) / "plan.npz")
+    executed = np.load(loop.store.run_dir(1) / "executed.npz")
+    first_plan = Plan.load(loop.store.run_dir(0) / "plan.npz")
     assert np.shape(executed["coords"]) == first_plan.coords.shape
     assert state.runs[1]["cycle_steps"] == first_plan.n_steps
 
@@ -146,7 +71,7 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     runs = loop.run(progress=False).runs
     assert [r["kind"] for r in runs] == ["episode"] * 3 + ["final"]
     # measured Γ: the objective's mean over the run's cycle part
-    log = SensorLog.load(loop.run_dir(2) / "log.npz")
+    log = SensorLog.load(loop.store.run_dir(2) / "log.npz")
     cycle = log.gyro[int(log.metadata["cycle_start"]):-1]
     assert runs[2]["measured_cost"] == pytest.approx(loop.objective(cycle).mean(), rel=1e-9)
     # run 0 executed no plan: runs 1–3 (the final) are the candidates (the gentle sway's
@@ -157,7 +82,7 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     best = min(costs, key=costs.get)
     assert loop.learned_run() == best == loop.report()["learned_run"]
     plan, subspace = loop.learned_plan()
-    executed = np.load(loop.run_dir(best) / "executed.npz")
+    executed = np.load(loop.store.run_dir(best) / "executed.npz")
     np.testing.assert_array_equal(executed["coords"], plan.coords)
     np.testing.assert_allclose(executed["q"], subspace.to_joints(plan.coords))
     runs[best]["fell"] = True  # a run that fell is never the learned one
@@ -195,15 +120,6 @@ def test_interrupted_run_resumes_with_identical_results(gentle, tmp_path, balanc
     assert len(resumed.episodes) == len(whole.episodes) == 2
 
 
-def test_resume_refuses_a_checkpoint_made_with_other_settings(gentle, tmp_path):
-    _loop(gentle, tmp_path).run(progress=False, max_runs=1)
-    with pytest.raises(LearningError, match="different settings"):
-        _loop(gentle, tmp_path, seed=2).run(progress=False)
-    (tmp_path / STATE_FILE).write_text("{not json")
-    with pytest.raises(LearningError, match=STATE_FILE):
-        _loop(gentle, tmp_path).run(progress=False)
-
-
 def test_start_scale_search_scales_down_until_the_motion_stands(sway_motion, tmp_path):
     setup = prepare_motion(sway_motion(1.0))
     config = LearningConfig(**{**SHORT, "episodes_per_scale": 1,
@@ -214,7 +130,7 @@ def test_start_scale_search_scales_down_until_the_motion_stands(sway_motion, tmp
         ("probe", 1.0, True), ("episode", 0.2, False)]
     assert loop.report()["start_scale"] == 0.2
     np.testing.assert_allclose(
-        np.load(loop.run_dir(1) / "executed.npz")["coords"],
+        np.load(loop.store.run_dir(1) / "executed.npz")["coords"],
         scale_coords(setup.initial_coords, 0.2))
     shutil.rmtree(tmp_path)
     with pytest.raises(LearningError, match="every probe scale"):
@@ -228,9 +144,9 @@ def test_balanced_runs_command_the_filtered_targets_and_learn_the_planned_coords
     loop = _loop(setup, tmp_path, balance=True, episodes_per_scale=1)
     state = loop.run(progress=False)
     assert state.finished and not state.runs[0]["fell"]  # raw, this motion falls (above)
-    logged = SensorLog.load(loop.run_dir(0) / "log.npz")
+    logged = SensorLog.load(loop.store.run_dir(0) / "log.npz")
     start = int(logged.metadata["cycle_start"])
-    executed = np.load(loop.run_dir(0) / "executed.npz")
+    executed = np.load(loop.store.run_dir(0) / "executed.npz")
     columns = index_of(list(setup.subspace.model.joint_names))
     commanded = logged.q_cmd[start:start + len(executed["q"]), columns]
     assert 0.005 < np.max(np.abs(commanded - executed["q"])) < 0.5  # corrected, not replaced
@@ -246,9 +162,9 @@ def test_probes_run_the_motion_scaled_about_its_centre(sway_motion, tmp_path):
     home = home_pose()[index_of(list(setup.subspace.model.joint_names))]
     full = setup.subspace.to_joints(setup.initial_coords)
     for run, scale in ((0, 1.0), (1, 0.2)):
-        executed = np.load(loop.run_dir(run) / "executed.npz")["q"]
+        executed = np.load(loop.store.run_dir(run) / "executed.npz")["q"]
         np.testing.assert_allclose(executed, home + scale * (full - home), atol=1e-9)
-        logged = SensorLog.load(loop.run_dir(run) / "log.npz")
+        logged = SensorLog.load(loop.store.run_dir(run) / "log.npz")
         start = int(logged.metadata["cycle_start"])
         columns = index_of(list(setup.subspace.model.joint_names))
         np.testing.assert_allclose(logged.q_cmd[start:start + len(executed), columns],
@@ -260,14 +176,6 @@ def test_epsilon_phase_rules_and_the_pressure_term(gentle, tmp_path):
     for rule, typical in (("max", np.max(steps)), ("median", np.median(steps))):
         loop = _loop(gentle, tmp_path / rule, epsilon_phase_rule=rule)
         assert loop.epsilon_phase == pytest.approx(2.0 * typical)
-    with pytest.raises(LearningError, match="epsilon_phase_rule"):
-        LearningConfig(epsilon_phase_rule="mean")
-    config = LearningConfig(pressure_weight=2500.0)
-    assert config.sensors == ("gyro", "foot_forces")
-    states = np.zeros((2, 11))
-    states[1, 3:7] = [10.0, 10.0, 0.0, 0.0]  # the left foot's load all on its front sensors
-    np.testing.assert_allclose(config.make_objective()(states)[0], 0.0)
-    assert config.make_objective()(states)[1] > 1.0
     loop = _loop(gentle, tmp_path / "pressure", pressure_weight=2500.0, episodes_per_scale=1)
     loop.run(progress=False, max_runs=1)
     episode, order = loop.episodes[0], loop.order
@@ -279,36 +187,11 @@ def test_epsilon_phase_rules_and_the_pressure_term(gentle, tmp_path):
     assert "CenterOfPressureObjective" in json.dumps(loop.plan.metadata["objective"])
 
 
-def test_explored_coords_perturb_the_middle_cycles_smoothly_and_reproducibly():
-    cycle = np.column_stack([np.linspace(0, 2 * np.pi, 50, endpoint=False),
-                             np.sin(np.linspace(0, 2 * np.pi, 50)), np.zeros(50)])
-
-    def explore(std, seed=3, cycles=6):
-        return explored_coords(cycle, cycles, std, 10.0, np.random.default_rng(seed))
-
-    plain = np.tile(cycle, (6, 1))
-    np.testing.assert_array_equal(explore(0.0), plain)
-    np.testing.assert_array_equal(explore(0.3, cycles=2), np.tile(cycle, (2, 1)))
-    explored = explore(0.3)
-    np.testing.assert_array_equal(explored, explore(0.3))
-    assert not np.allclose(explored, explore(0.3, seed=4))
-    np.testing.assert_array_equal(explored[:, 0], plain[:, 0])  # the phase is not perturbed
-    np.testing.assert_array_equal(explored[:50], cycle)  # nor the first and last cycles
-    np.testing.assert_array_equal(explored[-50:], cycle)
-    offsets = (explored - plain)[50:-50, 1:]
-    np.testing.assert_allclose(offsets.std(axis=0), [0.3, 0.3])
-    # low-passed (σ 10 steps) and tapered: steps much smaller than white noise's 0.42
-    assert np.abs(np.diff(explored - plain, axis=0)).max() < 0.1
-    assert np.corrcoef(offsets[:, 0], offsets[:, 1])[0, 1] ** 2 < 0.5
-
-
 def test_loop_learns_from_the_explored_cycles_and_resumes_them(gentle, tmp_path):
-    with pytest.raises(LearningError, match="exploration"):
-        LearningConfig(exploration=-0.1)
     settings = {"exploration": 0.05, "cycles_per_episode": 3, "episodes_per_scale": 1}
     loop = _loop(gentle, tmp_path, **settings)
     state = loop.run(progress=False)
-    episode_run, final_run = (np.load(loop.run_dir(k) / "executed.npz") for k in (0, 1))
+    episode_run, final_run = (np.load(loop.store.run_dir(k) / "executed.npz") for k in (0, 1))
     assert "explored" not in final_run  # the learned motion is measured unperturbed
     explored, cycle = episode_run["explored"], episode_run["coords"]
     assert explored.shape == (3 * len(cycle), cycle.shape[1])
@@ -317,7 +200,7 @@ def test_loop_learns_from_the_explored_cycles_and_resumes_them(gentle, tmp_path)
     # the episode learned from is the executed, perturbed coordinates (a_{t-1} led to s_t)
     np.testing.assert_array_equal(loop.episodes[0].actions,
                                   explored[1:len(loop.episodes[0]) + 1])
-    np.testing.assert_array_equal(executed_coords(dict(episode_run)), explored)
+    np.testing.assert_array_equal(loop.store.executed_coords(0), explored)
     resumed = _loop(gentle, tmp_path, **settings)
     resumed._resume()
     np.testing.assert_array_equal(resumed.episodes[0].actions, loop.episodes[0].actions)

@@ -12,8 +12,8 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.joints import WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
+from planner.config import LearningConfig
 from planner.exceptions import LearningError
-from planner.learning import LearningConfig
 from planner.pipeline import (
     close_cycle,
     double_support_row,
@@ -145,7 +145,7 @@ def test_the_sidesteps_contacts_make_the_filtered_cycle_step_the_humans_way():
     from pathlib import Path
 
     from planner.balance import BalanceFilter
-    from planner.learning import run_targets
+    from planner.runner import run_targets
 
     sidestep = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
                 / "cmu_06_09_sideways_iclone.bvh")

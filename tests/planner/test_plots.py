@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from hw.sensors import SensorLog
-from planner.learning import LearningConfig, LearningLoop
+from planner.config import LearningConfig
+from planner.learning import LearningLoop
 from planner.pipeline import prepare_motion
 from planner.plots import plot_gyro_comparison, plot_plans_in_eigenpose_space
 
@@ -17,7 +18,7 @@ def test_gyro_and_eigenpose_figures(sway_motion, tmp_path):
     loop = LearningLoop(setup.subspace, setup.initial_coords, tmp_path / "run", config)
     loop.run(progress=False)
     report = loop.report()
-    first, last = (SensorLog.load(loop.run_dir(i) / "log.npz") for i in (0, 1))
+    first, last = (SensorLog.load(loop.store.run_dir(i) / "log.npz") for i in (0, 1))
     gyro = plot_gyro_comparison(first, last, report, tmp_path / "gyro.png")
     plans = plot_plans_in_eigenpose_space(tmp_path / "run" / "runs", report,
                                           tmp_path / "plans.png")

@@ -1,0 +1,272 @@
+"""``LearningConfig``: the settings of a learning run, their validation and their choices.
+
+Each setting is documented once, in its field's ``help`` (``LearningConfig.help``); the class
+docstring and ``hoap2-learn --help`` are made from it. Each string-valued choice is one
+``Literal`` alias (``LearningConfig.choices``): validation, the command line and the saved
+JSON (plain strings, ``to_dict``) all take the allowed values from it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import typing
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from planner.balance import BalanceFilter, BalanceOptions
+from planner.exceptions import LearningError
+from planner.narx import NARX
+from planner.objective import (
+    THESIS_GYRO_WEIGHTS,
+    CenterOfPressureObjective,
+    GyroObjective,
+    Objective,
+)
+from planner.predictor import Predictor
+from planner.rbf import TimeDelayRBF
+
+Mode = Literal["phase", "full"]
+PredictorKind = Literal["rbf", "narx"]
+PredictorInputs = Literal["points", "polar"]
+EpsilonPhaseRule = Literal["max", "median"]
+Optimiser = Literal["fast", "brute_force"]
+ContactSource = Literal["heights", "motion"]
+LearnedPlanRule = Literal["best", "last"]
+
+PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
+    "max": np.max, "median": np.median}
+"""How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
+
+
+@dataclass(frozen=True)
+class LearningConfig:
+    """Parameters of a learning run (SI units, rad). Recorded in every checkpoint."""
+
+    mode: Mode = field(default="phase", metadata={"help": (
+        '"phase": the 1-D motion-phase optimisation (eq 4.14); "full": φ and every offset, '
+        "the thesis's 3-D optimisation for 3-D eigenposes.")})
+    predictor: PredictorKind = field(default="rbf", metadata={"help": (
+        '"rbf": the time-delay RBF network (Ch. 4); "narx": the NARX network (Ch. 6), which '
+        "sees φ only (eq 6.11).")})
+    predictor_options: dict[str, Any] = field(default_factory=dict, metadata={"help": (
+        "keyword arguments of the predictor's class.")})
+    predictor_inputs: PredictorInputs = field(default="points", metadata={"help": (
+        '"points": (φ, r) as the point (r cos φ, r sin φ) and its step '
+        "(Predictor(radius_column=1)), so that shrinking the loop and slowing it are the same "
+        'input, a shorter step; "polar": the thesis\'s (cos φ, sin φ, r) and per-coordinate '
+        "steps. A φ-only model is the same either way.")})
+    epsilon_phase: float | None = field(default=None, metadata={"help": (
+        "ε_φ, rad, the bound on a plan's phase step; None: epsilon_phase_factor × the initial "
+        "cycle's typical phase step by epsilon_phase_rule.")})
+    epsilon_phase_factor: float = field(default=2.0, metadata={"help": (
+        "ε_φ as a multiple of the initial cycle's typical phase step (when epsilon_phase is "
+        "None).")})
+    epsilon_phase_rule: EpsilonPhaseRule = field(default="max", metadata={"help": (
+        'the initial cycle\'s typical phase step: "max", its largest (§5.2: ε_φ above the '
+        'motion\'s largest phase step), or "median", robust to a few large steps, which let '
+        'the "max" plans of a mocap cycle run it several times too fast (see '
+        "docs/experiments/).")})
+    min_phase_step_factor: float = field(default=0.5, metadata={"help": (
+        "the phase advances at least this fraction of the initial cycle's mean step (2π / L) "
+        "per step, so that a plan completes its cycle in at most L / factor steps: Γ alone "
+        "would be least for a motion that stops.")})
+    max_phase_change_factor: float | None = field(default=None, metadata={"help": (
+        "consecutive phase steps of a plan differ by at most this fraction of the initial "
+        "cycle's mean step (MotionGenerator(max_phase_change=…)); None (the thesis): "
+        "unbounded, and greedy plans switch between the slowest and the fastest step the box "
+        "allows.")})
+    epsilon_offsets: float = field(default=0.5, metadata={"help": (
+        'ε of r, h… in "full" mode, eigenpose units (thesis: 0.5).')})
+    out_of_range_cost: float = field(default=0.0, metadata={"help": (
+        "the planner's cost per predictor input outside the training range, a trust region "
+        "(MotionGenerator(out_of_range_cost=…)); 0: the thesis's unbounded search.")})
+    objective_weights: tuple[float, float, float] = field(default=THESIS_GYRO_WEIGHTS, metadata={
+        "help": "λ of Γ for gyro x, y, z (default: the thesis's, yaw doubled)."})
+    pressure_weight: float = field(default=0.0, metadata={"help": (
+        "per m², the weight of the feet's centre-of-pressure term added to Γ "
+        "(CenterOfPressureObjective, the thesis's §7.8 proposal); > 0 puts the 8 foot forces "
+        "in the predictor's state. 0: the gyro alone, as the thesis. 2500 makes a 2 cm CoP "
+        "offset count as much as 1 rad/s of gyro.")})
+    optimiser: Optimiser = field(default="fast", metadata={"help": (
+        '"fast": golden section / cross-entropy; "brute_force": the thesis\'s grid.')})
+    cycles_per_episode: int = field(default=8, metadata={"help": "cycles executed per run."})
+    hold_duration: float = field(default=0.5, metadata={"help": (
+        "s a run holds the home pose before the blend into the cycle.")})
+    transition_duration: float = field(default=1.0, metadata={"help": (
+        "s of a run's minimum-jerk blend from home into the cycle's first posture.")})
+    settle: float = field(default=0.5, metadata={"help": (
+        "s the robot settles at home before the clock starts.")})
+    target_scale: float = field(default=1.0, metadata={
+        "help": "no scale above it is probed or learned at."})
+    scale_ladder: tuple[float, ...] = field(default=(0.3, 0.5, 0.7, 0.8, 1.0), metadata={"help": (
+        "the scales learned at after the start scale (those above it, up to target_scale).")})
+    probe_scales: tuple[float, ...] = field(default=(1.0, 0.8, 0.7, 0.5, 0.3, 0.2, 0.1), metadata={
+        "help": "the scales tried, largest first, when searching the start scale."})
+    episodes_per_scale: int = field(default=3, metadata={
+        "help": "learning episodes at each scale."})
+    final_episodes: int | None = field(default=None, metadata={"help": (
+        "learning episodes at the last scale (None: episodes_per_scale).")})
+    start_scale: float | None = field(default=None, metadata={"help": (
+        "skip the search and start at this scale, even if the motion falls there (the "
+        "episodes learn from what was recorded before the fall); None: search probe_scales "
+        "for one where it does not fall.")})
+    seed: int = field(default=0, metadata={
+        "help": "seeds the predictor fits, the optimiser and the simulation."})
+    kp: float = field(default=300.0, metadata={
+        "help": "the simulated robot's servo stiffness, N·m/rad."})
+    kv: float = field(default=3.0, metadata={
+        "help": "the simulated robot's servo damping, N·m·s/rad."})
+    friction: float = field(default=1.0, metadata={
+        "help": "the simulated floor's friction coefficient."})
+    exploration: float = field(default=0.0, metadata={"help": (
+        "std, eigenpose units, of smooth seeded perturbations added to r, h… of every "
+        "executed cycle but the first and the last of each episode (explored_coords), so that "
+        "the predictor sees the offsets varied for a given state; 0: the cycle is repeated "
+        "unchanged, as the thesis.")})
+    exploration_smoothing: float = field(default=0.1, metadata={"help": (
+        "s, the std of the Gaussian low-pass applied to the exploration's perturbations.")})
+    balance: bool = field(default=True, metadata={"help": (
+        "run every run's joint targets through planner.balance.BalanceFilter (feet planted, "
+        "the CoM on a pendulum path over the support, the heading smoothed) with "
+        "balance_options, beyond the thesis; off (the thesis): the motion as scaled and "
+        "planned. The episodes' actions stay the planned coordinates: the filter is part of "
+        "the plant the predictor learns.")})
+    balance_options: dict[str, Any] = field(default_factory=dict, metadata={"help": (
+        "BalanceOptions fields of the balance filter.")})
+    contacts: ContactSource = field(default="heights", metadata={"help": (
+        'which soles the balance filter takes to be on the floor: "heights", judged from the '
+        'soles\' heights in the trunk\'s frame (BalanceFilter); "motion", the source motion\'s '
+        "own stance at each command's phase (the loop's ContactSchedule), where the source has "
+        'one. "motion" makes the filtered cycles step as the human did, but in the simulation '
+        "some motions then fall and others need a swing floor (balance_options "
+        "min_clearance), so it is not the default (see docs/experiments/).")})
+    learned_plan: LearnedPlanRule = field(default="best", metadata={"help": (
+        '"last" (the thesis): the last plan, which the final run executes. "best": of the runs '
+        "that executed, unperturbed, a plan made at their scale (the final run is one) and did "
+        "not fall, those at the highest such scale (the last one unless every plan there "
+        "fell), and of them the one whose measured Γ (measured_cost: the objective's mean over "
+        "the run's cycles) is least; the last plan if none qualifies. The learned plans need "
+        "not converge, so the last one may fall (see docs/experiments/).")})
+    min_step_fraction: float = field(default=0.5, metadata={"help": (
+        'a "best" candidate must also take at least this fraction of the touch-downs of the '
+        "first episode (the unoptimised motion): a plan that calms the gyro by sliding its "
+        "soles instead of stepping has given up the motion. 0: any run.")})
+
+    def __post_init__(self) -> None:
+        for name, allowed in self.choices().items():
+            if getattr(self, name) not in allowed:
+                raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
+                                    f"expected one of {allowed}")
+        for name in ("cycles_per_episode", "episodes_per_scale"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
+                raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
+                                    "expected an int >= 1")
+        if self.final_episodes is not None and not self.final_episodes >= 1:
+            raise LearningError(f"LearningConfig.final_episodes is {self.final_episodes!r}, "
+                                "expected >= 1 or None")
+        scales = (self.target_scale, *self.scale_ladder, *self.probe_scales,
+                  *(() if self.start_scale is None else (self.start_scale,)))
+        if not all(np.isfinite(s) and s > 0 for s in scales):
+            raise LearningError(f"LearningConfig scales {scales}: expected positive numbers")
+        if self.start_scale is None and not any(s <= self.target_scale
+                                                for s in self.probe_scales):
+            raise LearningError(f"no probe scale in {self.probe_scales} is at or below the "
+                                f"target scale {self.target_scale}")
+        if self.start_scale is not None and self.start_scale > self.target_scale:
+            raise LearningError(f"start_scale {self.start_scale} is above target_scale "
+                                f"{self.target_scale}")
+        for name in ("hold_duration", "transition_duration", "settle", "exploration",
+                     "exploration_smoothing", "min_step_fraction"):
+            if not getattr(self, name) >= 0:
+                raise LearningError(f"LearningConfig.{name} is {getattr(self, name)}, "
+                                    "expected >= 0")
+
+        if self.max_phase_change_factor is not None and not self.max_phase_change_factor > 0:
+            raise LearningError(f"LearningConfig.max_phase_change_factor is "
+                                f"{self.max_phase_change_factor}, expected > 0 or None")
+        known = {f.name for f in dataclasses.fields(BalanceOptions)}
+        unknown = sorted(set(self.balance_options) - known)
+        if unknown:
+            raise LearningError(f"LearningConfig.balance_options has unknown settings "
+                                f"{unknown}; expected some of {sorted(known)}")
+        BalanceOptions(**self.balance_options)  # validates the values now, not at a run
+
+    @classmethod
+    @functools.cache
+    def types(cls) -> dict[str, Any]:
+        """Each field's type (its annotation resolved)."""
+        return typing.get_type_hints(cls)
+
+    @classmethod
+    @functools.cache
+    def choices(cls) -> dict[str, tuple[str, ...]]:
+        """The allowed values of each string-choice field (its ``Literal`` type)."""
+        return {name: typing.get_args(hint) for name, hint in cls.types().items()
+                if typing.get_origin(hint) is Literal}
+
+    @classmethod
+    def help(cls, name: str) -> str:
+        """The documentation of field ``name``."""
+        return cls.__dataclass_fields__[name].metadata["help"]
+
+    def to_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> LearningConfig:
+        known = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - set(known))
+        if unknown:
+            raise LearningError(f"unknown learning settings {unknown}; expected some of "
+                                f"{sorted(known)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
+    def schedule(self, start: float) -> list[tuple[float, int]]:
+        """(scale, episodes): ``start``, then the ladder's scales above it up to
+        ``target_scale`` (an empty ladder learns at the start scale only)."""
+        scales = [start, *sorted(s for s in set(self.scale_ladder)
+                                  if start < s <= self.target_scale + 1e-12)]
+        last = self.final_episodes or self.episodes_per_scale
+        return [(s, last if i == len(scales) - 1 else self.episodes_per_scale)
+                for i, s in enumerate(scales)]
+
+    def probes(self) -> list[float]:
+        """Scales to try for the start, largest first."""
+        if self.start_scale is not None:
+            return [self.start_scale]
+        return sorted({s for s in self.probe_scales if s <= self.target_scale + 1e-12},
+                      reverse=True)
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        """The sensors of a learning episode's state (gyro first)."""
+        return ("gyro", "foot_forces") if self.pressure_weight > 0 else ("gyro",)
+
+    def make_objective(self) -> Objective:
+        """Γ: the gyro term (eq 4.6), plus the foot-pressure term if ``pressure_weight``."""
+        gyro = GyroObjective(self.objective_weights)
+        if self.pressure_weight <= 0:
+            return gyro
+        return gyro + self.pressure_weight * CenterOfPressureObjective(range(3, 11))
+
+    def make_balance_filter(self) -> BalanceFilter | None:
+        """The run's ``BalanceFilter`` if ``balance``, else None."""
+        return BalanceFilter(BalanceOptions(**self.balance_options)) if self.balance else None
+
+    def make_predictor(self) -> Predictor:
+        # the coordinates are [φ, r, h…] (eigenpose.cylindrical), so r is column 1
+        chosen = {"seed": self.seed,
+                  "radius_column": 1 if self.predictor_inputs == "points" else None,
+                  **self.predictor_options}
+        if self.predictor == "narx":
+            return NARX(**{"action_columns": (0,), **chosen})
+        return TimeDelayRBF(**chosen)
+
+
+LearningConfig.__doc__ += "\n\n" + "\n".join(
+    f"{f.name}: {f.metadata['help']}" for f in dataclasses.fields(LearningConfig))

@@ -1,0 +1,235 @@
+"""Run execution: one run of a motion cycle on a robot, from targets to a summary of its log.
+
+A *run* (thesis §4.2 step 3) executes a cycle on a fresh robot standing at home: the home pose
+held ``hold_duration``, a minimum-jerk transition of ``transition_duration`` into the cycle's
+first posture, then the cycle ``cycles_per_episode`` times, optionally through the balance
+filter. Joints the subspace does not drive hold the home pose. ``Runner`` does this with a
+``LearningConfig``'s settings (``coords_targets``/``joint_targets``, then ``run``); the
+learning loop and ``bench/learning.py`` both run through it. The functions below build the
+targets (``run_targets``, ``explored_coords``) and read the log back (``cycle_episode``,
+``run_summary``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.joints import index_of
+from hoap2_description.poses import home_pose
+from hoap2_description.trajectory import minimum_jerk_profile
+from hw.robot import Robot, execute
+from hw.sensors import SensorLog
+from planner.balance import BalanceFilter, ContactSchedule
+from planner.config import LearningConfig
+from planner.episode import Episode
+from planner.walk_report import reference_walk_report
+
+RobotFactory = Callable[[LearningConfig], Robot]
+"""Makes a robot standing at the home pose, ready for one run."""
+
+
+def simulated_robot(config: LearningConfig, command_period: float) -> Robot:
+    """The MuJoCo HOAP-2 behind the safety layer, commanded every ``command_period`` s,
+    settled at the home pose."""
+    from hw.safety import SafeRobot
+    from sim.backend import MujocoRobot
+    from sim.model import ServoGains
+    from sim.simulation import Simulation
+
+    simulation = Simulation(command_period=command_period, seed=config.seed,
+                            gains=ServoGains(kp=config.kp, kv=config.kv),
+                            friction=config.friction)
+    simulation.reset(home_pose(), settle=config.settle)
+    return SafeRobot(MujocoRobot(simulation))
+
+
+def scale_coords(coords: np.ndarray, factor: float) -> np.ndarray:
+    """(N, n) coordinates [φ, r, h…] with r, h… multiplied by ``factor`` (§3.4). Executed
+    through ``subspace.scaled(factor)`` they are postures scaled about the subspace's centre
+    (the frame's origin, or the posture of ``ActionSubspace.with_centre``)."""
+    scaled = np.array(coords, dtype=float)
+    scaled[:, 1:] *= factor
+    return scaled
+
+
+def minimum_jerk(q_from: np.ndarray, q_to: np.ndarray, n: int) -> np.ndarray:
+    """(n, J) blend strictly between two poses (both ends excluded), minimum-jerk timing."""
+    return q_from + minimum_jerk_profile(n)[:, None] * (q_to - q_from)
+
+
+@dataclass(frozen=True)
+class RunTargets:
+    """targets: (T, 25) joint targets, rad, canonical order, one per command period.
+    cycle_start: row of the first cycle command.  cycle_length: commands per cycle."""
+
+    targets: np.ndarray
+    cycle_start: int
+    cycle_length: int
+
+
+def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int,
+                command_period: float, hold_duration: float,
+                transition_duration: float, balance: BalanceFilter | None = None,
+                cycle_contacts: np.ndarray | None = None) -> RunTargets:
+    """Home (held), a blend into the cycle's first posture, then the (L, m) cycle n times;
+    joints not in ``joint_names`` hold the home pose. With ``balance`` the whole run is passed
+    through that filter, with ``cycle_contacts`` ((L, 2) bool, the soles on the floor at the
+    cycle's rows, if known; both at home, the first row's in the blend toward it: a blend into
+    a posture on one sole, filtered as if on both, can fall)."""
+    home = home_pose()
+    cycle = np.tile(home, (len(cycle_q), 1))
+    cycle[:, index_of(list(joint_names))] = cycle_q
+    hold = np.tile(home, (round(hold_duration / command_period), 1))
+    blend = minimum_jerk(home, cycle[0], round(transition_duration / command_period))
+    targets = np.vstack([hold, blend, np.tile(cycle, (n_cycles, 1))])
+    if balance is not None:
+        contacts = None if cycle_contacts is None else np.vstack([
+            np.ones((len(hold), 2), dtype=bool), np.tile(cycle_contacts[0], (len(blend), 1)),
+            np.tile(cycle_contacts, (n_cycles, 1))])
+        targets = balance(targets, 1.0 / command_period, contacts).q
+    return RunTargets(targets, len(hold) + len(blend), len(cycle))
+
+
+def explored_coords(coords: np.ndarray, n_cycles: int, std: float, smoothing: float,
+                    rng: np.random.Generator) -> np.ndarray:
+    """(n_cycles · L, n): the (L, n) cycle repeated, its r, h… perturbed in every cycle but the
+    first and the last by Gaussian noise low-passed with a Gaussian of ``smoothing`` steps,
+    tapered to 0 at both ends (no jump into or out of the perturbed cycles; the last cycle,
+    the planner's history, is the plain cycle) and scaled to ``std`` per coordinate over
+    the perturbed cycles.
+    ``std`` 0 or fewer than 3 cycles: the plain repetition."""
+    from scipy.ndimage import gaussian_filter1d
+    from scipy.signal.windows import tukey
+
+    repeated = np.tile(coords, (n_cycles, 1))
+    if std <= 0 or n_cycles < 3:
+        return repeated
+    length = len(coords)
+    rows = (n_cycles - 2) * length
+    noise = gaussian_filter1d(rng.standard_normal((rows, coords.shape[1] - 1)),
+                              max(smoothing, 1e-9), axis=0, mode="nearest")
+    noise *= tukey(rows, min(1.0, 6 * max(smoothing, 1.0) / rows))[:, None]
+    repeated[length:length + rows, 1:] += noise * (std / noise.std(axis=0))
+    return repeated
+
+
+def slice_log(sensor_log: SensorLog, start: int, stop: int) -> SensorLog:
+    """Rows [start, stop) of a log."""
+    return dataclasses.replace(sensor_log, **{name: getattr(sensor_log, name)[start:stop]
+                                              for name in SensorLog.ARRAYS})
+
+
+def first_fall(sensor_log: SensorLog) -> int | None:
+    """Row of the first fallen frame (``sim.simulation.trunk_down``), None if none."""
+    from sim.simulation import trunk_down
+
+    down = [k for k, pose in enumerate(sensor_log.base_pose)
+            if np.all(np.isfinite(pose)) and trunk_down(pose)]
+    return down[0] if down else None
+
+
+def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
+                  order: int, sensors: tuple[str, ...] = ("gyro",)) -> Episode | None:
+    """The cycle part of a run's log, up to its first fall, paired with the (L, n) coordinates
+    of the executed cycle; None when too little of it was recorded to learn from."""
+    stop = first_fall(sensor_log)
+    stop = len(sensor_log) if stop is None else stop
+    if stop - cycle_start < order + 2:
+        return None
+    rows = stop - cycle_start
+    tiled = np.tile(coords, (int(np.ceil(rows / len(coords))), 1))[:rows]
+    return Episode.from_sensor_log(slice_log(sensor_log, cycle_start, stop), tiled, sensors)
+
+
+def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
+    """Figures of a run's cycle part: gyro RMS per axis, fall, distance, drift, steps and the
+    share of the time one sole alone carries the robot (``single_support``)."""
+    walk = reference_walk_report(slice_log(sensor_log, targets.cycle_start, len(sensor_log)))
+    fall = first_fall(sensor_log)
+    return {
+        "gyro_rms": list(walk.gyro_rms), "fell": fall is not None,
+        "fall_time": None if fall is None else float(sensor_log.time[fall]),
+        "distance": walk.distance, "lateral_drift": walk.lateral_drift,
+        "yaw_drift_deg": walk.yaw_drift_deg, "max_yaw_deg": walk.max_yaw_deg,
+        "steps": walk.steps, "single_support": walk.single_support_fraction,
+        "speed": walk.speed, "duration": walk.duration,
+    }
+
+
+@dataclass(frozen=True)
+class ExecutedRun:
+    """targets: what the run commanded.  log: what followed (its metadata has the cycle's
+    ``cycle_start`` and ``cycle_length``).  summary: ``run_summary`` of the log.
+    execute_s: s of wall time the robot took."""
+
+    targets: RunTargets
+    log: SensorLog
+    summary: dict[str, Any]
+    execute_s: float
+
+
+class Runner:
+    """Executes runs with ``config``'s timing, cycle count and balance filter, each on a fresh
+    robot from ``robot_factory`` (default: ``simulated_robot`` at ``command_period``).
+
+    command_period: s per command, the period the cycles' rows are sampled at.  contacts: the
+    motion's ``ContactSchedule`` (``planner.pipeline.motion_contacts``), given to the balance
+    filter when ``config.contacts`` is "motion"; otherwise the filter judges from heights.
+    """
+
+    def __init__(self, config: LearningConfig, command_period: float,
+                 robot_factory: RobotFactory | None = None,
+                 contacts: ContactSchedule | None = None) -> None:
+        self.config = config
+        self.command_period = float(command_period)
+        self.robot_factory = robot_factory or functools.partial(
+            simulated_robot, command_period=self.command_period)
+        self.contacts = contacts if config.contacts == "motion" else None
+        self.balance_filter = config.make_balance_filter()
+
+    def cycle_contacts(self, coords: np.ndarray) -> np.ndarray | None:
+        """(N, 2) soles on the floor at the phases of (N, n) coordinates, if known."""
+        return None if self.contacts is None else self.contacts.at(coords[:, 0])
+
+    def joint_targets(self, joint_names: tuple[str, ...], cycle_q: np.ndarray,
+                      cycle_contacts: np.ndarray | None = None,
+                      n_cycles: int | None = None) -> RunTargets:
+        """``run_targets`` of an (L, m) joint cycle, rad, repeated ``n_cycles`` times (default
+        ``config.cycles_per_episode``); ``cycle_contacts`` as ``run_targets``'s."""
+        config = self.config
+        return run_targets(joint_names, cycle_q,
+                           config.cycles_per_episode if n_cycles is None else n_cycles,
+                           self.command_period, config.hold_duration,
+                           config.transition_duration, self.balance_filter, cycle_contacts)
+
+    def coords_targets(self, subspace: ActionSubspace, coords: np.ndarray,
+                       explored: np.ndarray | None = None) -> RunTargets:
+        """The run of (L, n) cycle coordinates in ``subspace``: repeated
+        ``config.cycles_per_episode`` times, or, given ``explored`` ((k · L, n), the
+        ``explored_coords`` of every cycle), those once, with cycles of L commands."""
+        names = tuple(subspace.model.joint_names)
+        if explored is None:
+            return self.joint_targets(names, subspace.to_joints(coords),
+                                      self.cycle_contacts(coords))
+        return dataclasses.replace(
+            self.joint_targets(names, subspace.to_joints(explored),
+                               self.cycle_contacts(explored), n_cycles=1),
+            cycle_length=len(coords))
+
+    def run(self, targets: RunTargets, metadata: dict[str, Any] | None = None) -> ExecutedRun:
+        """Execute ``targets`` on a fresh robot; ``metadata`` goes into the log's."""
+        started = time.perf_counter()
+        with self.robot_factory(self.config) as robot:
+            sensor_log = execute(robot, targets.targets,
+                                 {"cycle_start": targets.cycle_start,
+                                  "cycle_length": targets.cycle_length, **(metadata or {})})
+        execute_s = time.perf_counter() - started
+        return ExecutedRun(targets, sensor_log, run_summary(sensor_log, targets), execute_s)

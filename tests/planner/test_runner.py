@@ -1,0 +1,118 @@
+"""Run execution: targets, the run on the real simulation, and the log read back."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
+from hoap2_description.poses import home_pose
+from hw.sensors import SensorLog
+from planner.config import LearningConfig
+from planner.pipeline import prepare_motion
+from planner.runner import (
+    Runner,
+    cycle_episode,
+    explored_coords,
+    run_summary,
+    run_targets,
+    simulated_robot,
+    slice_log,
+)
+
+SHORT = LearningConfig(cycles_per_episode=2, hold_duration=0.1, transition_duration=0.3,
+                       settle=0.1, balance=False)
+
+
+@pytest.fixture(scope="module")
+def gentle(sway_motion):
+    return prepare_motion(sway_motion(0.5))
+
+
+def test_run_targets_start_at_home_blend_smoothly_and_hold_other_joints():
+    cycle = np.tile(home_pose()[index_of(list(WALKING_JOINTS))], (50, 1))
+    cycle[:, 0] += 0.2 * np.sin(np.linspace(0, 2 * np.pi, 50, endpoint=False))
+    cycle[:, 3] += 0.3
+    run = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.5)
+    assert run.targets.shape == (20 + 50 + 3 * 50, len(JOINT_NAMES))
+    assert run.cycle_start == 70 and run.cycle_length == 50
+    np.testing.assert_allclose(run.targets[:20], np.tile(home_pose(), (20, 1)))
+    np.testing.assert_allclose(run.targets[70:120, index_of(list(WALKING_JOINTS))], cycle)
+    still = [i for i, n in enumerate(JOINT_NAMES) if n not in WALKING_JOINTS]
+    np.testing.assert_allclose(run.targets[:, still], np.tile(home_pose()[still], (220, 1)))
+    # Minimum-jerk blend: no step into the cycle larger than the blend's peak rate.
+    assert np.abs(np.diff(run.targets[:71], axis=0)).max() < 1.9 * 0.3 / 50
+
+
+def test_cycle_episode_stops_at_the_first_fall(gentle):
+    n = 40
+    pose = np.tile([0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 1.0], (n, 1))
+    pose[30:, 2] = 0.05  # trunk on the floor from row 30
+    log = SensorLog(JOINT_NAMES, np.arange(n) * 0.01, np.zeros((n, 25)), np.zeros((n, 25)),
+                    np.random.default_rng(0).normal(size=(n, 3)), np.zeros((n, 3)),
+                    np.zeros((n, 8)), pose)
+    coords = gentle.initial_coords[:7]
+    episode = cycle_episode(log, coords, 10, order=2)
+    assert len(episode) == 30 - 10 - 1
+    np.testing.assert_array_equal(episode.states, log.gyro[10:29])
+    np.testing.assert_array_equal(episode.actions, np.tile(coords, (3, 1))[1:20])
+    assert cycle_episode(log, coords, 28, order=2) is None
+    assert len(slice_log(log, 5, 9)) == 4
+
+
+def test_explored_coords_perturb_the_middle_cycles_smoothly_and_reproducibly():
+    cycle = np.column_stack([np.linspace(0, 2 * np.pi, 50, endpoint=False),
+                             np.sin(np.linspace(0, 2 * np.pi, 50)), np.zeros(50)])
+
+    def explore(std, seed=3, cycles=6):
+        return explored_coords(cycle, cycles, std, 10.0, np.random.default_rng(seed))
+
+    plain = np.tile(cycle, (6, 1))
+    np.testing.assert_array_equal(explore(0.0), plain)
+    np.testing.assert_array_equal(explore(0.3, cycles=2), np.tile(cycle, (2, 1)))
+    explored = explore(0.3)
+    np.testing.assert_array_equal(explored, explore(0.3))
+    assert not np.allclose(explored, explore(0.3, seed=4))
+    np.testing.assert_array_equal(explored[:, 0], plain[:, 0])  # the phase is not perturbed
+    np.testing.assert_array_equal(explored[:50], cycle)  # nor the first and last cycles
+    np.testing.assert_array_equal(explored[-50:], cycle)
+    offsets = (explored - plain)[50:-50, 1:]
+    np.testing.assert_allclose(offsets.std(axis=0), [0.3, 0.3])
+    # low-passed (σ 10 steps) and tapered: steps much smaller than white noise's 0.42
+    assert np.abs(np.diff(explored - plain, axis=0)).max() < 0.1
+    assert np.corrcoef(offsets[:, 0], offsets[:, 1])[0, 1] ** 2 < 0.5
+
+
+def test_coords_targets_repeat_the_cycle_or_run_the_explored_cycles_once(gentle):
+    runner = Runner(SHORT, 0.01)
+    subspace, coords = gentle.subspace, gentle.initial_coords
+    plain = runner.coords_targets(subspace, coords)
+    assert plain.cycle_length == len(coords)
+    assert len(plain.targets) == 10 + 30 + 2 * len(coords)
+    explored = explored_coords(coords, 3, 0.05, 10.0, np.random.default_rng(0))
+    perturbed = runner.coords_targets(subspace, coords, explored)
+    assert perturbed.cycle_start == plain.cycle_start
+    assert perturbed.cycle_length == len(coords)
+    assert len(perturbed.targets) == 10 + 30 + 3 * len(coords)
+    assert runner.cycle_contacts(coords) is None  # contacts "heights": judged by the filter
+
+
+def test_a_run_executes_on_a_fresh_robot_at_the_runners_command_period(gentle):
+    made = []
+
+    def factory(config):
+        made.append(config)
+        return simulated_robot(config, 0.01)
+
+    runner = Runner(SHORT, 0.01, factory)
+    targets = runner.coords_targets(gentle.subspace, gentle.initial_coords)
+    run = runner.run(targets, {"scale": 1.0})
+    again = Runner(SHORT, 0.01).run(targets, {"scale": 1.0})
+    assert made == [SHORT]
+    assert len(run.log) == len(targets.targets) and run.execute_s > 0
+    assert run.log.metadata["command_period"] == 0.01
+    assert run.log.metadata["cycle_start"] == targets.cycle_start
+    assert run.log.metadata["cycle_length"] == targets.cycle_length
+    assert run.log.metadata["scale"] == 1.0
+    assert run.summary == run_summary(run.log, targets) and not run.summary["fell"]
+    np.testing.assert_array_equal(run.log.gyro, again.log.gyro)  # seeded: reproducible
