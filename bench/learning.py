@@ -30,7 +30,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core, as the thesis's 
 
 import argparse
 import dataclasses
-import json
 import shutil
 import sys
 import time
@@ -39,33 +38,21 @@ from pathlib import Path
 
 import numpy as np
 
-from hoap2_description.fileio import load_archive
-from hw.robot import execute
-from hw.sensors import SensorLog
 from planner.accuracy import prediction_accuracy
+from planner.checkpoint import CheckpointStore
+from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator, default_optimiser
-from planner.learning import (
-    CYCLE_KIND,
-    LearningConfig,
-    cycle_episode,
-    executed_coords,
-    run_summary,
-    run_targets,
-    scale_coords,
-    simulated_robot,
-)
 from planner.pipeline import MOCAP_LEARNING, learn_setup, load_motion, prepare_motion
-from planner.plan import Plan
-from planner.predictor import Predictor
 from planner.report import format_report, format_table, learned
+from planner.runner import Runner, scale_coords
 from planner.search import BruteForce
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
 WALK = DATA / "cmu_07_01_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
 # The first plan is made from one episode: without a trust region it leaves the predictor's
-# training range (most of its steps) and the next run can fall (planner/README.md, case 2).
+# training range (most of its steps) and the next run can fall (see docs/experiments/).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
 REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False)
 rows: list[list[str]] = []
@@ -90,28 +77,15 @@ def run_case(name: str, setup, config: LearningConfig, out: Path):
 
 def unoptimised(setup, scale: float, config: LearningConfig) -> dict:
     """The motion's initial cycle at ``scale`` executed once (no learning)."""
-    coords = scale_coords(setup.initial_coords, scale)
-    subspace = setup.subspace.scaled(scale)
-    return executed(subspace.model.joint_names, subspace.to_joints(coords), config,
-                    contacts(setup, coords, config))
+    return executed(setup, setup.subspace.scaled(scale),
+                    scale_coords(setup.initial_coords, scale), config)
 
 
-def contacts(setup, coords: np.ndarray, config: LearningConfig) -> np.ndarray | None:
-    """The soles on the floor at the phases of (L, n) ``coords``, as the loop gives the filter."""
-    if config.contacts != "motion" or setup.contacts is None:
-        return None
-    return setup.contacts.at(coords[:, 0])
-
-
-def executed(joint_names, cycle_q: np.ndarray, config: LearningConfig,
-             cycle_contacts: np.ndarray | None = None) -> dict:
-    """A (L, m) joint cycle run as the learning loop runs it, once (no learning)."""
-    targets = run_targets(joint_names, cycle_q, config.cycles_per_episode, 0.01,
-                          config.hold_duration, config.transition_duration,
-                          config.make_balance_filter(), cycle_contacts)
-    with simulated_robot(config) as robot:
-        log = execute(robot, targets.targets)
-    return run_summary(log, targets)
+def executed(setup, subspace, coords: np.ndarray, config: LearningConfig) -> dict:
+    """(L, n) cycle ``coords`` in ``subspace`` run as the learning loop runs them (the motion's
+    command period and contacts), once (no learning): the run's summary."""
+    runner = Runner(config, setup.command_period, contacts=setup.contacts)
+    return runner.run(runner.coords_targets(subspace, coords)).summary
 
 
 def slowed(setup, scale: float, steps: int, config: LearningConfig,
@@ -124,8 +98,7 @@ def slowed(setup, scale: float, steps: int, config: LearningConfig,
     subspace = setup.subspace.scaled(scale)
     coords = subspace.loop(np.mod(phase, 2 * np.pi))
     coords[:, 1:1 + len(offsets)] += offsets
-    return executed(subspace.model.joint_names, subspace.to_joints(coords), config,
-                    contacts(setup, coords, config))
+    return executed(setup, subspace, coords, config)
 
 
 def components(setup, keep: list[int], config: LearningConfig) -> str:
@@ -133,7 +106,8 @@ def components(setup, keep: list[int], config: LearningConfig) -> str:
     model = setup.subspace.model
     points = model.to_eigenposes(setup.cycle_q)
     points[:, [k for k in range(model.m) if k not in keep]] = 0.0
-    run = executed(model.joint_names, model.to_joints(points), config)
+    runner = Runner(config, setup.command_period)
+    run = runner.run(runner.joint_targets(model.joint_names, model.to_joints(points))).summary
     return (f"PCs {'+'.join(str(k + 1) for k in keep)}: "
             + (f"falls {run['fall_time']:.1f} s" if run["fell"] else f"{run['distance']:.2f} m")
             + f", yaw {run['yaw_drift_deg']:+.0f}°")
@@ -142,17 +116,9 @@ def components(setup, keep: list[int], config: LearningConfig) -> str:
 def predictor_accuracy(out: Path, config: LearningConfig) -> list[str]:
     """Per episode k ≥ 2: the predictor fitted on episodes 1 … k−1 (as the loop fits it)
     against episode k (the plan it made), one-step RMS / "next = current" RMS per axis."""
-    state = json.loads((out / "state.json").read_text())
-    episodes = []
-    for index, run in enumerate(state["runs"]):
-        if run["kind"] == "probe":
-            continue
-        run_dir = out / "runs" / f"{index:03d}"
-        arrays, _ = load_archive(run_dir / "executed.npz", CYCLE_KIND)
-        sensor_log = SensorLog.load(run_dir / "log.npz")
-        episodes.append(cycle_episode(sensor_log, executed_coords(arrays),
-                                      int(sensor_log.metadata["cycle_start"]),
-                                      config.make_predictor().order, config.sensors))
+    store = CheckpointStore(out)
+    episodes = [store.episode(index, config.make_predictor().order, config.sensors)
+                for index, run in enumerate(store.runs()) if run["kind"] != "probe"]
     first = episodes[0]
     split = int(0.75 * len(first))
     same = prediction_accuracy(config.make_predictor().fit(
@@ -259,9 +225,9 @@ def case3(out: Path) -> None:
     trajectory, description = load_motion(WALK)
     setup = prepare_motion(trajectory, 3, description=description)
     # 1-D motion-phase optimisation inside the trust region, every run through the balance
-    # filter (planner/README.md, "Balance filter"; without it every scale from 0.5 falls in the
-    # first step). Two schedules: the thesis's (start scale found by the probes, then the
-    # ladder 0.3/0.5/0.7/0.8, 5/5/5/10 episodes), and 10 episodes at 0.8 from the start.
+    # filter (without it the larger scales fall in the first step; see docs/experiments/).
+    # Two schedules: the thesis's (start scale found by the probes, then the ladder
+    # 0.3/0.5/0.7/0.8, 5/5/5/10 episodes), and 10 episodes at 0.8 from the start.
     thesis = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
                             episodes_per_scale=5, final_episodes=10, balance=True,
@@ -284,7 +250,7 @@ def case3(out: Path) -> None:
             record("3 human walk", f"learning, {schedule}", f"stopped: {exc}",
                    "0.3→0.8 in 25 episodes", False)
             continue
-        runs = _runs(out / name)
+        runs = CheckpointStore(out / name).runs()
         episodes = sum(r["kind"] == "episode" for r in runs)
         ok = walks(final) and episodes <= 25
         record("3 human walk", f"{schedule}: start {first['scale']:.2f}, gyro x/y/z",
@@ -329,7 +295,7 @@ def describe_walk(run: dict) -> str:
 
 
 # The sidestep's soles are splayed and rolled: judged by their heights in the trunk's frame its
-# filtered cycle goes nowhere (planner/README.md, "Contacts"). With the mocap's own stance, a
+# filtered cycle goes nowhere (see docs/experiments/). With the mocap's own stance, a
 # 10 mm floor under the swing sole and the phase step's change bounded, it steps the human's way.
 SIDESTEP_LEARNING = dict(contacts="motion", balance_options={"min_clearance": 0.01},
                          max_phase_change_factor=0.05)
@@ -385,7 +351,8 @@ def case4(out: Path) -> None:
 def case5(out: Path) -> None:
     for name, mode, limit, thesis in (("1-phase", "phase", 1.0, "≈ 180 s"),
                                       ("2-full", "full", 10.0, "1200–1800 s")):
-        runs = _runs(out / name)
+        store = CheckpointStore(out / name)
+        runs = store.runs()
         if not runs:
             record("5 timing", f"{mode}: no run of case {name[0]}", "-", thesis, None)
             continue
@@ -393,13 +360,8 @@ def case5(out: Path) -> None:
         record("5 timing", f"plan one cycle, {mode}, fast optimiser (max of {len(times)})",
                f"{max(times):.2f} s", thesis, max(times) <= limit)
         last = max(i for i, r in enumerate(runs) if r.get("planning_s") is not None)
-        run_dir = out / name / "runs" / f"{last:03d}"
-        predictor = Predictor.load(run_dir / "predictor.npz")
-        plan = Plan.load(run_dir / "plan.npz")
-        from eigenpose.subspace import ActionSubspace
-
-        subspace = ActionSubspace.load(out / name / "runs" / f"{last - 1:03d}" / "subspace.npz") \
-            if last > 0 else ActionSubspace.load(run_dir / "subspace.npz")
+        predictor, plan = store.predictor(last), store.plan(last)
+        subspace = store.subspace(last - 1 if last > 0 else last)
         generator = MotionGenerator(
             predictor, subspace, epsilon_phase=plan.metadata["epsilon_phase"], mode=mode,
             epsilon_offsets=plan.metadata["epsilon_offsets"] or 0.0,
@@ -416,13 +378,6 @@ def case5(out: Path) -> None:
         brute = generator.resolve(plan, BruteForce()).mean()
         record("5 timing", f"{mode}: mean cost on the last plan's steps, fast / brute force",
                f"{fast:.4f} / {brute:.4f}", "-", None)
-
-
-def _runs(path: Path) -> list[dict]:
-    import json
-
-    state = path / "state.json"
-    return json.loads(state.read_text())["runs"] if state.exists() else []
 
 
 CASES = {"1": case1, "2": case2, "3": case3, "4": case4, "5": case5}

@@ -2,7 +2,8 @@
 learning loop that strings the stages together (see planner/README.md).
 
 The learning pipeline (``learn``, ``LearningConfig``, ``LearningLoop``) is imported from
-``planner.pipeline`` and ``planner.learning``; this package exports the building blocks.
+``planner.pipeline``, ``planner.config`` and ``planner.learning`` (runs: ``planner.runner``,
+checkpoints: ``planner.checkpoint``); this package exports the building blocks.
 """
 
 from planner.accuracy import AccuracyTable, prediction_accuracy
