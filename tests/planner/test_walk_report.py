@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from hoap2_description import JOINT_NAMES
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
-from planner.learning import RunTargets, run_summary
+from planner.runner import RunTargets, run_summary
 from planner.walk_report import reference_walk_report
 from sim import cli
 from sim.simulation import Simulation
