@@ -20,10 +20,10 @@ rest of the body does, and corrects the legs so that, frame by frame:
    motion, moved smoothly from where it lifted off to where it will land, never below the
    floor.
 3. **Where the centre of mass goes**: its zero-moment point should follow the support soles
-   (``retarget.ik.support_path``); the linear-inverted-pendulum path of that ZMP
-   (``retarget.ik.com_path``) is the horizontal target. The CoM height is the motion's own,
-   low-passed (``com_height_smoothing``): the jerks of a fast human motion on a small robot
-   otherwise come out as vertical bounces.
+   (``hoap2_description.support.support_path``); the linear-inverted-pendulum path of that ZMP
+   (``hoap2_description.support.com_path``) is the horizontal target. The CoM height is the
+   motion's own, low-passed (``com_height_smoothing``): the jerks of a fast human motion on a
+   small robot otherwise come out as vertical bounces.
 4. **The whole body** (placo ``KinematicsSolver``): soles at their poses (``feet_weight``), CoM
    at its target (``com_weight``), trunk at the motion's orientation with its heading
    low-passed (``heading_smoothing``: the twist of the pelvis at each step is what spins the
@@ -46,10 +46,9 @@ import numpy as np
 from hoap2_description.angles import wrap_angle
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
 from hoap2_description.poses import SOLE_FRAMES
+from hoap2_description.support import com_path, drop_short_runs, runs, support_path
 from hoap2_description.trajectory import minimum_jerk_profile
 from planner.exceptions import BalanceError
-from retarget.ik import com_path, support_path
-from retarget.stance import drop_short_runs, runs
 
 SIDES = ("left", "right")
 """Sole order of every (…, 2, …) array here."""

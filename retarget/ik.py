@@ -33,6 +33,7 @@ from hoap2_description.build_urdf import SOLE_SIZE, URDF_PATH
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES, LEG_JOINTS, WALKING_JOINTS
 from hoap2_description.poses import SOLE_FRAMES
+from hoap2_description.support import com_path, support_path
 from retarget.exceptions import RetargetError
 from retarget.stance import StanceThresholds, detect_stance
 
@@ -71,13 +72,13 @@ class IKOptions:
     yaw_weight: weight (per rad²) of keeping the hip and arm yaw joints at their home angles
         (feet and arms pointing along the trunk's heading); 0 (default) leaves them to the
         targets. The leg and arm targets hardly constrain the rotation about the limb's own
-        axis, so without it the yaw joints absorb marker error (on the CMU walk the hips swing
-        44–47° peak to peak, a human's hip rotation about ±8°).
+        axis, so without it the yaw joints absorb marker error and swing far wider than a
+        human's hip rotation (about ±8°).
     stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks.
     balance_weight: weight (per m²) of keeping the robot's centre of mass over its support
-        (see ``support_path``); 0 (default) follows the human's pelvis instead. The robot's
-        mass is distributed unlike the human's (HOAP-2's trunk CoM lies behind its hips), so
-        the human's CoM path can leave the robot's CoM far outside its soles.
+        (``hoap2_description.support``); 0 (default) follows the human's pelvis instead. The
+        robot's mass is distributed unlike the human's (HOAP-2's trunk CoM lies behind its
+        hips), so the human's CoM path can leave the robot's CoM far outside its soles.
     balance_smoothing: s, σ of the Gaussian that smooths the support path over time, so the
         CoM moves toward the next stance foot before the other one lifts.
     stance_settle: time over which a landed foot is brought flat onto the floor, s.
@@ -586,44 +587,6 @@ class _FootLock:
     landed: np.ndarray
     flat: np.ndarray
     frames: int = 0
-
-
-def support_path(sole_positions: np.ndarray, stance: np.ndarray, rate: float,
-                 smoothing: float) -> np.ndarray:
-    """(T, 2) x, y the centre of mass should keep over, m: the mean of the soles in stance
-    ((T, 2, 3) positions, (T, 2) stance), interpolated over frames with no foot in stance, then
-    smoothed by a Gaussian of σ = ``smoothing`` s (non-causal, so it anticipates each step)."""
-    from scipy.ndimage import gaussian_filter1d
-
-    stance = np.asarray(stance, dtype=bool)
-    count = stance.sum(axis=1)
-    frames = np.arange(len(stance))
-    if not count.any():
-        centre = sole_positions[:, :, :2].mean(axis=1)
-    else:
-        mean = (sole_positions[:, :, :2] * stance[:, :, None]).sum(axis=1)[count > 0]
-        mean /= count[count > 0, None]
-        centre = np.column_stack([np.interp(frames, frames[count > 0], mean[:, i])
-                                  for i in range(2)])
-    return gaussian_filter1d(centre, max(smoothing * rate, 1e-6), axis=0, mode="nearest")
-
-
-def com_path(zmp: np.ndarray, rate: float, height: float) -> np.ndarray:
-    """(T, 2) centre-of-mass path, m, whose zero-moment point follows the (T, 2) ``zmp`` path
-    (linear inverted pendulum of ``height`` m: c − (height / g) c̈ = zmp, with c̈ = 0 at both
-    ends). Holding the CoM itself over the stance foot would, at walking speed, swing the ZMP
-    about twice as far out: the sway needed is smaller than the support's."""
-    from scipy.linalg import solve_banded
-
-    n = len(zmp)
-    k = height / 9.81 * rate**2
-    bands = np.zeros((3, n))
-    bands[0, 1:] = -k
-    bands[1] = 1 + 2 * k
-    bands[2, :-1] = -k
-    bands[1, [0, -1]] = 1.0
-    bands[0, 1] = bands[2, -2] = 0.0
-    return solve_banded((1, 1), bands, np.asarray(zmp, dtype=float))
 
 
 def _yaw_fit(model: np.ndarray, data: np.ndarray) -> tuple[float, np.ndarray]:

@@ -2,17 +2,18 @@
 
 A foot is in stance while its targets are *low* (their mean height above their own lowest level
 over the clip is under ``height``, so marker heights above the sole do not matter) and *slow*
-(horizontal speed under ``speed``). Runs shorter than
-``min_duration`` are treated as noise: short swing gaps inside a stance are filled, then short
-stance blips are removed. All quantities are at robot scale.
+(horizontal speed under ``speed``). Runs shorter than ``min_duration`` are treated as noise
+(``hoap2_description.support.drop_short_runs``): short swing gaps inside a stance are filled,
+then short stance blips are removed. All quantities are at robot scale.
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
+
+from hoap2_description.support import drop_short_runs
 
 LOW_PERCENTILE = 5.0  # a target's "floor level": robust to a few bad samples below the floor
 
@@ -79,21 +80,3 @@ def _nanmean_rows(values: np.ndarray) -> np.ndarray:
     out = np.full(len(values), np.nan)
     np.divide(np.nansum(values, axis=1), counts, out=out, where=counts > 0)
     return out
-
-
-def runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
-    """[(start, stop, value)] of the constant stretches of a (T,) bool mask."""
-    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
-    bounds = np.concatenate([[0], edges, [len(mask)]])
-    return [(int(a), int(b), bool(mask[a])) for a, b in itertools.pairwise(bounds)]
-
-
-def drop_short_runs(mask: np.ndarray, value: bool, min_run: int) -> np.ndarray:
-    """Flip interior runs equal to ``value`` shorter than ``min_run`` frames."""
-    mask = mask.copy()
-    for start, stop, run_value in runs(mask):
-        # A swing gap only counts as noise between two stance runs, not at the clip's ends.
-        bounded = value or (start > 0 and stop < len(mask))
-        if run_value == value and stop - start < min_run and bounded:
-            mask[start:stop] = not value
-    return mask

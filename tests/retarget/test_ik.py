@@ -17,7 +17,7 @@ from hoap2_description import (
 )
 from hoap2_description.poses import base_pose_on_floor
 from retarget.exceptions import RetargetError
-from retarget.ik import IKOptions, MarkerIK, com_path, support_path, urdf_with_points
+from retarget.ik import IKOptions, MarkerIK, urdf_with_points
 
 FRAMES = ("trunk", "left_thigh", "left_shank", "left_foot_link", "left_foot", "left_foot",
           "right_thigh", "right_shank", "right_foot_link", "right_foot", "right_foot", "imu",
@@ -148,28 +148,6 @@ def test_unknown_frames_and_options_are_named():
                          {"p": ("left_wing", np.zeros(3))})
     with pytest.raises(RetargetError, match=r"unknown IK option.*max_iteratons"):
         IKOptions.from_kwargs(max_iteratons=3)
-
-
-def test_support_path_follows_the_stance_soles_and_com_path_shrinks_the_sway():
-    frames = 200
-    soles = np.zeros((frames, 2, 3))
-    soles[:, 0, 1], soles[:, 1, 1] = 0.04, -0.04
-    stance = np.ones((frames, 2), bool)
-    stance[50:100, 1] = False  # left alone: support over the left sole
-    stance[120:130] = False    # neither: interpolated
-    raw = support_path(soles, stance, RATE, smoothing=1e-9)
-    np.testing.assert_allclose(raw[60:90, 1], 0.04)
-    np.testing.assert_allclose(raw[:40, 1], 0.0, atol=1e-12)
-    np.testing.assert_allclose(raw[120:130], 0.0, atol=1e-12)
-    smooth = support_path(soles, stance, RATE, smoothing=0.1)
-    assert 0.0 < smooth[45, 1] < 0.02  # moves toward the stance foot before the other lifts
-    np.testing.assert_allclose(com_path(np.full((50, 2), 0.3), RATE, 0.25), 0.3)
-    t = np.arange(2000) / RATE
-    omega = 2 * np.pi
-    zmp = np.column_stack([0.04 * np.sin(omega * t), np.zeros_like(t)])
-    com = com_path(zmp, RATE, 0.25)
-    expected = 0.04 / (1 + omega**2 * 0.25 / 9.81)  # c − (h/g) c̈ = zmp for a sinusoid
-    assert np.max(np.abs(com[500:1500, 0])) == pytest.approx(expected, rel=0.01)
 
 
 def _com_xy(solution) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from retarget.stance import StanceThresholds, detect_stance, drop_short_runs, runs
+from retarget.stance import StanceThresholds, detect_stance
 
 RATE = 100.0
 
@@ -43,15 +43,3 @@ def test_short_blips_and_gaps_are_cleaned_and_missing_frames_are_not_stance():
 
 def test_a_foot_without_targets_never_stands():
     assert not detect_stance(np.zeros((10, 0, 3)), np.zeros((10, 0), bool), RATE).any()
-
-
-def test_runs_and_short_runs():
-    mask = np.array([1, 1, 0, 1, 0, 0, 0, 1], dtype=bool)
-    assert runs(mask) == [(0, 2, True), (2, 3, False), (3, 4, True), (4, 7, False), (7, 8, True)]
-    np.testing.assert_array_equal(drop_short_runs(mask, value=False, min_run=2),
-                                  [1, 1, 1, 1, 0, 0, 0, 1])
-    # a short stance blip is dropped, a short gap at the clip's end is not a swing to fill
-    np.testing.assert_array_equal(drop_short_runs(np.array([0, 1, 0, 0, 0], dtype=bool),
-                                                  value=True, min_run=2), [0, 0, 0, 0, 0])
-    np.testing.assert_array_equal(drop_short_runs(np.array([1, 1, 1, 0], dtype=bool),
-                                                  value=False, min_run=2), [1, 1, 1, 0])
