@@ -11,14 +11,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from hoap2_description.support import runs
+
 MAX_GAP_SECONDS = 0.1
 """Default longest gap that is filled, s (10 frames at 100 Hz; human joints barely curve in it)."""
 
 
 def gap_runs(valid: np.ndarray) -> list[tuple[int, int]]:
     """(start, stop) frame ranges (stop exclusive) of the runs where ``valid`` (T,) is False."""
-    edges = np.diff(np.concatenate(([0], (~valid).astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+    return [(start, stop) for start, stop, seen in runs(valid) if not seen]
 
 
 def fill_gaps(names: tuple[str, ...], positions: np.ndarray, valid: np.ndarray, rate: float,

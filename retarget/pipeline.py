@@ -85,15 +85,8 @@ def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
     solution = ik.solve(targets.positions, targets.valid, targets.rate, home_pose())
     seconds = time.perf_counter() - started
     residuals_human = solution.residuals * targets.human_scale
-    moving = np.array([name in solution.free_joints for name in solution.joint_names])
-    issues = list(targets.issues)
-    if solution.held.any():
-        issues.append(f"{int(solution.held.sum())} frame(s) without any valid target: "
-                      "the previous pose is held")
-    report = assess(source or targets.metadata.get("source", ""), targets.rate, targets.names,
-                    residuals_human, ik.lower_body, solution.q, moving, solution.stance,
-                    solution.sole_positions, solution.corner_heights, solution.iterations,
-                    solution.held, issues)
+    report = assess(solution, residuals_human, ik.lower_body, targets.names, targets.rate,
+                    source or targets.metadata.get("source", ""), targets.issues)
     metadata = {
         "kind": "retargeted mocap",
         "source": report.source,

@@ -9,13 +9,15 @@ which the pipeline stores in the trajectory's metadata.
 
 from __future__ import annotations
 
-import itertools
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.support import runs
+from retarget.ik import IKSolution
 
 GOOD_RMS_MM = 20.0  # OpenSim IK guidance for good data, human scale
 GOOD_MAX_MM = 40.0
@@ -119,18 +121,23 @@ class QualityReport:
         return self.table()
 
 
-def assess(source: str, rate: float, target_names: tuple[str, ...], residuals_human: np.ndarray,
-           lower_body: np.ndarray, q: np.ndarray, moving: np.ndarray, stance: np.ndarray,
-           sole_positions: np.ndarray, corner_heights: np.ndarray, iterations: np.ndarray,
-           held: np.ndarray, issues: list[str] = ()) -> QualityReport:
-    """Build the report of one run.
+def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.ndarray,
+           target_names: tuple[str, ...], rate: float, source: str,
+           issues: Sequence[str] = ()) -> QualityReport:
+    """Build the report of one run from the IK's ``solution`` of T frames with K targets.
 
-    residuals_human: (T, K) target errors, m at human scale, NaN where missing.
-    lower_body: (K,) bool, targets on the pelvis or the legs.
-    q: (T, 25) joint angles in canonical order, rad. moving: (25,) bool, joints the solver moved.
-    stance: (T, 2) bool, left/right foot locked. sole_positions: (T, 2, 3) m.
-    corner_heights: (T, 2, 4) m above the floor. iterations, held: (T,) per-frame solver figures.
+    residuals_human: (T, K) target errors, m at human scale, NaN where missing (the solution's
+    robot-scale residuals times each target's human scale).
+    lower_body: (K,) bool, targets on the pelvis or the legs (``MarkerIK.lower_body``).
+    target_names: (K,) names of the targets. rate: frames per second, Hz. source: the clip's
+    name. issues: lines from reading and mapping; one is added when frames were held.
     """
+    q, stance = solution.q, solution.stance
+    moving = np.array([name in solution.free_joints for name in solution.joint_names])
+    issues = list(issues)
+    if solution.held.any():
+        issues.append(f"{int(solution.held.sum())} frame(s) without any valid target: "
+                      "the previous pose is held")
     markers = [MarkerError(name, *_rms_max_mm(residuals_human[:, k]),
                            float(np.mean(np.isfinite(residuals_human[:, k]))), bool(lower_body[k]))
                for k, name in enumerate(target_names)]
@@ -144,15 +151,16 @@ def assess(source: str, rate: float, target_names: tuple[str, ...], residuals_hu
         joint_limit_contacts=_limit_contacts(q, moving),
         speed_limit_contacts=_speed_contacts(q, moving, rate),
         stance_share={side: float(np.mean(stance[:, s])) for s, side in enumerate(sides)},
-        stance_sliding_mm_s={side: _sliding(sole_positions[:, s], stance[:, s], rate)
+        stance_sliding_mm_s={side: _sliding(solution.sole_positions[:, s], stance[:, s], rate)
                              for s, side in enumerate(sides)},
-        floor_penetration_mm=float(max(0.0, -np.min(corner_heights)) * 1e3),
+        floor_penetration_mm=float(max(0.0, -np.min(solution.corner_heights)) * 1e3),
         jerk_rms=_jerk(q[:, moving], rate)[0], jerk_max=_jerk(q[:, moving], rate)[1],
         swing_knee_deg={side: _swing_peaks(q[:, JOINT_NAMES.index(KNEES[side])], stance[:, s])
                         for s, side in enumerate(sides)},
-        mean_iterations=float(np.mean(iterations[~held])) if (~held).any() else 0.0,
-        held_frames=int(np.sum(held)),
-        issues=list(issues),
+        mean_iterations=(float(np.mean(solution.iterations[~solution.held]))
+                         if (~solution.held).any() else 0.0),
+        held_frames=int(np.sum(solution.held)),
+        issues=issues,
     )
 
 
@@ -197,9 +205,6 @@ def _jerk(q: np.ndarray, rate: float) -> tuple[float, float]:
 
 def _swing_peaks(knee: np.ndarray, stance: np.ndarray) -> list[float]:
     """Peak knee flexion (deg) of every swing phase that starts and ends in stance."""
-    edges = np.flatnonzero(np.diff(stance.astype(np.int8)))
-    peaks = []
-    for lift, land in itertools.pairwise(edges):
-        if stance[lift] and not stance[lift + 1]:  # a stance -> swing edge
-            peaks.append(float(np.degrees(np.max(knee[lift + 1:land + 1]))))
-    return peaks
+    return [float(np.degrees(np.max(knee[start:stop])))
+            for start, stop, in_stance in runs(stance)
+            if not in_stance and 0 < start and stop < len(stance)]

@@ -7,19 +7,17 @@ import json
 import numpy as np
 
 from hoap2_description import JOINT_NAMES, LOWER_LIMITS, home_pose
+from retarget.ik import IKSolution
 from retarget.quality import assess
 
 RATE = 100.0
 T = 200
 
 
-def _run(**changes):
+def _run(residuals_human=None, **changes):
     """A 2 s run: two targets (one lower-body), both feet in stance for the first half."""
     arrays = {
-        "residuals_human": np.full((T, 2), 0.01),
-        "lower_body": np.array([True, False]),
         "q": np.tile(home_pose(), (T, 1)),
-        "moving": np.ones(len(JOINT_NAMES), bool),
         "stance": np.zeros((T, 2), bool),
         "sole_positions": np.zeros((T, 2, 3)),
         "corner_heights": np.zeros((T, 2, 4)),
@@ -28,7 +26,12 @@ def _run(**changes):
     }
     arrays["stance"][: T // 2] = True
     arrays.update(changes)
-    return assess("clip.c3d", RATE, ("knee", "wrist"), **arrays)
+    solution = IKSolution(JOINT_NAMES, base_pose=np.zeros((T, 7)), residuals=np.zeros((T, 2)),
+                          robot_points=np.zeros((T, 2, 3)), free_joints=JOINT_NAMES, **arrays)
+    if residuals_human is None:
+        residuals_human = np.full((T, 2), 0.01)
+    return assess(solution, residuals_human, np.array([True, False]), ("knee", "wrist"), RATE,
+                  "clip.c3d", ["a marker set note"])
 
 
 def test_marker_errors_in_millimetres_and_the_good_data_verdict():
@@ -80,3 +83,12 @@ def test_table_and_dict():
     text = report.table()
     assert "clip.c3d" in text and "knee" in text and "floor penetration" in text
     assert json.loads(json.dumps(report.to_dict()))["markers"][0]["name"] == "knee"
+
+
+def test_given_issues_come_first_then_the_held_frames():
+    held = np.zeros(T, bool)
+    held[:3] = True
+    report = _run(held=held)
+    assert report.issues == ["a marker set note",
+                             "3 frame(s) without any valid target: the previous pose is held"]
+    assert report.held_frames == 3 and _run().issues == ["a marker set note"]
