@@ -16,7 +16,6 @@ from eigenpose.segmentation import (
     MERGE_METRICS,
     SegmentationParameters,
     concatenate,
-    save_segmentation,
     segment,
 )
 from eigenpose.subspace import ActionSubspace
@@ -131,7 +130,7 @@ def _segment(args) -> None:
     for k, s in enumerate(result.segments):
         print(f"{k:7d}  {s.start:5d}  {s.stop:4d}  {s.pattern:7d}")
     if args.output:
-        _about(args.output, lambda: save_segmentation(result, args.output))
+        _about(args.output, lambda: result.save(args.output))
     if args.plot:
         from eigenpose.plots import plot_segmentation
 

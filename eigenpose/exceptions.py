@@ -32,4 +32,5 @@ class EmbeddingError(EigenposeError):
 
 
 class ModelFileError(EigenposeError, FileFormatError):
-    """A saved model or subspace whose fields are inconsistent; names the file and the field."""
+    """A saved model, subspace or segmentation whose fields are inconsistent; names the file and
+    the field."""

@@ -21,9 +21,12 @@ import numpy as np
 from scipy.optimize import minimize
 
 from eigenpose.arrays import frames_matrix
-from eigenpose.exceptions import InsufficientDataError
+from eigenpose.exceptions import InsufficientDataError, ModelFileError
+from hoap2_description.fileio import require
 
 DENSE_BFGS_LIMIT = 400  # weights
+WEIGHT_COUNT = 8
+"""Arrays in ``NLPCA.weights``: a weight matrix and a bias per layer, four layers."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +135,46 @@ class NLPCA:
         """Mean squared reconstruction error per coordinate, input units²."""
         x = frames_matrix(data, "data", columns=len(self.offset))
         return float(np.mean((self.reconstruct(x) - x) ** 2))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The network's fields as archive arrays (embedded in ``Segmentation`` files): ``weight_0``
+        … ``weight_7`` in the order of ``weights``, ``offset``, ``scale`` and ``decay``."""
+        return {**{f"weight_{i}": w for i, w in enumerate(self.weights)},
+                "offset": self.offset, "scale": np.array(self.scale),
+                "decay": np.array(self.decay)}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, path, prefix: str = ""):
+        """The network stored under ``prefix`` + the ``arrays()`` names in an archive read from
+        ``path``. A missing field raises ``FileFormatError``, inconsistent shapes
+        ``ModelFileError``; both name the file and the field."""
+        names = [f"{prefix}weight_{i}" for i in range(WEIGHT_COUNT)]
+        require(arrays, path, *names, f"{prefix}offset", f"{prefix}scale", f"{prefix}decay")
+        weights = tuple(np.asarray(arrays[name], dtype=float) for name in names)
+        offset = np.asarray(arrays[f"{prefix}offset"], dtype=float)
+        dims, hidden = weights[0].shape if weights[0].ndim == 2 else (0, 0)
+        features = weights[2].shape[1] if weights[2].ndim == 2 else 0
+        hidden_out = weights[4].shape[1] if weights[4].ndim == 2 else 0
+        if cls.bottleneck_inputs is not None and features != cls.bottleneck_inputs:
+            raise ModelFileError(f"{path}: field '{names[2]}' has {features} feature nodes, "
+                                 f"expected {cls.bottleneck_inputs}")
+        expected = [(dims, hidden), (hidden,), (hidden, features), (features,),
+                    (features, hidden_out), (hidden_out,), (hidden_out, dims), (dims,)]
+        for name, w, shape in zip(names, weights, expected, strict=True):
+            if w.shape != shape or not np.all(np.isfinite(w)):
+                raise ModelFileError(f"{path}: field '{name}' has shape {w.shape} or non-finite "
+                                     f"values, expected finite {shape}")
+        if offset.shape != (dims,) or not np.all(np.isfinite(offset)):
+            raise ModelFileError(f"{path}: field '{prefix}offset' has shape {offset.shape} or "
+                                 f"non-finite values, expected finite {(dims,)}")
+        scale, decay = (np.asarray(arrays[f"{prefix}{key}"]) for key in ("scale", "decay"))
+        for key, value in (("scale", scale), ("decay", decay)):
+            if value.shape != () or value.dtype.kind != "f" or not np.isfinite(value):
+                raise ModelFileError(f"{path}: field '{prefix}{key}' is {value!r}, expected a "
+                                     "finite number")
+        if scale <= 0:
+            raise ModelFileError(f"{path}: field '{prefix}scale' is {float(scale)}, expected > 0")
+        return cls(weights, offset, float(scale), float(decay))
 
 
 class CNLPCA(NLPCA):

@@ -34,6 +34,7 @@ or, faster and deterministic, by linear PCA (the eigenposes of the joined sequen
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
@@ -43,11 +44,13 @@ import numpy as np
 from tqdm import tqdm
 
 from eigenpose.arrays import frames_matrix, standardise
-from eigenpose.exceptions import ConstantDataError, InsufficientDataError
+from eigenpose.exceptions import ConstantDataError, InsufficientDataError, ModelFileError
 from eigenpose.nlpca import CNLPCA, NLPCA
-from hoap2_description.fileio import save_archive, software_versions
+from hoap2_description.fileio import load_archive, require, save_archive, software_versions
 
 MERGE_METRICS = ("points", "curve")
+KIND = "Segmentation"
+NETWORK_PREFIX = "network_"
 
 
 @dataclass(frozen=True)
@@ -110,8 +113,9 @@ class Segment:
 class Segmentation:
     """features: (T, 3) reduced data. segments: the result in temporal order — maximal runs of
     frames with one pattern after merging and reallocation. raw_segments: Table 2.1's segments
-    (before merging). networks: one CNLPCA per pattern. redundancy: (S, S) D_ij of the raw
-    segments (i < j; 0 elsewhere), feature units⁻². threshold: the D used."""
+    (before merging; each its own pattern). networks: one CNLPCA per pattern. redundancy:
+    (S, S) D_ij of the raw segments (i < j; 0 elsewhere), feature units⁻². threshold: the D
+    used."""
 
     features: np.ndarray
     segments: list[Segment]
@@ -129,6 +133,58 @@ class Segmentation:
     @property
     def pattern_count(self) -> int:
         return len(self.networks)
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write a ``Segmentation`` archive (hoap2_description.fileio format), the pattern
+        networks included (``network_<k>_`` + ``NLPCA.arrays`` names)."""
+        arrays = {"features": self.features, "segments": _segment_table(self.segments),
+                  "raw_segments": _segment_table(self.raw_segments),
+                  "redundancy": self.redundancy}
+        for k, network in enumerate(self.networks):
+            arrays |= {f"{NETWORK_PREFIX}{k}_{name}": value
+                       for name, value in network.arrays().items()}
+        return save_archive(path, KIND, arrays,
+                            {"threshold": self.threshold, "patterns": len(self.networks),
+                             "parameters": self.parameters, "software": software_versions()})
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Segmentation:
+        """Read a ``save``d archive. A file of another kind or without a field raises
+        ``FileFormatError``, inconsistent fields ``ModelFileError``; both name the file and the
+        field."""
+        arrays, metadata = load_archive(path, KIND)
+        require(arrays, path, "features", "segments", "raw_segments", "redundancy")
+        require(metadata, path, "threshold", "patterns", "parameters")
+        features = np.asarray(arrays["features"], dtype=float)
+        if features.ndim != 2 or features.shape[1] != 3 or not np.all(np.isfinite(features)):
+            raise ModelFileError(f"{path}: field 'features' has shape {features.shape} or "
+                                 "non-finite values, expected finite (T, 3)")
+        count = metadata["patterns"]
+        if not isinstance(count, int) or count < 1:
+            raise ModelFileError(f"{path}: field 'patterns' is {count!r}, expected an integer "
+                                 "≥ 1")
+        networks = []
+        for k in range(count):
+            prefix = f"{NETWORK_PREFIX}{k}_"
+            network = CNLPCA.from_arrays(arrays, path, prefix)
+            if len(network.offset) != 3:
+                raise ModelFileError(f"{path}: field '{prefix}offset' has {len(network.offset)} "
+                                     "components, expected 3 (the features')")
+            networks.append(network)
+        segments = _segments(arrays, "segments", path, len(features), count)
+        raw = _segments(arrays, "raw_segments", path, len(features))
+        redundancy = np.asarray(arrays["redundancy"], dtype=float)
+        if redundancy.shape != (len(raw), len(raw)):
+            raise ModelFileError(f"{path}: field 'redundancy' has shape {redundancy.shape}, "
+                                 f"expected {(len(raw), len(raw))} (one row per raw segment)")
+        threshold, parameters = metadata["threshold"], metadata["parameters"]
+        if not isinstance(threshold, int | float):
+            raise ModelFileError(f"{path}: field 'threshold' is {threshold!r}, expected a "
+                                 "number")
+        if not isinstance(parameters, dict):
+            raise ModelFileError(f"{path}: field 'parameters' is {parameters!r}, expected an "
+                                 "object")
+        return cls(features, segments, raw, networks, redundancy, float(threshold), parameters)
 
 
 def reduce_features(data, parameters: SegmentationParameters) -> np.ndarray:
@@ -285,6 +341,29 @@ def _runs(labels: np.ndarray) -> list[Segment]:
     return [Segment(int(a), int(b), int(labels[a])) for a, b in pairwise(starts)]
 
 
+def _segment_table(segments: list[Segment]) -> np.ndarray:
+    """(S, 3) int rows start, stop, pattern: how segments are stored."""
+    return np.array([[s.start, s.stop, s.pattern] for s in segments], dtype=int).reshape(-1, 3)
+
+
+def _segments(arrays: dict, name: str, path, frames: int,
+              patterns: int | None = None) -> list[Segment]:
+    """The segments of a stored table; ``ModelFileError`` unless they are (S, 3) integer rows
+    of frames inside [0, frames) and patterns below ``patterns`` (None: S, as raw segments
+    number their own)."""
+    table = arrays[name]
+    if table.ndim != 2 or table.shape[1] != 3 or table.dtype.kind not in "iu":
+        raise ModelFileError(f"{path}: field '{name}' has shape {table.shape} and dtype "
+                             f"{table.dtype}, expected integer (S, 3) rows start, stop, pattern")
+    patterns = len(table) if patterns is None else patterns
+    for start, stop, pattern in table.tolist():
+        if not 0 <= start < stop <= frames or not 0 <= pattern < patterns:
+            raise ModelFileError(f"{path}: field '{name}' has the row {[start, stop, pattern]}, "
+                                 f"expected 0 ≤ start < stop ≤ {frames} and 0 ≤ pattern < "
+                                 f"{patterns}")
+    return [Segment(start, stop, pattern) for start, stop, pattern in table.tolist()]
+
+
 def segment(data, parameters: SegmentationParameters | None = None,
             progress: bool = False) -> Segmentation:
     """Segment (T, D) motion data (e.g. joint angles, rad) into periodic patterns."""
@@ -310,15 +389,3 @@ def concatenate(clips: list[np.ndarray]) -> tuple[np.ndarray, list[int]]:
     arrays = [frames_matrix(c, f"clip {k}", columns=np.shape(clips[0])[-1])
               for k, c in enumerate(clips)]
     return np.vstack(arrays), [int(v) for v in np.cumsum([len(a) for a in arrays])[:-1]]
-
-
-def save_segmentation(result: Segmentation, path) -> Path:
-    """Write a ``Segmentation`` archive (networks are not stored; ``segment`` re-creates them)."""
-    def table(segments):
-        return np.array([[s.start, s.stop, s.pattern] for s in segments], dtype=int)
-
-    return save_archive(path, "Segmentation",
-                        {"features": result.features, "segments": table(result.segments),
-                         "raw_segments": table(result.raw_segments),
-                         "redundancy": result.redundancy},
-                        {"parameters": result.parameters, "software": software_versions()})

@@ -3,6 +3,7 @@ import pytest
 
 from eigenpose.cli import main
 from eigenpose.model import EigenposeModel
+from eigenpose.segmentation import Segmentation
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.joints import WALKING_JOINTS
 from hoap2_description.trajectory import JointTrajectory
@@ -49,7 +50,8 @@ def test_segment_joined_files(tmp_path, periodic_clip, capsys):
     assert main(["segment", *paths, "--n", "20", "-o", str(tmp_path / "seg.npz"),
                  "--plot", str(tmp_path / "seg.png")]) == 0
     assert "joins at [240]" in capsys.readouterr().out
-    assert (tmp_path / "seg.npz").exists() and (tmp_path / "seg.png").exists()
+    assert Segmentation.load(tmp_path / "seg.npz").segments[0].start == 0
+    assert (tmp_path / "seg.png").exists()
 
 
 def test_errors_are_one_line_naming_the_file(tmp_path, clip_file, capsys):

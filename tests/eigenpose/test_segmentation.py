@@ -1,16 +1,18 @@
 import numpy as np
 import pytest
 
-from eigenpose.exceptions import ConstantDataError, InsufficientDataError
+from eigenpose.exceptions import ConstantDataError, InsufficientDataError, ModelFileError
+from eigenpose.nlpca import CNLPCA
 from eigenpose.segmentation import (
+    Segmentation,
     SegmentationParameters,
     _best_path,
     concatenate,
     redundancy,
-    save_segmentation,
     segment,
 )
-from hoap2_description.fileio import load_archive
+from hoap2_description.exceptions import FileFormatError
+from hoap2_description.fileio import load_archive, save_archive
 
 TOLERANCE = 5  # frames: half a step of n points
 
@@ -101,10 +103,55 @@ def test_best_path_follows_the_cheaper_pattern_and_ignores_blips():
     assert cost == pytest.approx(errors[labels, np.arange(100)].sum() + 10.0)
 
 
-def test_save(tmp_path, result):
-    arrays, metadata = load_archive(save_segmentation(result, tmp_path / "s.npz"), "Segmentation")
+def test_save_and_load_round_trip(tmp_path, result):
+    path = result.save(tmp_path / "s.npz")
+    arrays, metadata = load_archive(path, "Segmentation")
     assert arrays["segments"].tolist() == [[s.start, s.stop, s.pattern] for s in result.segments]
     assert metadata["parameters"]["alpha"] == 0.2
+    loaded = Segmentation.load(path)
+    np.testing.assert_array_equal(loaded.features, result.features)
+    assert loaded.segments == result.segments and loaded.raw_segments == result.raw_segments
+    assert loaded.boundaries == result.boundaries and loaded.pattern_count == 2
+    np.testing.assert_array_equal(loaded.redundancy, result.redundancy)
+    assert loaded.threshold == result.threshold and loaded.parameters == result.parameters
+    for stored, network in zip(loaded.networks, result.networks, strict=True):
+        assert isinstance(stored, CNLPCA)
+        np.testing.assert_array_equal(stored.curve(50), network.curve(50))
+
+
+def _rewrite(path, out, **changes):
+    """A copy of the archive at ``path`` with arrays replaced (None: removed)."""
+    with np.load(path) as archive:
+        arrays = {name: archive[name] for name in archive.files}
+    for name, value in changes.items():
+        if value is None:
+            del arrays[name]
+        else:
+            arrays[name] = value
+    np.savez(out, **arrays)
+    return out
+
+
+def test_load_names_the_file_and_the_bad_field(tmp_path, result):
+    path = result.save(tmp_path / "s.npz")
+    other = save_archive(tmp_path / "other.npz", "EigenposeModel", {"mean": np.zeros(3)})
+    with pytest.raises(FileFormatError, match="'__kind__' is 'EigenposeModel', expected 'Seg"):
+        Segmentation.load(other)
+    missing = _rewrite(path, tmp_path / "missing.npz", redundancy=None)
+    with pytest.raises(FileFormatError, match=r"missing\.npz: missing field 'redundancy'"):
+        Segmentation.load(missing)
+    network = _rewrite(path, tmp_path / "network.npz", network_1_weight_3=None)
+    with pytest.raises(FileFormatError, match="missing field 'network_1_weight_3'"):
+        Segmentation.load(network)
+    bad = _rewrite(path, tmp_path / "bad.npz", segments=np.array([[0, 700, 0]]))
+    with pytest.raises(ModelFileError, match=r"bad\.npz: field 'segments' has the row"):
+        Segmentation.load(bad)
+    nodes = _rewrite(path, tmp_path / "nodes.npz", network_0_weight_2=np.zeros((5, 3)))
+    with pytest.raises(ModelFileError, match="'network_0_weight_2' has 3 feature nodes"):
+        Segmentation.load(nodes)
+    shape = _rewrite(path, tmp_path / "shape.npz", network_0_offset=np.zeros(4))
+    with pytest.raises(ModelFileError, match="field 'network_0_offset' has shape"):
+        Segmentation.load(shape)
 
 
 def test_bad_parameters_and_data():
