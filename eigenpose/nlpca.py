@@ -74,7 +74,7 @@ class NLPCA:
             return loss, np.concatenate([g.ravel() for g in grads])
 
         start = np.concatenate([w.ravel() for w in self.weights])
-        # Small networks (CNLPCA, tens of weights): dense BFGS, measured several times faster per
+        # Small networks (CNLPCA, tens of weights): dense BFGS, several times faster per
         # iteration than scipy's L-BFGS-B there; its O(k³) update rules it out for NLPCA's 10³.
         method = "BFGS" if len(start) <= DENSE_BFGS_LIMIT else "L-BFGS-B"
         result = minimize(objective, start, jac=True, method=method,

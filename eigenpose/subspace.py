@@ -8,7 +8,7 @@ coordinates in the same frame (the planner does this after each episode).
 
 Scaling centre (a deviation from the thesis, off by default). The thesis scales about the
 origin, the cycle's mean posture, assuming that posture is stable; a retargeted human cycle's
-mean need not stand on the robot (see planner/README.md). ``with_centre(θ_c)`` makes ``scaled``
+mean posture need not be one the robot can stand in. ``with_centre(θ_c)`` makes ``scaled``
 shrink toward a chosen joint posture θ_c instead (e.g. the home pose): with c the centre's
 eigenpose projection and θ̃ the reconstruction, a point x of the scale-1 loop becomes
 
