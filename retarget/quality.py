@@ -17,7 +17,7 @@ import numpy as np
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.support import runs
-from retarget.ik import IKSolution
+from retarget.ik import SIDES, IKSolution
 
 GOOD_RMS_MM = 20.0  # OpenSim IK guidance for good data, human scale
 GOOD_MAX_MM = 40.0
@@ -143,20 +143,19 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
                for k, name in enumerate(target_names)]
     overall = _rms_max_mm(residuals_human)
     lower = _rms_max_mm(residuals_human[:, np.asarray(lower_body, dtype=bool)])
-    sides = ("left", "right")
     return QualityReport(
         source=source, frames=len(q), rate=float(rate), markers=markers,
         overall_rms_mm=overall[0], overall_max_mm=overall[1],
         lower_body_rms_mm=lower[0], lower_body_max_mm=lower[1],
         joint_limit_contacts=_limit_contacts(q, moving),
         speed_limit_contacts=_speed_contacts(q, moving, rate),
-        stance_share={side: float(np.mean(stance[:, s])) for s, side in enumerate(sides)},
+        stance_share={side: float(np.mean(stance[:, s])) for s, side in enumerate(SIDES)},
         stance_sliding_mm_s={side: _sliding(solution.sole_positions[:, s], stance[:, s], rate)
-                             for s, side in enumerate(sides)},
+                             for s, side in enumerate(SIDES)},
         floor_penetration_mm=float(max(0.0, -np.min(solution.corner_heights)) * 1e3),
         jerk_rms=_jerk(q[:, moving], rate)[0], jerk_max=_jerk(q[:, moving], rate)[1],
         swing_knee_deg={side: _swing_peaks(q[:, JOINT_NAMES.index(KNEES[side])], stance[:, s])
-                        for s, side in enumerate(sides)},
+                        for s, side in enumerate(SIDES)},
         mean_iterations=(float(np.mean(solution.iterations[~solution.held]))
                          if (~solution.held).any() else 0.0),
         held_frames=int(np.sum(solution.held)),
