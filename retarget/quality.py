@@ -132,11 +132,11 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
     target_names: (K,) names of the targets. rate: frames per second, Hz. source: the clip's
     name. issues: lines from reading and mapping; one is added when frames were held.
     """
-    q, stance = solution.q, solution.stance
+    q, stance, held = solution.q, solution.stance, solution.held
     moving = np.array([name in solution.free_joints for name in solution.joint_names])
     issues = list(issues)
-    if solution.held.any():
-        issues.append(f"{int(solution.held.sum())} frame(s) without any valid target: "
+    if held.any():
+        issues.append(f"{int(held.sum())} frame(s) without any valid target: "
                       "the previous pose is held")
     markers = [MarkerError(name, *_rms_max_mm(residuals_human[:, k]),
                            float(np.mean(np.isfinite(residuals_human[:, k]))), bool(lower_body[k]))
@@ -156,9 +156,8 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
         jerk_rms=_jerk(q[:, moving], rate)[0], jerk_max=_jerk(q[:, moving], rate)[1],
         swing_knee_deg={side: _swing_peaks(q[:, JOINT_NAMES.index(KNEES[side])], stance[:, s])
                         for s, side in enumerate(SIDES)},
-        mean_iterations=(float(np.mean(solution.iterations[~solution.held]))
-                         if (~solution.held).any() else 0.0),
-        held_frames=int(np.sum(solution.held)),
+        mean_iterations=float(np.mean(solution.iterations[~held])) if (~held).any() else 0.0,
+        held_frames=int(np.sum(held)),
         issues=issues,
     )
 
@@ -206,4 +205,4 @@ def _swing_peaks(knee: np.ndarray, stance: np.ndarray) -> list[float]:
     """Peak knee flexion (deg) of every swing phase that starts and ends in stance."""
     return [float(np.degrees(np.max(knee[start:stop])))
             for start, stop, in_stance in runs(stance)
-            if not in_stance and 0 < start and stop < len(stance)]
+            if not in_stance and start > 0 and stop < len(stance)]
