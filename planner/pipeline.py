@@ -30,10 +30,10 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import atomic_write_bytes
 from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.joints import WALKING_JOINTS, index_of
-from hoap2_description.poses import home_pose, sole_poses_in_trunk
+from hoap2_description.poses import SIDES, home_pose, sole_poses_in_trunk
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
-from planner.balance import SIDES, ContactSchedule
+from planner.balance import ContactSchedule
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.learning import LearningLoop
@@ -51,8 +51,8 @@ ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0}
 """``retarget.IKOptions`` for a motion the robot is to learn: soles kept level in pitch (the
 robot has no toes) and the centre of mass kept over the support (the robot's mass is
 distributed unlike the human's). ``yaw_weight`` (hip and arm yaw held near home) is not used:
-it removes the retargeted hips' swing but makes the mocap motions learn worse (see
-docs/experiments/)."""
+it removes the retargeted hips' swing but makes the mocap motions learn worse
+(docs/experiments/2026-12-13-human-walk.md)."""
 
 MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
                   "pressure_weight": 1000.0}
@@ -60,8 +60,8 @@ MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
 file unless told otherwise; ``bench/learning.py``'s cases 3–4 use them): ε_φ from the median
 phase step (robust to a mocap cycle's few large phase steps), the trust region, and the
 foot-pressure term (3.2 cm of centre-of-pressure offset weigh as 1 rad/s of gyro), meant to
-keep the stance soles off their edges, where balanced mocap runs fall (see
-docs/experiments/)."""
+keep the stance soles off their edges, where balanced mocap runs fall
+(docs/experiments/2026-12-13-learning-loop-settings.md)."""
 
 
 @dataclass(frozen=True)
@@ -301,7 +301,7 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
 
         files["gyro_plot"] = plot_gyro_comparison(initial_log, final_log, report,
                                                   out / "gyro.png")
-        files["eigenpose_plot"] = plot_plans_in_eigenpose_space(loop.store.runs_dir, report,
+        files["eigenpose_plot"] = plot_plans_in_eigenpose_space(loop.store, report,
                                                                 out / "eigenposes.png")
     if replay and final_log is not None:
         files["replay"] = write_replay(final_log, out / "replay.html")

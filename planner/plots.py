@@ -10,9 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from eigenpose.subspace import ActionSubspace
-from hoap2_description.fileio import atomic_write_bytes, load_archive
+from hoap2_description.fileio import atomic_write_bytes
 from hoap2_description.sensors import SensorLog
+from planner.checkpoint import CheckpointStore
 from planner.report import learned
 
 
@@ -59,26 +59,23 @@ def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str,
     return _save(figure, path)
 
 
-def plot_plans_in_eigenpose_space(runs_dir: str | os.PathLike, report: dict[str, Any],
+def plot_plans_in_eigenpose_space(store: CheckpointStore, report: dict[str, Any],
                                   path: str | os.PathLike) -> Path:
-    """The executed cycle of every episode as a curve through its first three eigenpose
-    components (the initial one dashed, the learned run's bold)."""
+    """The executed cycle of every episode of the runs in ``store`` as a curve through its first
+    three eigenpose components (the initial one dashed, the learned run's bold)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs_dir = Path(runs_dir)
     runs = [r for r in report["runs"] if r["kind"] != "probe"]
-    subspace = ActionSubspace.load(runs_dir / f"{runs[0]['run']:03d}" / "subspace.npz")
+    subspace = store.subspace(runs[0]["run"])
     figure = plt.figure(figsize=(7, 6))
     ax = figure.add_subplot(projection="3d")
     shown = learned(report) or runs[-1]
     colours = plt.cm.viridis(np.linspace(0, 1, len(runs)))
     for colour, run in zip(colours, runs, strict=True):
-        arrays, _ = load_archive(runs_dir / f"{run['run']:03d}" / "executed.npz",
-                                 "ExecutedCycle")
-        points = subspace.to_points(arrays["coords"])[:, :3]
+        points = subspace.to_points(store.executed(run["run"])["coords"])[:, :3]
         first, last = run is runs[0], run["run"] == shown["run"]
         ax.plot(*points.T, color="k" if first else colour, lw=2.2 if last else 0.9,
                 ls="--" if first else "-",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from hoap2_description.sensors import SensorLog
 from planner.config import LearningConfig
 from planner.learning import LearningLoop
 from planner.pipeline import prepare_motion
@@ -18,9 +17,8 @@ def test_gyro_and_eigenpose_figures(sway_motion, tmp_path):
     loop = LearningLoop(setup.subspace, setup.initial_coords, tmp_path / "run", config)
     loop.run(progress=False)
     report = loop.report()
-    first, last = (SensorLog.load(loop.store.run_dir(i) / "log.npz") for i in (0, 1))
+    first, last = (loop.store.log(i) for i in (0, 1))
     gyro = plot_gyro_comparison(first, last, report, tmp_path / "gyro.png")
-    plans = plot_plans_in_eigenpose_space(tmp_path / "run" / "runs", report,
-                                          tmp_path / "plans.png")
+    plans = plot_plans_in_eigenpose_space(loop.store, report, tmp_path / "plans.png")
     for path in (gyro, plans):
         assert path.read_bytes()[:8] == PNG and path.stat().st_size > 10_000
