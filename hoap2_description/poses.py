@@ -12,6 +12,8 @@ from hoap2_description.configuration import to_pinocchio_q
 from hoap2_description.exceptions import InvalidConfigurationError
 from hoap2_description.joints import JOINT_NAMES, index_of
 
+SIDES = ("left", "right")
+"""The robot's sides, the order of every per-sole array (left first)."""
 SOLE_FRAMES = {"left": "left_foot", "right": "right_foot"}
 
 # Knees bent so the legs have reach left for the walk. hip + knee + ankle pitch = -0.1 rad leans

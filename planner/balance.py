@@ -10,7 +10,7 @@ rest of the body does, and corrects the legs so that, frame by frame:
    not slipping. Which sole supports comes from the motion's own contacts when the run has them
    (a ``ContactSchedule`` of the source's stance, by phase); otherwise the lower sole supports
    and the other takes over when it is lower by ``contact_height``: in the trunk's frame, which
-   misjudges splayed, rolled soles (the sidestep, planner/README.md). Chaining the
+   misjudges splayed, rolled soles (a sidestep's). Chaining the
    support soles gives the world poses of the trunk and both soles. With ``straighten`` the
    mean turn per step of the motion is removed (a cycle that turns a few degrees per cycle,
    repeated, walks in a circle).
@@ -32,8 +32,8 @@ rest of the body does, and corrects the legs so that, frame by frame:
 
 This is a kinematic filter in the family of Nakaoka's and Yamane's dynamics filters for
 humanoid motion retargeting, with the linear inverted pendulum standing in for full dynamics.
-It is not in the thesis, whose robot stood through its scaled motions; ours did not (see
-planner/README.md, "Balance filter").
+It is not in the thesis, whose robot stood through its scaled motions; the simulated HOAP-2
+does not (docs/experiments/2026-12-13-balance-filter.md).
 """
 
 from __future__ import annotations
@@ -45,12 +45,11 @@ import numpy as np
 
 from hoap2_description.angles import wrap_angle
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
-from hoap2_description.poses import SOLE_FRAMES
+from hoap2_description.poses import SIDES, SOLE_FRAMES
 from hoap2_description.support import com_path, drop_short_runs, runs, support_path
 from hoap2_description.trajectory import minimum_jerk_profile
 from planner.exceptions import BalanceError
 
-SIDES = ("left", "right")
 """Sole order of every (…, 2, …) array here."""
 MAX_ZMP_CORRECTION = 0.05
 """m: a larger ZMP error (a frame with almost no load, whose ZMP is ill-defined) is clipped."""

@@ -33,12 +33,11 @@ from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY
 from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.joints import JOINT_NAMES, LEG_JOINTS, WALKING_JOINTS
 from hoap2_description.models import URDF_PATH
-from hoap2_description.poses import SOLE_FRAMES
+from hoap2_description.poses import SIDES, SOLE_FRAMES
 from hoap2_description.support import com_path, support_path
 from retarget.exceptions import RetargetError
 from retarget.stance import StanceThresholds, detect_stance
 
-SIDES = ("left", "right")
 YAW_JOINTS = tuple(f"{side}_{joint}" for side in SIDES for joint in ("hip_yaw", "arm_yaw"))
 """The joints ``IKOptions.yaw_weight`` holds toward home."""
 ANKLE_ROLL_JOINTS = {side: f"{side}_ankle_roll" for side in SIDES}

@@ -16,8 +16,9 @@ import numpy as np
 
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.poses import SIDES
 from hoap2_description.support import runs
-from retarget.ik import SIDES, IKSolution
+from retarget.ik import IKSolution
 
 GOOD_RMS_MM = 20.0  # OpenSim IK guidance for good data, human scale
 GOOD_MAX_MM = 40.0
