@@ -52,7 +52,8 @@ DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
 WALK = DATA / "cmu_07_01_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
 # The first plan is made from one episode: without a trust region it leaves the predictor's
-# training range (most of its steps) and the next run can fall (see docs/experiments/).
+# training range (most of its steps) and the next run can fall
+# (docs/experiments/2026-12-13-human-walk.md).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
 REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False)
 rows: list[list[str]] = []
@@ -225,7 +226,8 @@ def case3(out: Path) -> None:
     trajectory, description = load_motion(WALK)
     setup = prepare_motion(trajectory, 3, description=description)
     # 1-D motion-phase optimisation inside the trust region, every run through the balance
-    # filter (without it the larger scales fall in the first step; see docs/experiments/).
+    # filter (without it the larger scales fall in the first step;
+    # docs/experiments/2026-12-13-balance-filter.md).
     # Two schedules: the thesis's (start scale found by the probes, then the ladder
     # 0.3/0.5/0.7/0.8, 5/5/5/10 episodes), and 10 episodes at 0.8 from the start.
     thesis = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
@@ -295,8 +297,9 @@ def describe_walk(run: dict) -> str:
 
 
 # The sidestep's soles are splayed and rolled: judged by their heights in the trunk's frame its
-# filtered cycle goes nowhere (see docs/experiments/). With the mocap's own stance, a
-# 10 mm floor under the swing sole and the phase step's change bounded, it steps the human's way.
+# filtered cycle goes nowhere (docs/experiments/2026-12-13-sidestep.md). With the mocap's own
+# stance, a 10 mm floor under the swing sole and the phase step's change bounded, it steps the
+# human's way.
 SIDESTEP_LEARNING = dict(contacts="motion", balance_options={"min_clearance": 0.01},
                          max_phase_change_factor=0.05)
 

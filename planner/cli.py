@@ -16,7 +16,8 @@ from __future__ import annotations
 import os
 
 # The predictors' matrices are small: OpenBLAS threads only contend for the cores of a shared
-# machine (see docs/experiments/). Set before numpy is first imported.
+# machine (docs/experiments/2026-12-13-learning-loop-settings.md). Set before numpy is first
+# imported.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse

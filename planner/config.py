@@ -69,8 +69,8 @@ class LearningConfig:
     epsilon_phase_rule: EpsilonPhaseRule = field(default="max", metadata={"help": (
         'the initial cycle\'s typical phase step: "max", its largest (§5.2: ε_φ above the '
         'motion\'s largest phase step), or "median", robust to a few large steps, which let '
-        'the "max" plans of a mocap cycle run it several times too fast (see '
-        "docs/experiments/).")})
+        'the "max" plans of a mocap cycle run it several times too fast (docs/experiments/'
+        "2026-12-13-learning-loop-settings.md).")})
     min_phase_step_factor: float = field(default=0.5, metadata={"help": (
         "the phase advances at least this fraction of the initial cycle's mean step (2π / L) "
         "per step, so that a plan completes its cycle in at most L / factor steps: Γ alone "
@@ -144,14 +144,15 @@ class LearningConfig:
         "own stance at each command's phase (the loop's ContactSchedule), where the source has "
         'one. "motion" makes the filtered cycles step as the human did, but in the simulation '
         "some motions then fall and others need a swing floor (balance_options "
-        "min_clearance), so it is not the default (see docs/experiments/).")})
+        "min_clearance), so it is not the default "
+        "(docs/experiments/2026-12-13-balance-filter.md).")})
     learned_plan: LearnedPlanRule = field(default="best", metadata={"help": (
         '"last" (the thesis): the last plan, which the final run executes. "best": of the runs '
         "that executed, unperturbed, a plan made at their scale (the final run is one) and did "
         "not fall, those at the highest such scale (the last one unless every plan there "
         "fell), and of them the one whose measured Γ (measured_cost: the objective's mean over "
         "the run's cycles) is least; the last plan if none qualifies. The learned plans need "
-        "not converge, so the last one may fall (see docs/experiments/).")})
+        "not converge, so the last one may fall (docs/experiments/2026-12-13-human-walk.md).")})
     min_step_fraction: float = field(default=0.5, metadata={"help": (
         'a "best" candidate must also take at least this fraction of the touch-downs of the '
         "first episode (the unoptimised motion): a plan that calms the gyro by sliding its "

@@ -22,7 +22,7 @@ What the base class owns, so that each model only supplies its regression:
   frame. In polar form a smaller loop run at the same dφ is a different input from a slower
   one, though both move the joints more slowly; as points, both are the same feature — a
   shorter step — so what the model learns from one (re-timing) carries over to the other
-  (shrinking). Measured on bench case 2 (planner/README.md, "Predictors").
+  (shrinking); docs/experiments/2026-12-13-predictors.md.
 - input scaling (zero mean, unit variance over the training rows) and the target: the increment
   s_{t+1} − s_t, scaled per state column. Predicting the increment makes "next = current" the
   zero model, which regularisation shrinks towards.
