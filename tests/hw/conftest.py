@@ -17,14 +17,6 @@ FAST = BridgeConfig(watchdog_timeout=0.05, ramp_after=0.3, ramp_velocity=0.5, ma
 
 
 @pytest.fixture
-def emulated():
-    robot = SimulationAdapter(record_targets=True)
-    robot.open()
-    yield robot
-    robot.close()
-
-
-@pytest.fixture
 def bridge(emulated):
     with BridgeServer(emulated, config=FAST) as server:
         yield server

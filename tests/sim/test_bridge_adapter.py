@@ -9,14 +9,6 @@ from hw.bridge import EMULATED_ADAPTER, load_class
 from sim.bridge_adapter import SimulationAdapter
 
 
-@pytest.fixture
-def emulated():
-    robot = SimulationAdapter(record_targets=True)
-    robot.open()
-    yield robot
-    robot.close()
-
-
 def test_hw_never_imports_sim_and_the_bridge_loads_the_emulation_by_name():
     code = ("import sys, hw, hw.bridge, hw.hoap2, hw.safety, hw.vendor, hw.faultproxy; "
             "assert 'sim' not in sys.modules, 'sim imported'; "
