@@ -29,6 +29,7 @@ import time
 
 import numpy as np
 
+from hoap2_description.fileio import software_versions_line
 from hw.bridge import set_realtime_priority
 from hw.hoap2 import Hoap2Robot
 from hw.protocol import BRIDGE_REJECTIONS, PacketType, command_payload, encode
@@ -150,6 +151,7 @@ def main(argv=None) -> int:
     parser.add_argument("--priority", type=int, default=0,
                         help="SCHED_FIFO priority for every process (0: normal scheduling)")
     args = parser.parse_args(argv)
+    print(software_versions_line(), flush=True)
     if args.priority:
         set_realtime_priority(args.priority)
     gc.freeze()  # as the bridge does: no full garbage-collector pass over the setup's objects

@@ -19,6 +19,7 @@ from _eigenpose_clips import SIDESTEP, WALK_1, WALK_2, load_clips
 
 from eigenpose.cycle import extract_cycle
 from eigenpose.model import EigenposeModel
+from hoap2_description.fileio import software_versions_line
 from hoap2_description.joints import WALKING_JOINTS
 
 THESIS = {"walk": "88 % (hand-coded HOAP-2 walk; 100 % at 8)",
@@ -34,6 +35,7 @@ def main() -> None:
     parser.add_argument("clips", nargs="*", help="JointTrajectory .npz files")
     parser.add_argument("--plot", help="write the accumulation curves to this PNG")
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
     clips = load_clips(args.clips, (WALK_1, SIDESTEP, WALK_2))
     print(f"{'clip':28s} {'part':>14s} {'frames':>6s} {'acc@3 %':>8s} {'RMS@3 deg':>9s} "
           f"{'l(98%)':>6s} {'l(100%)':>7s}  thesis at 3")

@@ -23,6 +23,7 @@ from _eigenpose_clips import SIDESTEP, WALK_1, WALK_2, load_clips
 from test_segmentation import synthetic_sequence
 
 from eigenpose.segmentation import MERGE_METRICS, SegmentationParameters, concatenate, segment
+from hoap2_description.fileio import software_versions_line
 from hoap2_description.joints import WALKING_JOINTS
 
 SWEEP = {"n": (5, 20), "alpha": (0.1, 0.3), "initial_points": (30, 60),
@@ -70,6 +71,7 @@ def main() -> int:
     parser.add_argument("--merge-metric", choices=MERGE_METRICS, default=defaults.merge_metric)
     parser.add_argument("--reduce", choices=("pca", "nlpca"), default=defaults.reduce)
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
     clips = load_clips(args.clips, (WALK_1, SIDESTEP, WALK_2))
     if len(clips) != 3:
         parser.error("give three clips: walk, sidestep, walk")

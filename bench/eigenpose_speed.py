@@ -21,7 +21,7 @@ from scipy.interpolate import CubicSpline
 from eigenpose.cycle import extract_cycle
 from eigenpose.model import EigenposeModel
 from eigenpose.subspace import ActionSubspace
-from hoap2_description.fileio import software_versions
+from hoap2_description.fileio import software_versions_line
 from hoap2_description.joints import JOINT_NAMES
 
 FRAMES, RATE, PERIOD = 10_000, 100.0, 0.9
@@ -62,6 +62,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     theta = clip()
@@ -111,8 +112,6 @@ def main() -> None:
         peer_text = f"{peer:36s} {peer_seconds:8.4f}" if peer else ""
         flag = "" if seconds < 1 else "  OVER TARGET"
         print(f"{what:58s} {seconds:9.4f}   {peer_text}{flag}")
-    versions = software_versions()
-    print("versions:", ", ".join(f"{k} {versions[k]}" for k in ("numpy", "scipy")))
 
 
 if __name__ == "__main__":

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hoap2_description.fileio import software_versions_line
 from planner.accuracy import prediction_accuracy
 from planner.checkpoint import CheckpointStore
 from planner.config import LearningConfig
@@ -392,6 +393,7 @@ def main() -> int:
                         help="output directory (emptied first)")
     parser.add_argument("--cases", default="1,2,3,4,5")
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
     out = Path(args.out)
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)

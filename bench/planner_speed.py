@@ -26,6 +26,7 @@ import warnings  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hoap2_description.angles import wrap_angle  # noqa: E402
+from hoap2_description.fileio import software_versions_line  # noqa: E402
 from planner.accuracy import prediction_accuracy  # noqa: E402
 from planner.episode import Episode  # noqa: E402
 from planner.exceptions import OutOfRangeWarning  # noqa: E402
@@ -109,6 +110,7 @@ def main() -> None:
     parser.add_argument("--kernels", type=int, default=3000, help="RBF kernels to seed")
     parser.add_argument("--quick", action="store_true", help="smaller data and predictor")
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     kernels = 500 if args.quick else args.kernels

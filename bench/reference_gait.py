@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from hoap2_description.fileio import software_versions_line
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorLog
 from hoap2_description.walk import sole_contacts
 from planner.gait_cli import replay
@@ -56,6 +57,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
 
     walls, cpus = [], []
     for _ in range(args.repeats):

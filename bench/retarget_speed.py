@@ -30,6 +30,7 @@ import numpy as np
 
 from hoap2_description import VELOCITY_LIMITS, home_pose, load_mujoco_spec
 from hoap2_description.configuration import to_mujoco_qpos
+from hoap2_description.fileio import software_versions_line
 from hoap2_description.joints import JOINT_NAMES
 from retarget.ik import IKOptions, MarkerIK
 from retarget.pipeline import build_targets
@@ -113,6 +114,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--core", type=int, default=0, help="CPU core to pin to")
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
     os.sched_setaffinity(0, {args.core})
     files = sorted(p for p in MOCAP.iterdir() if p.suffix in (".c3d", ".trc", ".bvh"))
     print(f"one core (#{args.core}); peer: mink {MINK_STEPS} daqp steps/frame on the same "

@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from hoap2_description.fileio import software_versions_line
 from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from sim.simulation import Simulation, advance
@@ -95,6 +96,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0, help="simulated s per run")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
+    print(software_versions_line(), flush=True)
     core = min(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {core})
     simulation = Simulation()

@@ -8,12 +8,16 @@ then renamed, so a crash or a bad input never leaves a half-written file behind.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import os
+import platform
+import subprocess
 import tempfile
 import zipfile
 from collections.abc import Mapping
+from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
 
@@ -131,17 +135,63 @@ def require(arrays: Mapping[str, np.ndarray], path: str | os.PathLike, *fields: 
             raise FileFormatError(f"{path}: missing field '{field}'")
 
 
-def software_versions() -> dict[str, str]:
-    """Versions of the packages that shape results, for recording in outputs."""
-    from importlib import metadata as importlib_metadata
+RESULT_PACKAGES = ("numpy", "scipy", "mujoco", "placo", "pin", "casadi", "ezc3d")
+"""The distributions whose versions change the figures (``requirements.lock`` pins them)."""
 
-    versions = {}
-    for dist in ("hoap2-eigenpose", "numpy", "scipy", "pin", "placo", "mujoco", "casadi"):
-        try:
-            versions[dist] = importlib_metadata.version(dist)
-        except importlib_metadata.PackageNotFoundError:
-            versions[dist] = "not installed"
+PROJECT = "hoap2-eigenpose"
+
+
+@functools.cache
+def _software_versions() -> dict[str, str]:
+    versions = {PROJECT: _installed_version(PROJECT)}
+    commit = _git_commit(Path(__file__).resolve().parents[1])
+    if commit is not None:
+        versions["git_commit"] = commit
+    versions["python"] = platform.python_version()
+    versions.update((dist, _installed_version(dist)) for dist in RESULT_PACKAGES)
     return versions
+
+
+def software_versions() -> dict[str, str]:
+    """What produced a result, for recording in outputs: the project's version, its git commit
+    (``git_commit``, 12 hex digits, with ``-dirty`` when tracked files differ from it; left out
+    outside a git checkout), the Python version and the version of each of
+    ``RESULT_PACKAGES`` ("not installed" if missing). Read once per process."""
+    return dict(_software_versions())
+
+
+def software_versions_line(versions: Mapping[str, str] | None = None) -> str:
+    """One line naming ``versions`` (default: this process's ``software_versions()``), for
+    the top of a benchmark's output and the foot of a printed report."""
+    versions = dict(software_versions() if versions is None else versions)
+    project = f"{PROJECT} {versions.pop(PROJECT, '?')}"
+    if "git_commit" in versions:
+        project += f" (git {versions.pop('git_commit')})"
+    return "versions: " + ", ".join([project, *(f"{k} {v}" for k, v in versions.items())])
+
+
+def _installed_version(dist: str) -> str:
+    try:
+        return importlib_metadata.version(dist)
+    except importlib_metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def _git_commit(root: Path) -> str | None:
+    """HEAD of the checkout at ``root`` (None if ``root`` is not one or git is unavailable)."""
+    if not (root / ".git").exists():  # an installed copy, not a checkout: nothing to ask git
+        return None
+    try:
+        commit = _git(root, "rev-parse", "--short=12", "HEAD")
+        dirty = _git(root, "status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit + ("-dirty" if dirty else "")
+
+
+def _git(root: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                          check=True, timeout=10).stdout.strip()
 
 
 def _json_default(value: Any) -> Any:

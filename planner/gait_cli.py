@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import fields
 
 from hoap2_description.exceptions import Hoap2Error
+from hoap2_description.fileio import software_versions_line
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
 from planner.reference_gait import GaitParameters, generate_reference_gait
@@ -105,7 +106,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                           "peak_joint_speed": meta["peak_joint_speed"],
                           "peak_joint_speed_joint": meta["peak_joint_speed_joint"],
                           "gains": gains.as_dict(), "friction": args.friction,
-                          "parameters": meta["parameters"]}, indent=2))
+                          "parameters": meta["parameters"],
+                          "software_versions": meta["software_versions"]}, indent=2))
     else:
         print(f"hoap2-gait: {parameters.n_steps} steps of {parameters.step_length} m, "
               f"kp {gains.kp:g} kv {gains.kv:g}, friction {args.friction:g} "
@@ -113,6 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"peak joint speed  {meta['peak_joint_speed']:.2f} rad/s "
               f"({meta['peak_joint_speed_joint']})")
         print(report.format())
+        print(software_versions_line(meta["software_versions"]))
         for what, path in (("trajectory", args.save_trajectory), ("log", args.save_log)):
             if path:
                 print(f"{what} saved to {path}")

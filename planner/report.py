@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from hoap2_description.fileio import software_versions_line
+
 COLUMNS = ("run", "kind", "scale", "gyro x", "gyro y", "gyro z", "fell", "dist m", "steps",
            "yaw °", "plan s", "fit s")
 
@@ -53,7 +55,7 @@ def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
 
 
 def format_report(report: dict[str, Any]) -> str:
-    """The per-run table and a summary line."""
+    """The per-run table, a summary line and the versions the runs were made with."""
     source = report.get("source", {})
     lines = [f"source: {source.get('path', source.get('kind', '?'))}, {report['dim']}-D "
              f"eigenposes ({report['method']}), mode {report['config']['mode']}, predictor "
@@ -71,4 +73,6 @@ def format_report(report: dict[str, Any]) -> str:
                      + f", {last['distance']:.3f} m, {last['steps']} steps")
     if "wall_time_s" in report:
         lines.append(f"wall time {report['wall_time_s']:.1f} s")
+    if "software_versions" in report:
+        lines.append(software_versions_line(report["software_versions"]))
     return "\n".join(lines)

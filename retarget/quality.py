@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
+from hoap2_description.fileio import software_versions, software_versions_line
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.poses import SIDES
 from hoap2_description.support import runs
@@ -49,6 +50,7 @@ class QualityReport:
     deepest sole corner below the floor (robot scale). jerk_rms / jerk_max: third derivative of
     the moving joints, rad/s³. swing_knee_deg: per foot, the peak knee flexion of each complete
     swing phase, degrees. issues: lines from reading, mapping and solving that a user should see.
+    software_versions: what made the run (``hoap2_description.fileio.software_versions``).
     """
 
     source: str
@@ -70,6 +72,7 @@ class QualityReport:
     mean_iterations: float
     held_frames: int
     issues: list[str] = field(default_factory=list)
+    software_versions: dict[str, str] = field(default_factory=software_versions)
 
     @property
     def max_sliding_mm_s(self) -> float:
@@ -116,6 +119,7 @@ class QualityReport:
             shown = ", ".join(f"{name} {n}" for name, n in contacts.items()) or "none"
             lines.append(f"  {title:<28}{shown} (frames)")
         lines += [f"  ! {issue}" for issue in self.issues]
+        lines.append(f"  {software_versions_line(self.software_versions)}")
         return "\n".join(lines)
 
     def __str__(self) -> str:

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoap2_description.exceptions import Hoap2Error
+from hoap2_description.fileio import software_versions, software_versions_line
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
@@ -33,10 +34,11 @@ def command_targets(trajectory: JointTrajectory, command_period: float) -> np.nd
     return np.column_stack([np.interp(times, trajectory.time, column) for column in q.T])
 
 
-def summary(log: SensorLog) -> dict[str, float | bool | list[float]]:
+def summary(log: SensorLog) -> dict[str, float | bool | list[float] | dict[str, str]]:
     """What a replay did (``hoap2_description.walk.analyse_walk``): duration s, fall and its time
     s (NaN if none), base drift m (horizontal) and yaw drift deg from the first frame to the
-    last, gyro RMS per axis rad/s, mean summed foot force left/right N."""
+    last, gyro RMS per axis rad/s, mean summed foot force left/right N; and the software versions
+    the log was recorded with (this process's if the log does not say)."""
     walk = analyse_walk(log)
     return {
         "duration": walk.duration,
@@ -46,6 +48,7 @@ def summary(log: SensorLog) -> dict[str, float | bool | list[float]]:
         "yaw_drift_deg": walk.yaw_drift_deg,
         "gyro_rms": list(walk.gyro_rms),
         "mean_foot_force": list(walk.mean_foot_force),
+        "software_versions": log.metadata.get("software", software_versions()),
     }
 
 
@@ -60,6 +63,7 @@ def format_summary(values: dict) -> str:
         f"yaw {values['yaw_drift_deg']:+.2f}°",
         f"gyro RMS x/y/z  {gyro} rad/s",
         f"foot force L/R  {left:.1f} / {right:.1f} N (mean)",
+        software_versions_line(values["software_versions"]),
     ])
 
 

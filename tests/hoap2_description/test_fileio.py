@@ -1,6 +1,9 @@
 import json
+import platform
 import stat
+import subprocess
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,11 +11,14 @@ import pytest
 from hoap2_description.exceptions import FileFormatError
 from hoap2_description.fileio import (
     FORMAT_VERSION,
+    RESULT_PACKAGES,
+    _git_commit,
     atomic_write_bytes,
     load_archive,
     require,
     save_archive,
     software_versions,
+    software_versions_line,
 )
 
 
@@ -143,6 +149,49 @@ def test_outputs_get_the_mode_plain_open_gives(tmp_path):
 
 def test_software_versions_name_the_packages_that_shape_results():
     versions = software_versions()
-    assert {"numpy", "mujoco", "pin", "placo"} <= set(versions)
+    assert {"hoap2-eigenpose", "python", *RESULT_PACKAGES} <= set(versions)
+    assert {"numpy", "scipy", "mujoco", "placo", "pin", "casadi", "ezc3d"} <= set(RESULT_PACKAGES)
     assert versions["numpy"] == np.__version__
+    assert versions["python"] == platform.python_version()
     json.dumps(versions)
+    versions["numpy"] = "changed"
+    assert software_versions()["numpy"] == np.__version__  # each call gets its own copy
+
+
+def test_software_versions_name_the_commit_of_this_checkout():
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        pytest.skip("not run from a git checkout")
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    assert head.startswith(software_versions()["git_commit"].removesuffix("-dirty"))
+
+
+def test_git_commit_is_marked_dirty_when_tracked_files_change(tmp_path):
+    assert _git_commit(tmp_path) is None  # not a checkout
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t",
+                        *args], check=True, capture_output=True)
+    git("init", "-q")
+    (tmp_path / "module.py").write_text("x = 1\n")
+    git("add", "module.py")
+    git("commit", "-q", "-m", "one")
+    commit = _git_commit(tmp_path)
+    assert len(commit) == 12 and int(commit, 16) >= 0
+    (tmp_path / "untracked.txt").write_text("not part of the code")
+    assert _git_commit(tmp_path) == commit
+    (tmp_path / "module.py").write_text("x = 2\n")
+    assert _git_commit(tmp_path) == commit + "-dirty"
+
+
+def test_the_versions_line_names_the_project_commit_and_every_package():
+    versions = {"hoap2-eigenpose": "0.1.0", "git_commit": "0123456789ab", "python": "3.11.7",
+                "numpy": "2.3.5", "mujoco": "4.1.0"}
+    assert software_versions_line(versions) == (
+        "versions: hoap2-eigenpose 0.1.0 (git 0123456789ab), python 3.11.7, numpy 2.3.5, "
+        "mujoco 4.1.0")
+    assert software_versions_line({"numpy": "2.3.5"}) == "versions: hoap2-eigenpose ?, numpy 2.3.5"
+    line = software_versions_line()
+    assert line.startswith("versions: hoap2-eigenpose ") and "\n" not in line
+    for dist in RESULT_PACKAGES:
+        assert f" {dist} {software_versions()[dist]}" in line

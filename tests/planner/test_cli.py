@@ -7,6 +7,7 @@ import json
 
 import pytest
 
+from hoap2_description.fileio import software_versions_line
 from planner.cli import NOT_FLAGS, _parser, config_from_args, main
 from planner.config import LearningConfig
 from planner.pipeline import MOCAP_LEARNING
@@ -70,6 +71,7 @@ def test_learns_a_saved_trajectory_and_prints_the_report(sway_motion, tmp_path, 
     out = capsys.readouterr().out
     assert code == 0
     assert "final" in out and "gyro RMS x/y/z: initial" in out
+    assert software_versions_line() in out.splitlines()
     assert (tmp_path / "out" / "plan.npz").exists()
     assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--json"]) == 0
     report = json.loads(capsys.readouterr().out)

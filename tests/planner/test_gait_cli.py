@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from hoap2_description import JointTrajectory
+from hoap2_description.fileio import software_versions, software_versions_line
 from hoap2_description.sensors import SensorLog
 from planner.gait_cli import main
 
@@ -17,6 +18,7 @@ def test_short_walk_prints_the_report_and_saves_both_files(tmp_path, capsys):
     assert status == 0
     assert "steps             4 (left 2, right 2)" in out
     assert "fell              no" in out
+    assert software_versions_line() in out.splitlines()
     trajectory, log = JointTrajectory.load(trajectory_path), SensorLog.load(log_path)
     assert trajectory.metadata["parameters"]["n_steps"] == 4
     assert len(log) == trajectory.n_frames
@@ -28,6 +30,7 @@ def test_json_output_is_strict_json(capsys):
     assert figures["report"]["steps"] == 2
     assert figures["report"]["fall_time"] is None
     assert figures["gains"]["kp"] == 300.0
+    assert figures["software_versions"] == software_versions()
 
 
 def test_impossible_parameters_exit_non_zero_and_save_nothing(tmp_path, capsys):

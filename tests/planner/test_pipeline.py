@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from eigenpose.subspace import ActionSubspace
+from hoap2_description.fileio import software_versions
 from hoap2_description.joints import WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
@@ -66,6 +67,7 @@ def test_learn_writes_plan_report_plots_and_replay(sway_motion, tmp_path):
     report = json.loads((out / "report.json").read_text())
     assert [r["kind"] for r in report["runs"]] == ["episode", "final"]
     assert report["source"]["path"] == str(path)
+    assert report["software_versions"] == software_versions()
     assert len(report["runs"][0]["gyro_rms"]) == 3
     np.testing.assert_array_equal(Plan.load(out / "plan.npz").coords, result.plan.coords)
     assert ActionSubspace.load(out / "subspace.npz").dim == 3

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from hoap2_description.fileio import software_versions_line
 from planner.report import comparison, format_report, format_table
 
 
@@ -43,3 +44,9 @@ def test_report_has_one_row_per_run_and_the_comparison():
 def test_no_comparison_before_the_final_run():
     assert comparison({**REPORT, "runs": REPORT["runs"][:3]}) is None
     assert "learned" not in format_report({**REPORT, "runs": REPORT["runs"][:3]})
+
+
+def test_report_ends_with_the_versions_the_runs_were_made_with():
+    versions = {"hoap2-eigenpose": "0.1.0", "numpy": "2.3.5", "mujoco": "4.1.0"}
+    text = format_report({**REPORT, "software_versions": versions})
+    assert text.splitlines()[-1] == software_versions_line(versions)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from hoap2_description import LOWER_LIMITS, UPPER_LIMITS, JointTrajectory
+from hoap2_description.fileio import software_versions
 from retarget import retarget_file
 from retarget.reader import read_motion
 
@@ -81,6 +82,7 @@ def test_output_records_its_provenance_and_round_trips(runs, name, tmp_path):
     meta = trajectory.metadata
     assert meta["quality"]["lower_body_rms_mm"] == report.lower_body_rms_mm
     assert {"ik_options", "software", "reader", "scaling", "foot_calibration"} <= set(meta)
+    assert meta["quality"]["software_versions"] == meta["software"] == software_versions()
     again = JointTrajectory.load(trajectory.save(tmp_path / "walk.npz"))
     assert np.array_equal(again.q, trajectory.q) and again.metadata["source"] == meta["source"]
 

@@ -7,6 +7,7 @@ import json
 import numpy as np
 
 from hoap2_description import JOINT_NAMES, LOWER_LIMITS, home_pose
+from hoap2_description.fileio import software_versions, software_versions_line
 from retarget.ik import IKSolution
 from retarget.quality import assess
 
@@ -83,6 +84,8 @@ def test_table_and_dict():
     text = report.table()
     assert "clip.c3d" in text and "knee" in text and "floor penetration" in text
     assert json.loads(json.dumps(report.to_dict()))["markers"][0]["name"] == "knee"
+    assert report.to_dict()["software_versions"] == software_versions()
+    assert text.splitlines()[-1] == "  " + software_versions_line()
 
 
 def test_given_issues_come_first_then_the_held_frames():

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from hoap2_description.fileio import software_versions, software_versions_line
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
@@ -12,7 +13,7 @@ def test_default_holds_the_home_pose_and_prints_the_summary(tmp_path, capsys):
     assert cli.main(["--hold", "1", "--log", str(tmp_path / "hold.npz")]) == 0
     out = capsys.readouterr().out
     for line in ("duration        1.00 s", "fell            no", "base drift", "gyro RMS x/y/z",
-                 "foot force L/R"):
+                 "foot force L/R", software_versions_line()):
         assert line in out
     log = SensorLog.load(tmp_path / "hold.npz")
     assert len(log) == 100
@@ -47,6 +48,7 @@ def test_summary_reports_a_fall():
     values = cli.summary(simulation.run(np.tile(home_pose(), (150, 1))))
     assert values["fell"] and 0.1 < values["fall_time"] < 1.5
     assert values["gyro_rms"][0] > 0.5
+    assert values["software_versions"] == software_versions()
 
 
 def test_bad_input_exits_non_zero_naming_the_file(tmp_path, capsys):
