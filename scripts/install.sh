@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up everything the toolkit needs on a fresh machine: a virtual environment in .venv with the
-# project installed (editable, with test and benchmark extras) and, where we are root on Debian,
-# the headless Chromium that the viewer's browser test drives.
+# exact versions of requirements.lock (so that figures repeat as measured), the project itself
+# (editable, no further dependencies) and, where we are root on Debian, the headless Chromium that
+# the viewer's browser test drives.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -10,7 +11,11 @@ if [ ! -x .venv/bin/python ]; then
     "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e ".[test,bench]"
+# The lock first, then the project on top of it: --no-deps keeps pip from resolving anything
+# anew, and `pip check` fails the install if the lock no longer satisfies pyproject.toml.
+.venv/bin/python -m pip install --quiet -r requirements.lock
+.venv/bin/python -m pip install --quiet --no-deps -e .
+.venv/bin/python -m pip check
 
 if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
@@ -20,4 +25,4 @@ if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null
         echo "note: chromium/chromedriver not found and not root: the browser test will be skipped" >&2
     fi
 fi
-echo "installed into $(pwd)/.venv"
+echo "installed into $(pwd)/.venv from requirements.lock"
