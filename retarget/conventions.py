@@ -2,8 +2,9 @@
 
 Rules (see retarget/README.md):
 - Units: the file's declared unit (C3D POINT:UNITS, TRC Units) unless the caller passes
-  ``units``, which overrides it (reported). With neither (BVH, headerless files) the unit is
-  inferred from the body's size: the one of m, cm, mm that makes the subject 0.5-2.5 m tall.
+  ``units``, which overrides it (reported). With neither (BVH, a C3D with an empty or missing
+  POINT:UNITS) the unit is inferred from the body's size: the one of m, cm, mm, cmu (a BVH) or
+  mm (a C3D) that makes the subject 0.5-2.5 m tall; else ``UnitsError`` lists the choices.
 - Up axis: ``up`` if given ("x", "+y", "-z", ...); else what the file says (C3D POINT:Y_SCREEN);
   else detected as the axis of the largest extent of a mid-clip frame (a standing or walking
   body is taller than it is wide or deep), signed so that head landmarks lie above foot ones.
@@ -23,8 +24,21 @@ import numpy as np
 
 from retarget.exceptions import UnitsError
 
-UNIT_FACTORS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "dm": 0.1, "in": 0.0254}
+CMU_UNIT = 0.0254 / 0.45
+"""Metres per unit of CMU's ASF/AMC skeletons (1/0.45 inch): a body is 20-30 units tall."""
+
+UNIT_FACTORS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "dm": 0.1, "in": 0.0254, "cmu": CMU_UNIT}
 """Length unit -> metres per unit."""
+
+INFERABLE_UNITS = ("m", "cm", "mm", "cmu")
+"""The units a file without a declared unit may be in, tried in this order (their plausible
+body heights do not overlap)."""
+
+UNITS_OPTION = "units (--units)"
+"""How messages name the caller's unit: the argument of the API and the option of the CLI."""
+
+_UNIT_SPELLINGS = {"millimeters": "mm", "millimetres": "mm", "centimeters": "cm",
+                   "centimetres": "cm", "meters": "m", "metres": "m", "inches": "in"}
 
 PLAUSIBLE_HEIGHT = (0.5, 2.5)  # m: a subject's vertical extent, child to tall adult
 SNAP_DEGREES = 5.0
@@ -37,20 +51,29 @@ _SIDE_PATTERNS = (("Left", "Right"), ("left", "right"), ("_L_", "_R_"), ("L_", "
                   ("l_", "r_"))
 
 
+def unit_choices() -> str:
+    """The named units, for messages and help texts."""
+    return ", ".join(UNIT_FACTORS) + " (cmu: CMU's ASF unit, 1/0.45 in = 0.05644 m)"
+
+
 def unit_factor(unit: str, source: str, field: str) -> float:
-    """Metres per ``unit``; raises ``UnitsError`` naming ``source`` and ``field``."""
-    key = unit.strip().lower().replace("millimeters", "mm").replace("meters", "m")
+    """Metres per ``unit``; raises ``UnitsError`` naming ``source``, ``field`` and the choices."""
+    key = unit.strip().lower()
+    key = _UNIT_SPELLINGS.get(key, key)
     if key not in UNIT_FACTORS:
-        raise UnitsError(f"{source}: {field} is '{unit}', expected one of "
-                         f"{', '.join(UNIT_FACTORS)}")
+        hint = "" if field == UNITS_OPTION else f"; give the unit with {UNITS_OPTION}"
+        raise UnitsError(f"{source}: {field} is '{unit}', expected one of {unit_choices()}"
+                         f"{hint}")
     return UNIT_FACTORS[key]
 
 
 def choose_units(declared: str, requested: str | None, raw: np.ndarray, source: str,
-                 field: str, issues: list[str]) -> tuple[float, str]:
-    """(metres per file unit, description) by the module's unit rule. raw: (T, M, 3)."""
+                 field: str, issues: list[str],
+                 inferable: tuple[str, ...] = INFERABLE_UNITS) -> tuple[float, str]:
+    """(metres per file unit, description) by the module's unit rule. raw: (T, M, 3);
+    inferable: the units tried when the file declares none (a C3D: mm only)."""
     if requested is not None:
-        factor = unit_factor(requested, source, "units argument")
+        factor = unit_factor(requested, source, UNITS_OPTION)
         if declared and declared.strip().lower() != requested.strip().lower():
             issues.append(f"units: file declares '{declared}' in {field}, overridden by the "
                           f"caller to '{requested}'")
@@ -58,13 +81,17 @@ def choose_units(declared: str, requested: str | None, raw: np.ndarray, source: 
     if declared:
         return unit_factor(declared, source, field), f"{declared} ({field})"
     extent = body_extent(raw)
-    for unit in ("m", "cm", "mm"):
-        if PLAUSIBLE_HEIGHT[0] <= extent * UNIT_FACTORS[unit] <= PLAUSIBLE_HEIGHT[1]:
-            issues.append(f"units: none declared; inferred '{unit}' from a body extent of "
-                          f"{extent:.4g} file units")
+    low, high = PLAUSIBLE_HEIGHT
+    for unit in inferable:
+        if low <= extent * UNIT_FACTORS[unit] <= high:
+            metres = extent * UNIT_FACTORS[unit]
+            issues.append(f"units: none declared in {field}; inferred '{unit}' from a body "
+                          f"extent of {extent:.4g} file units ({metres:.2f} m)")
             return UNIT_FACTORS[unit], f"{unit} (inferred from body size)"
-    raise UnitsError(f"{source}: no length unit declared and a body extent of {extent:.4g} "
-                     "fits none of m, cm, mm; pass units=")
+    raise UnitsError(f"{source}: no length unit declared in {field}, and a body extent of "
+                     f"{extent:.4g} file units is not {low:g}-{high:g} m in "
+                     f"{' or '.join(inferable)}; give the unit with {UNITS_OPTION}, one of "
+                     f"{unit_choices()}")
 
 
 def body_extent(points: np.ndarray) -> float:

@@ -26,7 +26,8 @@ class RawPoints:
     names: (M,) point names. points: (T, M, 3) in the file's units and axes, NaN where missing.
     rate: Hz as resolved by the reader. declared_units: the file's unit ("" if none) and
     units_field, where it was read. up_hint: the file's own statement of its up axis
-    ("+z", ...) or "" when it has none. issues: what the reader noticed.
+    ("+z", ...) or "" when it has none. issues: what the reader noticed. inferable_units: the
+    units tried when the file declares none (``conventions.INFERABLE_UNITS`` or fewer).
     """
 
     source: str
@@ -38,6 +39,7 @@ class RawPoints:
     up_hint: str = ""
     issues: list[str] = field(default_factory=list)
     metadata: dict[str, Any] = field(default_factory=dict)
+    inferable_units: tuple[str, ...] = conventions.INFERABLE_UNITS
 
 
 def to_trajectory(raw: RawPoints, units: str | None = None, up: str | None = None,
@@ -60,7 +62,8 @@ def to_trajectory(raw: RawPoints, units: str | None = None, up: str | None = Non
                           f"{rate:g} Hz")
         clip_rate = rate
     factor, units_applied = conventions.choose_units(
-        raw.declared_units, units, points, raw.source, raw.units_field or "units", issues)
+        raw.declared_units, units, points, raw.source, raw.units_field or "units", issues,
+        raw.inferable_units)
     points = points * factor
 
     if up is not None:
@@ -77,8 +80,9 @@ def to_trajectory(raw: RawPoints, units: str | None = None, up: str | None = Non
     first = 0 if start is None else max(0, round(start * clip_rate))
     last = len(points) if end is None else min(len(points), round(end * clip_rate) + 1)
     if last <= first:
-        raise NoValidDataError(f"{raw.source}: time window {start}..{end} s holds no frame "
-                               f"of the {len(points) / clip_rate:.2f} s clip")
+        raise NoValidDataError(f"{raw.source}: the time window {_window(start, end)} holds no "
+                               f"frame of the clip, which lasts {len(points) / clip_rate:.2f} s "
+                               f"({len(points)} frames at {clip_rate:g} Hz)")
     points = points[first:last] @ rotation.T
 
     facing, how = conventions.heading(raw.names, points)
@@ -103,3 +107,10 @@ def to_trajectory(raw: RawPoints, units: str | None = None, up: str | None = Non
     return MarkerTrajectory(raw.names, points, clip_rate, valid, filled, raw.source,
                             raw.declared_units, units_applied, axes_in_file, axes_applied,
                             issues, metadata)
+
+
+def _window(start: float | None, end: float | None) -> str:
+    """The time window in words, naming only the bounds given."""
+    first = "the first frame" if start is None else f"start (--start) {start:g} s"
+    last = "the last frame" if end is None else f"end (--end) {end:g} s"
+    return f"from {first} to {last}"
