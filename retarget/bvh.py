@@ -5,9 +5,10 @@ Conventions: a joint's rotation channels compose in the order listed, intrinsica
 (``Zrotation Yrotation Xrotation`` is R = Rz·Ry·Rx, angles in degrees); a joint's local
 translation is its OFFSET, with each component given by a position channel replaced by that
 channel's value (root and non-root joints alike). BVH carries no unit, so the unit is inferred
-from the body size unless given (usually cm), and the up axis is detected (usually +y) unless
-given. A first frame that jumps far from the rest of the clip (the T-pose iClone and other
-converters prepend) is dropped and reported.
+from the body size unless given (usually cm; CMU's ASF conversions are in ``cmu``, 1/0.45
+inch), and the up axis is detected (usually +y) unless given. Joint names lose any ``prefix:``
+namespace (``mixamorig:Hips`` -> ``Hips``). A first frame that jumps far from the rest of the
+clip (the T-pose iClone and other converters prepend) is dropped and reported.
 """
 
 from __future__ import annotations
@@ -154,9 +155,11 @@ def read_bvh_raw(path: str | os.PathLike) -> RawPoints:
         issues.append("frames: dropped frame 0, a rest pose (T-pose) prepended to the motion")
     rate = 1.0 / frame_time
     rate = float(np.round(rate)) if abs(rate - np.round(rate)) < 1e-3 * rate else rate
-    return RawPoints(str(path), tuple(j.name for j in joints), points, rate, "", "BVH", "",
+    names = _without_namespaces(tuple(j.name for j in joints), issues)
+    return RawPoints(str(path), names, points, rate, "", "BVH", "",
                      issues, {"format": "bvh", "frame_time": frame_time,
-                              "parents": [j.parent for j in joints]})
+                              "parents": [j.parent for j in joints],
+                              "joint_names_in_file": [j.name for j in joints]})
 
 
 def read_bvh(path: str | os.PathLike, units: str | None = None, up: str | None = None,
@@ -164,6 +167,22 @@ def read_bvh(path: str | os.PathLike, units: str | None = None, up: str | None =
              rate: float | None = None) -> MarkerTrajectory:
     """Read a BVH file as a ``MarkerTrajectory`` (see ``retarget.raw.to_trajectory``)."""
     return to_trajectory(read_bvh_raw(path), units, up, start, end, rate)
+
+
+def _without_namespaces(names: tuple[str, ...], issues: list[str]) -> tuple[str, ...]:
+    """``names`` with any ``prefix:`` namespace removed (``mixamorig:Hips`` -> ``Hips``) so the
+    presets match; kept as they are when removing it would make two names equal."""
+    bare = tuple(name.rsplit(":", 1)[-1] for name in names)
+    prefixes = sorted({name[:-len(b)] for name, b in zip(names, bare, strict=True) if name != b})
+    if not prefixes:
+        return names
+    if len(set(bare)) < len(bare):
+        issues.append(f"names: kept the namespace prefixes {', '.join(prefixes)}: without "
+                      "them two joints would share a name")
+        return names
+    issues.append(f"names: removed the namespace prefix {', '.join(prefixes)} from "
+                  f"{sum(n != b for n, b in zip(names, bare, strict=True))} joint names")
+    return bare
 
 
 def _starts_with_tpose(points: np.ndarray) -> bool:

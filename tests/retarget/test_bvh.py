@@ -1,8 +1,12 @@
+import re
+
 import numpy as np
 import pytest
 
-from retarget.bvh import forward_kinematics, parse_bvh, read_bvh
-from retarget.exceptions import MocapFormatError
+from retarget.bvh import POSITION_CHANNELS, forward_kinematics, parse_bvh, read_bvh, read_bvh_raw
+from retarget.conventions import CMU_UNIT
+from retarget.exceptions import MocapFormatError, UnitsError
+from retarget.presets import detect_markerset
 
 SYNTHETIC = """HIERARCHY
 ROOT Hips
@@ -108,3 +112,58 @@ def test_prepended_tpose_is_detected_and_dropped(mocap, tmp_path):
     assert any("dropped frame 0" in i for i in traj.issues)
     assert not any("dropped frame 0" in i for i in plain.issues)
     assert np.allclose(traj.positions, plain.positions, equal_nan=True)
+
+
+def _rescaled(mocap, path, factor):
+    """The iClone walk with every length (OFFSETs and position channels) times ``factor``."""
+    joints, motion, _ = parse_bvh(mocap / "cmu_07_01_walk_iclone.bvh")
+    lengths = [j.first_column + k for j in joints for k, c in enumerate(j.channels)
+               if c in POSITION_CHANNELS]
+    motion[:, lengths] *= factor
+    head, _ = (mocap / "cmu_07_01_walk_iclone.bvh").read_text().split("Frame Time:")
+    head = re.sub(r"OFFSET\s+(\S+)\s+(\S+)\s+(\S+)", lambda m: "OFFSET " + " ".join(
+        f"{float(v) * factor:.9g}" for v in m.groups()), head)
+    rows = "\n".join(" ".join(f"{v:.9g}" for v in row) for row in motion)
+    path.write_text(f"{head}Frame Time: 0.016667\n{rows}\n")
+    return path
+
+
+def test_cmu_asf_unit_is_detected_from_the_body_and_accepted_by_name(mocap, tmp_path):
+    path = _rescaled(mocap, tmp_path / "cmu_units.bvh", 0.01 / CMU_UNIT)
+    plain = read_bvh(mocap / "cmu_07_01_walk_iclone.bvh")
+    detected = read_bvh(path)
+    assert detected.units_applied == "cmu (inferred from body size)"
+    assert any("inferred 'cmu' from a body extent of 30.41 file units (1.72 m)" in i
+               for i in detected.issues)
+    assert np.allclose(detected.positions, plain.positions, atol=1e-6, equal_nan=True)
+    given = read_bvh(path, units="cmu")
+    assert np.allclose(given.positions, plain.positions, atol=1e-6, equal_nan=True)
+
+
+def test_a_body_no_unit_fits_is_refused_listing_the_units(mocap, tmp_path):
+    path = _rescaled(mocap, tmp_path / "tiny.bvh", 1e-4)
+    with pytest.raises(UnitsError, match=r"tiny\.bvh: no length unit declared in BVH.*give "
+                       r"the unit with units \(--units\), one of m, cm, mm, dm, in, cmu"):
+        read_bvh(path)
+
+
+def test_namespace_prefixes_are_removed_so_presets_match(mocap, tmp_path):
+    text = (mocap / "cmu_07_01_walk_iclone.bvh").read_text()
+    path = tmp_path / "prefixed.bvh"
+    path.write_text(re.sub(r"\b(ROOT|JOINT) (\S+)", r"\1 mixamorig:\2", text))
+    traj = read_bvh(path)
+    plain = read_bvh(mocap / "cmu_07_01_walk_iclone.bvh")
+    assert traj.names == plain.names
+    assert traj.metadata["joint_names_in_file"][0] == f"mixamorig:{plain.names[0]}"
+    assert any(f"removed the namespace prefix mixamorig: from {len(plain.names)} joint names"
+               in i for i in traj.issues)
+    assert detect_markerset(traj).name == "iclone_cc"
+
+
+def test_namespaces_that_would_merge_two_joints_are_kept(tmp_path):
+    path = tmp_path / "two.bvh"
+    path.write_text(SYNTHETIC.replace("ROOT Hips", "ROOT a:Knee").replace("JOINT Knee",
+                                                                        "JOINT b:Knee"))
+    raw = read_bvh_raw(path)
+    assert raw.names[:2] == ("a:Knee", "b:Knee")
+    assert any("kept the namespace prefixes a:, b:" in i for i in raw.issues)
