@@ -38,13 +38,14 @@ def build_parser() -> argparse.ArgumentParser:
                              "folder) or output folder (directory input; default: ./retargeted)")
     parser.add_argument("--markerset", help="preset name or TOML marker-set file "
                                             "(default: the preset that fits the markers)")
-    parser.add_argument("--units", help="length unit of the file (mm, cm, m), overriding it")
+    parser.add_argument("--units", help="length unit of the file, overriding it: m, cm, mm, dm, "
+                                        "in, or cmu (CMU's ASF unit, 1/0.45 in)")
     parser.add_argument("--up", help="the file's up axis (x, y, z, -y, ...), overriding it")
     parser.add_argument("--start", type=float, help="start time, s from the first frame")
     parser.add_argument("--end", type=float, help="end time, s from the first frame")
     parser.add_argument("--rate", type=float, help="frame rate, Hz, overriding the file's")
     parser.add_argument("--csv", action="store_true", help="also write a .csv of the angles")
-    parser.add_argument("--workers", type=int, default=min(4, os.cpu_count() or 1),
+    parser.add_argument("--workers", type=_process_count, default=min(4, os.cpu_count() or 1),
                         help="processes for a directory input (default: %(default)s)")
     parser.add_argument("--force", action="store_true",
                         help="directory input: redo files whose output exists")
@@ -53,6 +54,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--html", type=Path,
                         help="write a self-contained HTML replay (file input)")
     return parser
+
+
+def _process_count(text: str) -> int:
+    try:
+        count = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number of processes") from None
+    if count < 1:
+        raise argparse.ArgumentTypeError(f"{count} processes; expected 1 or more")
+    return count
 
 
 @dataclass
@@ -78,10 +89,18 @@ def retarget_one(source: Path, output: Path, options: dict, write_csv: bool,
 
     try:
         run = retarget_motion(source, **options)
+    except (Hoap2Error, OSError, ValueError, RuntimeError) as exc:  # RuntimeError: placo QP
+        return Outcome(source, None, _one_line(source, exc)), None
+    written = output
+    try:
         run.trajectory.save(output)
         if write_csv:
-            run.trajectory.to_csv(output.with_suffix(".csv"))
-    except (Hoap2Error, OSError, ValueError, RuntimeError) as exc:  # RuntimeError: placo QP
+            written = output.with_suffix(".csv")
+            run.trajectory.to_csv(written)
+    except OSError as exc:  # the real output's name, not the temporary file's
+        problem = output_problem(written) or exc.strerror or type(exc).__name__
+        return Outcome(source, None, f"{source}: cannot write {written}: {problem}"), None
+    except Hoap2Error as exc:
         return Outcome(source, None, _one_line(source, exc)), None
     report = run.report
     outcome = Outcome(source, output, "", report.frames, report.lower_body_rms_mm,
@@ -95,6 +114,41 @@ def _one_line(source: Path, exc: BaseException) -> str:
     return message if str(source) in message else f"{source}: {message}"
 
 
+def output_problem(path: Path) -> str:
+    """Why ``path`` cannot be written ('' when nothing is known against it): a regular file in
+    the way of its folder, or a folder without write permission."""
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        return f"{folder} is a file, not a directory"
+    if path.is_dir():
+        return f"{path} is a directory"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"permission denied: cannot create files in {folder}"
+    return ""
+
+
+def _option_problem(args: argparse.Namespace) -> str:
+    """The first option that cannot work for INPUT, checked before any file is read ('' if
+    none)."""
+    if args.units is not None:
+        from retarget.conventions import UNITS_OPTION, unit_factor
+        from retarget.exceptions import UnitsError
+
+        try:
+            unit_factor(args.units, str(args.input), UNITS_OPTION)
+        except UnitsError as exc:
+            return str(exc)
+    if args.markerset is not None:
+        from retarget.presets import PRESETS
+
+        if args.markerset not in PRESETS and not Path(args.markerset).is_file():
+            return (f"{args.input}: --markerset {args.markerset}: neither a preset nor a file; "
+                    f"presets are {', '.join(PRESETS)}, or give a TOML marker-set file")
+    return ""
+
+
 def _file_options(args: argparse.Namespace) -> dict:
     return {"markerset": args.markerset, "units": args.units, "up": args.up,
             "start": args.start, "end": args.end, "rate": args.rate}
@@ -104,6 +158,10 @@ def run_file(args: argparse.Namespace) -> int:
     output = args.output or Path.cwd() / f"{args.input.stem}.npz"
     if output.suffix != ".npz":
         print(f"retarget: error: {output}: the output must end in .npz", file=sys.stderr)
+        return EXIT_FAILED
+    problem = output_problem(output)
+    if problem:
+        print(f"retarget: error: {output}: cannot write it: {problem}", file=sys.stderr)
         return EXIT_FAILED
     outcome, run = retarget_one(args.input, output, _file_options(args), args.csv,
                                 keep_run=True)
@@ -150,6 +208,10 @@ def run_directory(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_FAILED
     folder = args.output or Path.cwd() / "retargeted"
+    problem = "" if folder.is_dir() else output_problem(folder / "any.npz")
+    if problem:
+        print(f"retarget: error: {folder}: cannot write into it: {problem}", file=sys.stderr)
+        return EXIT_FAILED
     folder.mkdir(parents=True, exist_ok=True)
     outcomes, pending = [], []
     for source in sources:
@@ -200,6 +262,10 @@ def summary_table(outcomes: Sequence[Outcome]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    problem = _option_problem(args)
+    if problem:
+        print(f"retarget: error: {problem}", file=sys.stderr)
+        return EXIT_FAILED
     if not args.input.exists():
         print(f"retarget: error: {args.input}: no such file or directory", file=sys.stderr)
         return EXIT_FAILED

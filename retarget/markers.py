@@ -68,7 +68,9 @@ class MarkerTrajectory:
         if self.filled.shape != self.valid.shape or np.any(self.filled & ~self.valid):
             raise InvalidMarkerTrajectoryError(f"{where}filled must be a (T, M) subset of valid")
         if len(set(self.names)) != count:
-            raise InvalidMarkerTrajectoryError(f"{where}marker names have duplicates")
+            repeated = sorted({n for n in self.names if self.names.count(n) > 1})
+            raise InvalidMarkerTrajectoryError(f"{where}marker names must be unique; repeated: "
+                                               f"{', '.join(repeated)}")
         if not (np.isfinite(self.rate) and self.rate > 0):
             raise InvalidMarkerTrajectoryError(
                 f"{where}rate is {self.rate}, expected a positive number of Hz")

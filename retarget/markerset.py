@@ -172,9 +172,13 @@ class MarkerSet:
                 continue
             if target.name == "pelvis":
                 wanted = " or ".join("+".join(lm.needs()) for lm in target.landmarks)
+                needed = list(dict.fromkeys(n for lm in target.landmarks for n in lm.needs()))
+                found = [n for n in needed if n in traj.names]
+                missing = [n for n in needed if n not in traj.names]
                 raise MissingMarkersError(
                     f"{traj.source}: marker set '{self.name}' needs {wanted} for its "
-                    "'pelvis' target; the clip has none of them")
+                    f"'pelvis' target; the clip has {', '.join(found) or 'none of them'}"
+                    f"{' but not ' + ', '.join(missing) if found else ''}")
             reason = (f"parent '{target.parent}' is left out" if landmark is not None else
                       "missing " + " or ".join("+".join(lm.needs()) for lm in target.landmarks))
             issues.append(f"target {target.name}: left out ({reason})")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,3 +110,76 @@ def test_view_serves_the_replay_from_a_meshcat_server(mocap, tmp_path):
                             capture_output=True, text=True, timeout=300)
     assert viewed.returncode == 0, viewed.stderr
     assert "meshcat viewer: http://127.0.0.1:" in viewed.stdout  # closed stdin ends the wait
+
+
+def _error_line(capsys) -> str:
+    error = capsys.readouterr().err.strip()
+    assert "\n" not in error, error
+    return error
+
+
+@pytest.mark.parametrize("count", ["0", "-2"])
+def test_workers_below_one_are_refused(mocap, tmp_path, capsys, count):
+    with pytest.raises(SystemExit) as info:
+        main([str(mocap), "-o", str(tmp_path / "out"), "--workers", count])
+    assert info.value.code == 2
+    assert f"argument --workers: {int(count)} processes; expected 1 or more" in (
+        capsys.readouterr().err)
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_unknown_unit_is_refused_listing_the_units(mocap, tmp_path, capsys):
+    assert main([str(mocap / TRC), "--units", "furlong", "-o", str(tmp_path / "x.npz")]) == 1
+    error = _error_line(capsys)
+    assert f"{TRC}: units (--units) is 'furlong', expected one of m, cm, mm, dm, in, cmu" in error
+    assert "units=" not in error
+
+
+def test_an_unknown_markerset_lists_the_presets(mocap, tmp_path, capsys):
+    assert main([str(mocap / TRC), "--markerset", "vicon", "-o", str(tmp_path / "x.npz")]) == 1
+    error = _error_line(capsys)
+    assert ("--markerset vicon: neither a preset nor a file; presets are vicon_pig, "
+            "opensim_gait, cmu_bvh, iclone_cc") in error
+
+
+def test_a_missing_pelvis_marker_is_named_beside_the_one_found(mocap, tmp_path, capsys):
+    lines = (mocap / TRC).read_text().split("\n")
+    path = tmp_path / "no_rhjc.trc"  # neither the right hip centre nor the right ASIS
+    names = lines[3].replace("\tRHJC", "\tRHJX").replace("\tRASI", "\tRASX")
+    path.write_text("\n".join([*lines[:3], names, *lines[4:]]))
+    assert main([str(path), "--markerset", "opensim_gait", "-o", str(tmp_path / "x.npz")]) == 1
+    error = _error_line(capsys)
+    assert "the clip has LHJC, LASI, LPSI, RPSI but not RHJC, RASI" in error
+    assert "none of them" not in error
+
+
+@pytest.mark.parametrize("option", ["--start", "--end"])
+def test_a_time_window_given_by_one_bound_names_only_that_bound(mocap, tmp_path, capsys,
+                                                                option):
+    value = "100" if option == "--start" else "-1"
+    assert main([str(mocap / TRC), option, value, "-o", str(tmp_path / "x.npz")]) == 1
+    error = _error_line(capsys)
+    assert "None" not in error and f"{option}) {value} s" in error
+    assert "the last frame" in error if option == "--start" else "the first frame" in error
+
+
+@pytest.mark.parametrize("under", ["afile", "afile/deeper"])
+def test_an_output_under_a_regular_file_says_so(mocap, tmp_path, capsys, under):
+    (tmp_path / "afile").write_text("a regular file\n")
+    out = tmp_path / under / "x.npz"
+    assert main([str(mocap / TRC), "-o", str(out)]) == 1
+    error = _error_line(capsys)
+    assert f"{out}: cannot write it: {tmp_path / 'afile'} is a file, not a directory" in error
+    assert "File exists" not in error
+    folder = tmp_path / under
+    assert main([str(mocap), "-o", str(folder)]) == 1
+    assert f"{folder}: cannot write into it: {tmp_path / 'afile'} is a file" in (
+        _error_line(capsys))
+
+
+def test_a_permission_error_names_the_output_not_the_temporary_file(mocap, capsys):
+    out = Path("/sys/x.npz")  # not writable, even by root
+    assert main([str(mocap / TRC), "-o", str(out)]) == 1
+    error = _error_line(capsys)
+    assert f"{out}" in error and "ermission denied" in error and ".tmp" not in error
+    assert not out.exists()
