@@ -130,6 +130,9 @@ def detect_markerset(traj: MarkerTrajectory) -> MarkerSet:
     scored = [(builder().coverage(traj.names), name) for name, builder in PRESETS.items()]
     best, name = max(scored, key=lambda s: s[0])
     if best == 0.0:
+        more = f" ... ({len(traj.names)} in all)" if len(traj.names) > 8 else ""
         raise MissingMarkersError(f"{traj.source}: no marker-set preset matches its markers "
-                                  f"({', '.join(traj.names[:8])}...); give a TOML marker set")
+                                  f"({', '.join(traj.names[:8])}{more}): none finds its pelvis "
+                                  f"landmark; presets are {', '.join(PRESETS)}; give a TOML "
+                                  "marker-set file with markerset (--markerset)")
     return preset(name)

@@ -20,9 +20,10 @@ def read_motion(path: str | os.PathLike, units: str | None = None, up: str | Non
                 rate: float | None = None) -> MarkerTrajectory:
     """Read a C3D, TRC or BVH file as a ``MarkerTrajectory`` (metres, z up, x forward).
 
-    units: overrides the file's length unit ("mm", "cm", "m"); up: the file's up axis ("y",
-    "-z" ...) instead of the detected one; start, end: time window, s from the first frame;
-    rate: Hz, overriding the file's. An unknown extension is recognised by content.
+    units: overrides the file's length unit (a name of ``conventions.UNIT_FACTORS``: "mm",
+    "cm", "m", "cmu" ...); up: the file's up axis ("y", "-z" ...) instead of the detected one;
+    start, end: time window, s from the first frame; rate: Hz, overriding the file's. An
+    unknown extension is recognised by content.
     """
     path = Path(path)
     reader = READERS.get(path.suffix.lower())

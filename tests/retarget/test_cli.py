@@ -35,7 +35,8 @@ def _bad_inputs(mocap, folder):
     gaps = folder / "gaps.trc"
     gaps.write_text("\n".join([*lines[:6], *blank]))
     return {"truncated": (truncated, "truncated"), "not a c3d": (text, "not a C3D"),
-            "bvh channel": (channel, "Wrotation"), "no preset markers": (renamed, "preset"),
+            "bvh channel": (channel, "Wrotation"),
+            "no preset markers": (renamed, "presets are vicon_pig, opensim_gait"),
             "all gaps": (gaps, "gap")}
 
 
