@@ -89,9 +89,12 @@ def read_header(path: str | os.PathLike) -> C3DHeader:
             raise MocapFormatError(f"{path}: truncated: {size} bytes, header says >= "
                                    f"{BLOCK_BYTES} (the header block)")
         parameter_block = head[0]
+        if parameter_block < 2:
+            raise MocapFormatError(f"{path}: not a C3D file (byte 1 puts the parameter section "
+                                   f"at block {parameter_block}, expected block 2 or later)")
         handle.seek((parameter_block - 1) * BLOCK_BYTES)
         section = handle.read(4)
-    if parameter_block < 1 or len(section) < 4:
+    if len(section) < 4:
         least = parameter_block * BLOCK_BYTES
         raise MocapFormatError(f"{path}: truncated: {size} bytes, header says >= {least} "
                                f"(the parameter section starts at block {parameter_block})")

@@ -200,3 +200,7 @@ def test_empty_and_non_c3d_files_raise(tmp_path):
     fake.write_text("Frame,Time,LASI\n1,0,0\n")
     with pytest.raises(MocapFormatError, match=r"fake\.c3d: not a C3D file"):
         read_c3d(fake)
+    block = tmp_path / "block.c3d"
+    block.write_bytes(b"\x00\x50" + bytes(600))
+    with pytest.raises(MocapFormatError, match=r"block\.c3d: not a C3D file \(byte 1 puts"):
+        read_c3d(block)
