@@ -27,3 +27,9 @@ def test_nan_samples_are_never_valid():
     points[1, 0, 0] = np.nan
     traj = MarkerTrajectory(("a",), points, 10.0, np.ones((3, 1), bool))
     assert traj.valid[:, 0].tolist() == [True, False, True]
+
+
+def test_repeated_names_are_named():
+    with pytest.raises(InvalidMarkerTrajectoryError, match="must be unique; repeated: LASI"):
+        MarkerTrajectory(("LASI", "RASI", "LASI"), np.zeros((2, 3, 3)), 100.0,
+                         np.ones((2, 3), dtype=bool))
