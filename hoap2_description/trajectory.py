@@ -2,7 +2,8 @@
 
 Produced by ``retarget`` (from mocap) and by the planner's reference gait; consumed by
 ``eigenpose``, the planner and the robot backends. Saved as one ``.npz`` archive
-(see ``hoap2_description.fileio``) and exportable to CSV.
+(see ``hoap2_description.fileio``) and exported to, and read back from, CSV (``to_csv``,
+``from_csv``).
 """
 
 from __future__ import annotations
@@ -17,11 +18,14 @@ from typing import Any
 import numpy as np
 
 from hoap2_description.configuration import QUATERNION_NORM_TOLERANCE
-from hoap2_description.exceptions import InvalidTrajectoryError
+from hoap2_description.exceptions import FileFormatError, InvalidTrajectoryError
 from hoap2_description.fileio import atomic_write_bytes, load_archive, require, save_archive
 from hoap2_description.joints import JOINT_NAMES, index_of
 
 KIND = "JointTrajectory"
+TIME_COLUMN = "time"
+ROOT_COLUMNS = ("root_x", "root_y", "root_z", "root_qx", "root_qy", "root_qz", "root_qw")
+"""CSV columns of ``base_pose``: trunk position, m, then its quaternion x, y, z, w."""
 
 
 @dataclass
@@ -153,14 +157,62 @@ class JointTrajectory:
             raise InvalidTrajectoryError(f"{path}: {exc}") from None
 
     def to_csv(self, path: str | os.PathLike, degrees: bool = False) -> Path:
-        """CSV with a header ``time,<joint names>``; angles in rad (or degrees), time in s."""
+        """CSV, one row per frame, written atomically. Header: ``time`` (s), then with a base
+        pose ``ROOT_COLUMNS`` (trunk position, m; quaternion x, y, z, w), then the joint names
+        (angles in rad, or degrees with ``degrees``)."""
         text = io.StringIO()
         writer = csv.writer(text)
-        writer.writerow(["time", *self.joint_names])
+        root = () if self.base_pose is None else ROOT_COLUMNS
+        writer.writerow([TIME_COLUMN, *root, *self.joint_names])
         angles = np.degrees(self.q) if degrees else self.q
-        for t, row in zip(self.time, angles, strict=True):
-            writer.writerow([f"{t:.6f}", *(f"{v:.8g}" for v in row)])
+        values = angles if self.base_pose is None else np.hstack([self.base_pose, angles])
+        for t, row in zip(self.time, values, strict=True):
+            writer.writerow([f"{t:.9g}", *(f"{v:.10g}" for v in row)])
         return atomic_write_bytes(path, text.getvalue().encode())
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike, degrees: bool = False) -> JointTrajectory:
+        """The trajectory of a ``to_csv`` file (angles in degrees with ``degrees``). The rate
+        comes from the time column, which must be uniform; errors name the file, and the row
+        and column where they can."""
+        path = Path(path)
+        with path.open(newline="") as stream:
+            rows = list(csv.reader(stream))
+        if len(rows) < 3 or not rows[0] or rows[0][0] != TIME_COLUMN:
+            raise FileFormatError(f"{path}: expected a header starting with '{TIME_COLUMN}' "
+                                  "and at least 2 rows of values")
+        header = rows[0]
+        root = len(ROOT_COLUMNS) if tuple(header[1:1 + len(ROOT_COLUMNS)]) == ROOT_COLUMNS else 0
+        values = np.empty((len(rows) - 1, len(header)))
+        for r, row in enumerate(rows[1:], start=2):
+            if len(row) != len(header):
+                raise FileFormatError(f"{path}: row {r} has {len(row)} values, expected "
+                                      f"{len(header)} (one per header column)")
+            try:
+                values[r - 2] = [float(v) for v in row]
+            except ValueError:
+                column = next(c for c, v in enumerate(row) if not _is_number(v))
+                raise FileFormatError(f"{path}: row {r}, column '{header[column]}' is "
+                                      f"'{row[column]}', expected a number") from None
+        steps = np.diff(values[:, 0])
+        if steps.min() <= 0 or np.ptp(steps) > 1e-6 * max(1.0, values[-1, 0]):
+            raise FileFormatError(f"{path}: column '{TIME_COLUMN}' is not uniformly spaced "
+                                  "increasing seconds")
+        angles = values[:, 1 + root:]
+        try:
+            return cls(tuple(header[1 + root:]), (len(values) - 1) / (values[-1, 0] - values[0, 0]),
+                       np.radians(angles) if degrees else angles,
+                       values[:, 1:1 + root] if root else None)
+        except InvalidTrajectoryError as exc:
+            raise InvalidTrajectoryError(f"{path}: {exc}") from None
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _check_base_pose(base_pose: np.ndarray) -> None:

@@ -1,13 +1,17 @@
-"""``retarget`` command: motion files → HOAP-2 joint trajectories (.npz, optional .csv).
+"""``retarget`` command: motion files → HOAP-2 joint trajectories (.npz, .csv or motion library).
 
-    retarget INPUT [-o OUT] [--markerset NAME|FILE] [--units U] [--up AXIS] [--start S]
-             [--end S] [--rate HZ] [--csv] [--workers N] [--force] [--view] [--html FILE]
+    retarget INPUT [-o OUT] [--format npz|csv|motionlib] [--markerset NAME|FILE] [--units U]
+             [--up AXIS] [--start S] [--end S] [--rate HZ] [--csv] [--accept-implausible]
+             [--workers N] [--force] [--view] [--html FILE]
 
 INPUT is a C3D, TRC or BVH file, or a directory: then every motion file in it is retargeted in
 a process pool with a progress bar and a summary table; one bad file does not stop the others,
 and outputs already present are kept (rerun resumes; ``--force`` redoes them). Every output is
 written atomically, so a failed or interrupted run leaves nothing half-written. Bad input gives
-one line naming the file and the problem, and a non-zero exit code.
+one line naming the file and the problem, and a non-zero exit code. A result the plausibility
+gate refuses (``retarget.quality.plausibility``) is not written, its report is printed, and the
+exit code is 3 (a batch: 1 if any file failed, else 3 if any was refused, else 0);
+``--accept-implausible`` writes it anyway, with the verdict in its report.
 """
 
 from __future__ import annotations
@@ -25,7 +29,10 @@ import numpy as np
 from hoap2_description.exceptions import Hoap2Error
 
 MOTION_SUFFIXES = (".c3d", ".trc", ".bvh")
+FORMAT_SUFFIXES = {"npz": ".npz", "csv": ".csv", "motionlib": ".motionlib.npz"}
+"""--format -> the default output's suffix (the output must end in the last part of it)."""
 EXIT_FAILED = 1
+EXIT_IMPLAUSIBLE = 3
 EXIT_INTERRUPTED = 130
 
 
@@ -34,8 +41,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="retarget", description="Retarget human motion capture to HOAP-2 (marker IK).")
     parser.add_argument("input", type=Path, help="a .c3d, .trc or .bvh file, or a directory")
     parser.add_argument("-o", "--output", type=Path,
-                        help="output .npz (file input; default: INPUT's name in the current "
-                             "folder) or output folder (directory input; default: ./retargeted)")
+                        help="output file (file input; default: INPUT's name with the "
+                             "format's suffix in the current folder) or output folder "
+                             "(directory input; default: ./retargeted)")
+    parser.add_argument("--format", choices=tuple(FORMAT_SUFFIXES), default="npz",
+                        help="npz: the JointTrajectory archive; csv: one row per frame (time, "
+                             "root pose, joint angles); motionlib: an .npz for motion-tracking "
+                             "RL code (default: %(default)s)")
     parser.add_argument("--markerset", help="preset name or TOML marker-set file "
                                             "(default: the preset that fits the markers)")
     parser.add_argument("--units", help="length unit of the file (mm, cm, m), overriding it")
@@ -43,7 +55,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--start", type=float, help="start time, s from the first frame")
     parser.add_argument("--end", type=float, help="end time, s from the first frame")
     parser.add_argument("--rate", type=float, help="frame rate, Hz, overriding the file's")
-    parser.add_argument("--csv", action="store_true", help="also write a .csv of the angles")
+    parser.add_argument("--csv", action="store_true",
+                        help="also write OUT with the suffix .csv (as --format csv writes it)")
+    parser.add_argument("--accept-implausible", action="store_true",
+                        help="write results the plausibility gate refuses (exit 3 otherwise), "
+                             "with the verdict in their report")
     parser.add_argument("--workers", type=int, default=min(4, os.cpu_count() or 1),
                         help="processes for a directory input (default: %(default)s)")
     parser.add_argument("--force", action="store_true",
@@ -57,11 +73,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 @dataclass
 class Outcome:
-    """One file's result for the summary. error: '' on success."""
+    """One file's result for the summary. error: '' on success. refused: the gate's message
+    when the result was implausible and not written. plausible: the verdict of a written
+    result."""
 
     source: Path
     output: Path | None
     error: str = ""
+    refused: str = ""
+    plausible: bool = True
     frames: int = 0
     lower_body_rms_mm: float = float("nan")
     lower_body_max_mm: float = float("nan")
@@ -71,23 +91,43 @@ class Outcome:
 
 
 def retarget_one(source: Path, output: Path, options: dict, write_csv: bool,
-                 keep_run: bool = False):
-    """Retarget ``source`` into ``output``; returns (Outcome, the run or None). Never raises for
-    bad input: the error is the Outcome's one-line message."""
+                 keep_run: bool = False, output_format: str = "npz"):
+    """Retarget ``source`` into ``output`` (``output_format``, a key of ``FORMAT_SUFFIXES``);
+    returns (Outcome, with ``keep_run`` the run, or the report the gate refused; else None).
+    Never raises for bad input: the error is the Outcome's one-line message."""
+    from retarget.exceptions import ImplausibleRetargetError
     from retarget.pipeline import retarget_motion
 
     try:
         run = retarget_motion(source, **options)
-        run.trajectory.save(output)
-        if write_csv:
-            run.trajectory.to_csv(output.with_suffix(".csv"))
+        write_output(run.trajectory, output, output_format, write_csv)
+    except ImplausibleRetargetError as exc:
+        return (_outcome(source, None, exc.report, refused=_one_line(source, exc)),
+                exc.report if keep_run else None)
     except (Hoap2Error, OSError, ValueError, RuntimeError) as exc:  # RuntimeError: placo QP
         return Outcome(source, None, _one_line(source, exc)), None
-    report = run.report
-    outcome = Outcome(source, output, "", report.frames, report.lower_body_rms_mm,
-                      report.lower_body_max_mm, report.max_sliding_mm_s,
-                      report.floor_penetration_mm)
-    return outcome, (run if keep_run else None)
+    return _outcome(source, output, run.report), (run if keep_run else None)
+
+
+def _outcome(source: Path, output: Path | None, report, refused: str = "") -> Outcome:
+    return Outcome(source, output, "", refused, report.verdict.plausible, report.frames,
+                   report.lower_body_rms_mm, report.lower_body_max_mm, report.max_sliding_mm_s,
+                   report.floor_penetration_mm)
+
+
+def write_output(trajectory, output: Path, output_format: str, write_csv: bool) -> None:
+    """Write ``trajectory`` to ``output`` in ``output_format`` (a key of ``FORMAT_SUFFIXES``),
+    and with ``write_csv`` also as the CSV beside it."""
+    if output_format == "motionlib":
+        from hoap2_description.motionlib import MotionLibrary
+
+        MotionLibrary.from_trajectory(trajectory).save(output)
+    elif output_format == "csv":
+        trajectory.to_csv(output)
+    else:
+        trajectory.save(output)
+    if write_csv and output.suffix != ".csv":
+        trajectory.to_csv(output.with_suffix(".csv"))
 
 
 def _one_line(source: Path, exc: BaseException) -> str:
@@ -97,21 +137,32 @@ def _one_line(source: Path, exc: BaseException) -> str:
 
 def _file_options(args: argparse.Namespace) -> dict:
     return {"markerset": args.markerset, "units": args.units, "up": args.up,
-            "start": args.start, "end": args.end, "rate": args.rate}
+            "start": args.start, "end": args.end, "rate": args.rate,
+            "accept_implausible": args.accept_implausible}
 
 
 def run_file(args: argparse.Namespace) -> int:
-    output = args.output or Path.cwd() / f"{args.input.stem}.npz"
-    if output.suffix != ".npz":
-        print(f"retarget: error: {output}: the output must end in .npz", file=sys.stderr)
+    suffix = FORMAT_SUFFIXES[args.format]
+    output = args.output or Path.cwd() / f"{args.input.stem}{suffix}"
+    extension = "." + suffix.rsplit(".", 1)[1]
+    if output.suffix != extension:
+        print(f"retarget: error: {output}: --format {args.format} writes a file ending in "
+              f"{extension}", file=sys.stderr)
         return EXIT_FAILED
     outcome, run = retarget_one(args.input, output, _file_options(args), args.csv,
-                                keep_run=True)
+                                keep_run=True, output_format=args.format)
     if outcome.error:
         print(f"retarget: error: {outcome.error}", file=sys.stderr)
         return EXIT_FAILED
+    if outcome.refused:
+        refused_report = run
+        print(refused_report.table())  # what the gate saw
+        print(f"retarget: error: {outcome.refused}", file=sys.stderr)
+        return EXIT_IMPLAUSIBLE
     print(run.report.table())
-    print(f"wrote {output}" + (f" and {output.with_suffix('.csv')}" if args.csv else ""))
+    csv = output.with_suffix(".csv")
+    print(f"wrote {output}" + (f" and {csv}" if args.csv and csv != output else "")
+          + ("" if outcome.plausible else " (implausible, kept by --accept-implausible)"))
     if args.html or args.view:
         from hoap2_description.viewer import Viewer
 
@@ -153,7 +204,7 @@ def run_directory(args: argparse.Namespace) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     outcomes, pending = [], []
     for source in sources:
-        output = folder / f"{source.stem}.npz"
+        output = folder / f"{source.stem}{FORMAT_SUFFIXES[args.format]}"
         if output.exists() and not args.force:
             outcomes.append(Outcome(source, output, skipped=True))
         else:
@@ -161,7 +212,8 @@ def run_directory(args: argparse.Namespace) -> int:
     options = _file_options(args)
     try:
         with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
-            futures = {pool.submit(retarget_one, source, output, options, args.csv): source
+            futures = {pool.submit(retarget_one, source, output, options, args.csv,
+                                   output_format=args.format): source
                        for source, output in pending}
             for future in tqdm(as_completed(futures), total=len(futures), unit="file",
                                desc="retarget", file=sys.stderr):
@@ -172,9 +224,10 @@ def run_directory(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
     print(summary_table(outcomes))
     failed = [o for o in outcomes if o.error]
-    for outcome in failed:
-        print(f"retarget: error: {outcome.error}", file=sys.stderr)
-    return EXIT_FAILED if failed else 0
+    refused = [o for o in outcomes if o.refused]
+    for outcome in failed + refused:
+        print(f"retarget: error: {outcome.error or outcome.refused}", file=sys.stderr)
+    return EXIT_FAILED if failed else EXIT_IMPLAUSIBLE if refused else 0
 
 
 def _collect(future, source: Path) -> Outcome:
@@ -190,7 +243,8 @@ def summary_table(outcomes: Sequence[Outcome]) -> str:
              f"{'':<36}{'':>7}{'(lower body, human)':>16}{'mm/s':>7}{'mm':>7}"]
     for o in sorted(outcomes, key=lambda o: o.source.name):
         status = ("FAILED" if o.error else "kept (exists)" if o.skipped
-                  else f"-> {o.output.name}")
+                  else "IMPLAUSIBLE, not written" if o.refused
+                  else f"-> {o.output.name}" + ("" if o.plausible else " (implausible, kept)"))
         numbers = ("" if o.error or o.skipped else
                    f"{o.frames:7d}{o.lower_body_rms_mm:8.1f}{o.lower_body_max_mm:8.1f}"
                    f"{o.sliding_mm_s:7.1f}{o.penetration_mm:7.2f}")

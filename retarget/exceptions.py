@@ -29,3 +29,15 @@ class MarkerSetError(RetargetError, ValueError):
 
 class MissingMarkersError(MarkerSetError):
     """A clip lacking the markers a marker set needs."""
+
+
+class ImplausibleRetargetError(RetargetError):
+    """A result the plausibility gate refuses (``retarget.quality.plausibility``); ``report`` is
+    its ``QualityReport``, whose ``verdict`` says why. Nothing is written."""
+
+    def __init__(self, message: str, report=None):
+        super().__init__(message)
+        self.report = report
+
+    def __reduce__(self):
+        return type(self), (str(self), self.report)

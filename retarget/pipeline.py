@@ -1,7 +1,9 @@
 """``retarget_file``: a motion file in, a HOAP-2 ``JointTrajectory`` and its quality report out.
 
 Read (``reader``) → marker set (preset, TOML file, or detected) → robot-scale targets
-(``scaling``) → marker IK (``ik``) → quality report (``quality``). The trajectory's metadata
+(``scaling``) → marker IK (``ik``) → quality report (``quality``) → the plausibility gate
+(``quality.plausibility``: an implausible result raises ``ImplausibleRetargetError`` unless
+``accept_implausible``). The trajectory's metadata
 records the source, the marker set, every IK option, the scaling figures, the quality report
 and the software versions, so a result can be traced back and reproduced.
 """
@@ -16,17 +18,18 @@ from pathlib import Path
 import numpy as np
 
 from hoap2_description.fileio import software_versions
+from hoap2_description.joints import LEG_JOINTS
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
 from retarget.calibration import register_floor
 from retarget.conventions import PLAUSIBLE_HEIGHT, body_extent
-from retarget.exceptions import NoValidDataError, UnitsError
+from retarget.exceptions import ImplausibleRetargetError, NoValidDataError, UnitsError
 from retarget.ik import IKOptions, MarkerIK
 from retarget.markers import MarkerTrajectory
 from retarget.markerset import MarkerSet, load_markerset
 from retarget.presets import PRESETS, detect_markerset, preset
-from retarget.quality import QualityReport, assess
+from retarget.quality import OVERRIDE, QualityReport, assess
 from retarget.reader import read_motion
 from retarget.scaling import RobotTargets
 from retarget.stance import StanceThresholds
@@ -85,8 +88,9 @@ def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
     solution = ik.solve(targets.positions, targets.valid, targets.rate, home_pose())
     seconds = time.perf_counter() - started
     residuals_human = solution.residuals * targets.human_scale
+    legs = np.array([bool(ik.joints_above(k) & set(LEG_JOINTS)) for k in range(len(ik.frames))])
     report = assess(solution, residuals_human, ik.lower_body, targets.names, targets.rate,
-                    source or targets.metadata.get("source", ""), targets.issues)
+                    source or targets.metadata.get("source", ""), targets.issues, legs)
     metadata = {
         "kind": "retargeted mocap",
         "source": report.source,
@@ -111,14 +115,15 @@ def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
 def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | MarkerSet | None = None,
                   units: str | None = None, up: str | None = None, start: float | None = None,
                   end: float | None = None, rate: float | None = None, *,
-                  calibrate_feet: bool = True,
+                  calibrate_feet: bool = True, accept_implausible: bool = False,
                   **ik_options) -> tuple[JointTrajectory, QualityReport]:
     """Retarget one C3D, TRC or BVH file to HOAP-2: (trajectory, quality report).
 
     See ``retarget_motion`` for the arguments; it also returns the targets, for viewing.
     """
     run = retarget_motion(path, markerset, units, up, start, end, rate,
-                          calibrate_feet=calibrate_feet, **ik_options)
+                          calibrate_feet=calibrate_feet, accept_implausible=accept_implausible,
+                          **ik_options)
     return run.trajectory, run.report
 
 
@@ -126,13 +131,16 @@ def retarget_motion(path: str | os.PathLike,
                     markerset: str | os.PathLike | MarkerSet | None = None,
                     units: str | None = None, up: str | None = None, start: float | None = None,
                     end: float | None = None, rate: float | None = None, *,
-                    calibrate_feet: bool = True, **ik_options) -> Retargeting:
+                    calibrate_feet: bool = True, accept_implausible: bool = False,
+                    **ik_options) -> Retargeting:
     """Retarget one C3D, TRC or BVH file to HOAP-2.
 
     markerset: a preset name (``retarget.presets.PRESETS``), a TOML marker-set file, a
     ``MarkerSet``, or None to pick the preset that fits the file's markers. units, up, start,
     end, rate: as ``read_motion``. calibrate_feet: fit the foot targets' heights and the
-    floor height to the subject's stance phases first (``calibration``). ik_options: fields
+    floor height to the subject's stance phases first (``calibration``). accept_implausible:
+    return a result the plausibility gate refuses (its verdict stays in the report and in the
+    trajectory's metadata) instead of raising ``ImplausibleRetargetError``. ik_options: fields
     of ``IKOptions``.
     Raises a ``RetargetError`` subclass (message names the file and the problem) on bad input.
     """
@@ -158,7 +166,18 @@ def retarget_motion(path: str | os.PathLike,
         "frames_kept": list(seen),
     }
     run.trajectory.metadata["foot_calibration"] = foot_calibration
-    return run
+    return _gate(run, accept_implausible)
+
+
+def _gate(run: Retargeting, accept_implausible: bool) -> Retargeting:
+    """``run`` when its report's verdict is plausible or ``accept_implausible``; else raise."""
+    verdict = run.report.verdict
+    run.trajectory.metadata["accept_implausible"] = accept_implausible
+    if verdict.plausible or accept_implausible:
+        return run
+    raise ImplausibleRetargetError(
+        f"{run.report.source}: refused as implausible, nothing written: "
+        f"{'; '.join(verdict.reasons)}. To keep it anyway pass {OVERRIDE}", run.report)
 
 
 def build_targets(traj: MarkerTrajectory, markerset: MarkerSet, calibrate_feet: bool = True,

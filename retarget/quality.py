@@ -5,17 +5,22 @@ figures (OpenSim's inverse-kinematics guidance: RMS under 2 cm and maximum under
 data). Foot sliding and floor penetration are at robot scale (they are the robot's own
 behaviour). The report is a dataclass that prints as a table and converts to a JSON-ready dict,
 which the pipeline stores in the trajectory's metadata.
+
+``plausibility(report)`` is the gate every result passes: a ``Verdict`` that refuses a result no
+robot should be given (no leg tracked, upside down, legs far from their targets, a leg joint
+pinned at a limit). The thresholds are the named constants below.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
-from hoap2_description.joints import JOINT_NAMES
+from hoap2_description.joints import JOINT_NAMES, LEG_JOINTS
 from hoap2_description.poses import SIDES
 from hoap2_description.support import runs
 from retarget.ik import IKSolution
@@ -25,6 +30,14 @@ GOOD_MAX_MM = 40.0
 LIMIT_CONTACT_TOLERANCE = np.radians(0.5)  # a joint this close to a limit is "on" it
 SPEED_CONTACT_SHARE = 0.99  # a joint moving at 99 % of its speed limit is "on" it
 KNEES = {"left": "left_knee", "right": "right_knee"}
+PELVIS_TARGET = "pelvis"
+ANKLE_TARGETS = ("left_ankle", "right_ankle")
+
+# The gate. Good files give a lower-body RMS of 14-30 mm; an upside-down solve gave 443 mm.
+MAX_PLAUSIBLE_LOWER_BODY_RMS_MM = 60.0
+MAX_PLAUSIBLE_LEG_LIMIT_SHARE = 0.5  # share of the clip a leg joint may sit on a limit
+MIN_PLAUSIBLE_PELVIS_OVER_ANKLES_M = 0.0  # the pelvis must be above the higher ankle
+OVERRIDE = "--accept-implausible (accept_implausible=True in Python)"
 
 
 @dataclass
@@ -35,7 +48,8 @@ class MarkerError:
     rms_mm: float
     max_mm: float
     seen: float  # share of frames with a valid target
-    lower_body: bool
+    lower_body: bool  # on the pelvis or the legs
+    leg: bool = False  # moved by a leg joint
 
 
 @dataclass
@@ -43,12 +57,16 @@ class QualityReport:
     """Figures of one run (see the module docstring for units and scales).
 
     markers: per-target errors. overall_*/lower_body_*: over all samples of all (lower-body)
-    targets. joint_limit_contacts / speed_limit_contacts: joint -> frames on a position / speed
-    limit (joints that never touch one are left out). stance_sliding_mm_s: per foot, the largest
+    targets. joint_limit_contacts: joint -> share of the frames (0-1) on a position limit;
+    speed_limit_contacts: joint -> share of the frame-to-frame steps (0-1) at the speed limit
+    (joints that never touch one are left out). pelvis_over_ankles_m: median over frames of the
+    robot's pelvis target point height above its higher ankle target point, m robot scale (NaN
+    without both). stance_sliding_mm_s: per foot, the largest
     horizontal speed of its sole while locked in stance (robot scale). floor_penetration_mm:
     deepest sole corner below the floor (robot scale). jerk_rms / jerk_max: third derivative of
     the moving joints, rad/s³. swing_knee_deg: per foot, the peak knee flexion of each complete
     swing phase, degrees. issues: lines from reading, mapping and solving that a user should see.
+    verdict: ``plausibility`` of these figures (set by ``assess``).
     """
 
     source: str
@@ -59,8 +77,9 @@ class QualityReport:
     overall_max_mm: float
     lower_body_rms_mm: float
     lower_body_max_mm: float
-    joint_limit_contacts: dict[str, int]
-    speed_limit_contacts: dict[str, int]
+    joint_limit_contacts: dict[str, float]
+    speed_limit_contacts: dict[str, float]
+    pelvis_over_ankles_m: float
     stance_share: dict[str, float]
     stance_sliding_mm_s: dict[str, float]
     floor_penetration_mm: float
@@ -70,6 +89,7 @@ class QualityReport:
     mean_iterations: float
     held_frames: int
     issues: list[str] = field(default_factory=list)
+    verdict: Verdict | None = None
 
     @property
     def max_sliding_mm_s(self) -> float:
@@ -81,7 +101,9 @@ class QualityReport:
         return self.lower_body_rms_mm < GOOD_RMS_MM and self.lower_body_max_mm < GOOD_MAX_MM
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        figures = asdict(self)
+        figures["verdict"] = None if self.verdict is None else self.verdict.to_dict()
+        return figures
 
     def table(self) -> str:
         """A printable report."""
@@ -113,18 +135,61 @@ class QualityReport:
             lines.append(f"  {side} knee peak in swing     {shown} deg")
         for title, contacts in (("joint-limit contacts", self.joint_limit_contacts),
                                 ("speed-limit contacts", self.speed_limit_contacts)):
-            shown = ", ".join(f"{name} {n}" for name, n in contacts.items()) or "none"
-            lines.append(f"  {title:<28}{shown} (frames)")
+            shown = ", ".join(f"{name} {share:.1%}" for name, share in contacts.items())
+            lines.append(f"  {title:<28}{shown or 'none'}" + (" of the frames" if shown else ""))
         lines += [f"  ! {issue}" for issue in self.issues]
+        if self.verdict is not None:
+            lines.append(f"  verdict: {self.verdict.summary()}")
         return "\n".join(lines)
 
     def __str__(self) -> str:
         return self.table()
 
 
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a result is fit to be written. reasons: one line per rule broken (empty when
+    plausible)."""
+
+    reasons: tuple[str, ...] = ()
+
+    @property
+    def plausible(self) -> bool:
+        return not self.reasons
+
+    def summary(self) -> str:
+        return "plausible" if self.plausible else "implausible: " + "; ".join(self.reasons)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"plausible": self.plausible, "reasons": list(self.reasons)}
+
+
+def plausibility(report: QualityReport) -> Verdict:
+    """The gate's rules on ``report`` (thresholds: the ``MAX_PLAUSIBLE_*``/``MIN_PLAUSIBLE_*``
+    constants)."""
+    reasons = []
+    legs = [m for m in report.markers if m.leg]
+    if not any(m.seen > 0 for m in legs):
+        tracked = ", ".join(m.name for m in report.markers if m.seen > 0) or "none"
+        reasons.append(f"no leg target was tracked (tracked: {tracked}); check --markerset")
+    if report.pelvis_over_ankles_m < MIN_PLAUSIBLE_PELVIS_OVER_ANKLES_M:
+        reasons.append(f"the pelvis is {-report.pelvis_over_ankles_m * 1e3:.0f} mm below the "
+                       "ankles (robot scale, median); check --up")
+    if report.lower_body_rms_mm > MAX_PLAUSIBLE_LOWER_BODY_RMS_MM:
+        reasons.append(f"lower-body RMS {report.lower_body_rms_mm:.1f} mm, above "
+                       f"{MAX_PLAUSIBLE_LOWER_BODY_RMS_MM:g} mm")
+    pinned = {name: share for name, share in report.joint_limit_contacts.items()
+              if name in LEG_JOINTS and share > MAX_PLAUSIBLE_LEG_LIMIT_SHARE}
+    if pinned:
+        reasons.append("leg joint(s) at a limit for more than "
+                       f"{MAX_PLAUSIBLE_LEG_LIMIT_SHARE:.0%} of the clip: "
+                       + ", ".join(f"{name} {share:.1%}" for name, share in pinned.items()))
+    return Verdict(tuple(reasons))
+
+
 def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.ndarray,
            target_names: tuple[str, ...], rate: float, source: str,
-           issues: Sequence[str] = ()) -> QualityReport:
+           issues: Sequence[str] = (), legs: np.ndarray | None = None) -> QualityReport:
     """Build the report of one run from the IK's ``solution`` of T frames with K targets.
 
     residuals_human: (T, K) target errors, m at human scale, NaN where missing (the solution's
@@ -132,6 +197,8 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
     lower_body: (K,) bool, targets on the pelvis or the legs (``MarkerIK.lower_body``).
     target_names: (K,) names of the targets. rate: frames per second, Hz. source: the clip's
     name. issues: lines from reading and mapping; one is added when frames were held.
+    legs: (K,) bool, targets moved by a leg joint (default: the lower-body targets but the
+    pelvis). The report's ``verdict`` is ``plausibility`` of its figures.
     """
     q, stance, held = solution.q, solution.stance, solution.held
     moving = np.array([name in solution.free_joints for name in solution.joint_names])
@@ -139,17 +206,22 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
     if held.any():
         issues.append(f"{int(held.sum())} frame(s) without any valid target: "
                       "the previous pose is held")
+    if legs is None:
+        legs = np.array([low and name != PELVIS_TARGET
+                         for low, name in zip(lower_body, target_names, strict=True)])
     markers = [MarkerError(name, *_rms_max_mm(residuals_human[:, k]),
-                           float(np.mean(np.isfinite(residuals_human[:, k]))), bool(lower_body[k]))
+                           float(np.mean(np.isfinite(residuals_human[:, k]))), bool(lower_body[k]),
+                           bool(legs[k]))
                for k, name in enumerate(target_names)]
     overall = _rms_max_mm(residuals_human)
     lower = _rms_max_mm(residuals_human[:, np.asarray(lower_body, dtype=bool)])
-    return QualityReport(
+    report = QualityReport(
         source=source, frames=len(q), rate=float(rate), markers=markers,
         overall_rms_mm=overall[0], overall_max_mm=overall[1],
         lower_body_rms_mm=lower[0], lower_body_max_mm=lower[1],
         joint_limit_contacts=_limit_contacts(q, moving),
         speed_limit_contacts=_speed_contacts(q, moving, rate),
+        pelvis_over_ankles_m=_pelvis_over_ankles(solution.robot_points, target_names),
         stance_share={side: float(np.mean(stance[:, s])) for s, side in enumerate(SIDES)},
         stance_sliding_mm_s={side: _sliding(solution.sole_positions[:, s], stance[:, s], rate)
                              for s, side in enumerate(SIDES)},
@@ -161,6 +233,8 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
         held_frames=int(np.sum(held)),
         issues=issues,
     )
+    report.verdict = plausibility(report)
+    return report
 
 
 def _rms_max_mm(residuals: np.ndarray) -> tuple[float, float]:
@@ -170,20 +244,36 @@ def _rms_max_mm(residuals: np.ndarray) -> tuple[float, float]:
     return float(np.sqrt(np.mean(seen**2)) * 1e3), float(np.max(seen) * 1e3)
 
 
-def _limit_contacts(q: np.ndarray, moving: np.ndarray) -> dict[str, int]:
+def _limit_contacts(q: np.ndarray, moving: np.ndarray) -> dict[str, float]:
     on_limit = ((q - LOWER_LIMITS < LIMIT_CONTACT_TOLERANCE)
                 | (UPPER_LIMITS - q < LIMIT_CONTACT_TOLERANCE))
-    return {name: int(n) for name, n, m in zip(JOINT_NAMES, on_limit.sum(axis=0), moving,
-                                               strict=True) if m and n}
+    return _shares(on_limit, moving)
 
 
-def _speed_contacts(q: np.ndarray, moving: np.ndarray, rate: float) -> dict[str, int]:
+def _speed_contacts(q: np.ndarray, moving: np.ndarray, rate: float) -> dict[str, float]:
     if len(q) < 2:
         return {}
     speed = np.abs(np.diff(q, axis=0)) * rate
-    at_limit = speed >= SPEED_CONTACT_SHARE * VELOCITY_LIMITS
-    return {name: int(n) for name, n, m in zip(JOINT_NAMES, at_limit.sum(axis=0), moving,
-                                               strict=True) if m and n}
+    return _shares(speed >= SPEED_CONTACT_SHARE * VELOCITY_LIMITS, moving)
+
+
+def _shares(touching: np.ndarray, moving: np.ndarray) -> dict[str, float]:
+    """joint -> share of the rows of (N, 25) ``touching`` where it is True, for the moving joints
+    that touch at all."""
+    shares = touching.mean(axis=0)
+    return {name: float(share) for name, share, m in zip(JOINT_NAMES, shares, moving, strict=True)
+            if m and share > 0}
+
+
+def _pelvis_over_ankles(robot_points: np.ndarray, target_names: Sequence[str]) -> float:
+    """Median over frames of the pelvis point's height above the higher ankle point, m; NaN
+    when the clip has no pelvis or no ankle target."""
+    names = list(target_names)
+    ankles = [names.index(n) for n in ANKLE_TARGETS if n in names]
+    if PELVIS_TARGET not in names or not ankles:
+        return float("nan")
+    heights = robot_points[:, names.index(PELVIS_TARGET), 2]
+    return float(np.median(heights - robot_points[:, ankles, 2].max(axis=1)))
 
 
 def _sliding(sole: np.ndarray, stance: np.ndarray, rate: float) -> float:

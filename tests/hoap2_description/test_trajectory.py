@@ -5,7 +5,7 @@ import pytest
 
 from hoap2_description.exceptions import FileFormatError, InvalidTrajectoryError
 from hoap2_description.joints import JOINT_NAMES
-from hoap2_description.trajectory import JointTrajectory
+from hoap2_description.trajectory import ROOT_COLUMNS, JointTrajectory
 
 LEGS = ("left_knee", "right_knee", "left_hip_pitch")
 
@@ -130,8 +130,51 @@ def test_csv_has_a_header_and_the_chosen_angle_unit(trajectory, tmp_path, degree
     path = trajectory.to_csv(tmp_path / "walk.csv", degrees=degrees)
     with path.open() as stream:
         rows = list(csv.reader(stream))
-    assert rows[0] == ["time", *LEGS]
+    assert rows[0] == ["time", *ROOT_COLUMNS, *LEGS]
+    assert ROOT_COLUMNS == ("root_x", "root_y", "root_z", "root_qx", "root_qy", "root_qz",
+                            "root_qw")
     values = np.array(rows[1:], dtype=float)
-    np.testing.assert_allclose(values[:, 0], trajectory.time, atol=1e-6)
+    assert values.shape == (trajectory.n_frames, 1 + 7 + len(LEGS))  # one row per frame
+    np.testing.assert_allclose(values[:, 0], trajectory.time, atol=1e-9)
+    np.testing.assert_allclose(values[:, 1:8], trajectory.base_pose, atol=1e-10)
     expected = np.degrees(trajectory.q) if degrees else trajectory.q
-    np.testing.assert_allclose(values[:, 1:], expected, rtol=1e-7)
+    np.testing.assert_allclose(values[:, 8:], expected, rtol=1e-9)
+
+
+@pytest.mark.parametrize("degrees", [False, True])
+def test_csv_round_trips(trajectory, tmp_path, degrees):
+    again = JointTrajectory.from_csv(trajectory.to_csv(tmp_path / "w.csv", degrees=degrees),
+                                     degrees=degrees)
+    assert again.joint_names == trajectory.joint_names
+    assert again.rate == pytest.approx(trajectory.rate, rel=1e-9)
+    np.testing.assert_allclose(again.q, trajectory.q, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(again.base_pose, trajectory.base_pose, atol=1e-10)
+
+
+def test_csv_of_a_trajectory_without_base_pose_has_no_root_columns(trajectory, tmp_path):
+    joints_only = JointTrajectory(trajectory.joint_names, 60.0, trajectory.q)
+    path = joints_only.to_csv(tmp_path / "q.csv")
+    assert path.read_text().split("\n")[0] == ",".join(["time", *LEGS])
+    again = JointTrajectory.from_csv(path)
+    assert again.base_pose is None and again.rate == pytest.approx(60.0, rel=1e-9)
+    np.testing.assert_allclose(again.q, trajectory.q, rtol=1e-9)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda rows: [["t", *rows[0][1:]], *rows[1:]], "header starting with 'time'"),
+    (lambda rows: [*rows[:3], rows[3][:-1], *rows[4:]], r"row 4 has 10 values, expected 11"),
+    (lambda rows: [*rows[:2], [rows[2][0], "x", *rows[2][2:]], *rows[3:]],
+     "row 3, column 'root_x' is 'x', expected a number"),
+    (lambda rows: [rows[0], rows[2], rows[1], *rows[3:]], "not uniformly spaced"),
+    (lambda rows: [rows[0], *[[r[0], *r[1:4], "0", "0", "0", "2", *r[8:]] for r in rows[1:]]],
+     "unit quaternion"),
+])
+def test_a_bad_csv_names_the_file_and_the_problem(trajectory, tmp_path, edit, message):
+    path = trajectory.to_csv(tmp_path / "w.csv")
+    with path.open() as stream:
+        rows = list(csv.reader(stream))
+    with path.open("w", newline="") as stream:
+        csv.writer(stream).writerows(edit(rows))
+    with pytest.raises((FileFormatError, InvalidTrajectoryError), match=message) as error:
+        JointTrajectory.from_csv(path)
+    assert str(path) in str(error.value)

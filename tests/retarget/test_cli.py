@@ -1,4 +1,5 @@
-"""The ``retarget`` command: real files in, archives out; bad files give one line and rc != 0."""
+"""The ``retarget`` command: real files in, archives out; bad files give one line and rc != 0;
+implausible results are refused with rc 3 unless accepted; the three output formats."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ import numpy as np
 import pytest
 
 from hoap2_description import JointTrajectory
-from retarget.cli import main
+from hoap2_description.motionlib import MotionLibrary
+from retarget.cli import EXIT_IMPLAUSIBLE, main
 
 TRC = "opensim_walking2_markers.trc"
 
@@ -44,7 +46,8 @@ def test_file_to_archive_and_csv(mocap, tmp_path, capsys):
     trajectory = JointTrajectory.load(out)
     assert trajectory.q.shape[1] == 25 and trajectory.metadata["quality"]
     header = out.with_suffix(".csv").read_text().split("\n")[0].split(",")
-    assert header[0] == "time" and len(header) == 26
+    assert header[:8] == ["time", "root_x", "root_y", "root_z", "root_qx", "root_qy", "root_qz",
+                          "root_qw"] and len(header) == 8 + 25
     printed = capsys.readouterr().out
     assert "lower body" in printed and "stance-foot sliding" in printed
 
@@ -109,3 +112,76 @@ def test_view_serves_the_replay_from_a_meshcat_server(mocap, tmp_path):
                             capture_output=True, text=True, timeout=300)
     assert viewed.returncode == 0, viewed.stderr
     assert "meshcat viewer: http://127.0.0.1:" in viewed.stdout  # closed stdin ends the wait
+
+
+@pytest.mark.parametrize(("output_format", "name"), [("csv", "walk.csv"),
+                                                     ("motionlib", "walk.motionlib.npz")])
+def test_format_writes_csv_or_a_motion_library(mocap, tmp_path, output_format, name):
+    out = tmp_path / name
+    assert main([str(mocap / TRC), "-o", str(out), "--format", output_format]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+    if output_format == "csv":
+        trajectory = JointTrajectory.from_csv(out)
+    else:
+        trajectory = MotionLibrary.load(out).to_trajectory()
+    assert trajectory.q.shape[1] == 25 and trajectory.base_pose is not None
+
+
+def test_default_output_names_follow_the_format(mocap, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main([str(mocap / TRC), "--format", "motionlib", "--csv"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "opensim_walking2_markers.motionlib.csv", "opensim_walking2_markers.motionlib.npz"]
+
+
+def test_an_output_suffix_that_does_not_fit_the_format_is_an_error(mocap, tmp_path, capsys):
+    assert main([str(mocap / TRC), "-o", str(tmp_path / "w.npz"), "--format", "csv"]) == 1
+    assert "--format csv writes a file ending in .csv" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_an_implausible_file_is_refused_with_exit_3_and_nothing_written(upside_down_c3d,
+                                                                        tmp_path, capsys):
+    out = tmp_path / "flip.npz"
+    assert main([str(upside_down_c3d), "-o", str(out), "--csv"]) == EXIT_IMPLAUSIBLE == 3
+    printed = capsys.readouterr()
+    error = printed.err.strip().split("\n")
+    assert len(error) == 1 and str(upside_down_c3d) in error[0]
+    assert "pelvis is" in error[0] and "--accept-implausible" in error[0]
+    assert "verdict: implausible" in printed.out  # the report shows what the gate saw
+    assert not any(tmp_path.iterdir())
+
+
+def test_accept_implausible_writes_with_the_verdict(upside_down_c3d, tmp_path, capsys):
+    out = tmp_path / "flip.npz"
+    assert main([str(upside_down_c3d), "-o", str(out), "--accept-implausible"]) == 0
+    assert "(implausible, kept by --accept-implausible)" in capsys.readouterr().out
+    metadata = JointTrajectory.load(out).metadata
+    assert metadata["accept_implausible"] is True
+    assert metadata["quality"]["verdict"]["plausible"] is False
+    assert "pelvis is" in metadata["quality"]["verdict"]["reasons"][0]
+
+
+def test_a_batch_counts_implausible_apart_from_failed(mocap, legless_c3d, tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    shutil.copy(mocap / TRC, folder / TRC)
+    shutil.copy(legless_c3d, folder / "legless.c3d")
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "retarget.cli", str(folder), "-o", str(out),
+               "--workers", "2"]
+    refused = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 3, refused.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["opensim_walking2_markers.npz"]
+    assert "IMPLAUSIBLE, not written" in refused.stdout and "legless.c3d" in refused.stderr
+    (folder / "broken.c3d").write_text("not a c3d")
+    failed = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert failed.returncode == 1  # a failure outranks an implausible file
+    assert "FAILED" in failed.stdout and "IMPLAUSIBLE" in failed.stdout
+    (folder / "broken.c3d").unlink()
+    accepted = subprocess.run([*command, "--accept-implausible"], capture_output=True,
+                              text=True, timeout=300)
+    assert accepted.returncode == 0, accepted.stderr
+    assert "legless.npz (implausible, kept)" in accepted.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["legless.npz",
+                                                     "opensim_walking2_markers.npz"]

@@ -4,16 +4,21 @@ The figures asked of the retargeting stage: lower-body marker RMS <= 30 mm (huma
 joint outside its limits, stance-foot sliding <= 10 mm/s and floor penetration <= 2 mm (robot
 scale), peak knee flexion in swing within the human 40-70 degrees — or, where the file carries
 the subject's own joint centres (OpenSim's LHJC/LKJC/LAJC), within a few degrees of the
-subject's own knee flexion (the OpenSim subject bends to 73 degrees).
+subject's own knee flexion (the OpenSim subject bends to 73 degrees). Every recording passes the
+plausibility gate; files edited to be implausible (read upside down, no leg marker) are refused
+unless accepted.
 """
 
 from __future__ import annotations
+
+import pickle
 
 import numpy as np
 import pytest
 
 from hoap2_description import LOWER_LIMITS, UPPER_LIMITS, JointTrajectory
 from retarget import retarget_file
+from retarget.exceptions import ImplausibleRetargetError
 from retarget.reader import read_motion
 
 from .conftest import RECORDINGS
@@ -90,3 +95,39 @@ def test_ik_options_are_passed_through_and_checked(mocap):
     assert trajectory.metadata["ik_options"]["max_iterations"] == 2
     with pytest.raises(Exception, match="unknown IK option"):
         retarget_file(mocap / "opensim_walking2_markers.trc", max_iteration=2)
+
+
+@pytest.mark.parametrize("name", RECORDINGS)
+def test_every_recording_passes_the_gate(runs, name):
+    trajectory, report = runs[name]
+    assert report.verdict.plausible, report.verdict.summary()
+    assert trajectory.metadata["quality"]["verdict"] == {"plausible": True, "reasons": []}
+    assert trajectory.metadata["accept_implausible"] is False
+
+
+def test_an_upside_down_file_is_refused_naming_the_rules_and_the_override(upside_down_c3d):
+    with pytest.raises(ImplausibleRetargetError) as refused:
+        retarget_file(upside_down_c3d)
+    message = str(refused.value)
+    assert message.startswith(f"{upside_down_c3d}: refused as implausible")
+    assert "--accept-implausible" in message and "accept_implausible=True" in message
+    reasons = refused.value.report.verdict.reasons
+    assert len(reasons) == 3 and reasons[0].startswith("the pelvis is")
+    assert reasons[1].startswith("lower-body RMS") and reasons[2].startswith("leg joint(s)")
+    assert refused.value.report.pelvis_over_ankles_m < -0.1  # robot scale, m
+    assert refused.value.report.lower_body_rms_mm > 60.0
+    assert "ankle_roll" in reasons[2]
+    again = pickle.loads(pickle.dumps(refused.value))  # crosses the CLI's process pool
+    assert str(again) == message and again.report.source == refused.value.report.source
+
+
+def test_a_file_without_leg_markers_is_refused(legless_c3d):
+    with pytest.raises(ImplausibleRetargetError, match="no leg target was tracked"):
+        retarget_file(legless_c3d)
+
+
+def test_accept_implausible_returns_the_result_with_its_verdict(upside_down_c3d):
+    trajectory, report = retarget_file(upside_down_c3d, accept_implausible=True)
+    assert not report.verdict.plausible and trajectory.metadata["accept_implausible"] is True
+    recorded = trajectory.metadata["quality"]["verdict"]
+    assert recorded == {"plausible": False, "reasons": list(report.verdict.reasons)}

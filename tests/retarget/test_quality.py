@@ -1,21 +1,29 @@
-"""retarget.quality on hand-made runs whose figures are known."""
+"""retarget.quality on hand-made runs whose figures are known, and the plausibility gate's rules
+one by one (the gate on real recordings: test_pipeline.py and test_cli.py)."""
 
 from __future__ import annotations
 
 import json
 
 import numpy as np
+import pytest
 
-from hoap2_description import JOINT_NAMES, LOWER_LIMITS, home_pose
+from hoap2_description import JOINT_NAMES, LOWER_LIMITS, UPPER_LIMITS, home_pose
 from retarget.ik import IKSolution
-from retarget.quality import assess
+from retarget.quality import (
+    MAX_PLAUSIBLE_LOWER_BODY_RMS_MM,
+    OVERRIDE,
+    Verdict,
+    assess,
+    plausibility,
+)
 
 RATE = 100.0
 T = 200
 
 
-def _run(residuals_human=None, **changes):
-    """A 2 s run: two targets (one lower-body), both feet in stance for the first half."""
+def _run(residuals_human=None, names=("knee", "wrist"), robot_points=None, **changes):
+    """A 2 s run: two targets (the first on a leg), both feet in stance for the first half."""
     arrays = {
         "q": np.tile(home_pose(), (T, 1)),
         "stance": np.zeros((T, 2), bool),
@@ -26,12 +34,15 @@ def _run(residuals_human=None, **changes):
     }
     arrays["stance"][: T // 2] = True
     arrays.update(changes)
-    solution = IKSolution(JOINT_NAMES, base_pose=np.zeros((T, 7)), residuals=np.zeros((T, 2)),
-                          robot_points=np.zeros((T, 2, 3)), free_joints=JOINT_NAMES, **arrays)
+    k = len(names)
+    lower_body = np.arange(k) < k - 1  # the last target is on the arm
+    solution = IKSolution(JOINT_NAMES, base_pose=np.zeros((T, 7)), residuals=np.zeros((T, k)),
+                          robot_points=np.zeros((T, k, 3)) if robot_points is None
+                          else robot_points, free_joints=JOINT_NAMES, **arrays)
     if residuals_human is None:
-        residuals_human = np.full((T, 2), 0.01)
-    return assess(solution, residuals_human, np.array([True, False]), ("knee", "wrist"), RATE,
-                  "clip.c3d", ["a marker set note"])
+        residuals_human = np.full((T, k), 0.01)
+    return assess(solution, residuals_human, lower_body, names, RATE, "clip.c3d",
+                  ["a marker set note"])
 
 
 def test_marker_errors_in_millimetres_and_the_good_data_verdict():
@@ -60,8 +71,10 @@ def test_sliding_penetration_and_limit_contacts():
     assert np.isclose(report.stance_sliding_mm_s["left"], 2.0)
     assert report.stance_sliding_mm_s["right"] == 0.0
     assert np.isclose(report.floor_penetration_mm, 1.5)
-    assert report.joint_limit_contacts == {"left_knee": 5}
-    assert "left_knee" in report.speed_limit_contacts  # a jump to the limit in one frame
+    assert report.joint_limit_contacts == {"left_knee": 5 / T}  # shares of the frames
+    # a jump to the limit and back: 2 of the T - 1 frame-to-frame steps
+    assert report.speed_limit_contacts["left_knee"] == pytest.approx(2 / (T - 1))
+    assert "left_knee 2.5% of the frames" in report.table()
 
 
 def test_swing_knee_peaks_and_jerk():
@@ -82,7 +95,66 @@ def test_table_and_dict():
     report = _run()
     text = report.table()
     assert "clip.c3d" in text and "knee" in text and "floor penetration" in text
-    assert json.loads(json.dumps(report.to_dict()))["markers"][0]["name"] == "knee"
+    figures = json.loads(json.dumps(report.to_dict()))
+    assert figures["markers"][0]["name"] == "knee"
+    assert figures["verdict"] == {"plausible": True, "reasons": []}
+    assert "verdict: plausible" in text
+
+
+def test_a_good_run_is_plausible():
+    verdict = _run().verdict
+    assert verdict == Verdict() and verdict.plausible and verdict.summary() == "plausible"
+
+
+def test_no_leg_target_tracked_is_implausible():
+    residuals = np.full((T, 2), 0.01)
+    residuals[:, 0] = np.nan  # the knee is never seen
+    verdict = _run(residuals_human=residuals).verdict
+    assert not verdict.plausible and len(verdict.reasons) == 1
+    assert "no leg target was tracked (tracked: wrist)" in verdict.reasons[0]
+
+
+def test_the_pelvis_below_the_ankles_is_implausible():
+    names = ("pelvis", "left_ankle", "right_ankle", "wrist")
+    points = np.zeros((T, 4, 3))
+    points[:, 1:3, 2] = 0.2  # ankles 0.2 m above the pelvis
+    report = _run(names=names, robot_points=points)
+    assert report.pelvis_over_ankles_m == pytest.approx(-0.2)
+    assert report.verdict.reasons == (
+        "the pelvis is 200 mm below the ankles (robot scale, median); check --up",)
+    points[:, 0, 2] = 0.25  # upright
+    assert _run(names=names, robot_points=points).verdict.plausible
+    assert np.isnan(_run().pelvis_over_ankles_m)  # no ankle target: the rule cannot apply
+
+
+def test_a_lower_body_rms_above_60_mm_is_implausible():
+    just_under = _run(residuals_human=np.full((T, 2), MAX_PLAUSIBLE_LOWER_BODY_RMS_MM * 1e-3))
+    assert just_under.verdict.plausible
+    over = _run(residuals_human=np.full((T, 2), 0.061)).verdict
+    assert over.reasons == ("lower-body RMS 61.0 mm, above 60 mm",)
+
+
+@pytest.mark.parametrize(("frames", "plausible"), [(T // 2, True), (T // 2 + 1, False)])
+def test_a_leg_joint_at_a_limit_for_over_half_the_clip_is_implausible(frames, plausible):
+    q = np.tile(home_pose(), (T, 1))
+    ankle = JOINT_NAMES.index("right_ankle_roll")
+    q[:frames, ankle] = UPPER_LIMITS[ankle]
+    waist = JOINT_NAMES.index("waist_pitch")
+    q[:, waist] = LOWER_LIMITS[waist]  # pinned throughout, but not a leg joint
+    verdict = _run(q=q).verdict
+    assert verdict.plausible == plausible
+    if not plausible:
+        assert verdict.reasons == ("leg joint(s) at a limit for more than 50% of the clip: "
+                                   "right_ankle_roll 50.5%",)
+
+
+def test_an_implausible_verdict_is_in_the_table_and_the_dict():
+    residuals = np.full((T, 2), 0.1)
+    report = _run(residuals_human=residuals)
+    assert "verdict: implausible: lower-body RMS 100.0 mm" in report.table()
+    assert report.to_dict()["verdict"]["plausible"] is False
+    assert plausibility(report) == report.verdict
+    assert "--accept-implausible" in OVERRIDE
 
 
 def test_given_issues_come_first_then_the_held_frames():
