@@ -367,7 +367,8 @@ def set_realtime_priority(priority: int) -> None:
 def make_adapter(args) -> RobotAdapter:
     if args.emulated:
         emulation = load_class(EMULATED_ADAPTER, RobotAdapter, "--emulated")
-        return emulation(servo_period=args.period, physics_dt=args.physics_dt, seed=args.seed)
+        return emulation(servo_period=args.period, physics_dt=args.physics_dt, seed=args.seed,
+                         robot=args.robot)
     from hw.vendor import EncoderScale, VendorAdapter
 
     offsets = None
@@ -395,6 +396,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="emulated: s simulated per command (default 0.01)")
     parser.add_argument("--physics-dt", type=float, default=0.001)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--robot", default="sim", metavar="SPEC",
+                        help="emulated: the robot simulated, 'sim' (the model itself, default) "
+                             "or 'sim-gap:SEED' (a perturbed HOAP-2 drawn from SEED)")
     defaults = BridgeConfig()
     parser.add_argument("--watchdog-ms", type=float, default=defaults.watchdog_timeout * 1e3)
     parser.add_argument("--ramp-after-ms", type=float, default=defaults.ramp_after * 1e3)
@@ -406,6 +410,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--realtime-priority", type=int, metavar="N",
                         help="run under SCHED_FIFO priority N (1-99; needs the right to)")
     args = parser.parse_args(argv)
+    if args.vendor and args.robot != "sim":
+        parser.error("--robot chooses the emulated robot: it needs --emulated")
     try:
         if args.realtime_priority:
             set_realtime_priority(args.realtime_priority)

@@ -11,7 +11,7 @@ import numpy as np
 
 from hoap2_description.sensors import SensorFrame
 from hw.adapter import RobotAdapter
-from sim.simulation import Simulation
+from sim.robots import NOMINAL_SPEC, gap_simulation, parse_robot_spec
 
 
 class SimulationAdapter(RobotAdapter):
@@ -19,7 +19,9 @@ class SimulationAdapter(RobotAdapter):
     targets and steps the physics one servo tick at a time.
 
     servo_period: s simulated per ``step`` (the simulation's command period).
-    physics_dt, seed: passed to ``Simulation``.
+    physics_dt: passed to ``Simulation``.
+    seed: the simulation's (its sensor noise's, for a ``sim-gap`` robot: ``sim.robots``).
+    robot: ``sim`` or ``sim-gap:SEED`` (``sim.robots.ROBOT_SPECS``), the robot emulated.
     q0: (J,) rad initial pose; default the simulation's home pose, which is also ``safe_pose``.
     record_targets: keep every target written, (J,) rad each, in ``written_targets``.
     """
@@ -27,9 +29,10 @@ class SimulationAdapter(RobotAdapter):
     lockstep = True
 
     def __init__(self, servo_period: float = 0.01, physics_dt: float = 0.001, seed: int = 0,
-                 q0: np.ndarray | None = None, record_targets: bool = False):
-        self.simulation = Simulation(command_period=servo_period, physics_dt=physics_dt,
-                                     seed=seed)
+                 q0: np.ndarray | None = None, record_targets: bool = False,
+                 robot: str = NOMINAL_SPEC):
+        self.simulation = gap_simulation(parse_robot_spec(robot), seed,
+                                         command_period=servo_period, physics_dt=physics_dt)
         self.servo_period = servo_period
         self.joint_names = tuple(self.simulation.joint_names)
         self._q0 = q0

@@ -9,6 +9,7 @@ why each number is what it is.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -18,6 +19,9 @@ from hoap2_description.models import ROOT_LINK, load_mujoco_spec
 from hoap2_description.poses import SOLE_FRAMES
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
 from sim.exceptions import ModelBuildError, SimulationParameterError
+
+if TYPE_CHECKING:
+    from sim.gap import RobotGap
 
 FRICTION = 1.0
 """Sliding friction of the soles on the floor (rubber on a hard floor, ``measured-notes``)."""
@@ -82,14 +86,23 @@ DEFAULT_GAINS = ServoGains()
 
 
 def build_spec(gains: ServoGains = DEFAULT_GAINS, physics_dt: float = 0.001,
-               friction: float = FRICTION) -> mujoco.MjSpec:
-    """The full simulation spec; ``compile()`` it, or extend it first (e.g. a viewer's lights)."""
+               friction: float = FRICTION, gap: RobotGap | None = None) -> mujoco.MjSpec:
+    """The full simulation spec; ``compile()`` it, or extend it first (e.g. a viewer's lights).
+
+    gap: a ``sim.gap.RobotGap`` to build the perturbed robot: its links' masses and centres of
+    mass, ``friction`` and ``gains`` scaled by its factors (its command delay is the
+    ``Simulation``'s)."""
+    if gap is not None:
+        gains = gap.servo_gains(gains)
+        friction = friction * gap.friction_scale
     if not (np.isfinite(physics_dt) and physics_dt > 0):
         raise SimulationParameterError(
             f"physics_dt is {physics_dt}, expected a positive number of seconds")
     if not (np.isfinite(friction) and friction > 0):
         raise SimulationParameterError(f"friction is {friction}, expected a positive number")
     spec = load_mujoco_spec(floating_base=True)
+    if gap is not None:
+        gap.perturb_links(spec)
     spec.option.timestep = physics_dt
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     _filter_collisions(spec)
@@ -102,9 +115,9 @@ def build_spec(gains: ServoGains = DEFAULT_GAINS, physics_dt: float = 0.001,
 
 
 def build_model(gains: ServoGains = DEFAULT_GAINS, physics_dt: float = 0.001,
-                friction: float = FRICTION) -> mujoco.MjModel:
+                friction: float = FRICTION, gap: RobotGap | None = None) -> mujoco.MjModel:
     """Compiled ``build_spec``."""
-    return build_spec(gains, physics_dt, friction).compile()
+    return build_spec(gains, physics_dt, friction, gap).compile()
 
 
 def pad_name(sensor: str) -> str:

@@ -5,10 +5,15 @@ period in batched ``mj_step`` calls (no Python between physics steps) and return
 frame read at its end. Given
 the same seed and inputs, a simulation produces the same frames bit for bit (MuJoCo is
 deterministic on one thread; the optional sensor noise comes from a seeded generator).
+
+Given a ``sim.gap.RobotGap``, the simulation is the physical robot's stand-in: the perturbed
+model, the command delay, and frames that carry only what the HOAP-2 reports (no base pose);
+the simulator's exact state stays available apart, in ``ground_truth``.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import asdict, dataclass
 
 import mujoco
@@ -28,6 +33,7 @@ from hoap2_description.poses import base_pose_on_floor, home_pose
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorFrame, SensorLog
 from hoap2_description.walk import FALL_HEIGHT, FALL_TILT, trunk_down
 from sim.exceptions import InvalidCommandError, SimulationParameterError
+from sim.gap import RobotGap
 from sim.model import (
     ACCEL_SENSOR,
     BASE_POSITION_SENSOR,
@@ -39,6 +45,7 @@ from sim.model import (
     ServoGains,
     build_model,
 )
+from sim.noise import NO_NOISE, SensorNoise
 
 _ENDS = np.cumsum([len(JOINT_NAMES), 3, 3, len(FOOT_SENSOR_NAMES), 7])
 FRAME_SLICES = tuple(slice(start, end) for start, end in zip((0, *_ENDS[:-1]), _ENDS,
@@ -74,18 +81,16 @@ def checked_joint_vector(q: np.ndarray, what: str) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class SensorNoise:
-    """Standard deviations of white Gaussian noise added to the readings (0 = exact).
+class GroundTruth:
+    """The simulator's exact state at the end of a period, which a physical robot would not
+    report: for evaluation, never for the planner.
 
-    gyro: rad/s.   accel: m/s².   foot_force: N (readings stay >= 0).
+    frame: the readings without noise and with the trunk's ``base_pose``.
+    dq: (25,) joint velocities, rad/s, canonical order.
     """
 
-    gyro: float = 0.0
-    accel: float = 0.0
-    foot_force: float = 0.0
-
-
-NO_NOISE = SensorNoise()
+    frame: SensorFrame
+    dq: np.ndarray
 
 
 class Simulation:
@@ -96,14 +101,18 @@ class Simulation:
     seed: seeds the sensor noise (the physics itself has no randomness).
     gains: servo gains and joint dynamics (``ServoGains``).
     friction: sliding friction between the soles (and the body) and the floor.
-    noise: sensor noise (``SensorNoise``); none by default.
+    noise: sensor noise (``sim.noise.SensorNoise``); none by default.
+    gap: a ``sim.gap.RobotGap``: build that perturbed robot, delay the commands by its
+        ``delay_periods``, and report no base pose (NaN) in the frames. ``gains`` and
+        ``friction`` are then the nominal values the perturbation applies to; they, not the
+        perturbed ones, are what ``metadata`` records.
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
 
     def __init__(self, command_period: float = 0.01, physics_dt: float = 0.001, seed: int = 0,
                  gains: ServoGains = DEFAULT_GAINS, friction: float = FRICTION,
-                 noise: SensorNoise = NO_NOISE) -> None:
+                 noise: SensorNoise = NO_NOISE, gap: RobotGap | None = None) -> None:
         steps = command_period / physics_dt if physics_dt > 0 else np.nan
         if not (np.isfinite(steps) and steps >= 1 and abs(steps - round(steps)) < 1e-9):
             raise SimulationParameterError(
@@ -116,9 +125,11 @@ class Simulation:
         self.gains = gains
         self.friction = friction
         self.noise = noise
-        self.model = build_model(gains, physics_dt, friction)
+        self._gap = gap
+        self.model = build_model(gains, physics_dt, friction, gap)
         self.data = mujoco.MjData(self.model)
         self._trunk = self.model.body(ROOT_LINK).id
+        self._joint_dofs = np.array([self.model.joint(n).dofadr[0] for n in JOINT_NAMES])
         quaternion = self._sensor_indices([BASE_QUATERNION_SENSOR])
         # One gather of sensordata gives a frame: q (25), gyro, accel, feet (8), base xyz + xyzw.
         self._frame_index = np.concatenate([
@@ -187,7 +198,9 @@ class Simulation:
         if settle > 0:
             mujoco.mj_step(self.model, self.data, nstep=round(settle / self.physics_dt))
             self.data.time = 0.0
-        self._rng = np.random.default_rng(self.seed)
+        self._noise = self.noise.start(np.random.default_rng(self.seed))
+        # The servos hold the starting pose until the first delayed command arrives.
+        self._pending = deque([q.copy()] * (0 if self._gap is None else self._gap.delay_periods))
         self._push = np.zeros(3)
         self._push_steps = 0
         self._fallen = False
@@ -201,6 +214,9 @@ class Simulation:
         its target over the period, no faster than the joint's speed limit (5 rad/s)."""
         target = np.minimum(np.maximum(checked_joint_vector(q_target, "q_target"), LOWER_LIMITS),
                             UPPER_LIMITS)
+        if self._pending:
+            self._pending.append(target)
+            target = self._pending.popleft()
         # ctrl beyond the speed limit is clamped by the servo's ctrlrange.
         self.data.ctrl[:] = (target - self.data.act) / self.command_period
         remaining = self.steps_per_command
@@ -214,12 +230,20 @@ class Simulation:
         if remaining:
             advance(self.model, self.data, remaining)
         self._frame = self._read_sensors()
-        self._fallen = self._fallen or trunk_down(self._frame.base_pose)
+        self._fallen = self._fallen or trunk_down(self._exact[FRAME_SLICES[4]])
         return self._frame
 
     def read(self) -> SensorFrame:
         """The frame read at the end of the last ``step`` (or at the ``reset``)."""
         return self._frame
+
+    def ground_truth(self) -> GroundTruth:
+        """The exact state behind ``read()``'s frame (``dq`` is taken at the period's end,
+        1 ms after the readings)."""
+        q, gyro, accel, forces, base = (self._exact[part].copy() for part in FRAME_SLICES)
+        return GroundTruth(SensorFrame(time=self._frame.time, q=q, gyro=gyro, accel=accel,
+                                       foot_forces=forces, base_pose=base),
+                           self.data.qvel[self._joint_dofs].copy())
 
     def apply_push(self, force: np.ndarray, duration: float) -> None:
         """Push the trunk at its centre of mass with ``force`` ((3,) N, world frame) for
@@ -248,13 +272,10 @@ class Simulation:
     def _read_sensors(self) -> SensorFrame:
         """The frame from ``sensordata``, which ``mj_step`` computes at the start of its last
         physics step: the readings lag the period's end by one physics step (1 ms)."""
-        values = self.data.sensordata[self._frame_index]
+        self._exact = values = self.data.sensordata[self._frame_index]
         q, gyro, accel, forces, base = (values[part] for part in FRAME_SLICES)
-        if self.noise.gyro:
-            gyro += self._rng.normal(0.0, self.noise.gyro, 3)
-        if self.noise.accel:
-            accel += self._rng.normal(0.0, self.noise.accel, 3)
-        if self.noise.foot_force:
-            forces = np.maximum(forces + self._rng.normal(0.0, self.noise.foot_force, 8), 0.0)
+        gyro, accel, forces = self._noise.apply(gyro, accel, forces)
+        if self._gap is not None:
+            base = np.full(7, np.nan)  # the HOAP-2 has no sensor for it
         return SensorFrame(time=self.time, q=q, gyro=gyro,
                            accel=accel, foot_forces=forces, base_pose=base)

@@ -210,6 +210,33 @@ def test_command_line_bridge_runs_the_emulation_and_stops_by_itself():
     assert '"accepted"' in out
 
 
+def test_command_line_bridge_serves_a_perturbed_robot_without_its_base_pose():
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hw.bridge", "--emulated", "--robot", "sim-gap:1", "--port", "0",
+         "--duration", "20"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = process.stdout.readline()
+        assert "listening on 127.0.0.1:" in line, process.stderr.read()
+        port = int(line.split("127.0.0.1:")[1].split(",")[0])
+        with Hoap2Robot("127.0.0.1", port, pacing="lockstep") as robot:
+            start = robot.read()
+            for _ in range(10):
+                robot.command(start.q)
+                robot.sync()
+            frame = robot.read()
+            assert frame.time == pytest.approx(start.time + 0.1)
+            assert np.all(np.isnan(frame.base_pose)) and np.all(np.isfinite(frame.q))
+            assert frame.foot_forces.sum() > 50  # standing: its weight on the sole sensors
+    finally:
+        process.terminate()
+        _, err = process.communicate(timeout=10)
+    assert process.returncode == 0, err
+    bad = subprocess.run([sys.executable, "-m", "hw.bridge", "--emulated", "--robot", "gap:1"],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "robot 'gap:1'" in bad.stderr and "sim-gap:SEED" in bad.stderr
+
+
 def test_command_line_rejects_bad_arguments():
     result = subprocess.run([sys.executable, "-m", "hw.bridge", "--vendor", "no.such:Thing"],
                             capture_output=True, text=True, timeout=30)

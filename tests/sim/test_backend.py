@@ -8,6 +8,8 @@ from hoap2_description.sensors import SensorLog
 from hw.robot import Robot, execute
 from sim.backend import MujocoRobot
 from sim.exceptions import InvalidCommandError, SimulationError
+from sim.gap import RobotGap
+from sim.noise import GAP_NOISE
 from sim.simulation import Simulation
 
 
@@ -59,3 +61,20 @@ def test_bad_commands_and_a_closed_robot_raise():
         robot.command(home_pose())
     with pytest.raises(SimulationError, match="closed"):
         robot.sync()
+
+
+def test_ground_truth_logs_every_period_exactly_beside_what_read_reports():
+    simulation = Simulation(gap=RobotGap.from_seed(2), noise=GAP_NOISE, seed=3)
+    simulation.reset(settle=0.2)
+    robot = MujocoRobot(simulation)
+    log = execute(robot, sway(60))
+    truth = robot.ground_truth()
+    assert len(truth.log) == len(log) == 60 and truth.dq.shape == (60, 25)
+    assert np.all(np.isnan(log.base_pose)) and np.all(np.isfinite(truth.log.base_pose))
+    np.testing.assert_array_equal(truth.log.time, log.time)
+    np.testing.assert_array_equal(truth.log.q, log.q)
+    np.testing.assert_array_equal(truth.log.q_cmd, sway(60))
+    assert np.abs(truth.log.gyro - log.gyro).max() > 0.005  # the noise is not in the truth
+    assert truth.log.metadata["fallen"] is False
+    hip = JOINT_NAMES.index("left_hip_roll")  # the sway's velocity shows in dq
+    assert np.abs(truth.dq[:, hip]).max() > 0.1

@@ -7,6 +7,7 @@ import pytest
 from hw.adapter import RobotAdapter
 from hw.bridge import EMULATED_ADAPTER, load_class
 from sim.bridge_adapter import SimulationAdapter
+from sim.exceptions import SimulationParameterError
 
 
 def test_hw_never_imports_sim_and_the_bridge_loads_the_emulation_by_name():
@@ -40,3 +41,17 @@ def test_a_start_pose_can_be_given():
     robot = SimulationAdapter(q0=np.zeros(25))
     robot.open()
     np.testing.assert_allclose(robot.read().q, 0.0, atol=1e-9)
+
+
+def test_a_gap_robot_can_be_emulated_and_reports_no_base_pose():
+    nominal, gap = SimulationAdapter(), SimulationAdapter(robot="sim-gap:3")
+    for adapter in (nominal, gap):
+        adapter.open()
+    assert np.all(np.isfinite(nominal.read().base_pose))
+    assert np.all(np.isnan(gap.read().base_pose))
+    assert gap.simulation.model.body_mass.sum() != nominal.simulation.model.body_mass.sum()
+
+
+def test_a_bad_robot_spec_is_refused_with_the_choices():
+    with pytest.raises(SimulationParameterError, match="sim-gap:SEED"):
+        SimulationAdapter(robot="sim-gap:three")

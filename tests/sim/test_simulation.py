@@ -1,3 +1,5 @@
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -8,7 +10,9 @@ from hoap2_description.poses import home_pose
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, SensorLog
 from hoap2_description.walk import FALL_HEIGHT
 from sim.exceptions import InvalidCommandError, SimulationParameterError
-from sim.model import IMU_FRAME, pad_name
+from sim.gap import RobotGap
+from sim.model import DEFAULT_GAINS, IMU_FRAME, pad_name
+from sim.noise import GAP_NOISE
 from sim.simulation import SensorNoise, Simulation
 
 GRAVITY = 9.81
@@ -220,3 +224,70 @@ def test_bad_inputs_raise_typed_errors_naming_the_problem():
         simulation.apply_push([1.0, 2.0], 0.1)
     with pytest.raises(SimulationParameterError, match="whole number"):
         Simulation(command_period=0.0015)
+
+
+def settled_run(simulation, targets):
+    simulation.reset(settle=0.2)
+    return simulation.run(targets)
+
+
+def delayed(targets, periods, q0):
+    """``targets`` as the servos receive them ``periods`` periods late: ``q0`` meanwhile."""
+    return np.vstack([np.tile(q0, (periods, 1)), targets[:len(targets) - periods]])
+
+
+@pytest.mark.parametrize("periods", [1, 2])
+def test_a_command_delay_reaches_the_servos_that_many_periods_later(periods):
+    q0 = home_pose()
+    step = q0.copy()
+    step[JOINT_NAMES.index("left_shoulder_pitch")] += 0.04
+    targets = np.vstack([hold(q0, 0.1), hold(step, 0.3)])
+    gap = dataclasses.replace(RobotGap.nominal(), delay_periods=periods)
+    nominal, late = Simulation(), Simulation(gap=gap)
+    nominal.reset(q0, settle=0.2)
+    late.reset(q0, settle=0.2)
+    on_time, slow = nominal.run(targets), late.run(targets)
+    shoulder = JOINT_NAMES.index("left_shoulder_pitch")
+    moved = [np.flatnonzero(np.abs(log.q[:, shoulder] - q0[shoulder]) > 0.005)[0]
+             for log in (on_time, slow)]
+    assert moved[1] - moved[0] == periods
+    nominal.reset(q0, settle=0.2)  # the same physics fed the targets late: bit for bit
+    np.testing.assert_array_equal(nominal.run(delayed(targets, periods, q0)).q, slow.q)
+
+
+def test_a_gap_robot_reports_no_base_pose_and_keeps_its_ground_truth_apart():
+    simulation = Simulation(gap=RobotGap.from_seed(1), noise=GAP_NOISE, seed=5)
+    simulation.reset(settle=0.2)
+    log = simulation.run(weight_shift_and_lift()[:100])
+    assert np.all(np.isnan(log.base_pose))
+    truth = simulation.ground_truth()
+    assert truth.frame.base_pose[2] == pytest.approx(0.228, abs=0.01)  # the trunk's height
+    assert truth.dq.shape == (25,) and np.any(truth.dq != 0)
+    np.testing.assert_array_equal(truth.frame.q, log.q[-1])  # encoders are exact
+    assert np.abs(truth.frame.gyro - log.gyro[-1]).max() > 0  # the gyro is not
+    assert not any("gap" in key or "scale" in key for key in simulation.metadata)
+    assert simulation.metadata["gains"] == DEFAULT_GAINS.as_dict()  # nominal, not perturbed
+
+
+def test_the_nominal_gap_moves_like_no_gap_but_hides_the_base_pose():
+    targets = weight_shift_and_lift()[:150]
+    plain, nominal_gap = Simulation(), Simulation(gap=RobotGap.nominal())
+    logs = [settled_run(s, targets) for s in (plain, nominal_gap)]
+    for field in ("q", "gyro", "accel", "foot_forces"):
+        np.testing.assert_array_equal(getattr(logs[1], field), getattr(logs[0], field))
+    np.testing.assert_array_equal(nominal_gap.ground_truth().frame.base_pose,
+                                  logs[0].base_pose[-1])
+
+
+def test_gap_noise_over_a_standing_run_has_the_stated_bias_and_spread():
+    exact = Simulation(gap=RobotGap.nominal())
+    noisy = Simulation(gap=RobotGap.nominal(), noise=GAP_NOISE, seed=11)
+    logs = [settled_run(s, hold(home_pose(), 5.0)) for s in (exact, noisy)]
+    gyro_error = logs[1].gyro - logs[0].gyro
+    bias = gyro_error[:50].mean(axis=0)
+    assert np.all(np.abs(bias) <= GAP_NOISE.gyro_bias + 0.005) and np.any(np.abs(bias) > 0.002)
+    np.testing.assert_allclose(gyro_error[50:].mean(axis=0), bias, atol=0.003)  # constant
+    np.testing.assert_allclose(gyro_error.std(axis=0), GAP_NOISE.gyro, rtol=0.1)
+    loaded = logs[0].foot_forces > 1.0
+    relative = (logs[1].foot_forces[loaded] / logs[0].foot_forces[loaded]) - 1.0
+    assert relative.std() == pytest.approx(GAP_NOISE.foot_force_relative, rel=0.1)
