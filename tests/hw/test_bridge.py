@@ -189,20 +189,26 @@ def test_config_is_checked():
         BridgeConfig(watchdog_timeout=1.0, ramp_after=0.5)
 
 
-def test_command_line_bridge_runs_the_emulation_and_stops_by_itself():
+@pytest.mark.parametrize("robot", ["sim", "sim-gap:1"])
+def test_command_line_bridge_runs_the_emulation_and_stops_by_itself(robot):
     process = subprocess.Popen(
-        [sys.executable, "-m", "hw.bridge", "--emulated", "--port", "0", "--duration", "20"],
+        [sys.executable, "-m", "hw.bridge", "--emulated", "--robot", robot, "--port", "0",
+         "--duration", "20"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = process.stdout.readline()
         assert "listening on 127.0.0.1:" in line, process.stderr.read()
         port = int(line.split("127.0.0.1:")[1].split(",")[0])
-        with Hoap2Robot("127.0.0.1", port, pacing="lockstep") as robot:
-            start = robot.read().time
+        with Hoap2Robot("127.0.0.1", port, pacing="lockstep") as robot_link:
+            start = robot_link.read()
             for _ in range(10):
-                robot.command(robot.read().q)
-                robot.sync()
-            assert robot.read().time == pytest.approx(start + 0.1)
+                robot_link.command(robot_link.read().q)
+                robot_link.sync()
+            frame = robot_link.read()
+            assert frame.time == pytest.approx(start.time + 0.1)
+            assert frame.foot_forces.sum() > 50  # standing: its weight on the sole sensors
+            # A perturbed robot stands in for the physical one, which knows no trunk pose.
+            assert np.isfinite(frame.base_pose).all() == (robot == "sim")
     finally:
         process.terminate()
         out, err = process.communicate(timeout=10)
@@ -210,37 +216,14 @@ def test_command_line_bridge_runs_the_emulation_and_stops_by_itself():
     assert '"accepted"' in out
 
 
-def test_command_line_bridge_serves_a_perturbed_robot_without_its_base_pose():
-    process = subprocess.Popen(
-        [sys.executable, "-m", "hw.bridge", "--emulated", "--robot", "sim-gap:1", "--port", "0",
-         "--duration", "20"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        line = process.stdout.readline()
-        assert "listening on 127.0.0.1:" in line, process.stderr.read()
-        port = int(line.split("127.0.0.1:")[1].split(",")[0])
-        with Hoap2Robot("127.0.0.1", port, pacing="lockstep") as robot:
-            start = robot.read()
-            for _ in range(10):
-                robot.command(start.q)
-                robot.sync()
-            frame = robot.read()
-            assert frame.time == pytest.approx(start.time + 0.1)
-            assert np.all(np.isnan(frame.base_pose)) and np.all(np.isfinite(frame.q))
-            assert frame.foot_forces.sum() > 50  # standing: its weight on the sole sensors
-    finally:
-        process.terminate()
-        _, err = process.communicate(timeout=10)
-    assert process.returncode == 0, err
-    bad = subprocess.run([sys.executable, "-m", "hw.bridge", "--emulated", "--robot", "gap:1"],
-                         capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and "robot 'gap:1'" in bad.stderr and "sim-gap:SEED" in bad.stderr
-
-
 def test_command_line_rejects_bad_arguments():
     result = subprocess.run([sys.executable, "-m", "hw.bridge", "--vendor", "no.such:Thing"],
                             capture_output=True, text=True, timeout=30)
     assert result.returncode == 2 and "no.such:Thing" in result.stderr
+    result = subprocess.run([sys.executable, "-m", "hw.bridge", "--emulated", "--robot", "gap:1"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "robot 'gap:1'" in result.stderr
+    assert "sim-gap:SEED" in result.stderr  # the choices
 
 
 def test_bridge_restart_finds_the_servos_where_they_were(emulated, fast):
