@@ -1,50 +1,48 @@
 """HOAP-2's description: joint space, generated URDF, model loaders, poses, ``JointTrajectory``,
-and what the robot senses (``SensorFrame``, ``SensorLog``, the foot-sensor layout)."""
+and what the robot senses (``SensorFrame``, ``SensorLog``, the foot-sensor layout).
 
-from hoap2_description.configuration import (
-    EFFORT_LIMITS,
-    LOWER_LIMITS,
-    UPPER_LIMITS,
-    VELOCITY_LIMITS,
-    from_mujoco_qpos,
-    from_pinocchio_q,
-    mujoco_qpos_indices,
-    pinocchio_q_indices,
-    to_mujoco_qpos,
-    to_pinocchio_q,
-)
-from hoap2_description.joints import (
-    JOINT_NAMES,
-    JOINTS,
-    LEG_JOINTS,
-    NATIVE_IDS,
-    WALKING_JOINTS,
-    JointSpec,
-    index_of,
-)
-from hoap2_description.models import (
-    MUJOCO_FREE_JOINT,
-    ROOT_LINK,
-    URDF_PATH,
-    load_humanoid_robot,
-    load_mujoco_model,
-    load_mujoco_spec,
-    load_pinocchio_model,
-    load_placo_robot,
-)
-from hoap2_description.poses import (
-    SOLE_FRAMES,
-    base_pose_on_floor,
-    home_pose,
-    sole_poses_in_trunk,
-)
-from hoap2_description.sensors import (
-    FOOT_SENSOR_NAMES,
-    FOOT_SENSOR_POSITIONS,
-    SensorFrame,
-    SensorLog,
-)
-from hoap2_description.trajectory import JointTrajectory
+The names below are imported on first use (``__getattr__``), so that a command's ``--help``
+does not load SciPy and the model libraries.
+"""
+
+from hoap2_description.lazy import lazy_attributes
+
+_EXPORTS = {
+    "EFFORT_LIMITS": "hoap2_description.configuration",
+    "LOWER_LIMITS": "hoap2_description.configuration",
+    "UPPER_LIMITS": "hoap2_description.configuration",
+    "VELOCITY_LIMITS": "hoap2_description.configuration",
+    "from_mujoco_qpos": "hoap2_description.configuration",
+    "from_pinocchio_q": "hoap2_description.configuration",
+    "mujoco_qpos_indices": "hoap2_description.configuration",
+    "pinocchio_q_indices": "hoap2_description.configuration",
+    "to_mujoco_qpos": "hoap2_description.configuration",
+    "to_pinocchio_q": "hoap2_description.configuration",
+    "JOINTS": "hoap2_description.joints",
+    "JOINT_NAMES": "hoap2_description.joints",
+    "JointSpec": "hoap2_description.joints",
+    "LEG_JOINTS": "hoap2_description.joints",
+    "NATIVE_IDS": "hoap2_description.joints",
+    "WALKING_JOINTS": "hoap2_description.joints",
+    "index_of": "hoap2_description.joints",
+    "MUJOCO_FREE_JOINT": "hoap2_description.models",
+    "ROOT_LINK": "hoap2_description.models",
+    "URDF_PATH": "hoap2_description.models",
+    "load_humanoid_robot": "hoap2_description.models",
+    "load_mujoco_model": "hoap2_description.models",
+    "load_mujoco_spec": "hoap2_description.models",
+    "load_pinocchio_model": "hoap2_description.models",
+    "load_placo_robot": "hoap2_description.models",
+    "SOLE_FRAMES": "hoap2_description.poses",
+    "base_pose_on_floor": "hoap2_description.poses",
+    "home_pose": "hoap2_description.poses",
+    "sole_poses_in_trunk": "hoap2_description.poses",
+    "FOOT_SENSOR_NAMES": "hoap2_description.sensors",
+    "FOOT_SENSOR_POSITIONS": "hoap2_description.sensors",
+    "SensorFrame": "hoap2_description.sensors",
+    "SensorLog": "hoap2_description.sensors",
+    "JointTrajectory": "hoap2_description.trajectory",
+}
 
 __all__ = [
     "EFFORT_LIMITS",
@@ -82,3 +80,6 @@ __all__ = [
     "to_mujoco_qpos",
     "to_pinocchio_q",
 ]
+
+
+__getattr__, __dir__ = lazy_attributes(__name__, _EXPORTS, globals())

@@ -6,7 +6,6 @@ from functools import cache
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from hoap2_description.configuration import to_pinocchio_q
 from hoap2_description.exceptions import InvalidConfigurationError
@@ -63,6 +62,8 @@ def base_pose_on_floor(q: np.ndarray,
     origin (both soles are flat at z = 0 when ``q`` makes them coplanar, as ``home_pose`` does).
     "left"/"right": that sole is level at the origin, the other follows the joints.
     """
+    from scipy.spatial.transform import Rotation  # slow to import; few callers need it
+
     soles = sole_poses_in_trunk(q)
     if support == "both":
         rotations = Rotation.from_matrix([soles["left"][0], soles["right"][0]])

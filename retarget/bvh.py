@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from retarget.exceptions import MocapFormatError
 from retarget.markers import MarkerTrajectory
@@ -116,30 +115,45 @@ def parse_bvh(path: str | os.PathLike) -> tuple[list[BvhJoint], np.ndarray, floa
     return joints, motion, frame_time
 
 
+def axis_rotations(axis: str, degrees: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotation matrices about the "X", "Y" or "Z" axis by ``degrees`` (T,).
+
+    NumPy rather than SciPy's ``Rotation``: importing ``scipy.spatial`` costs more than the
+    rest of a CMU file's retargeting start-up.
+    """
+    angles = np.radians(degrees)
+    cos, sin = np.cos(angles), np.sin(angles)
+    first, second = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}[axis]
+    matrices = np.zeros((len(angles), 3, 3))
+    matrices[:, "XYZ".index(axis), "XYZ".index(axis)] = 1.0
+    matrices[:, first, first] = matrices[:, second, second] = cos
+    matrices[:, first, second] = -sin
+    matrices[:, second, first] = sin
+    return matrices
+
+
 def forward_kinematics(joints: list[BvhJoint], motion: np.ndarray) -> np.ndarray:
     """(T, J, 3) world positions of every joint (and End Site), file units and axes."""
     count = len(motion)
-    rotations: list[Rotation] = []
+    rotations: list[np.ndarray] = []  # (T, 3, 3) world rotation of each joint
     positions = np.zeros((count, len(joints), 3))
     for j, joint in enumerate(joints):
         translation = np.tile(joint.offset, (count, 1))
-        order, angles = "", []
+        local = np.broadcast_to(np.eye(3), (count, 3, 3))
         for k, channel in enumerate(joint.channels):
             column = motion[:, joint.first_column + k]
             if channel in POSITION_CHANNELS:
                 translation[:, POSITION_CHANNELS[channel]] = column
-            else:
-                order += ROTATION_CHANNELS[channel]
-                angles.append(column)
-        local = (Rotation.from_euler(order, np.stack(angles, axis=1), degrees=True) if order
-                 else Rotation.identity(count))
+            else:  # intrinsic: each rotation about the axes already turned by the previous ones
+                local = local @ axis_rotations(ROTATION_CHANNELS[channel], column)
         if joint.parent < 0:
             rotations.append(local)
             positions[:, j] = translation
         else:
             parent = rotations[joint.parent]
-            rotations.append(parent * local)
-            positions[:, j] = positions[:, joint.parent] + parent.apply(translation)
+            rotations.append(parent @ local)
+            positions[:, j] = positions[:, joint.parent] + np.einsum("tij,tj->ti", parent,
+                                                                     translation)
     return positions
 
 

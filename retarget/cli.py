@@ -20,13 +20,11 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from hoap2_description.exceptions import Hoap2Error
+# Everything heavier (NumPy, the solver's libraries, the process pool, the viewer) is imported
+# where it is used, so that ``retarget --help`` starts in a fraction of a second.
 
 MOTION_SUFFIXES = (".c3d", ".trc", ".bvh")
 FORMAT_SUFFIXES = {"npz": ".npz", "csv": ".csv", "motionlib": ".motionlib.npz"}
@@ -106,6 +104,7 @@ def retarget_one(source: Path, output: Path, options: dict, write_csv: bool,
     """Retarget ``source`` into ``output`` (``output_format``, a key of ``FORMAT_SUFFIXES``);
     returns (Outcome, with ``keep_run`` the run, or the report the gate refused; else None).
     Never raises for bad input: the error is the Outcome's one-line message."""
+    from hoap2_description.exceptions import Hoap2Error
     from retarget.exceptions import ImplausibleRetargetError
     from retarget.pipeline import retarget_motion
 
@@ -239,6 +238,8 @@ def run_file(args: argparse.Namespace) -> int:
 def show_run(viewer, run) -> None:
     """Draw a retargeting run: the robot moving, the robot-scale human landmarks (red) and
     the robot's own target points (green)."""
+    import numpy as np
+
     trajectory = run.trajectory
     viewer.look_at(np.nanmean(trajectory.base_pose[:, :3], axis=0) * [1.0, 1.0, 0.5])
     viewer.animate(trajectory.rate, trajectory.full(), trajectory.base_pose, points={
@@ -248,6 +249,8 @@ def show_run(viewer, run) -> None:
 
 
 def run_directory(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
     from tqdm import tqdm
 
     sources = sorted(p for p in args.input.iterdir()

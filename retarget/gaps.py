@@ -9,7 +9,6 @@ start or end of the clip, stay invalid: the IK drops that target in those frames
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from hoap2_description.support import runs
 
@@ -47,6 +46,8 @@ def fill_gaps(names: tuple[str, ...], positions: np.ndarray, valid: np.ndarray, 
         interior = [(a, b) for a, b in runs if a > 0 and b < len(seen)]
         short = [(a, b) for a, b in interior if b - a <= longest_filled]
         if short and seen.sum() >= 4:
+            from scipy.interpolate import CubicSpline  # SciPy's interpolation loads slowly
+
             spline = CubicSpline(frames[seen], positions[seen, m])
             for a, b in short:
                 positions[a:b, m] = spline(frames[a:b])

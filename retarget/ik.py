@@ -22,6 +22,7 @@ what cannot be followed is left as a residual, reported per target and frame (se
 from __future__ import annotations
 
 import functools
+import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
@@ -46,6 +47,9 @@ _CORNER_LINK = "retarget_{}_sole_corner_{}"
 SOLE_CORNERS = np.array([[sx * SOLE_SIZE[0] / 2, sy * SOLE_SIZE[1] / 2, 0.0]
                          for sx in (1, -1) for sy in (1, -1)])
 """(4, 3) sole corners in the sole frame, m."""
+_SOLE_HALF = (SOLE_SIZE[0] / 2, SOLE_SIZE[1] / 2)
+_CORNERS_LIST = SOLE_CORNERS.tolist()
+_ORIGIN = np.zeros(3)
 
 
 @dataclass(frozen=True)
@@ -218,6 +222,16 @@ class MarkerIK:
         if unknown:
             raise RetargetError(f"free_joints has unknown joint(s) {', '.join(unknown)}")
         self._free = np.array([n in self.free_joints for n in self.joint_names])
+        self._free_names = [n for n in self.joint_names if n in self.free_joints]
+        self._free_q_index = self._q_index[self._free]
+        self._free_lower, self._free_upper = self._lower[self._free], self._upper[self._free]
+        model = self.robot.model
+        self._model_lower, self._model_upper = (model.lowerPositionLimit.copy(),
+                                                model.upperPositionLimit.copy())
+        self._model_lower[self._q_index] = self._lower
+        self._model_upper[self._q_index] = self._upper
+        self._reach = np.full(model.nq, np.inf)  # (nq,) rad/s a joint may move: free joints only
+        self._reach[self._free_q_index] = self._speed[self._free]
         legs = set(LEG_JOINTS)
         self.lower_body = np.array([self.joints_above(k) <= legs for k in range(len(self.frames))])
         """(K,) bool: targets on the pelvis or the legs."""
@@ -271,6 +285,8 @@ class MarkerIK:
         self.target_tasks: list = [None] * len(self.frames)
         self.stance_tasks: dict = dict.fromkeys(SIDES)
         self.floor_tasks: dict = {}
+        self._floor_task_names = {(side, c): (_CORNER_LINK.format(side, c), f"{side}_floor_{c}")
+                                  for side in SIDES for c in range(len(SOLE_CORNERS))}
         self.level_tasks = {}
         for side in SIDES:
             task = solver.add_orientation_task(SOLE_FRAMES[side], np.eye(3))
@@ -338,6 +354,7 @@ class MarkerIK:
         settle_frames = round(self.options.stance_settle * rate)
         self._start(positions[first], used[first], home)
         if support is not None:
+            com_targets = np.column_stack([support, np.zeros(n_frames)])
             self.balance_task = self.solver.add_com_task(np.zeros(3))
             self.balance_task.mask.set_axises("xy")
             self.balance_task.configure("balance", "soft", self.options.balance_weight)
@@ -346,7 +363,7 @@ class MarkerIK:
                 if not held[t]:
                     self._set_targets(positions[t], used[t])
                     if support is not None:
-                        self.balance_task.target_world = np.append(support[t], 0.0)
+                        self.balance_task.target_world = com_targets[t]
                     if t > first:
                         self._regularise(states[max(first, t - 2):t])
                         self._bound_joint_speeds(states[t - 1], 1.0 / rate)
@@ -372,13 +389,16 @@ class MarkerIK:
         sole_ids = [model.getFrameId(SOLE_FRAMES[side]) for side in SIDES]
         points = np.empty((len(states), len(self.frames), 3))
         soles = np.empty((len(states), 2, 3))
-        corners = np.empty((len(states), 2, len(SOLE_CORNERS)))
+        sole_z_rows = np.empty((len(states), 2, 3))  # third row of each sole's rotation
+        place = pinocchio.updateFramePlacement  # only the frames measured, not all of them
         for t, q in enumerate(states):
-            pinocchio.framesForwardKinematics(model, data, q)
-            points[t] = [data.oMf[i].translation for i in target_ids]
+            pinocchio.forwardKinematics(model, data, q)
+            points[t] = [place(model, data, i).translation for i in target_ids]
             for s, i in enumerate(sole_ids):
-                soles[t, s] = data.oMf[i].translation
-                corners[t, s] = data.oMf[i].rotation[2] @ SOLE_CORNERS.T + soles[t, s, 2]
+                pose = place(model, data, i)
+                soles[t, s] = pose.translation
+                sole_z_rows[t, s] = pose.rotation[2]
+        corners = sole_z_rows @ SOLE_CORNERS.T + soles[..., 2:]
         return points, soles, corners
 
     def _com_heights(self, solution: IKSolution) -> np.ndarray:
@@ -425,8 +445,8 @@ class MarkerIK:
 
     def _set_targets(self, targets: np.ndarray, valid: np.ndarray) -> None:
         """Point the target tasks at this frame's targets; drop the missing ones."""
-        for k, task in enumerate(self.target_tasks):
-            if valid[k]:
+        for k, (task, seen) in enumerate(zip(self.target_tasks, valid.tolist(), strict=True)):
+            if seen:
                 if task is None:
                     task = self.solver.add_position_task(_TARGET_LINK.format(k), targets[k])
                     task.configure(f"target_{k}", "soft", float(self.weights[k]))
@@ -441,26 +461,30 @@ class MarkerIK:
         """Pull toward the previous frame moved on at its own speed (a constant-velocity guess):
         this damps jitter (accelerations) without making smooth motion lag, as a pull toward
         the previous frame itself would. previous_states: (1 or 2, nq), oldest first."""
-        recent = previous_states[:, self._q_index]
+        recent = previous_states[:, self._free_q_index]
         guess = recent[-1] if len(recent) == 1 else 2.0 * recent[-1] - recent[-2]
-        guess = np.where(self._free, np.clip(guess, self._lower, self._upper), recent[-1])
-        self.posture_task.set_joints(dict(zip(self.joint_names, guess, strict=True)))
+        guess = np.clip(guess, self._free_lower, self._free_upper)
+        # Masked joints do not move, so only the free joints' targets matter.
+        self.posture_task.set_joints(dict(zip(self._free_names, guess.tolist(), strict=True)))
 
     def _bound_joint_speeds(self, previous_state: np.ndarray, period: float) -> None:
-        """Position bounds for this frame: the joint limits, narrowed to one period of speed."""
-        previous = previous_state[self._q_index]
+        """Position bounds for this frame: the joint limits, narrowed to one period of speed.
+
+        Written into the model's (nq,) limit vectors, which placo reads, in one assignment each
+        rather than one ``set_joint_limits`` call per joint; masked joints (infinite reach) and
+        the floating base's entries (unused) keep their limits."""
         if not self.options.velocity_limits:
             return
-        reach = self._speed * period
-        lower = np.maximum(self._lower, np.minimum(previous, self._upper) - reach)
-        upper = np.minimum(self._upper, np.maximum(previous, self._lower) + reach)
-        for name, lo, hi, free in zip(self.joint_names, lower, upper, self._free, strict=True):
-            if free:
-                self.robot.set_joint_limits(name, lo, hi)
+        reach = self._reach * period
+        model = self.robot.model
+        model.lowerPositionLimit = np.maximum(
+            self._model_lower, np.minimum(previous_state, self._model_upper) - reach)
+        model.upperPositionLimit = np.minimum(
+            self._model_upper, np.maximum(previous_state, self._model_lower) + reach)
 
     def _restore_joint_limits(self) -> None:
-        for name, lo, hi in zip(self.joint_names, self._lower, self._upper, strict=True):
-            self.robot.set_joint_limits(name, lo, hi)
+        model = self.robot.model
+        model.lowerPositionLimit, model.upperPositionLimit = self._model_lower, self._model_upper
 
     def _reset_tasks(self) -> None:
         """Remove every per-frame task, so that the next clip starts clean."""
@@ -478,6 +502,7 @@ class MarkerIK:
 
     def _solve_frame(self, stance: np.ndarray, max_steps: int, settle_frames: int) -> int:
         """QP steps until converged (or out of budget); returns how many were taken."""
+        stance = stance.tolist()
         for side, in_stance in zip(SIDES, stance, strict=True):
             if not in_stance:
                 self._release_foot(side)
@@ -487,13 +512,13 @@ class MarkerIK:
                          if in_stance and self.stance_tasks[side] is None]
         self._clear_floor()
         budget, steps = max_steps, 0
+        # The kinematics are up to date here: ``_start`` and every step end by updating them.
         while True:
-            self.robot.update_kinematics()
             step = self.solver.solve(True)
             steps += 1
             self.robot.update_kinematics()
             pushed = self._push_corners_up()
-            converged = np.max(np.abs(step)) < self.options.tolerance
+            converged = abs(step).max() < self.options.tolerance
             if touching_down and (converged or steps >= budget):
                 for side in touching_down:
                     self._lock_foot(side)
@@ -507,9 +532,9 @@ class MarkerIK:
     def _level_feet(self) -> None:
         """Aim each level task at its sole's present heading and pitch with zero roll."""
         for side, task in self.level_tasks.items():
-            fx, fy, fz = self.robot.get_T_world_frame(SOLE_FRAMES[side])[:3, 0]
+            fx, fy, fz = self.robot.get_T_world_frame(SOLE_FRAMES[side])[:3, 0].tolist()
             # across = z × forward, normalised: horizontal; up = forward × across.
-            norm = max(np.hypot(fx, fy), 1e-9)
+            norm = max(math.hypot(fx, fy), 1e-9)
             ax, ay = -fy / norm, fx / norm
             task.R_world_frame = np.array([[fx, ax, -fz * ay],
                                            [fy, ay, fz * ax],
@@ -522,14 +547,16 @@ class MarkerIK:
         """Add a floor task for every sole corner below the floor; True if any was added."""
         pushed = False
         for side in SIDES:
-            pose = self.robot.get_T_world_frame(SOLE_FRAMES[side])
-            heights = pose[2, :3] @ SOLE_CORNERS.T + pose[2, 3]
-            for c in np.flatnonzero(heights < 0.0):
-                if (side, c) not in self.floor_tasks:
-                    task = self.solver.add_position_task(_CORNER_LINK.format(side, c),
-                                                         np.zeros(3))
+            tilt_x, tilt_y, _, height = self.robot.get_T_world_frame(SOLE_FRAMES[side])[2].tolist()
+            if height - abs(tilt_x) * _SOLE_HALF[0] - abs(tilt_y) * _SOLE_HALF[1] >= 0.0:
+                continue  # the lowest corner is on or above the floor
+            for c, (corner_x, corner_y, _) in enumerate(_CORNERS_LIST):
+                if (corner_x * tilt_x + corner_y * tilt_y + height < 0.0
+                        and (side, c) not in self.floor_tasks):
+                    frame, name = self._floor_task_names[side, c]
+                    task = self.solver.add_position_task(frame, _ORIGIN)
                     task.mask.set_axises("z")
-                    task.configure(f"{side}_floor_{c}", "soft", self.options.floor_weight)
+                    task.configure(name, "soft", self.options.floor_weight)
                     self.floor_tasks[side, c] = task
                     pushed = True
         return pushed
@@ -563,6 +590,8 @@ class MarkerIK:
             if lock is None:
                 continue
             lock.frames += 1
+            if lock.frames > max(1, settle_frames):
+                continue  # settled: the target is already the flat pose
             share = min(1.0, lock.frames / max(1, settle_frames))
             target = lock.flat.copy()
             turn = pinocchio.log3(lock.flat[:3, :3].T @ lock.landed[:3, :3])

@@ -3,7 +3,14 @@ import re
 import numpy as np
 import pytest
 
-from retarget.bvh import POSITION_CHANNELS, forward_kinematics, parse_bvh, read_bvh, read_bvh_raw
+from retarget.bvh import (
+    POSITION_CHANNELS,
+    axis_rotations,
+    forward_kinematics,
+    parse_bvh,
+    read_bvh,
+    read_bvh_raw,
+)
 from retarget.conventions import CMU_UNIT
 from retarget.exceptions import MocapFormatError, UnitsError
 from retarget.presets import detect_markerset
@@ -56,6 +63,18 @@ def test_non_default_channel_order_matches_hand_computed_fk(tmp_path):
     knee_at = np.array([0, 90, 0]) + root @ [0, -50, 5]
     assert np.allclose(points[1, 1], knee_at)
     assert np.allclose(points[1, 2], knee_at + knee @ [0, 0, 10])
+
+
+@pytest.mark.parametrize("order", ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"])
+def test_channel_rotations_compose_like_intrinsic_euler_angles(order):
+    from scipy.spatial.transform import Rotation
+
+    angles = np.random.default_rng(7).uniform(-180, 180, (20, 3))
+    composed = np.broadcast_to(np.eye(3), (20, 3, 3))
+    for k, axis in enumerate(order):
+        composed = composed @ axis_rotations(axis, angles[:, k])
+    expected = Rotation.from_euler(order, angles, degrees=True).as_matrix()  # upper case: intrinsic
+    assert np.allclose(composed, expected, atol=1e-12)
 
 
 def test_unknown_channel_raises(tmp_path):

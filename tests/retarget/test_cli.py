@@ -260,3 +260,14 @@ def test_a_batch_counts_implausible_apart_from_failed(mocap, legless_c3d, tmp_pa
     assert "legless.npz (implausible, kept)" in accepted.stdout
     assert sorted(p.name for p in out.iterdir()) == ["legless.npz",
                                                      "opensim_walking2_markers.npz"]
+
+
+def test_help_loads_none_of_the_heavy_libraries():
+    script = ("import sys\nfrom retarget.cli import main\ntry:\n    main(['--help'])\n"
+              "except SystemExit:\n    pass\n"
+              "print(' '.join(sorted({m.split('.')[0] for m in sys.modules})))")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                            check=True)
+    loaded = set(result.stdout.split("\n")[-2].split())
+    heavy = {"numpy", "scipy", "placo", "pinocchio", "ezc3d", "meshcat", "mujoco", "tqdm"}
+    assert "argparse" in loaded and not loaded & heavy, sorted(loaded & heavy)

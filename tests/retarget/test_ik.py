@@ -92,6 +92,15 @@ def test_joint_speed_limits_hold_between_frames():
     assert np.max(np.abs(np.diff(without.q, axis=0))) > np.max(VELOCITY_LIMITS) / RATE
 
 
+def test_speed_bounds_are_lifted_after_a_clip():
+    q, base = _swinging_legs(20)
+    ik = MarkerIK(FRAMES, OFFSETS, np.ones(len(FRAMES)), IKOptions(**NO_STANCE))
+    ik.solve(_points(q, base), np.ones((20, len(FRAMES)), bool), RATE, home_pose())
+    index = [ik.robot.get_joint_offset(name) for name in JOINT_NAMES]
+    assert np.array_equal(ik.robot.model.lowerPositionLimit[index], LOWER_LIMITS)
+    assert np.array_equal(ik.robot.model.upperPositionLimit[index], UPPER_LIMITS)
+
+
 def test_feet_never_go_below_the_floor():
     q, base = _swinging_legs(60)
     base[:, 2] -= 0.05  # targets put the soles 2 cm below the floor
