@@ -5,8 +5,11 @@ Rules (see retarget/README.md):
   ``units``, which overrides it (reported). With neither (BVH, headerless files) the unit is
   inferred from the body's size: the one of m, cm, mm that makes the subject 0.5-2.5 m tall.
 - Up axis: ``up`` if given ("x", "+y", "-z", ...); else what the file says (C3D POINT:Y_SCREEN);
-  else detected as the axis of the largest extent of a mid-clip frame (a standing or walking
-  body is taller than it is wide or deep), signed so that head landmarks lie above foot ones.
+  else detected as the axis of the largest median extent over the frames (a standing or walking
+  body is taller than it is wide or deep; a single mid-stride frame may not be), signed so that
+  head landmarks lie above foot ones; without head landmarks (a lower-body set), so that foot
+  landmarks lie below the others; without either, so that the floor contact is at the low end
+  (the lowest point of a frame is a stance foot, which rests; the highest one moves).
 - Heading: rotate about z so that the subject faces +x. The facing direction is the
   horizontal normal of the mean left-minus-right vector of left/right marker pairs; without
   pairs it is the direction of travel (if the clip moves more than 0.5 m); else the file's.
@@ -18,6 +21,7 @@ Rules (see retarget/README.md):
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 
@@ -86,17 +90,36 @@ def parse_up(up: str, source: str) -> tuple[int, int]:
 
 def detect_up(names: tuple[str, ...], points: np.ndarray) -> tuple[int, int]:
     """(axis, sign) of 'up' in the file, from the body's shape (see module rules)."""
-    frame = points[_reference_frame(points)]
-    finite = np.all(np.isfinite(frame), axis=1)
-    axis = int(np.argmax(np.ptp(frame[finite], axis=0)))
-    heads = [i for i, n in enumerate(names) if _HEAD.search(n) and finite[i]]
-    feet = [i for i, n in enumerate(names) if _FOOT.search(n) and finite[i]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # frames or points with no sample
+        extents = np.nanmax(points, axis=1) - np.nanmin(points, axis=1)
+        axis = int(np.argmax(np.nanmedian(extents, axis=0)))
+        level = np.nanmedian(points[..., axis], axis=0)  # (M,) each point's median height
+    seen = np.isfinite(level)
+    heads = [i for i, n in enumerate(names) if _HEAD.search(n) and seen[i]]
+    feet = [i for i, n in enumerate(names) if _FOOT.search(n) and seen[i]]
+    others = [i for i in np.flatnonzero(seen) if i not in feet]
     if heads and feet:
-        sign = 1 if frame[heads, axis].mean() > frame[feet, axis].mean() else -1
-    else:
-        values = frame[finite, axis]
-        sign = 1 if np.median(values) > (values.min() + values.max()) / 2 else -1
-    return axis, sign
+        return axis, 1 if level[heads].mean() > level[feet].mean() else -1
+    if feet and others:
+        return axis, 1 if level[others].mean() > level[feet].mean() else -1
+    return axis, _floor_side(points, axis)
+
+
+def _floor_side(points: np.ndarray, axis: int) -> int:
+    """+1 when the floor is at the low end of ``axis``, -1 at the high end: the point at the
+    floor end of a frame is a foot in stance, slower than the one at the other end."""
+    coordinate = np.where(np.isfinite(points[..., axis]), points[..., axis], np.nan)
+    usable = np.flatnonzero(np.isfinite(coordinate).any(axis=1))
+    if len(usable) < 3:
+        return 1
+    speeds = {}
+    for end, pick in (("low", np.nanargmin), ("high", np.nanargmax)):
+        chosen = pick(coordinate[usable], axis=1)
+        moved = np.linalg.norm(points[usable[1:], chosen[:-1]] - points[usable[:-1], chosen[:-1]],
+                               axis=1)
+        speeds[end] = np.nanmedian(moved)
+    return 1 if not speeds["low"] > speeds["high"] else -1
 
 
 def up_to_z(axis: int, sign: int) -> np.ndarray:

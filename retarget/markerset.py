@@ -4,8 +4,9 @@ A ``MarkerSet`` lists ``Target``s. Robot side: a robot frame, an offset in that 
 scale), a weight, and a parent target (the chain used for scaling, see ``retarget.scaling``).
 Human side: a ``Landmark`` expression with optional alternatives, the first whose markers the
 clip has being used. Standard targets (``STANDARD_TARGETS``: joint centres, toe, heel, pelvis,
-torso, head) carry their robot side; a user TOML file (schema in retarget/README.md) names them
-or defines its own.
+waist, torso, head) carry their robot side; a user TOML file (schema in retarget/README.md) names
+them or defines its own, and may start from a preset or the structural mapping (``base``) and
+change only some targets (``MarkerSetOverride``).
 """
 
 from __future__ import annotations
@@ -108,8 +109,17 @@ def _sided() -> dict[str, StandardTarget]:
     return targets
 
 
+WAIST_JOINT_IN_TRUNK = (0.034, 0.0, 0.055)
+"""m: the origin of HOAP-2's waist_pitch joint in the trunk frame (hoap2.urdf)."""
+NECK_BASE_FRAME = "head_base"
+"""The robot frame at the base of the neck, on the torso link, level with the shoulders' top:
+where a skeleton's neck joint sits (the skeleton presets' torso target)."""
+
 STANDARD_TARGETS: dict[str, StandardTarget] = {
     "pelvis": StandardTarget("trunk", (0, 0, 0), None, "pelvis"),
+    # A skeleton's lowest spine joint is the human counterpart of the robot's waist joint; on the
+    # trunk link, it fixes the pelvis's pitch, which the hip targets (on the hip axis) leave free.
+    "waist": StandardTarget("trunk", WAIST_JOINT_IN_TRUNK, "pelvis", "lumbar"),
     "torso": StandardTarget("imu", (0, 0, 0), "pelvis", "trunk"),
     "head": StandardTarget("head", (0, 0, 0), "torso", "neck"),
     **_sided(),
@@ -180,11 +190,36 @@ class MarkerSet:
             issues.append(f"target {target.name}: left out ({reason})")
         return [(t, chosen[t.name]) for t in self.targets if t.name in chosen], issues
 
+    def mapping(self, traj: MarkerTrajectory) -> dict[str, list[str]]:
+        """Target -> the markers its landmark reads in ``traj`` (the targets it can drive)."""
+        return {t.name: list(lm.needs()) for t, lm in self.resolve(traj)[0]}
+
     def coverage(self, names: tuple[str, ...]) -> float:
         """Share of targets whose markers ``names`` hold (0 when the pelvis is missing)."""
         found = [t.landmark_for(names) is not None for t in self.targets]
         pelvis = next(t for t in self.targets if t.name == "pelvis")
         return 0.0 if pelvis.landmark_for(names) is None else sum(found) / len(found)
+
+
+@dataclass(frozen=True)
+class MarkerSetOverride:
+    """A marker set given as changes to another: ``base`` (a preset name or ``"topology"``, the
+    mapping by structure) with ``targets`` replacing or adding to the base's targets by name,
+    and the base's targets named in ``removed`` left out. Resolved against a clip by
+    ``retarget.pipeline.choose_markerset``."""
+
+    name: str
+    description: str
+    base: str
+    targets: tuple[Target, ...]
+    removed: tuple[str, ...] = ()
+
+    def applied_to(self, base: MarkerSet) -> MarkerSet:
+        """``base`` with this override's targets in place of (or beside) its own."""
+        replacing = {t.name: t for t in self.targets}
+        kept = [replacing.pop(t.name, t) for t in base.targets if t.name not in self.removed]
+        targets = _parent_first(kept + list(replacing.values()), self.name)
+        return MarkerSet(self.name, self.description or base.description, tuple(targets))
 
 
 def make_target(name: str, landmarks: list[Landmark], weight: float = 1.0,
@@ -198,25 +233,44 @@ def make_target(name: str, landmarks: list[Landmark], weight: float = 1.0,
                   tuple(landmarks), spec.parent, spec.segment)
 
 
-def load_markerset(path: str | os.PathLike) -> MarkerSet:
-    """Read a user marker set from TOML (schema in retarget/README.md)."""
+TOP_LEVEL_KEYS = ("name", "description", "base", "remove", "targets")
+TOPOLOGY = "topology"
+"""``base`` value for the mapping by structure (``retarget.topology``)."""
+
+
+def load_markerset(path: str | os.PathLike, bases: tuple[str, ...] = ()
+                   ) -> MarkerSet | MarkerSetOverride:
+    """Read a user marker set from TOML (schema in retarget/README.md). bases: the names a
+    ``base`` key may take (the presets and ``"topology"``); a file with ``base`` gives a
+    ``MarkerSetOverride``."""
     path = Path(path)
     try:
         document = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeError) as exc:
         raise MarkerSetError(f"{path}: not valid TOML ({exc})") from None
-    unknown = set(document) - {"name", "description", "targets"}
+    unknown = set(document) - set(TOP_LEVEL_KEYS)
     if unknown:
-        raise MarkerSetError(f"{path}: unknown top-level key(s) {', '.join(sorted(unknown))}")
-    if not isinstance(document.get("targets"), dict) or not document["targets"]:
+        raise MarkerSetError(f"{path}: unknown top-level key(s) {', '.join(sorted(unknown))}; "
+                             f"allowed: {', '.join(TOP_LEVEL_KEYS)}")
+    base = document.get("base")
+    if base is not None and base not in bases:
+        raise MarkerSetError(f"{path}: base is {base!r}, expected one of {', '.join(bases)}")
+    removed = document.get("remove", [])
+    if not (isinstance(removed, list) and all(isinstance(r, str) for r in removed)):
+        raise MarkerSetError(f"{path}: remove is {removed!r}, expected a list of target names")
+    if removed and base is None:
+        raise MarkerSetError(f"{path}: remove needs a base to remove targets from")
+    entries = document.get("targets", {} if base is not None else None)
+    if not isinstance(entries, dict) or not (entries or base is not None):
         raise MarkerSetError(f"{path}: missing table [targets.<name>]")
-    if "pelvis" not in document["targets"]:
+    if base is None and "pelvis" not in entries:
         raise MarkerSetError(f"{path}: needs a 'pelvis' target (the root every chain hangs "
                              "from)")
-    targets = [_target_from_toml(name, entry, path)
-               for name, entry in document["targets"].items()]
-    return MarkerSet(str(document.get("name", path.stem)), str(document.get("description", "")),
-                     tuple(_parent_first(targets, path)))
+    targets = [_target_from_toml(name, entry, path) for name, entry in entries.items()]
+    name, description = str(document.get("name", path.stem)), str(document.get("description", ""))
+    if base is not None:
+        return MarkerSetOverride(name, description, base, tuple(targets), tuple(removed))
+    return MarkerSet(name, description, tuple(_parent_first(targets, path)))
 
 
 TARGET_KEYS = {"human", "alternatives", "weight", "frame", "offset", "parent", "segment"}
@@ -276,14 +330,14 @@ def _landmark(expr: object, where: str) -> Landmark:
                          "a {name = weight} table or a hip_centre table")
 
 
-def _parent_first(targets: list[Target], path: Path) -> list[Target]:
+def _parent_first(targets: list[Target], where: str | Path) -> list[Target]:
     """Targets ordered so that each comes after its parent."""
     placed: list[Target] = []
     pending = list(targets)
     while pending:
         ready = [t for t in pending if t.parent is None or t.parent in {p.name for p in placed}]
         if not ready:
-            raise MarkerSetError(f"{path}: target(s) {', '.join(t.name for t in pending)}: "
+            raise MarkerSetError(f"{where}: target(s) {', '.join(t.name for t in pending)}: "
                                  "parents form a cycle or are missing")
         placed += ready
         pending = [t for t in pending if t not in ready]

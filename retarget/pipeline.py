@@ -21,15 +21,16 @@ from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
 from retarget.calibration import register_floor
 from retarget.conventions import PLAUSIBLE_HEIGHT, body_extent
-from retarget.exceptions import NoValidDataError, UnitsError
+from retarget.exceptions import MissingMarkersError, NoValidDataError, UnitsError
 from retarget.ik import IKOptions, MarkerIK
 from retarget.markers import MarkerTrajectory
-from retarget.markerset import MarkerSet, load_markerset
+from retarget.markerset import TOPOLOGY, MarkerSet, MarkerSetOverride, load_markerset
 from retarget.presets import PRESETS, detect_markerset, preset
 from retarget.quality import QualityReport, assess
 from retarget.reader import read_motion
 from retarget.scaling import RobotTargets
 from retarget.stance import StanceThresholds
+from retarget.topology import map_skeleton
 
 
 def _check_body_size(traj: MarkerTrajectory) -> None:
@@ -51,16 +52,40 @@ def _seen_span(targets: RobotTargets) -> tuple[int, int]:
     return int(seen[0]), int(seen[-1]) + 1
 
 
-def choose_markerset(traj: MarkerTrajectory, markerset: str | os.PathLike | MarkerSet | None
-                     ) -> MarkerSet:
-    """A ``MarkerSet``: given, a preset name, a TOML file, or (``None``) the best preset."""
+MarkerSetChoice = str | os.PathLike | MarkerSet | MarkerSetOverride | None
+
+
+def choose_markerset(traj: MarkerTrajectory, markerset: MarkerSetChoice
+                     ) -> tuple[MarkerSet, str]:
+    """The ``MarkerSet`` for ``traj`` and how it was chosen: given; a preset name; a TOML file
+    (whole, or a ``base`` with changes); ``"topology"``, the mapping by structure; or
+    (``None``) the preset that fits the names, else the mapping by structure."""
     if isinstance(markerset, MarkerSet):
-        return markerset
+        return markerset, "given"
     if markerset is None:
-        return detect_markerset(traj)
+        try:
+            return detect_markerset(traj), "preset matched by names"
+        except MissingMarkersError as names_error:
+            try:
+                return _by_structure(traj)
+            except MissingMarkersError as structure_error:
+                raise MissingMarkersError(f"{names_error}; mapping by structure failed too: "
+                                          f"{structure_error}") from None
+    if str(markerset) == TOPOLOGY:
+        return _by_structure(traj)
     if str(markerset) in PRESETS:
-        return preset(str(markerset))
-    return load_markerset(markerset)
+        return preset(str(markerset)), "preset given"
+    if not isinstance(markerset, MarkerSetOverride):
+        markerset = load_markerset(markerset, (*PRESETS, TOPOLOGY))
+        if isinstance(markerset, MarkerSet):
+            return markerset, "TOML file"
+    base, how = choose_markerset(traj, markerset.base)
+    return markerset.applied_to(base), f"TOML changes to {base.name} ({how})"
+
+
+def _by_structure(traj: MarkerTrajectory) -> tuple[MarkerSet, str]:
+    mapping = map_skeleton(traj)
+    return mapping.markerset(), f"mapped by structure ({mapping.tree})"
 
 
 @dataclass
@@ -108,7 +133,7 @@ def solve_targets(targets: RobotTargets, options: IKOptions | None = None,
     return Retargeting(trajectory, report, targets, solution.robot_points)
 
 
-def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | MarkerSet | None = None,
+def retarget_file(path: str | os.PathLike, markerset: MarkerSetChoice = None,
                   units: str | None = None, up: str | None = None, start: float | None = None,
                   end: float | None = None, rate: float | None = None, *,
                   calibrate_feet: bool = True,
@@ -123,23 +148,27 @@ def retarget_file(path: str | os.PathLike, markerset: str | os.PathLike | Marker
 
 
 def retarget_motion(path: str | os.PathLike,
-                    markerset: str | os.PathLike | MarkerSet | None = None,
+                    markerset: MarkerSetChoice = None,
                     units: str | None = None, up: str | None = None, start: float | None = None,
                     end: float | None = None, rate: float | None = None, *,
                     calibrate_feet: bool = True, **ik_options) -> Retargeting:
     """Retarget one C3D, TRC or BVH file to HOAP-2.
 
-    markerset: a preset name (``retarget.presets.PRESETS``), a TOML marker-set file, a
-    ``MarkerSet``, or None to pick the preset that fits the file's markers. units, up, start,
-    end, rate: as ``read_motion``. calibrate_feet: fit the foot targets' heights and the
-    floor height to the subject's stance phases first (``calibration``). ik_options: fields
-    of ``IKOptions``.
+    markerset: a preset name (``retarget.presets.PRESETS``), ``"topology"`` (mapped by the
+    skeleton's structure), a TOML marker-set file, a ``MarkerSet``, or None to pick the preset
+    that fits the file's markers, else the mapping by structure (``choose_markerset``).
+    units, up, start, end, rate: as ``read_motion``. calibrate_feet: fit the foot targets'
+    heights and the floor height to the subject's stance phases first (``calibration``).
+    ik_options: fields of ``IKOptions``.
     Raises a ``RetargetError`` subclass (message names the file and the problem) on bad input.
     """
     options = IKOptions.from_kwargs(**ik_options)
     traj = read_motion(path, units=units, up=up, start=start, end=end, rate=rate)
     _check_body_size(traj)
-    chosen = choose_markerset(traj, markerset)
+    chosen, how = choose_markerset(traj, markerset)
+    mapping = chosen.mapping(traj)
+    traj.issues.append(f"mapping: marker set {chosen.name}, {how}: " + "; ".join(
+        f"{target} = {'+'.join(markers)}" for target, markers in mapping.items()))
     targets, foot_calibration = build_targets(traj, chosen, calibrate_feet,
                                               options.stance_thresholds)
     # A capture volume entered late or left early leaves nothing to retarget at the ends.
@@ -157,6 +186,8 @@ def retarget_motion(path: str | os.PathLike,
         "start": start, "end": end, "rate": rate, "markerset": chosen.name,
         "frames_kept": list(seen),
     }
+    run.trajectory.metadata["mapping"] = {"markerset": chosen.name, "chosen": how,
+                                          "targets": mapping}
     run.trajectory.metadata["foot_calibration"] = foot_calibration
     return run
 

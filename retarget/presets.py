@@ -6,16 +6,35 @@
   else marker-based estimates (hip from the pelvis markers, lateral knee/ankle/elbow markers).
 - ``opensim_gait``: the OpenSim gait set of walking2 (thigh/shank clusters, epicondyles,
   malleoli, metatarsals, calcaneus, virtual joint centres ``LHJC/LKJC/LAJC``); no arm markers.
-- ``cmu_bvh``: the skeleton naming of the CMU BVH conversions (Hips, LeftUpLeg, LeftLeg,
-  LeftFoot, LeftToeBase, Spine, Neck, Head, LeftArm, LeftForeArm, LeftHand ...).
+- ``cmu_bvh``: the segment-named skeleton convention of the CMU BVH conversions and Mixamo
+  (Hips, LeftUpLeg, LeftLeg, LeftFoot, LeftToeBase, Spine, Spine1, Neck, Head, LeftArm,
+  LeftForeArm, LeftHand ...): each joint is named after the segment it moves.
+- ``joint_named``: the joint-named convention (Hips, LeftHip, LeftKnee, LeftAnkle, LeftToe or
+  LeftFoot, Spine, Neck, Head, LeftShoulder, LeftElbow, LeftWrist ...).
 - ``iclone_cc``: iClone Character Creator ``CC_Base_*`` rigs (the CMU iClone conversions).
+
+Skeleton presets (``skeleton_markerset``) put the torso target, driven by the neck joint, on the
+robot's neck base (``NECK_BASE_FRAME``), and drive the ``waist`` target (the robot's waist joint,
+on the trunk) by the lowest spine joint: matched so, the waist pitch follows the subject's trunk
+flexion instead of resting on its limit (HOAP-2's waist only bends forward; see
+docs/experiments/2026-12-17-skeleton-mapping-and-waist.md). A clip whose names match no preset
+is mapped by its structure (``retarget.topology``).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from retarget.exceptions import MissingMarkersError
 from retarget.markers import MarkerTrajectory
-from retarget.markerset import HipCentre, Landmark, MarkerMean, MarkerSet, make_target
+from retarget.markerset import (
+    NECK_BASE_FRAME,
+    HipCentre,
+    Landmark,
+    MarkerMean,
+    MarkerSet,
+    make_target,
+)
 
 SIDES = (("left", "L"), ("right", "R"))
 
@@ -77,44 +96,70 @@ def opensim_gait() -> MarkerSet:
 
 
 LIMB_LANDMARKS = ("hip", "knee", "ankle", "toe", "shoulder", "elbow", "wrist")
+SKELETON_TRUNK = ("pelvis", "waist", "torso", "head")
 
 
-def _skeleton_limbs(joint_of: dict[str, str], side_name: dict[str, str]
-                    ) -> dict[str, list[Landmark]]:
-    """Per side, each of ``LIMB_LANDMARKS`` at one skeleton joint: ``joint_of`` maps a landmark
-    to a joint name pattern with ``{s}`` for the side's spelling in ``side_name``."""
-    return {f"{side}_{landmark}": [_mean(joint_of[landmark].format(s=side_name[side]))]
-            for side in ("left", "right") for landmark in LIMB_LANDMARKS}
+def skeleton_markerset(name: str, description: str, joints: dict[str, list[Landmark]]
+                       ) -> MarkerSet:
+    """A marker set over a skeleton's joint positions: ``joints`` maps each standard target to
+    its landmarks (tried in order); the torso landmark is the neck joint, so its robot point is
+    the neck base (module docstring)."""
+    markerset = _build(name, description, joints)
+    return replace(markerset, targets=tuple(
+        replace(t, frame=NECK_BASE_FRAME) if t.name == "torso" else t
+        for t in markerset.targets))
+
+
+def _named_skeleton(name: str, description: str, trunk: dict[str, list[str]],
+                    limb: dict[str, list[str]], side_name: dict[str, str]) -> MarkerSet:
+    """``skeleton_markerset`` from name patterns: ``trunk`` maps pelvis/waist/torso/head to joint
+    names tried in order; ``limb`` maps each of ``LIMB_LANDMARKS`` to patterns with ``{s}`` for
+    the side's spelling in ``side_name``. A pelvis entry of two names is their mean."""
+    joints: dict[str, list[Landmark]] = {
+        "pelvis": [_mean(*n.split("+")) for n in trunk["pelvis"]],
+        **{target: [_mean(n) for n in trunk[target]] for target in SKELETON_TRUNK[1:]},
+        **{f"{side}_{landmark}": [_mean(p.format(s=side_name[side])) for p in limb[landmark]]
+           for side in ("left", "right") for landmark in LIMB_LANDMARKS},
+    }
+    return skeleton_markerset(name, description, joints)
 
 
 def cmu_bvh() -> MarkerSet:
-    landmarks: dict[str, list[Landmark]] = {
-        "pelvis": [_mean("LeftUpLeg", "RightUpLeg"), _mean("Hips")],
-        "torso": [_mean("Neck"), _mean("Spine1")],
-        "head": [_mean("Head")],
-        **_skeleton_limbs({"hip": "{s}UpLeg", "knee": "{s}Leg", "ankle": "{s}Foot",
-                           "toe": "{s}ToeBase", "shoulder": "{s}Arm", "elbow": "{s}ForeArm",
-                           "wrist": "{s}Hand"}, {"left": "Left", "right": "Right"}),
-    }
-    return _build("cmu_bvh", "CMU BVH conversions (Hips, LeftUpLeg, LeftLeg, ...)", landmarks)
+    return _named_skeleton(
+        "cmu_bvh", "segment-named skeleton: CMU BVH conversions, Mixamo (Hips, LeftUpLeg, "
+        "LeftLeg, ...)",
+        {"pelvis": ["LeftUpLeg+RightUpLeg", "Hips"], "waist": ["LowerBack", "Spine"],
+         "torso": ["Neck"], "head": ["Head"]},
+        {"hip": ["{s}UpLeg"], "knee": ["{s}Leg"], "ankle": ["{s}Foot"], "toe": ["{s}ToeBase"],
+         "shoulder": ["{s}Arm"], "elbow": ["{s}ForeArm"], "wrist": ["{s}Hand"]},
+        {"left": "Left", "right": "Right"})
+
+
+def joint_named() -> MarkerSet:
+    return _named_skeleton(
+        "joint_named", "joint-named skeleton (Hips, LeftHip, LeftKnee, LeftAnkle, ...)",
+        {"pelvis": ["LeftHip+RightHip", "Hips"], "waist": ["Spine"], "torso": ["Neck"],
+         "head": ["Head"]},
+        {"hip": ["{s}Hip"], "knee": ["{s}Knee"], "ankle": ["{s}Ankle"],
+         "toe": ["{s}Toe", "{s}Foot"], "shoulder": ["{s}Shoulder"], "elbow": ["{s}Elbow"],
+         "wrist": ["{s}Wrist"]},
+        {"left": "Left", "right": "Right"})
 
 
 def iclone_cc() -> MarkerSet:
     base = "CC_Base_"
-    landmarks: dict[str, list[Landmark]] = {
-        "pelvis": [_mean(f"{base}L_Thigh", f"{base}R_Thigh")],
-        "torso": [_mean(f"{base}NeckTwist01")],
-        "head": [_mean(f"{base}Head")],
-        **_skeleton_limbs({"hip": base + "{s}_Thigh", "knee": base + "{s}_Calf",
-                           "ankle": base + "{s}_Foot", "toe": base + "{s}_ToeBase",
-                           "shoulder": base + "{s}_Upperarm", "elbow": base + "{s}_Forearm",
-                           "wrist": base + "{s}_Hand"}, dict(SIDES)),
-    }
-    return _build("iclone_cc", "iClone Character Creator CC_Base_* skeleton", landmarks)
+    return _named_skeleton(
+        "iclone_cc", "iClone Character Creator CC_Base_* skeleton",
+        {"pelvis": [f"{base}L_Thigh+{base}R_Thigh"], "waist": [f"{base}Waist"],
+         "torso": [f"{base}NeckTwist01"], "head": [f"{base}Head"]},
+        {"hip": [base + "{s}_Thigh"], "knee": [base + "{s}_Calf"], "ankle": [base + "{s}_Foot"],
+         "toe": [base + "{s}_ToeBase"], "shoulder": [base + "{s}_Upperarm"],
+         "elbow": [base + "{s}_Forearm"], "wrist": [base + "{s}_Hand"]},
+        dict(SIDES))
 
 
 PRESETS = {"vicon_pig": vicon_pig, "opensim_gait": opensim_gait, "cmu_bvh": cmu_bvh,
-           "iclone_cc": iclone_cc}
+           "joint_named": joint_named, "iclone_cc": iclone_cc}
 
 
 def preset(name: str) -> MarkerSet:
@@ -125,11 +170,24 @@ def preset(name: str) -> MarkerSet:
     return PRESETS[name]()
 
 
+LEG_LANDMARKS = ("hip", "knee", "ankle", "toe", "heel")
+
+
 def detect_markerset(traj: MarkerTrajectory) -> MarkerSet:
-    """The preset whose targets the clip's names cover best (ties: the first listed)."""
-    scored = [(builder().coverage(traj.names), name) for name, builder in PRESETS.items()]
-    best, name = max(scored, key=lambda s: s[0])
-    if best == 0.0:
-        raise MissingMarkersError(f"{traj.source}: no marker-set preset matches its markers "
-                                  f"({', '.join(traj.names[:8])}...); give a TOML marker set")
-    return preset(name)
+    """The preset whose targets the clip's names cover best (ties: the first listed), among
+    those that cover the pelvis and a leg target on each side (a preset that would track only
+    the trunk is no match). Raises ``MissingMarkersError`` listing the presets when none does."""
+    scored = []
+    for name, builder in PRESETS.items():
+        markerset = builder()
+        covered = {t.name for t in markerset.targets if t.landmark_for(traj.names) is not None}
+        legs = all(any(f"{side}_{leg}" in covered for leg in LEG_LANDMARKS)
+                   for side in ("left", "right"))
+        if legs and "pelvis" in covered:
+            scored.append((markerset.coverage(traj.names), name))
+    if not scored:
+        raise MissingMarkersError(
+            f"{traj.source}: no marker-set preset ({', '.join(PRESETS)}) matches its markers "
+            f"({', '.join(traj.names[:8])}{', ...' if len(traj.names) > 8 else ''}); give a "
+            "TOML marker set")
+    return preset(max(scored, key=lambda s: s[0])[1])
