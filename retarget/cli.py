@@ -36,8 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-o", "--output", type=Path,
                         help="output .npz (file input; default: INPUT's name in the current "
                              "folder) or output folder (directory input; default: ./retargeted)")
-    parser.add_argument("--markerset", help="preset name or TOML marker-set file "
-                                            "(default: the preset that fits the markers)")
+    parser.add_argument("--markerset", help="preset name, 'topology' (mapped by the skeleton's "
+                                            "structure) or TOML marker-set file (default: the "
+                                            "preset that fits the names, else the structure)")
     parser.add_argument("--units", help="length unit of the file (mm, cm, m), overriding it")
     parser.add_argument("--up", help="the file's up axis (x, y, z, -y, ...), overriding it")
     parser.add_argument("--start", type=float, help="start time, s from the first frame")

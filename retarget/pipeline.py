@@ -59,13 +59,18 @@ def choose_markerset(traj: MarkerTrajectory, markerset: MarkerSetChoice
                      ) -> tuple[MarkerSet, str]:
     """The ``MarkerSet`` for ``traj`` and how it was chosen: given; a preset name; a TOML file
     (whole, or a ``base`` with changes); ``"topology"``, the mapping by structure; or
-    (``None``) the preset that fits the names, else the mapping by structure."""
+    (``None``) the preset that fits the names, else, for a clip with a hierarchy (BVH), the
+    mapping by structure (a marker set of joint centres is mapped so only when asked: surface
+    markers have no joint structure)."""
     if isinstance(markerset, MarkerSet):
         return markerset, "given"
     if markerset is None:
         try:
             return detect_markerset(traj), "preset matched by names"
         except MissingMarkersError as names_error:
+            if "parents" not in traj.metadata:
+                raise MissingMarkersError(f"{names_error}, or --markerset topology for joint "
+                                          "centres") from None
             try:
                 return _by_structure(traj)
             except MissingMarkersError as structure_error:

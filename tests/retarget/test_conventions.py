@@ -3,6 +3,7 @@ import pytest
 
 from retarget import conventions
 from retarget.bvh import read_bvh_raw
+from retarget.c3d import read_c3d_raw
 from retarget.exceptions import UnitsError
 
 
@@ -39,3 +40,49 @@ def test_bad_unit_and_up_strings_raise():
         conventions.unit_factor("feet", "clip.c3d", "POINT:UNITS")
     with pytest.raises(UnitsError, match=r"clip\.bvh: up axis 'w'"):
         conventions.parse_up("w", "clip.bvh")
+
+
+LOWER_BODY = ("LASI", "RASI", "LPSI", "RPSI", "LTHI", "LKNE", "LTIB", "LANK", "LHEE", "LTOE",
+              "RTHI", "RKNE", "RTIB", "RANK", "RHEE", "RTOE")
+
+
+def lower_body_c3d(mocap, path, turn: bool) -> None:
+    """The Plug-in Gait walk's pelvis and leg markers only, without an up hint; ``turn``: with
+    the data rotated so that its up axis (+z) becomes -y."""
+    import ezc3d
+
+    source = ezc3d.c3d(str(mocap / "vicon_pig_fullbody_walk.c3d"))
+    labels = source["parameters"]["POINT"]["LABELS"]["value"]
+    points = source["data"]["points"][:, [labels.index(n) for n in LOWER_BODY], :].copy()
+    if turn:
+        points[:3] = np.stack([points[0], -points[2], points[1]])  # a proper rotation
+    result = ezc3d.c3d()
+    result["parameters"]["POINT"]["RATE"]["value"] = source["parameters"]["POINT"]["RATE"]["value"]
+    result["parameters"]["POINT"]["LABELS"]["value"] = list(LOWER_BODY)
+    result.add_parameter("POINT", "UNITS", "mm")
+    result["data"]["points"] = points
+    result.write(str(path))
+
+
+def test_lower_body_c3d_without_up_hint_is_solved_upright(mocap, tmp_path):
+    from retarget.pipeline import retarget_file
+
+    lower_body_c3d(mocap, tmp_path / "upright.c3d", turn=False)
+    lower_body_c3d(mocap, tmp_path / "turned.c3d", turn=True)
+    _, reference = retarget_file(tmp_path / "upright.c3d", up="z")
+    trajectory, report = retarget_file(tmp_path / "turned.c3d")
+    assert trajectory.metadata["reader"]["axes_in_file"] == "-y up (detected from the body)"
+    pelvis = trajectory.marker_names.index("pelvis")
+    ankles = [trajectory.marker_names.index(f"{side}_ankle") for side in ("left", "right")]
+    assert np.all(trajectory.base_pose[:, 2] > 0.1)  # the trunk stands above the floor
+    assert pelvis == 0 and len(ankles) == 2
+    assert abs(report.lower_body_rms_mm - reference.lower_body_rms_mm) <= (
+        0.1 * reference.lower_body_rms_mm)
+
+
+def test_up_without_body_part_names_from_the_floor_contact(mocap, tmp_path):
+    lower_body_c3d(mocap, tmp_path / "turned.c3d", turn=True)
+    raw = read_c3d_raw(tmp_path / "turned.c3d")
+    names = tuple(f"P{k}" for k in range(len(raw.names)))  # no head, foot or pelvis names
+    assert conventions.detect_up(names, raw.points) == (1, -1)
+    assert conventions.detect_up(raw.names, raw.points) == (1, -1)

@@ -3,7 +3,7 @@ import pytest
 
 from retarget.exceptions import MarkerSetError, MissingMarkersError
 from retarget.markers import MarkerTrajectory
-from retarget.markerset import HipCentre, MarkerMean, load_markerset
+from retarget.markerset import HipCentre, MarkerMean, MarkerSetOverride, load_markerset
 from retarget.presets import preset
 from retarget.reader import read_motion
 
@@ -82,3 +82,28 @@ def test_affine_mean_and_hip_centre_follow_a_rigid_motion():
     assert np.allclose(hip[1], hip[0] @ turn.T + [1.0, 2.0, 0.0])
     mean, _ = MarkerMean(("LASI", "RASI")).evaluate(traj)
     assert np.allclose(mean[1], [1.0, 2.0, 1.0])
+
+
+def test_toml_override_changes_a_base_mapping(mocap, tmp_path):
+    path = tmp_path / "changes.toml"
+    path.write_text('base = "iclone_cc"\nremove = ["left_wrist", "right_wrist"]\n'
+                    '[targets.left_knee]\nhuman = "CC_Base_L_KneeShareBone"\n')
+    override = load_markerset(path, ("iclone_cc", "topology"))
+    assert isinstance(override, MarkerSetOverride) and override.base == "iclone_cc"
+    markerset = override.applied_to(preset("iclone_cc"))
+    mapping = markerset.mapping(read_motion(mocap / "cmu_07_01_walk_iclone.bvh"))
+    assert mapping["left_knee"] == ["CC_Base_L_KneeShareBone"]
+    assert mapping["right_knee"] == ["CC_Base_R_Calf"]
+    assert "left_wrist" not in mapping and "left_elbow" in mapping
+
+
+@pytest.mark.parametrize("text, message", [
+    ('base = "nowhere"\n', "base is 'nowhere', expected one of iclone_cc, topology"),
+    ('remove = ["left_hip"]\n[targets.pelvis]\nhuman = "A"\n', "remove needs a base"),
+    ('base = "iclone_cc"\nremove = "left_hip"\n', "remove is 'left_hip', expected a list"),
+])
+def test_bad_override_names_the_file_and_key(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(MarkerSetError, match=message):
+        load_markerset(path, ("iclone_cc", "topology"))

@@ -1,17 +1,25 @@
 import numpy as np
 import pytest
 
+from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS
+from hoap2_description.joints import JOINT_NAMES
 from retarget.exceptions import MissingMarkersError
 from retarget.markers import MarkerTrajectory
+from retarget.pipeline import retarget_motion
 from retarget.presets import PRESETS, detect_markerset
+from retarget.quality import LIMIT_CONTACT_TOLERANCE
 from retarget.reader import read_motion
 
 EXPECTED = {"vicon_pig_fullbody_walk.c3d": ("vicon_pig", 19),
             "opensim_walking2.c3d": ("opensim_gait", 13),
             "opensim_walking2_markers.trc": ("opensim_gait", 13),
-            "cmu_07_01_walk_iclone.bvh": ("iclone_cc", 17),
-            "cmu_07_02_walk_iclone.bvh": ("iclone_cc", 17),
-            "cmu_06_09_sideways_iclone.bvh": ("iclone_cc", 17)}
+            "cmu_07_01_walk_iclone.bvh": ("iclone_cc", 18),
+            "cmu_07_02_walk_iclone.bvh": ("iclone_cc", 18),
+            "cmu_06_09_sideways_iclone.bvh": ("iclone_cc", 18)}
+# Lower-body RMS (mm) of the CMU clips with the torso target on the robot's chest (imu), before
+# the skeleton presets matched their neck and lumbar joints to the robot's neck base and waist.
+RMS_BEFORE_WAIST_MATCH = {"cmu_07_01_walk_iclone.bvh": 24.9, "cmu_07_02_walk_iclone.bvh": 24.2,
+                          "cmu_06_09_sideways_iclone.bvh": 24.1}
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
@@ -35,10 +43,43 @@ def test_cmu_naming_is_detected():
     assert any(i.startswith("target right_toe: left out") for i in issues)
 
 
+def test_joint_named_skeleton_is_detected():
+    names = ("Hips", "LeftHip", "LeftKnee", "LeftAnkle", "LeftFoot", "RightHip", "RightKnee",
+             "RightAnkle", "RightToe", "Spine", "Neck", "Head", "LeftShoulder", "LeftElbow")
+    traj = MarkerTrajectory(names, np.zeros((2, len(names), 3)), 120.0,
+                            np.ones((2, len(names)), bool))
+    markerset = detect_markerset(traj)
+    assert markerset.name == "joint_named"
+    mapping = markerset.mapping(traj)
+    assert mapping["left_toe"] == ["LeftFoot"] and mapping["right_toe"] == ["RightToe"]
+    assert mapping["pelvis"] == ["LeftHip", "RightHip"] and mapping["waist"] == ["Spine"]
+
+
+def test_trunk_only_match_is_no_match():
+    # Hips, Spine, Neck, Head match the segment-named preset's trunk but no leg: not a match.
+    names = ("Hips", "Spine", "Neck", "Head", "LeftHipJoint", "LeftKneeJoint")
+    traj = MarkerTrajectory(names, np.zeros((2, len(names), 3)), 120.0,
+                            np.ones((2, len(names)), bool), source="trunk.bvh")
+    with pytest.raises(MissingMarkersError, match=r"trunk\.bvh: no marker-set preset "
+                                                  r"\(vicon_pig, opensim_gait, cmu_bvh"):
+        detect_markerset(traj)
+
+
+@pytest.mark.parametrize("name", sorted(RMS_BEFORE_WAIST_MATCH))
+def test_waist_follows_the_trunk_instead_of_its_limit(mocap, name):
+    run = retarget_motion(mocap / name)
+    waist = run.trajectory.q[:, JOINT_NAMES.index("waist_pitch")]
+    at_limit = ((waist - LOWER_LIMITS[JOINT_NAMES.index("waist_pitch")] < LIMIT_CONTACT_TOLERANCE)
+                | (UPPER_LIMITS[JOINT_NAMES.index("waist_pitch")] - waist
+                   < LIMIT_CONTACT_TOLERANCE))
+    assert at_limit.mean() < 0.05  # it was 99-100 % of the frames
+    assert run.report.lower_body_rms_mm <= RMS_BEFORE_WAIST_MATCH[name] * 1.02
+
+
 def test_no_preset_matches_raises():
     traj = MarkerTrajectory(("foo", "bar"), np.zeros((2, 2, 3)), 1.0, np.ones((2, 2), bool),
                             source="odd.c3d")
-    with pytest.raises(MissingMarkersError, match=r"odd\.c3d: no marker-set preset matches"):
+    with pytest.raises(MissingMarkersError, match=r"odd\.c3d: no marker-set preset \(vicon_pig"):
         detect_markerset(traj)
 
 

@@ -100,3 +100,19 @@ def test_joint_centres_without_a_hierarchy_are_mapped_by_rigid_distances(mocap):
     assert named["left_knee"] == ["CC_Base_L_Calf"] and named["right_ankle"] == ["CC_Base_R_Foot"]
     assert named["left_elbow"] == ["CC_Base_L_Forearm"]
     assert sorted(named["pelvis"]) == ["CC_Base_L_Thigh", "CC_Base_R_Thigh"]
+
+
+def test_toml_override_of_the_structural_mapping(mocap, tmp_path, original):
+    path = tmp_path / "nonsense.bvh"
+    names = renamed_bvh(mocap / WALK, path, nonsense)
+    shin = names["CC_Base_L_CalfTwist02"]  # a point halfway down the left shank
+    changes = tmp_path / "changes.toml"
+    changes.write_text(f'base = "topology"\n[targets.left_knee]\nhuman = "{shin}"\n')
+    run = retarget_motion(path, changes)
+    mapping = run.trajectory.metadata["mapping"]
+    assert mapping["chosen"].startswith("TOML changes to topology (mapped by structure")
+    assert mapping["targets"]["left_knee"] == [shin]
+    knee = run.trajectory.marker_names.index("left_knee")
+    before = original.trajectory.marker_names.index("left_knee")
+    assert not np.allclose(run.trajectory.marker_residuals[:, knee],
+                           original.trajectory.marker_residuals[:, before])
