@@ -4,7 +4,7 @@ A ``MarkerSet`` lists ``Target``s. Robot side: a robot frame, an offset in that 
 scale), a weight, and a parent target (the chain used for scaling, see ``retarget.scaling``).
 Human side: a ``Landmark`` expression with optional alternatives, the first whose markers the
 clip has being used. Standard targets (``STANDARD_TARGETS``: joint centres, toe, heel, pelvis,
-waist, torso, head) carry their robot side; a user TOML file (schema in retarget/README.md) names
+torso, head) carry their robot side; a user TOML file (schema in retarget/README.md) names
 them or defines its own, and may start from a preset or the structural mapping (``base``) and
 change only some targets (``MarkerSetOverride``).
 """
@@ -109,17 +109,8 @@ def _sided() -> dict[str, StandardTarget]:
     return targets
 
 
-WAIST_JOINT_IN_TRUNK = (0.034, 0.0, 0.055)
-"""m: the origin of HOAP-2's waist_pitch joint in the trunk frame (hoap2.urdf)."""
-NECK_BASE_FRAME = "head_base"
-"""The robot frame at the base of the neck, on the torso link, level with the shoulders' top:
-where a skeleton's neck joint sits (the skeleton presets' torso target)."""
-
 STANDARD_TARGETS: dict[str, StandardTarget] = {
     "pelvis": StandardTarget("trunk", (0, 0, 0), None, "pelvis"),
-    # A skeleton's lowest spine joint is the human counterpart of the robot's waist joint; on the
-    # trunk link, it fixes the pelvis's pitch, which the hip targets (on the hip axis) leave free.
-    "waist": StandardTarget("trunk", WAIST_JOINT_IN_TRUNK, "pelvis", "lumbar"),
     "torso": StandardTarget("imu", (0, 0, 0), "pelvis", "trunk"),
     "head": StandardTarget("head", (0, 0, 0), "torso", "neck"),
     **_sided(),

@@ -19,7 +19,7 @@ from hoap2_description.fileio import software_versions
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
-from retarget.calibration import calibrate_waist, register_floor
+from retarget.calibration import register_floor
 from retarget.conventions import PLAUSIBLE_HEIGHT, body_extent
 from retarget.exceptions import MissingMarkersError, NoValidDataError, UnitsError
 from retarget.ik import IKOptions, MarkerIK
@@ -199,12 +199,10 @@ def retarget_motion(path: str | os.PathLike,
 
 def build_targets(traj: MarkerTrajectory, markerset: MarkerSet, calibrate_feet: bool = True,
                   thresholds: StanceThresholds | None = None) -> tuple[RobotTargets, dict]:
-    """Robot-scale targets of ``traj``: waist point fitted (``calibrate_waist``), foot heights
-    fitted, segments scaled, floor registered (the feet and floor only with
-    ``calibrate_feet``); and the calibrations' report (per foot target, and ``"waist"``)."""
-    markerset, waist = calibrate_waist(traj, markerset)
+    """Robot-scale targets of ``traj``: foot heights fitted, segments scaled, floor registered
+    (the last two only with ``calibrate_feet``); and the foot calibration's report."""
     if not calibrate_feet:
-        return RobotTargets.from_markers(traj, markerset), {"waist": waist}
+        return RobotTargets.from_markers(traj, markerset), {}
     markerset, report = calibrate_feet_of(traj, markerset, thresholds)
     targets, _ = register_floor(RobotTargets.from_markers(traj, markerset), thresholds)
-    return targets, {**report, "waist": waist}
+    return targets, report

@@ -1,25 +1,17 @@
 import numpy as np
 import pytest
 
-from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS
-from hoap2_description.joints import JOINT_NAMES
 from retarget.exceptions import MissingMarkersError
 from retarget.markers import MarkerTrajectory
-from retarget.pipeline import retarget_motion
 from retarget.presets import PRESETS, detect_markerset
-from retarget.quality import LIMIT_CONTACT_TOLERANCE
 from retarget.reader import read_motion
 
 EXPECTED = {"vicon_pig_fullbody_walk.c3d": ("vicon_pig", 19),
             "opensim_walking2.c3d": ("opensim_gait", 13),
             "opensim_walking2_markers.trc": ("opensim_gait", 13),
-            "cmu_07_01_walk_iclone.bvh": ("iclone_cc", 18),
-            "cmu_07_02_walk_iclone.bvh": ("iclone_cc", 18),
-            "cmu_06_09_sideways_iclone.bvh": ("iclone_cc", 18)}
-# Lower-body RMS (mm) of the CMU clips with the torso target on the robot's chest (imu), before
-# the skeleton presets matched their neck and lumbar joints to the robot's neck base and waist.
-RMS_BEFORE_WAIST_MATCH = {"cmu_07_01_walk_iclone.bvh": 24.9, "cmu_07_02_walk_iclone.bvh": 24.2,
-                          "cmu_06_09_sideways_iclone.bvh": 24.1}
+            "cmu_07_01_walk_iclone.bvh": ("iclone_cc", 17),
+            "cmu_07_02_walk_iclone.bvh": ("iclone_cc", 17),
+            "cmu_06_09_sideways_iclone.bvh": ("iclone_cc", 17)}
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
@@ -52,7 +44,7 @@ def test_joint_named_skeleton_is_detected():
     assert markerset.name == "joint_named"
     mapping = markerset.mapping(traj)
     assert mapping["left_toe"] == ["LeftFoot"] and mapping["right_toe"] == ["RightToe"]
-    assert mapping["pelvis"] == ["LeftHip", "RightHip"] and mapping["waist"] == ["Spine"]
+    assert mapping["pelvis"] == ["LeftHip", "RightHip"] and mapping["torso"] == ["Neck"]
 
 
 def test_trunk_only_match_is_no_match():
@@ -63,17 +55,6 @@ def test_trunk_only_match_is_no_match():
     with pytest.raises(MissingMarkersError, match=r"trunk\.bvh: no marker-set preset "
                                                   r"\(vicon_pig, opensim_gait, cmu_bvh"):
         detect_markerset(traj)
-
-
-@pytest.mark.parametrize("name", sorted(RMS_BEFORE_WAIST_MATCH))
-def test_waist_follows_the_trunk_instead_of_its_limit(mocap, name):
-    run = retarget_motion(mocap / name)
-    waist = run.trajectory.q[:, JOINT_NAMES.index("waist_pitch")]
-    at_limit = ((waist - LOWER_LIMITS[JOINT_NAMES.index("waist_pitch")] < LIMIT_CONTACT_TOLERANCE)
-                | (UPPER_LIMITS[JOINT_NAMES.index("waist_pitch")] - waist
-                   < LIMIT_CONTACT_TOLERANCE))
-    assert at_limit.mean() < 0.05  # it was 99-100 % of the frames
-    assert run.report.lower_body_rms_mm <= RMS_BEFORE_WAIST_MATCH[name] * 1.02
 
 
 def test_no_preset_matches_raises():
