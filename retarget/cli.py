@@ -46,8 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="npz: the JointTrajectory archive; csv: one row per frame (time, "
                              "root pose, joint angles); motionlib: an .npz for motion-tracking "
                              "RL code (default: %(default)s)")
-    parser.add_argument("--markerset", help="preset name or TOML marker-set file "
-                                            "(default: the preset that fits the markers)")
+    parser.add_argument("--markerset", help="preset name, 'topology' (mapped by the skeleton's "
+                                            "structure) or TOML marker-set file (default: the "
+                                            "preset that fits the names, else the structure)")
     parser.add_argument("--units", help="length unit of the file, overriding it: m, cm, mm, dm, "
                                         "in, or cmu (CMU's ASF unit, 1/0.45 in)")
     parser.add_argument("--up", help="the file's up axis (x, y, z, -y, ...), overriding it")
@@ -178,11 +179,13 @@ def _option_problem(args: argparse.Namespace) -> str:
         except UnitsError as exc:
             return str(exc)
     if args.markerset is not None:
+        from retarget.markerset import TOPOLOGY
         from retarget.presets import PRESETS
 
-        if args.markerset not in PRESETS and not Path(args.markerset).is_file():
+        if args.markerset not in (*PRESETS, TOPOLOGY) and not Path(args.markerset).is_file():
             return (f"{args.input}: --markerset {args.markerset}: neither a preset nor a file; "
-                    f"presets are {', '.join(PRESETS)}, or give a TOML marker-set file")
+                    f"presets are {', '.join(PRESETS)}; or {TOPOLOGY} (mapped by the "
+                    "skeleton's structure), or a TOML marker-set file")
     return ""
 
 

@@ -143,7 +143,7 @@ def test_an_unknown_markerset_lists_the_presets(mocap, tmp_path, capsys):
     assert main([str(mocap / TRC), "--markerset", "vicon", "-o", str(tmp_path / "x.npz")]) == 1
     error = _error_line(capsys)
     assert ("--markerset vicon: neither a preset nor a file; presets are vicon_pig, "
-            "opensim_gait, cmu_bvh, iclone_cc") in error
+            "opensim_gait, cmu_bvh, joint_named, iclone_cc; or topology") in error
 
 
 def test_a_missing_pelvis_marker_is_named_beside_the_one_found(mocap, tmp_path, capsys):
@@ -237,18 +237,18 @@ def test_accept_implausible_writes_with_the_verdict(upside_down_c3d, tmp_path, c
     assert "pelvis is" in metadata["quality"]["verdict"]["reasons"][0]
 
 
-def test_a_batch_counts_implausible_apart_from_failed(mocap, legless_c3d, tmp_path):
+def test_a_batch_counts_implausible_apart_from_failed(mocap, upside_down_c3d, tmp_path):
     folder = tmp_path / "in"
     folder.mkdir()
     shutil.copy(mocap / TRC, folder / TRC)
-    shutil.copy(legless_c3d, folder / "legless.c3d")
+    shutil.copy(upside_down_c3d, folder / "upside_down.c3d")
     out = tmp_path / "out"
     command = [sys.executable, "-m", "retarget.cli", str(folder), "-o", str(out),
                "--workers", "2"]
     refused = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert refused.returncode == 3, refused.stderr
     assert sorted(p.name for p in out.iterdir()) == ["opensim_walking2_markers.npz"]
-    assert "IMPLAUSIBLE, not written" in refused.stdout and "legless.c3d" in refused.stderr
+    assert "IMPLAUSIBLE, not written" in refused.stdout and "upside_down.c3d" in refused.stderr
     (folder / "broken.c3d").write_text("not a c3d")
     failed = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert failed.returncode == 1  # a failure outranks an implausible file
@@ -257,9 +257,9 @@ def test_a_batch_counts_implausible_apart_from_failed(mocap, legless_c3d, tmp_pa
     accepted = subprocess.run([*command, "--accept-implausible"], capture_output=True,
                               text=True, timeout=300)
     assert accepted.returncode == 0, accepted.stderr
-    assert "legless.npz (implausible, kept)" in accepted.stdout
-    assert sorted(p.name for p in out.iterdir()) == ["legless.npz",
-                                                     "opensim_walking2_markers.npz"]
+    assert "upside_down.npz (implausible, kept)" in accepted.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["opensim_walking2_markers.npz",
+                                                     "upside_down.npz"]
 
 
 def test_help_loads_none_of_the_heavy_libraries():

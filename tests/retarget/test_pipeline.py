@@ -19,7 +19,7 @@ import pytest
 from hoap2_description import LOWER_LIMITS, UPPER_LIMITS, JointTrajectory
 from hoap2_description.fileio import software_versions
 from retarget import retarget_file
-from retarget.exceptions import ImplausibleRetargetError
+from retarget.exceptions import ImplausibleRetargetError, MissingMarkersError
 from retarget.reader import read_motion
 
 from .conftest import RECORDINGS
@@ -123,9 +123,11 @@ def test_an_upside_down_file_is_refused_naming_the_rules_and_the_override(upside
     assert str(again) == message and again.report.source == refused.value.report.source
 
 
-def test_a_file_without_leg_markers_is_refused(legless_c3d):
-    with pytest.raises(ImplausibleRetargetError, match="no leg target was tracked"):
+def test_a_file_without_leg_markers_matches_no_preset_and_is_refused_when_forced(legless_c3d):
+    with pytest.raises(MissingMarkersError, match="a leg on each side"):
         retarget_file(legless_c3d)
+    with pytest.raises(ImplausibleRetargetError, match="no leg target was tracked"):
+        retarget_file(legless_c3d, markerset="vicon_pig")
 
 
 def test_accept_implausible_returns_the_result_with_its_verdict(upside_down_c3d):

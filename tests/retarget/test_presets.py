@@ -35,10 +35,33 @@ def test_cmu_naming_is_detected():
     assert any(i.startswith("target right_toe: left out") for i in issues)
 
 
+def test_joint_named_skeleton_is_detected():
+    names = ("Hips", "LeftHip", "LeftKnee", "LeftAnkle", "LeftFoot", "RightHip", "RightKnee",
+             "RightAnkle", "RightToe", "Spine", "Neck", "Head", "LeftShoulder", "LeftElbow")
+    traj = MarkerTrajectory(names, np.zeros((2, len(names), 3)), 120.0,
+                            np.ones((2, len(names)), bool))
+    markerset = detect_markerset(traj)
+    assert markerset.name == "joint_named"
+    mapping = markerset.mapping(traj)
+    assert mapping["left_toe"] == ["LeftFoot"] and mapping["right_toe"] == ["RightToe"]
+    assert mapping["pelvis"] == ["LeftHip", "RightHip"] and mapping["torso"] == ["Neck"]
+
+
+def test_trunk_only_match_is_no_match():
+    # Hips, Spine, Neck, Head match the segment-named preset's trunk but no leg: not a match.
+    names = ("Hips", "Spine", "Neck", "Head", "LeftHipJoint", "LeftKneeJoint")
+    traj = MarkerTrajectory(names, np.zeros((2, len(names), 3)), 120.0,
+                            np.ones((2, len(names)), bool), source="trunk.bvh")
+    with pytest.raises(MissingMarkersError, match=r"trunk\.bvh: no marker-set preset matches"
+                       r".*presets are vicon_pig, opensim_gait, cmu_bvh"):
+        detect_markerset(traj)
+
+
 def test_no_preset_matches_raises():
     traj = MarkerTrajectory(("foo", "bar"), np.zeros((2, 2, 3)), 1.0, np.ones((2, 2), bool),
                             source="odd.c3d")
-    with pytest.raises(MissingMarkersError, match=r"odd\.c3d: no marker-set preset matches"):
+    with pytest.raises(MissingMarkersError,
+                       match=r"odd\.c3d: no marker-set preset matches.*presets are vicon_pig"):
         detect_markerset(traj)
 
 
