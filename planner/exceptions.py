@@ -46,3 +46,8 @@ class LearningError(PlannerError, RuntimeError):
 
 class BalanceError(PlannerError, ValueError):
     """The balance filter was given bad targets or options."""
+
+
+class TempoError(PlannerError, ValueError):
+    """A cycle, tempo bound or re-timing that cannot be computed (bad shapes, an unknown tempo
+    mode, a bound holding no whole command period, no feasible time parameterisation)."""
