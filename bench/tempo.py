@@ -30,7 +30,7 @@ from planner.runner import Runner, scale_coords  # noqa: E402
 from planner.tempo import (  # noqa: E402
     DEFAULT_ACCELERATION_LIMIT,
     TempoBound,
-    balanced_cycle,
+    commanded_cycle,
     even_feasible_duration,
     peak_joint_speed,
     toppra_feasible_duration,
@@ -69,23 +69,16 @@ def main() -> None:
         trajectory, description = load_motion(source)
         setup = prepare_motion(trajectory, 3, description=description)
         period = setup.command_period
-        names = tuple(setup.subspace.model.joint_names)
         source_duration = len(setup.cycle_q) * period
         for scale in SCALES:
             coords = scale_coords(setup.initial_coords, scale)
             subspace = setup.subspace.scaled(scale)
-            cycle = subspace.to_joints(coords)
             for balance in (False, True):
                 runner = Runner(LearningConfig(**{**vars(config), "balance": balance}),
                                 period, contacts=setup.contacts)
                 run = runner.coords_targets(subspace, coords)
                 peak = peak_joint_speed(run.targets, period)
-                if balance:
-                    path = balanced_cycle(names, cycle, period, runner.balance_filter,
-                                          runner.cycle_contacts(coords))
-                    path_names = JOINT_NAMES
-                else:
-                    path, path_names = cycle, names
+                path, path_names = commanded_cycle(runner, subspace, coords)
                 even = even_feasible_duration(path, path_names, args.acceleration)
                 optimal = toppra_feasible_duration(path, path_names, args.acceleration)
                 bound = TempoBound.of("natural", source_duration, optimal.duration)

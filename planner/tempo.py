@@ -14,9 +14,10 @@ velocity is q'(s) / T and its acceleration q''(s) / T² (uniform time scaling).
   speeds; the cycle's closure is handled by solving over three periods from and to rest and
   keeping the middle one, whose start and end path speeds are then the cruising ones (the
   result reports how far they differ: ``seam_speed_mismatch``).
-- ``balanced_cycle``: the cycle's commanded targets after the balance filter (the bound applies
-  to what is commanded). The filter runs at the cycle's own command period; re-timed, the
-  filter's output differs a little, which these durations ignore.
+- ``balanced_cycle`` / ``commanded_cycle``: the cycle's commanded targets after the balance
+  filter where it is on (the bound applies to what is commanded). The filter runs at the
+  cycle's own command period; re-timed, its output differs a little, which these durations
+  ignore.
 - ``TempoBound``: a plan's cycle duration by ``natural | source | feasible | free``, as
   command periods per cycle and as the motion generator's phase-step bounds.
 - ``peak_joint_speed``: the peak speed of any (T, m) target sequence per joint against its
@@ -40,7 +41,7 @@ from hoap2_description.configuration import VELOCITY_LIMITS
 from hoap2_description.joints import JOINT_NAMES, index_of
 from planner.balance import BalanceFilter
 from planner.exceptions import TempoError
-from planner.runner import run_targets
+from planner.runner import Runner, run_targets
 
 DEFAULT_ACCELERATION_LIMIT = 50.0
 """rad/s², the acceleration bound of every joint (the URDF has no acceleration limit)."""
@@ -120,7 +121,6 @@ def toppra_retiming(cycle_q: np.ndarray, joint_names: Sequence[str],
     (the middle period). Raises ``TempoError`` if TOPP-RA finds no parameterisation."""
     import toppra
 
-    toppra.setup_logging("WARNING")
     cycle = _cycle(cycle_q)
     limits = joint_limits(joint_names)
     spline = periodic_path(cycle, periods=3)
@@ -171,6 +171,20 @@ def balanced_cycle(joint_names: Sequence[str], cycle_q: np.ndarray, command_peri
                       cycle_contacts)
     start = run.cycle_start + (n_cycles - 2) * len(cycle)
     return close_cycle(run.targets[start:start + len(cycle) + 1])
+
+
+def commanded_cycle(runner: Runner, subspace, coords: np.ndarray
+                    ) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The (L, k) joint targets, rad, that ``runner`` commands for one cycle of the (L, n)
+    ``coords`` in ``subspace`` (an ``ActionSubspace``, already scaled), and their k joint names:
+    the subspace's joints as they are, or all 25 after the runner's balance filter
+    (``balanced_cycle``) where it is on."""
+    names = tuple(subspace.model.joint_names)
+    cycle = subspace.to_joints(coords)
+    if runner.balance_filter is None:
+        return cycle, names
+    return balanced_cycle(names, cycle, runner.command_period, runner.balance_filter,
+                          runner.cycle_contacts(coords)), JOINT_NAMES
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The tempo the servos allow: feasible durations (even and TOPP-RA) against the analytic ones
 of a sinusoid, the TOPP-RA re-timing checked by finite differences, the tempo bound's
 arithmetic per mode, peak joint speeds, even re-timing and the best-even-re-timing search, and
-the balance filter's commanded cycle of the reference gait."""
+the reference gait's commanded cycle with and without the balance filter."""
 
 from __future__ import annotations
 
@@ -9,14 +9,15 @@ import numpy as np
 import pytest
 
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
-from planner.balance import BalanceFilter
+from planner.config import LearningConfig
 from planner.exceptions import TempoError
 from planner.pipeline import load_motion, prepare_motion
+from planner.runner import Runner
 from planner.tempo import (
     DEFAULT_ACCELERATION_LIMIT,
     TempoBound,
-    balanced_cycle,
     best_even_retiming,
+    commanded_cycle,
     even_durations,
     even_feasible_duration,
     peak_joint_speed,
@@ -179,18 +180,21 @@ def test_best_even_retiming_searches_within_the_bound():
     assert free.steps == 200
 
 
-def test_balanced_cycle_of_the_reference_gait_commands_faster_joints():
+def test_commanded_cycle_of_the_reference_gait_is_faster_after_the_filter():
     trajectory, description = load_motion(None)
     setup = prepare_motion(trajectory, 3, description=description)
-    names = tuple(setup.subspace.model.joint_names)
-    balanced = balanced_cycle(names, setup.cycle_q, setup.command_period, BalanceFilter())
-    assert balanced.shape == (len(setup.cycle_q), len(JOINT_NAMES))
+    period = setup.command_period
 
-    def periodic_peak(cycle, joint_names):
-        return peak_joint_speed(np.vstack([cycle, cycle[:1]]), setup.command_period,
-                                joint_names).worst_speed
+    def commanded(balance: bool):
+        runner = Runner(LearningConfig(balance=balance), period)
+        cycle, names = commanded_cycle(runner, setup.subspace, setup.initial_coords)
+        assert cycle.shape == (len(setup.initial_coords), len(names))
+        peak = peak_joint_speed(np.vstack([cycle, cycle[:1]]), period, names).worst_speed
+        return names, peak, even_feasible_duration(cycle, names).duration
 
-    raw, filtered = periodic_peak(setup.cycle_q, names), periodic_peak(balanced, JOINT_NAMES)
-    assert 2.0 < raw < filtered < 5.0   # the issue's 2.8 → 3.4 rad/s
-    assert (even_feasible_duration(balanced, JOINT_NAMES).duration
-            > even_feasible_duration(setup.cycle_q, names).duration)
+    raw_names, raw_peak, raw_duration = commanded(False)
+    filtered_names, filtered_peak, filtered_duration = commanded(True)
+    assert raw_names == tuple(setup.subspace.model.joint_names)
+    assert filtered_names == JOINT_NAMES
+    assert 2.0 < raw_peak < filtered_peak < 5.0   # the issue's 2.8 → 3.4 rad/s
+    assert filtered_duration > raw_duration
