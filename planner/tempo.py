@@ -114,11 +114,13 @@ def even_feasible_duration(cycle_q: np.ndarray, joint_names: Sequence[str],
 
 
 def toppra_retiming(cycle_q: np.ndarray, joint_names: Sequence[str],
-                    acceleration_limit: float = DEFAULT_ACCELERATION_LIMIT):
+                    acceleration_limit: float = DEFAULT_ACCELERATION_LIMIT
+                    ) -> tuple[object, tuple[float, float], tuple[float, float]]:
     """TOPP-RA's time-optimal parameterisation of three periods of the cycle's path, from and
-    to rest, under the speed limits and ``acceleration_limit``; returns it (a ``toppra``
-    trajectory, t → q, defined on [0, duration]) and the times at which s reaches 1 and 2
-    (the middle period). Raises ``TempoError`` if TOPP-RA finds no parameterisation."""
+    to rest, under the speed limits and ``acceleration_limit``. Returns the trajectory (a
+    ``toppra`` path, t s → (m,) q rad, on [0, its duration]), the times, s, at which s reaches
+    1 and 2 (the middle period) and the path speeds ṡ, 1/s, there. Raises ``TempoError`` if
+    TOPP-RA finds no parameterisation."""
     import toppra
 
     cycle = _cycle(cycle_q)
@@ -137,7 +139,8 @@ def toppra_retiming(cycle_q: np.ndarray, joint_names: Sequence[str],
                          f"speed limits and {acceleration_limit} rad/s²")
     sd = solver.problem_data.sd_vec
     times = np.concatenate([[0.0], np.cumsum(2 * np.diff(grid) / (sd[:-1] + sd[1:]))])
-    one, two = np.searchsorted(grid, [1.0, 2.0])
+    one = TOPPRA_GRID_PER_ROW * len(cycle)  # grid index of s = 1
+    two = 2 * one
     return trajectory, (float(times[one]), float(times[two])), (float(sd[one]), float(sd[two]))
 
 
