@@ -1,7 +1,7 @@
 """``eigenpose`` command line: fit | cycle | embed | segment | plot, over JointTrajectory files.
 
-Errors print one line, ``eigenpose: error: <file>: <problem>``, and exit with status 1
-(argparse's own usage errors exit 2).
+Errors print one line, ``eigenpose: error: <file>: <problem>``, and exit with status 1;
+argparse's own usage errors exit 2, Ctrl-C 130 (``hoap2_description.exitcodes.ExitCode``).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from eigenpose.segmentation import (
 )
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.exceptions import Hoap2Error
+from hoap2_description.exitcodes import ExitCode
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS
 from hoap2_description.trajectory import JointTrajectory
 
@@ -232,8 +233,11 @@ def main(argv: list[str] | None = None) -> int:
         args.run(args)
     except (CommandError, Hoap2Error) as exc:
         print(f"eigenpose: error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+        return ExitCode.ERROR
+    except KeyboardInterrupt:
+        print("eigenpose: interrupted", file=sys.stderr)
+        return ExitCode.INTERRUPTED
+    return ExitCode.SUCCESS
 
 
 if __name__ == "__main__":

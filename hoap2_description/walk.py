@@ -5,11 +5,14 @@ A fall is a frame whose trunk pose is known and down (``trunk_down``): the simul
 physical robot without motion capture) cannot show one. Steps are counted from the foot force
 sensors (a sole touching down after carrying less than ``CONTACT_FRACTION`` of the robot's
 weight), so the count means the same on the simulation and on the physical robot. Distance,
-speed, drift and yaw need the trunk pose; they are NaN when a frame lacks it.
+speed, drift and yaw need the trunk pose; they are NaN when a frame lacks it. A walk that fell is
+measured up to its fall: what the robot does lying on the floor (rolling, turning, its soles
+flapping) is not walking. ``is_stepping`` is the one rule for whether a walk stepped at all.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import asdict, dataclass
 
@@ -32,6 +35,12 @@ CONTACT_FRACTION = 0.1
 MIN_PHASE = 0.05
 """s: a contact or a lift shorter than this is a bounce or a scuff, not a step."""
 
+STEPPING_LIFTED_SHARE = 0.10
+"""A walk steps only if some sole is off the floor (single or no support) at least this share
+of the measured time: a robot that shuffles or slides its soles has both on the floor."""
+STEPPING_TOUCHDOWNS = 2
+"""...and only with at least this many touch-downs per cycle of the motion (one per sole)."""
+
 
 def trunk_down(base_pose: np.ndarray) -> bool:
     """Whether a (7,) trunk pose (x, y, z m; qx, qy, qz, qw) is fallen: below ``FALL_HEIGHT`` or
@@ -47,6 +56,12 @@ def first_fall(log: SensorLog) -> int | None:
     down = [k for k, pose in enumerate(log.base_pose)
             if np.all(np.isfinite(pose)) and trunk_down(pose)]
     return down[0] if down else None
+
+
+def slice_log(log: SensorLog, start: int, stop: int) -> SensorLog:
+    """Rows [start, stop) of a log."""
+    return dataclasses.replace(log, **{name: getattr(log, name)[start:stop]
+                                       for name in SensorLog.ARRAYS})
 
 
 def sole_contacts(log: SensorLog, period: float) -> np.ndarray:
@@ -72,8 +87,10 @@ class WalkAnalysis:
     duration: s of log (its rows times the command period).
     fell: whether some frame is a fall (``first_fall``).
     fall_time: s of the first fallen frame, NaN if none.
-    distance: forward displacement of the trunk from the first frame to the last, in the
-        robot's starting heading, m.
+    measured_duration: s of log the figures below cover: up to and including the first fallen
+        frame, the whole log if none.
+    distance: forward displacement of the trunk from the first frame to the last measured, in
+        the robot's starting heading, m.
     lateral_drift: sideways (left) displacement in the same heading, m.
     yaw_drift_deg: heading change from the first frame to the last, degrees.
     max_yaw_deg: largest heading deviation from the start at any time, degrees.
@@ -89,6 +106,7 @@ class WalkAnalysis:
     duration: float
     fell: bool
     fall_time: float
+    measured_duration: float
     distance: float
     lateral_drift: float
     yaw_drift_deg: float
@@ -108,14 +126,36 @@ class WalkAnalysis:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @property
+    def lifted_fraction(self) -> float:
+        """Share of the measured time some sole is off the floor (single or no support)."""
+        return self.single_support_fraction + self.no_support_fraction
+
+    def touchdowns_per_cycle(self, cycle_duration: float) -> float:
+        """Touch-downs per ``cycle_duration`` s of measured time. A touch-down on the log's
+        first row cannot be seen (no row before it), so one is allowed for that edge."""
+        cycles = self.measured_duration / cycle_duration
+        return (self.steps + 1) / cycles if cycles > 0 else 0.0
+
+
+def is_stepping(walk: WalkAnalysis, cycle_duration: float) -> bool:
+    """Whether ``walk`` stepped (a motion of ``cycle_duration`` s per cycle): some sole off the
+    floor at least ``STEPPING_LIFTED_SHARE`` of the measured time and at least
+    ``STEPPING_TOUCHDOWNS`` touch-downs per cycle (``WalkAnalysis.touchdowns_per_cycle``)."""
+    return bool(walk.lifted_fraction >= STEPPING_LIFTED_SHARE
+                and walk.touchdowns_per_cycle(cycle_duration) >= STEPPING_TOUCHDOWNS)
+
 
 def analyse_walk(log: SensorLog) -> WalkAnalysis:
-    """Measure the walk recorded in ``log`` (see ``WalkAnalysis``); ``InvalidLogError`` for a log
-    of fewer than 2 frames. The command period is the log's ``command_period`` metadata, else
-    its first time step."""
+    """Measure the walk recorded in ``log`` (see ``WalkAnalysis``), up to its first fall;
+    ``InvalidLogError`` for a log of fewer than 2 frames. The command period is the log's
+    ``command_period`` metadata, else its first time step."""
     if len(log) < 2:
         raise InvalidLogError(f"the log has {len(log)} frames, a walk analysis needs at least 2")
     period = float(log.metadata.get("command_period", log.time[1] - log.time[0]))
+    whole = log
+    fall = first_fall(log)
+    log = slice_log(log, 0, len(log) if fall is None else max(fall + 1, 2))
     forces = log.foot_force_totals
     contact = sole_contacts(log, period)
     touchdowns = [np.flatnonzero(np.diff(contact[:, side].astype(int)) == 1) + 1
@@ -129,7 +169,6 @@ def analyse_walk(log: SensorLog) -> WalkAnalysis:
     else:
         walking_time = float(log.time[last_touchdown] - log.time[first_liftoff])
 
-    fall = first_fall(log)
     start, end = log.base_pose[0], log.base_pose[-1]
     known = np.all(np.isfinite(log.base_pose), axis=1)
     if known.all():
@@ -144,9 +183,10 @@ def analyse_walk(log: SensorLog) -> WalkAnalysis:
         yaw_drift = max_yaw = distance = lateral = float("nan")
     n_contacts = contact.sum(axis=1)
     return WalkAnalysis(
-        duration=float(log.time[-1] - log.time[0] + period),
+        duration=float(whole.time[-1] - whole.time[0] + period),
         fell=fall is not None,
         fall_time=float("nan") if fall is None else float(log.time[fall]),
+        measured_duration=float(log.time[-1] - log.time[0] + period),
         distance=distance,
         lateral_drift=lateral,
         yaw_drift_deg=float(yaw_drift),

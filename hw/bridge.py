@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hoap2_description.exitcodes import ExitCode
 from hw.adapter import RobotAdapter
 from hw.background import BackgroundLoop
 from hw.exceptions import AdapterError, PacketError
@@ -407,6 +408,15 @@ def main(argv: list[str] | None = None) -> int:
                         help="run under SCHED_FIFO priority N (1-99; needs the right to)")
     args = parser.parse_args(argv)
     try:
+        return _serve(args)
+    except KeyboardInterrupt:  # before the server runs (e.g. while the model loads)
+        print("hw.bridge: interrupted", file=sys.stderr)
+        return ExitCode.INTERRUPTED
+
+
+def _serve(args: argparse.Namespace) -> int:
+    """Open the adapter, serve until ``--duration``, SIGTERM (exit 0) or Ctrl-C (exit 130)."""
+    try:
         if args.realtime_priority:
             set_realtime_priority(args.realtime_priority)
         config = BridgeConfig(args.watchdog_ms / 1e3, args.ramp_after_ms / 1e3,
@@ -415,13 +425,13 @@ def main(argv: list[str] | None = None) -> int:
         adapter.open()
     except (ValueError, AdapterError, PermissionError) as error:
         print(f"hw.bridge: {error}", file=sys.stderr)
-        return 2
+        return ExitCode.ERROR
     try:
         server = BridgeServer(adapter, args.bind, args.port, config)
     except OSError as error:
         adapter.close()
         print(f"hw.bridge: cannot listen on {args.bind}:{args.port}: {error}", file=sys.stderr)
-        return 1
+        return ExitCode.ERROR
     # Everything allocated so far (the model, numpy, mujoco) lives as long as the bridge: take it
     # out of the garbage collector's sweeps, whose full passes would otherwise stall the servo
     # loop for ~20 ms.
@@ -429,15 +439,16 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: server._stop.set())
     host, port = server.address
     print(f"hw.bridge: listening on {host}:{port}, session {server.session:08x}", flush=True)
+    status = ExitCode.SUCCESS
     try:
         server.serve(args.duration)
     except KeyboardInterrupt:
-        pass
+        status = ExitCode.INTERRUPTED
     finally:
         server.stop()
         adapter.close()
         print(f"hw.bridge: stopped; counters {json.dumps(server.counters)}", flush=True)
-    return 0
+    return status
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 Layout of ``out_dir`` (existing output directories must keep resuming, so it does not change):
 
-    state.json            LearningState, the config (``LearningConfig.to_dict``), the source
+    state.json            LearningState, the config (``LearningConfig.to_dict``), the source,
+                          the job's identity (``job_identity``) and its wall time so far
     runs/NNN/log.npz      the run's SensorLog (metadata: cycle_start, cycle_length, scale)
     runs/NNN/executed.npz its cycle's coordinates and joint targets (and explored coordinates)
     runs/NNN/plan.npz, predictor.npz   the plan made from it and the predictor (episodes)
@@ -11,12 +12,20 @@ Layout of ``out_dir`` (existing output directories must keep resuming, so it doe
 
 A run is written to ``runs/NNN.partial`` and renamed, and then committed by rewriting
 ``state.json`` atomically: a run killed while saving is ignored and redone.
+
+A checkpoint resumes only the job that made it: the same settings and the same identity (the
+source motion's content hash, the robot, the eigenpose dimensions and embedding); anything
+else is refused, naming what differs. A checkpoint written before identities were recorded is
+refused too (its settings may match while its motion does not, and that cannot be told).
+``CheckpointStore.clear`` removes a checkpoint to start over.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +44,47 @@ from planner.runner import cycle_episode
 STATE_FILE = "state.json"
 RUNS_DIR = "runs"
 CYCLE_KIND = "ExecutedCycle"
+IDENTITY_FIELDS = ("motion", "robot", "dims", "embedding")
+"""What a job is, beside its settings (``job_identity``)."""
+
+
+def digest(*parts: bytes | np.ndarray | str) -> str:
+    """sha256 (hex) of byte strings, text and arrays (their dtype, shape and bytes)."""
+    hashed = hashlib.sha256()
+    for part in parts:
+        if isinstance(part, np.ndarray):
+            array = np.ascontiguousarray(part)
+            hashed.update(f"{array.dtype.str}{array.shape}".encode())
+            part = array.tobytes()
+        hashed.update(part.encode() if isinstance(part, str) else part)
+    return hashed.hexdigest()
+
+
+def job_identity(motion: str, robot: dict[str, Any], dims: int,
+                 embedding: str) -> dict[str, Any]:
+    """What a checkpoint must match beside the settings: ``motion``, the source motion's
+    content hash (``digest``); ``robot``, its name ("sim") and parameters; ``dims``, the
+    eigenpose dimensions; ``embedding``, the subspace's g(φ) ("rbf" / "spline")."""
+    return {"motion": motion, "robot": dict(robot), "dims": int(dims), "embedding": embedding}
+
+
+def check_output_directory(out_dir: str | Path) -> Path:
+    """``out_dir`` as a Path if a job can write there (an existing directory, or one that can
+    be created); ``LearningError`` naming it otherwise. Nothing is created."""
+    path = Path(out_dir)
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        where = "is a file" if existing == path else f"is inside {existing}, a file"
+        raise LearningError(f"output directory {path} {where}: expected a directory (new, or a "
+                            "checkpoint to resume)")
+    try:
+        tempfile.TemporaryFile(dir=existing).close()
+    except OSError as exc:
+        raise LearningError(f"output directory {path}: cannot write in {existing} "
+                            f"({exc.strerror or exc})") from None
+    return path
 
 
 @dataclass
@@ -43,7 +93,10 @@ class LearningState:
 
     runs: one summary dict per committed run, in order.  stage: index into the schedule (−1
     while searching the start scale).  episodes_done: episodes completed at this stage.
-    schedule: (scale, episodes) list once the start scale is known.
+    schedule: (scale, episodes) list once the start scale is known.  finished: the final run
+    is done.  blend_factor: the runs' blend from home lasts this many times
+    ``LearningConfig.transition_duration`` (doubled after a run falls in it).
+    invocation_wall_s: s of wall time of each invocation (``run``) of the job so far.
     """
 
     runs: list[dict[str, Any]] = field(default_factory=list)
@@ -51,6 +104,8 @@ class LearningState:
     episodes_done: int = 0
     schedule: list[tuple[float, int]] = field(default_factory=list)
     finished: bool = False
+    blend_factor: float = 1.0
+    invocation_wall_s: list[float] = field(default_factory=list)
 
 
 class CheckpointStore:
@@ -72,15 +127,16 @@ class CheckpointStore:
 
     # ---------------------------------------------------------------- writing
     def commit(self, state: LearningState, settings: dict[str, Any], source: dict[str, Any],
-               report: dict[str, Any], *, sensor_log: SensorLog, coords: np.ndarray,
+               identity: dict[str, Any], report: dict[str, Any], *, sensor_log: SensorLog,
+               coords: np.ndarray,
                q: np.ndarray, subspace: ActionSubspace, next_coords: np.ndarray,
                plan: Plan | None = None, predictor: Predictor | None = None,
                explored: np.ndarray | None = None) -> None:
         """Write the last run of ``state.runs`` and commit ``state``. ``settings``: the
-        config's ``to_dict``.  coords, q: the (L, n) cycle it executed and its (L, m) joints;
-        explored: its perturbed coordinates, all cycles, if any.  subspace: the subspace
-        after the run; next_coords: the coordinates to run next; plan, predictor: those made
-        from the run, if any."""
+        config's ``to_dict``; identity: ``job_identity``.  coords, q: the (L, n) cycle it
+        executed and its (L, m) joints; explored: its perturbed coordinates, all cycles, if
+        any.  subspace: the subspace after the run; next_coords: the coordinates to run next;
+        plan, predictor: those made from the run, if any."""
         index = len(state.runs) - 1
         summary = state.runs[index]
         final = self.run_dir(index)
@@ -101,16 +157,30 @@ class CheckpointStore:
                            json.dumps(report, indent=1, default=_json).encode())
         shutil.rmtree(final, ignore_errors=True)
         staging.rename(final)
+        self.save_state(state, settings, source, identity)
+
+    def save_state(self, state: LearningState, settings: dict[str, Any], source: dict[str, Any],
+                   identity: dict[str, Any]) -> None:
+        """Replace ``state.json`` atomically (``commit`` does it after writing the run)."""
         saved = {"runs": state.runs, "stage": state.stage,
                  "episodes_done": state.episodes_done,
                  "schedule": state.schedule, "finished": state.finished,
-                 "config": settings, "source": source}
+                 "blend_factor": state.blend_factor,
+                 "invocation_wall_s": state.invocation_wall_s,
+                 "config": settings, "source": source, "identity": identity}
         atomic_write_bytes(self.state_path, json.dumps(saved, indent=1, default=_json).encode())
 
+    def clear(self) -> None:
+        """Remove the checkpoint (``state.json`` and ``runs/``), to start over."""
+        self.state_path.unlink(missing_ok=True)
+        shutil.rmtree(self.runs_dir, ignore_errors=True)
+
     # ---------------------------------------------------------------- reading
-    def load_state(self, settings: dict[str, Any]) -> LearningState | None:
-        """The committed state, None if there is none; ``settings`` (the config's
-        ``to_dict``) must be those it was made with."""
+    def load_state(self, settings: dict[str, Any],
+                   identity: dict[str, Any]) -> LearningState | None:
+        """The committed state, None if there is none; it must have been made with these
+        ``settings`` (the config's ``to_dict``) and this ``identity`` (``job_identity``):
+        ``LearningError`` naming what differs otherwise."""
         path = self.state_path
         if not path.exists():
             return None
@@ -118,12 +188,26 @@ class CheckpointStore:
             saved = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as exc:
             raise LearningError(f"{path}: cannot read the checkpoint state ({exc})") from None
-        if saved.get("config") != settings:
+        start_over = (f"use another output directory (--out) for this job, or --restart to "
+                      f"remove the checkpoint in {self.out_dir} and start over")
+        if "identity" not in saved:
             raise LearningError(
-                f"{path}: the checkpoint was made with different settings; use another "
-                "output directory (or delete it) to start afresh")
+                f"{path}: the checkpoint was written before checkpoints recorded the motion, "
+                f"robot and eigenposes they learn, so whether it is this job's cannot be told; "
+                f"{start_over}")
+        differences = _differences("", saved["identity"], identity)
+        if saved.get("config") != settings:
+            differences.append("different settings (" + ", ".join(
+                _differences("", saved.get("config", {}), settings)) + ")")
+        if differences:
+            was = saved.get("source", {})
+            raise LearningError(
+                f"{path}: the checkpoint is of another job (it learned "
+                f"{was.get('path', was.get('kind', '?'))}): " + "; ".join(differences)
+                + f"; {start_over}")
         return LearningState(saved["runs"], saved["stage"], saved["episodes_done"],
-                             [tuple(s) for s in saved["schedule"]], saved["finished"])
+                             [tuple(s) for s in saved["schedule"]], saved["finished"],
+                             saved["blend_factor"], saved["invocation_wall_s"])
 
     def runs(self) -> list[dict[str, Any]]:
         """The committed runs' summaries, as they are ([] before the first)."""
@@ -168,6 +252,24 @@ class CheckpointStore:
 
     def predictor(self, index: int) -> Predictor:
         return Predictor.load(self.run_dir(index) / "predictor.npz")
+
+
+def _differences(prefix: str, saved: dict[str, Any], now: dict[str, Any]) -> list[str]:
+    """"name: saved → now" for every key whose values differ (nested dicts by dotted name)."""
+    out = []
+    for key in sorted(set(saved) | set(now)):
+        before, after = saved.get(key), now.get(key)
+        if isinstance(before, dict) and isinstance(after, dict):
+            out += _differences(f"{prefix}{key}.", before, after)
+        elif before != after:
+            out.append(f"{prefix}{key}: {_short(before)} in the checkpoint, {_short(after)} now")
+    return out
+
+
+def _short(value: Any) -> str:
+    """A value for a message: hashes cut to 12 hex digits."""
+    text = json.dumps(value, default=_json)
+    return text[:13] + '…"' if isinstance(value, str) and len(value) == 64 else text
 
 
 def _json(value: Any) -> Any:

@@ -7,8 +7,10 @@
 
 Writes into --out: plan.npz (the learned cycle), learned_trajectory.npz, report.json, gyro.png,
 eigenposes.png, replay.html, and runs/NNN/ checkpoints. Ctrl-C stops after saving what is
-done; the same command resumes. Exit status: 0 when the learned motion did not fall, 2 when it
-fell, 1 on bad input or an error, 130 when interrupted.
+done; the same command resumes. A checkpoint of another job (another motion, robot, --dims,
+--embedding or settings) is refused: use another --out, or --restart to start over.
+Exit status: 0 when the learned motion stepped without falling, 4 when it fell, 5 when it stood
+but did not step, 1 on bad input or an error, 2 on a usage error, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -28,12 +30,15 @@ import types
 import typing
 from collections.abc import Sequence
 from dataclasses import fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from hoap2_description.exceptions import Hoap2Error
-from planner.config import LearningConfig
-from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, learn
-from planner.report import format_report, learned
+if TYPE_CHECKING:
+    from planner.config import LearningConfig
+
+# The toolkit is imported inside main, so that a Ctrl-C while it loads (seconds: MuJoCo,
+# Pinocchio, placo) ends like any other interrupt.
+INTERRUPTED = 130
+"""``hoap2_description.exitcodes.ExitCode.INTERRUPTED``, here before that can be imported."""
 
 FLAG_NAMES = {"episodes_per_scale": "--episodes", "cycles_per_episode": "--cycles",
               "scale_ladder": "--scales"}
@@ -56,6 +61,9 @@ def _numbers(text: str) -> tuple[float, ...]:
 def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> None:
     """The flag of ``LearningConfig`` field ``name``, typed from the field's type, with its
     help; ``default`` as given (None: decided in ``config_from_args``)."""
+    from planner.config import LearningConfig
+    from planner.pipeline import MOCAP_LEARNING
+
     hint = LearningConfig.types()[name]
     options: dict[str, Any] = {"dest": name, "default": default}
     if isinstance(hint, types.UnionType):  # X | None: None is the field's own default
@@ -82,6 +90,9 @@ def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> Non
 
 
 def _parser() -> argparse.ArgumentParser:
+    from planner.config import LearningConfig
+    from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT
+
     d = LearningConfig()
     parser = argparse.ArgumentParser(prog="hoap2-learn", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -90,6 +101,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="mocap file (C3D/TRC/BVH), JointTrajectory .npz, or "
                              f"'{REFERENCE_GAIT}' (default)")
     parser.add_argument("--out", default="learn-out", help="output / checkpoint directory")
+    parser.add_argument("--restart", action="store_true",
+                        help="remove the checkpoint and outputs in --out and start over "
+                             "(default: resume the same job, refuse another's)")
     parser.add_argument("--dims", type=int, default=3, help="eigenpose components (3 … 20)")
     parser.add_argument("--embedding", choices=("rbf", "spline"), default=None,
                         help="g(φ) model (default: rbf for 3-D, spline above)")
@@ -112,6 +126,9 @@ def _parser() -> argparse.ArgumentParser:
 def config_from_args(args: argparse.Namespace) -> LearningConfig:
     """The ``LearningConfig`` of the command line: the defaults are ``LearningConfig``'s (the
     thesis's), with ``MOCAP_LEARNING`` for a mocap file; every flag given overrides them."""
+    from planner.config import LearningConfig
+    from planner.pipeline import MOCAP_LEARNING, is_mocap
+
     defaults = {**LearningConfig().to_dict(), **(MOCAP_LEARNING if is_mocap(args.motion) else {})}
     chosen = {f.name: getattr(args, f.name) for f in fields(LearningConfig)
               if f.name not in NOT_FLAGS}
@@ -123,20 +140,31 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        return _learn(argv)
+    except KeyboardInterrupt:
+        print("hoap2-learn: interrupted; the same command resumes from the last checkpoint",
+              file=sys.stderr)
+        return INTERRUPTED
+
+
+def _learn(argv: Sequence[str] | None) -> int:
+    from hoap2_description.exceptions import Hoap2Error
+    from hoap2_description.exitcodes import ExitCode
+    from planner.pipeline import REFERENCE_GAIT, learn
+    from planner.report import format_report, learned
+
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="hoap2-learn: %(message)s")
     try:
         config = config_from_args(args)
         result = learn(None if args.motion == REFERENCE_GAIT else args.motion, args.out,
                        config, dim=args.dims, method=args.embedding, plots=not args.no_plots,
-                       replay=not args.no_replay, progress=not args.quiet)
+                       replay=not args.no_replay, progress=not args.quiet,
+                       restart=args.restart)
     except (Hoap2Error, ValueError, OSError) as exc:
         print(f"hoap2-learn: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"hoap2-learn: interrupted; the same command resumes from {args.out}",
-              file=sys.stderr)
-        return 130
+        return ExitCode.ERROR
     if args.json:
         print(json.dumps(result.report, indent=1, default=str))
     else:
@@ -144,7 +172,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name, path in result.files.items():
             print(f"{name:<20}{path}")
     final = learned(result.report)
-    return 2 if final is None or final["fell"] else 0
+    if final is None or final["fell"]:
+        return ExitCode.FELL
+    return ExitCode.SUCCESS if final.get("stepping") else ExitCode.DID_NOT_STEP
 
 
 if __name__ == "__main__":

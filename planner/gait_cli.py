@@ -4,8 +4,9 @@
     hoap2-gait --steps 4 --json                  # a short walk, figures as JSON
     hoap2-gait --save-trajectory walk.npz --save-log walk-log.npz
 
-Exit status: 0 when the robot walked without falling, 2 when it fell, 1 on bad input or an
-error (nothing is saved then).
+Exit status (``hoap2_description.exitcodes.ExitCode``): 0 when the robot walked without
+falling, 4 when it fell, 1 on bad input or an error (nothing is saved then), 2 on a usage
+error, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import fields
 
 from hoap2_description.exceptions import Hoap2Error
+from hoap2_description.exitcodes import ExitCode
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
 from planner.reference_gait import GaitParameters, generate_reference_gait
@@ -95,10 +97,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             log.save(args.save_log)
     except (Hoap2Error, ValueError, OSError) as exc:
         print(f"hoap2-gait: error: {exc}", file=sys.stderr)
-        return 1
+        return ExitCode.ERROR
     except KeyboardInterrupt:
         print("hoap2-gait: interrupted, nothing saved", file=sys.stderr)
-        return 130
+        return ExitCode.INTERRUPTED
     meta = trajectory.metadata
     if args.json:
         print(json.dumps({"report": _json_safe(report.as_dict()),
@@ -116,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for what, path in (("trajectory", args.save_trajectory), ("log", args.save_log)):
             if path:
                 print(f"{what} saved to {path}")
-    return 2 if report.fell else 0
+    return ExitCode.FELL if report.fell else ExitCode.SUCCESS
 
 
 if __name__ == "__main__":

@@ -15,6 +15,13 @@ Each step executes one run (``planner.runner``) and checkpoints it (``planner.ch
    last episode at a scale fell, the schedule stops there: the motion is not ready for more.
 4. A final run executes the last plan: the learned motion, as measured.
 
+A run that falls in the blend from home into the cycle (before the cycle begins) recorded
+nothing of the cycle: repeating it would fall again. The loop doubles the blend's duration
+(``LearningState.blend_factor``, kept for the rest of the job) and runs the same cycle again,
+recording the run as kind "blend_fall" with what it changed (``change``) and a log line; after
+``MAX_BLEND_SLOWDOWN`` it gives up with a ``LearningError``. Probes that fall (anywhere) are
+followed by the next lower probe scale, as before.
+
 ``LearningLoop.run`` resumes from the last committed run; the simulation, the fits and the
 optimiser are seeded, so a resumed run gives the same results as an uninterrupted one.
 """
@@ -35,7 +42,7 @@ from hoap2_description.angles import wrap_angle
 from hoap2_description.fileio import software_versions
 from hoap2_description.sensors import SensorLog
 from planner.balance import ContactSchedule
-from planner.checkpoint import CheckpointStore, LearningState
+from planner.checkpoint import CheckpointStore, LearningState, digest, job_identity
 from planner.config import PHASE_STEP_RULES, LearningConfig
 from planner.episode import Episode
 from planner.exceptions import LearningError
@@ -47,6 +54,10 @@ from planner.search import BruteForce
 
 log = logging.getLogger(__name__)
 
+MAX_BLEND_SLOWDOWN = 4.0
+"""The blend from home is slowed (doubled) after each run that falls in it, up to this many
+times ``LearningConfig.transition_duration``; a fall in the blend beyond it ends the job."""
+
 
 class LearningLoop:
     """subspace: the ``ActionSubspace`` of the motion at scale 1.
@@ -55,16 +66,22 @@ class LearningLoop:
     out_dir: checkpoint directory (created; ``CheckpointStore``).  config: ``LearningConfig``.
     command_period: s per command, the period ``initial_coords`` are sampled at.
     robot_factory: a fresh robot at home for each run (default: ``simulated_robot``).
-    source: a description of the motion, for the report.  contacts: the motion's
-    ``ContactSchedule`` (``planner.pipeline.motion_contacts``), used by the balance filter when
-    ``config.contacts`` is "motion"; None: judged from heights.
+    source: a description of the motion, for the report; its "sha256" (the motion's content
+    hash, ``planner.pipeline.load_motion``) keys the checkpoint, else the hash of
+    ``initial_coords``.  contacts: the motion's ``ContactSchedule``
+    (``planner.pipeline.motion_contacts``), used by the balance filter when ``config.contacts``
+    is "motion"; None: judged from heights.
+    robot: the robot's name in the checkpoint's identity ("sim": the simulated HOAP-2 with
+    ``config``'s kp, kv and friction).  started: ``time.perf_counter()`` when this invocation
+    of the job began (default: now), for its wall time.
     """
 
     def __init__(self, subspace: ActionSubspace, initial_coords: np.ndarray,
                  out_dir: str | Path, config: LearningConfig | None = None, *,
                  command_period: float = 0.01, robot_factory: RobotFactory | None = None,
                  source: dict[str, Any] | None = None,
-                 contacts: ContactSchedule | None = None) -> None:
+                 contacts: ContactSchedule | None = None, robot: str = "sim",
+                 started: float | None = None) -> None:
         self.subspace = subspace
         self.initial_coords = np.asarray(initial_coords, dtype=float)
         if self.initial_coords.ndim != 2 or self.initial_coords.shape[1] != subspace.dim:
@@ -97,6 +114,12 @@ class LearningLoop:
         self.current_coords = self.initial_coords
         self.predictor: Predictor | None = None
         self.plan: Plan | None = None
+        self.identity = job_identity(
+            self.source.get("sha256") or digest(self.initial_coords),
+            {"name": robot, "kp": self.config.kp, "kv": self.config.kv,
+             "friction": self.config.friction},
+            subspace.dim, subspace.method)
+        self.started = time.perf_counter() if started is None else started
 
     # ---------------------------------------------------------------- public API
     def run(self, progress: bool = True, max_runs: int | None = None) -> LearningState:
@@ -124,7 +147,7 @@ class LearningLoop:
         """The report so far: configuration, source, start scale and one row per run."""
         episodes = [r for r in self.state.runs if r["kind"] != "probe"]
         return {
-            "source": self.source, "config": self.config.to_dict(),
+            "source": self.source, "config": self.config.to_dict(), "identity": self.identity,
             "epsilon_phase": self.epsilon_phase, "min_phase_step": self.min_phase_step,
             "max_phase_change": self.max_phase_change,
             "joint_names": list(self.joint_names),
@@ -133,13 +156,18 @@ class LearningLoop:
             "start_scale": episodes[0]["scale"] if episodes else None,
             "schedule": [list(s) for s in self.state.schedule],
             "finished": self.state.finished, "learned_run": self.learned_run(),
+            "wall_time_s": self.wall_time(), "invocations": len(self.state.invocation_wall_s),
             "runs": self.state.runs,
             "software_versions": software_versions(),
         }
 
     def learned_run(self) -> int | None:
         """Index (into ``state.runs``) of the run that executed the learned plan, by
-        ``config.learned_plan``; None until the final run."""
+        ``config.learned_plan``; None until the final run. "best": of the runs that executed,
+        unperturbed, a plan made at their scale, did not fall, and took at least
+        ``min_step_fraction`` of the first episode's touch-downs, those that step
+        (``hoap2_description.walk.is_stepping``) if any do, at the highest scale among them,
+        the one of least measured Γ; the last run if none qualifies."""
         runs = self.state.runs
         if not self.state.finished:
             return None
@@ -148,25 +176,47 @@ class LearningLoop:
             return last
         first = next(r for r in runs if r["kind"] != "probe")
         min_steps = self.config.min_step_fraction * first["steps"]
-        standing = [k for k in range(1, last + 1)
-                    if runs[k - 1]["kind"] == "episode"  # made the plan run k executed
-                    and runs[k - 1]["scale"] == runs[k]["scale"]
-                    and not runs[k]["fell"] and not runs[k].get("explored")
-                    and runs[k]["steps"] >= min_steps
-                    and runs[k].get("measured_cost") is not None]
-        if not standing:
+        qualified = [k for k in range(1, last + 1)
+                     if runs[k]["kind"] in ("episode", "final")
+                     and (made := self.plan_source(k)) is not None
+                     and runs[made]["scale"] == runs[k]["scale"]
+                     and not runs[k]["fell"] and not runs[k].get("explored")
+                     and runs[k]["steps"] >= min_steps
+                     and runs[k].get("measured_cost") is not None]
+        pool = [k for k in qualified if runs[k].get("stepping")] or qualified
+        if not pool:
             return last
-        scale = max(runs[k]["scale"] for k in standing)
-        return min((k for k in standing if runs[k]["scale"] == scale),
+        scale = max(runs[k]["scale"] for k in pool)
+        return min((k for k in pool if runs[k]["scale"] == scale),
                    key=lambda k: runs[k]["measured_cost"])
+
+    def plan_source(self, index: int) -> int | None:
+        """The run whose plan run ``index`` executed (the last episode before it), None for a
+        run of the initial cycle."""
+        return next((k for k in range(index - 1, -1, -1)
+                     if self.state.runs[k]["kind"] == "episode"), None)
+
+    def wall_time(self) -> float:
+        """s of wall time of the whole job: every invocation's, this one's until now."""
+        earlier = self.state.invocation_wall_s[:-1]
+        return sum(earlier) + time.perf_counter() - self.started
+
+    def save_wall_time(self) -> None:
+        """Record this invocation's wall time until now in the checkpoint (``commit`` does at
+        every run; call it after the outputs are written)."""
+        if self.state.invocation_wall_s:
+            self._record_wall_time()
+            self.store.save_state(self.state, self.config.to_dict(), self.source,
+                                  self.identity)
 
     def learned_plan(self) -> tuple[Plan, ActionSubspace] | None:
         """The learned ``Plan`` (``learned_run``'s) and the subspace it was executed in; None
         until the final run or if no plan was made."""
         run = self.learned_run()
-        if run is None or run == 0 or self.state.runs[run - 1]["kind"] != "episode":
+        made = None if run is None else self.plan_source(run)
+        if made is None:
             return None
-        return self.store.plan(run - 1), self.store.subspace(run - 1)
+        return self.store.plan(made), self.store.subspace(made)
 
     # ---------------------------------------------------------------- one run
     def _step(self) -> None:
@@ -185,6 +235,8 @@ class LearningLoop:
                 self._commit(summary, sensor_log, coords, executed=probed,
                              explored=explored)
                 return
+            if self._blend_fall(summary, sensor_log, coords, probed, explored):
+                return
             if searching and summary["fell"]:
                 raise LearningError(
                     f"the motion falls at every probe scale {probes}: try smaller scales "
@@ -199,12 +251,40 @@ class LearningLoop:
             final = state.stage >= len(state.schedule)
             summary, sensor_log, episode, explored = self._execute(coords, scale,
                                                                    explore=not final)
+            if self._blend_fall(summary, sensor_log, coords, None, explored):
+                return
             summary["kind"] = "final" if final else "episode"
         if summary["kind"] == "final":
             state.finished = True
             self._commit(summary, sensor_log, coords)
             return
         self._learn(index, summary, sensor_log, coords, episode, explored)
+
+    def _blend_fall(self, summary: dict[str, Any], sensor_log: SensorLog, coords: np.ndarray,
+                    executed: ActionSubspace | None, explored: np.ndarray | None) -> bool:
+        """If the run fell in the blend into its cycle: commit it as a "blend_fall", slow the
+        blend down for the runs to come and return True (the same cycle runs next);
+        ``LearningError`` once the blend is ``MAX_BLEND_SLOWDOWN`` times the configured one."""
+        if not summary["fell_before_cycle"]:
+            return False
+        state = self.state
+        before = self.config.transition_duration * state.blend_factor
+        if state.blend_factor * 2 > MAX_BLEND_SLOWDOWN:
+            raise LearningError(
+                f"run {summary['run']} fell in the blend into the cycle at scale "
+                f"{summary['scale']:.2f} (at {summary['fall_time']:.2f} s) even with a "
+                f"{before:.1f} s blend ({MAX_BLEND_SLOWDOWN:g}× transition_duration): the "
+                "cycle's first posture does not stand there; try a lower --target-scale or "
+                "--start-scale")
+        state.blend_factor *= 2
+        after = self.config.transition_duration * state.blend_factor
+        summary["kind"] = "blend_fall"
+        summary["change"] = (f"fell in the blend into the cycle at {summary['fall_time']:.2f} "
+                             f"s: the blend from home slowed from {before:.1f} s to "
+                             f"{after:.1f} s, the same cycle runs again")
+        log.warning("run %d %s", summary["run"], summary["change"])
+        self._commit(summary, sensor_log, coords, executed=executed, explored=explored)
+        return True
 
     def _learn(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
                coords: np.ndarray, episode: Episode | None,
@@ -279,13 +359,15 @@ class LearningLoop:
                 coords, config.cycles_per_episode, config.exploration,
                 config.exploration_smoothing / self.command_period,
                 np.random.default_rng([config.seed, len(self.state.runs)]))
-        targets = self.runner.coords_targets(subspace, coords, explored)
+        blend = config.transition_duration * self.state.blend_factor
+        targets = self.runner.coords_targets(subspace, coords, explored, blend)
         run = self.runner.run(targets, {"scale": scale})
         episode = cycle_episode(run.log, coords if explored is None else explored,
                                 targets.cycle_start, self.order, config.sensors)
         summary = {"run": len(self.state.runs), "scale": float(scale),
                    "cycle_steps": len(coords), "cycle_duration": len(coords) * self.command_period,
                    "execute_s": run.execute_s, "explored": explored is not None,
+                   "blend_s": blend,
                    "measured_cost": None if episode is None
                    else float(self.objective(episode.states).mean()),
                    **run.summary}
@@ -302,19 +384,26 @@ class LearningLoop:
         current); ``explored``: its perturbed coordinates, all cycles (``explored_coords``), if
         any."""
         self.state.runs.append(summary)
-        self.store.commit(self.state, self.config.to_dict(), self.source, self.report(),
+        self._record_wall_time()
+        self.store.commit(self.state, self.config.to_dict(), self.source, self.identity,
+                          self.report(),
                           sensor_log=sensor_log, coords=coords,
                           q=(executed or self.subspace).to_joints(coords),
                           subspace=self.subspace, next_coords=self.current_coords,
                           plan=plan, predictor=predictor, explored=explored)
 
+    def _record_wall_time(self) -> None:
+        self.state.invocation_wall_s[-1] = time.perf_counter() - self.started
+
     def _resume(self) -> None:
-        if self.state.runs:
+        if self.state.invocation_wall_s:  # this invocation has started (or resumed) already
             return
-        saved = self.store.load_state(self.config.to_dict())
+        saved = self.store.load_state(self.config.to_dict(), self.identity)
         if saved is None:
+            self.state.invocation_wall_s.append(0.0)
             return
         self.state = saved
+        self.state.invocation_wall_s.append(0.0)
         for index, summary in enumerate(self.state.runs):
             if summary["kind"] == "probe":
                 continue

@@ -10,6 +10,10 @@
         mocap, about the home pose (``ActionSubspace.with_centre``)
       → ``LearningLoop`` (steps 3–7)
       → out_dir: plan.npz, learned_trajectory.npz, report.json, plots, replay.html.
+
+The output directory is checked before anything runs (``check_output_directory``); the motion's
+content hash (``load_motion``'s "sha256") keys the checkpoint with the robot and the
+eigenposes, so that another motion in the same directory is refused, not resumed.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from hoap2_description.poses import SIDES, home_pose, sole_poses_in_trunk
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
 from planner.balance import ContactSchedule
+from planner.checkpoint import CheckpointStore, check_output_directory, digest
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.learning import LearningLoop
@@ -43,6 +48,9 @@ from retarget.stance import detect_stance
 
 REFERENCE_GAIT = "reference-gait"
 """The ``source`` name of the built-in default motion."""
+OUTPUT_FILES = ("plan.npz", "subspace.npz", "learned_trajectory.npz", "report.json", "gyro.png",
+                "eigenposes.png", "replay.html")
+"""What ``learn`` writes into its directory beside the checkpoint (``restart`` removes them)."""
 CENTRES = ("origin", "home", "double_support")
 """Scaling centres of ``prepare_motion`` (see ``centre_posture``)."""
 STARTS = ("nearest_home", "double_support")
@@ -91,27 +99,39 @@ def load_motion(source: str | os.PathLike | None = None, retarget_options: dict 
     """The motion named by ``source``: None or ``REFERENCE_GAIT`` → the reference walk (its
     walking part); a ``.npz`` → a saved ``JointTrajectory``; anything else → a mocap file
     retargeted by ``retarget.retarget_file`` with ``ROBOT_RETARGET_OPTIONS`` updated by
-    ``retarget_options``. Returns it and a description."""
+    ``retarget_options``. Returns it and a description, whose "sha256" is the motion's content
+    hash: of the file for mocap, of the trajectory's arrays (``trajectory_digest``) otherwise."""
     if source is None or str(source) == REFERENCE_GAIT:
         from planner.reference_gait import generate_reference_gait
 
         gait = generate_reference_gait()
         start = round(gait.metadata["walk_start_time"] * gait.rate)
         stop = round(gait.metadata["walk_end_time"] * gait.rate)
-        return gait.slice(start, stop), {"kind": REFERENCE_GAIT,
-                                         "parameters": gait.metadata["parameters"]}
+        walk = gait.slice(start, stop)
+        return walk, {"kind": REFERENCE_GAIT, "parameters": gait.metadata["parameters"],
+                      "sha256": trajectory_digest(walk)}
     path = Path(source)
     if not path.is_file():
         raise LearningError(f"{path}: no such motion file (expected a mocap file or a "
                             "JointTrajectory .npz)")
     if not is_mocap(path):  # a saved JointTrajectory
-        return JointTrajectory.load(path), {"kind": "trajectory", "path": str(path)}
+        trajectory = JointTrajectory.load(path)
+        return trajectory, {"kind": "trajectory", "path": str(path),
+                            "sha256": trajectory_digest(trajectory)}
     from retarget.pipeline import retarget_file
 
     options = {**ROBOT_RETARGET_OPTIONS, **(retarget_options or {})}
     trajectory, quality = retarget_file(path, **options)
-    return trajectory, {"kind": "mocap", "path": str(path), "quality": quality.to_dict(),
-                        "retarget_options": options}
+    return trajectory, {"kind": "mocap", "path": str(path), "sha256": digest(path.read_bytes()),
+                        "quality": quality.to_dict(), "retarget_options": options}
+
+
+def trajectory_digest(trajectory: JointTrajectory) -> str:
+    """The content hash of a ``JointTrajectory``: its joint names, rate, joint angles and trunk
+    pose (not its metadata)."""
+    return digest(",".join(trajectory.joint_names), np.float64(trajectory.rate),
+                  trajectory.q, *(() if trajectory.base_pose is None
+                                  else (trajectory.base_pose,)))
 
 
 def is_mocap(source: str | os.PathLike | None) -> bool:
@@ -254,31 +274,38 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
           config: LearningConfig | None = None, *, dim: int = 3, method: str | None = None,
           command_period: float = 0.01, robot_factory: RobotFactory | None = None,
           plots: bool = True, replay: bool = True, progress: bool = True,
-          max_runs: int | None = None) -> LearningResult:
+          max_runs: int | None = None, restart: bool = False) -> LearningResult:
     """Run the whole job on ``source`` (see ``load_motion``) into ``out_dir``, resuming from
-    its checkpoint if there is one. ``max_runs`` stops early (the outputs then show the
+    its checkpoint if there is one (of the same job: ``CheckpointStore.load_state``), or,
+    with ``restart``, removing it and its outputs first. ``out_dir`` is checked first
+    (``check_output_directory``). ``max_runs`` stops early (the outputs then show the
     progress so far). Returns a ``LearningResult``."""
     started = time.perf_counter()
+    check_output_directory(out_dir)
     trajectory, description = load_motion(source)
     setup = prepare_motion(trajectory, dim, method, command_period, description)
     return learn_setup(setup, out_dir, config, robot_factory=robot_factory, plots=plots,
-                       replay=replay, progress=progress, max_runs=max_runs, started=started)
+                       replay=replay, progress=progress, max_runs=max_runs, started=started,
+                       restart=restart)
 
 
 def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
                 config: LearningConfig | None = None, *,
                 robot_factory: RobotFactory | None = None, plots: bool = True,
                 replay: bool = True, progress: bool = True, max_runs: int | None = None,
-                started: float | None = None) -> LearningResult:
-    """``learn`` for a prepared motion (commanded at its ``command_period``)."""
-    started = time.perf_counter() if started is None else started
-    out = Path(out_dir)
+                started: float | None = None, restart: bool = False) -> LearningResult:
+    """``learn`` for a prepared motion (commanded at its ``command_period``); ``started``:
+    ``time.perf_counter()`` when the invocation began (default: now)."""
+    out = check_output_directory(out_dir)
+    if restart:
+        CheckpointStore(out).clear()
+        for name in OUTPUT_FILES:
+            (out / name).unlink(missing_ok=True)
     loop = LearningLoop(setup.subspace, setup.initial_coords, out, config,
                         command_period=setup.command_period, robot_factory=robot_factory,
-                        source=setup.source, contacts=setup.contacts)
+                        source=setup.source, contacts=setup.contacts, started=started)
     state = loop.run(progress=progress, max_runs=max_runs)
     report = loop.report()
-    report["wall_time_s"] = time.perf_counter() - started
     files: dict[str, Path] = {}
     episodes = [i for i, r in enumerate(state.runs) if r["kind"] != "probe"]
     initial_log = loop.store.log(episodes[0]) if episodes else None
@@ -306,8 +333,10 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
     if replay and final_log is not None:
         files["replay"] = write_replay(final_log, out / "replay.html")
     report["files"] = {k: str(v) for k, v in files.items()}
+    report["wall_time_s"] = loop.wall_time()  # the whole job's, its outputs included
     files["report"] = atomic_write_bytes(out / "report.json",
                                          json.dumps(report, indent=1, default=str).encode())
+    loop.save_wall_time()
     return LearningResult(out, report, None if learned is None else learned[0], final_log,
                           initial_log, report["wall_time_s"], files)
 

@@ -1,9 +1,12 @@
 """The learning report as a table: one row per run (scale, gyro RMS per axis, fall, distance,
-steps, yaw, planning time), plus the unoptimised-vs-learned comparison."""
+steps, yaw, planning time), what the loop changed after a fall in the blend, the
+unoptimised-vs-learned comparison and whether the learned motion steps."""
 
 from __future__ import annotations
 
 from typing import Any
+
+from hoap2_description.walk import STEPPING_LIFTED_SHARE, STEPPING_TOUCHDOWNS
 
 COLUMNS = ("run", "kind", "scale", "gyro x", "gyro y", "gyro z", "fell", "dist m", "steps",
            "yaw °", "plan s", "fit s")
@@ -59,6 +62,7 @@ def format_report(report: dict[str, Any]) -> str:
              f"eigenposes ({report['method']}), mode {report['config']['mode']}, predictor "
              f"{report['config']['predictor']}, start scale {report['start_scale']}"]
     lines.append(format_table([_row(r) for r in report["runs"]], COLUMNS))
+    lines += [f"run {r['run']} {r['change']}" for r in report["runs"] if r.get("change")]
     summary = comparison(report)
     if summary is not None:
         first, last = summary["initial"], summary["final"]
@@ -69,6 +73,13 @@ def format_report(report: dict[str, Any]) -> str:
                      + f" (scale {last['scale']:.2f}); learned run {last['run']} "
                      + f"({last['kind']}) " + ("fell" if last["fell"] else "did not fall")
                      + f", {last['distance']:.3f} m, {last['steps']} steps")
+        lines.append(f"stepping: {'yes' if last.get('stepping') else 'no'} (a sole lifted "
+                     f"{last.get('lifted_share', float('nan')):.0%} of the time, "
+                     f"{last.get('touchdowns_per_cycle', float('nan')):.1f} touch-downs per "
+                     f"cycle; stepping needs {STEPPING_LIFTED_SHARE:.0%} and "
+                     f"{STEPPING_TOUCHDOWNS})")
     if "wall_time_s" in report:
-        lines.append(f"wall time {report['wall_time_s']:.1f} s")
+        invocations = report.get("invocations", 1)
+        lines.append(f"wall time {report['wall_time_s']:.1f} s"
+                     + (f" over {invocations} invocations" if invocations > 1 else ""))
     return "\n".join(lines)

@@ -26,7 +26,7 @@ from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import minimum_jerk_profile
-from hoap2_description.walk import analyse_walk, first_fall
+from hoap2_description.walk import analyse_walk, first_fall, is_stepping, slice_log
 from hw.robot import Robot, execute
 from planner.balance import BalanceFilter, ContactSchedule
 from planner.config import LearningConfig
@@ -121,12 +121,6 @@ def explored_coords(coords: np.ndarray, n_cycles: int, std: float, smoothing: fl
     return repeated
 
 
-def slice_log(sensor_log: SensorLog, start: int, stop: int) -> SensorLog:
-    """Rows [start, stop) of a log."""
-    return dataclasses.replace(sensor_log, **{name: getattr(sensor_log, name)[start:stop]
-                                              for name in SensorLog.ARRAYS})
-
-
 def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
                   order: int, sensors: tuple[str, ...] = ("gyro",)) -> Episode | None:
     """The cycle part of a run's log, up to its first fall, paired with the (L, n) coordinates
@@ -141,17 +135,30 @@ def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
 
 
 def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
-    """Figures of a run's cycle part: gyro RMS per axis, fall, distance, drift, steps and the
-    share of the time one sole alone carries the robot (``single_support``)."""
-    walk = analyse_walk(slice_log(sensor_log, targets.cycle_start, len(sensor_log)))
+    """Figures of a run's cycle part, up to a fall (``analyse_walk``): gyro RMS per axis, fall,
+    distance, drift, yaw, steps, the share of the time one sole alone carries the robot
+    (``single_support``) and whether it stepped (``hoap2_description.walk.is_stepping``, with
+    its touch-downs per cycle and the share of the time a sole is lifted). A run that fell
+    before its cycle began (``fell_before_cycle``: in the blend from home) is measured from
+    its start to the fall."""
     fall = first_fall(sensor_log)
+    before_cycle = fall is not None and fall <= targets.cycle_start
+    walk = analyse_walk(slice_log(sensor_log, 0 if before_cycle else targets.cycle_start,
+                                  len(sensor_log)))
+    cycle_duration = targets.cycle_length * float(
+        sensor_log.metadata.get("command_period", sensor_log.time[1] - sensor_log.time[0]))
     return {
         "gyro_rms": list(walk.gyro_rms), "fell": fall is not None,
         "fall_time": None if fall is None else float(sensor_log.time[fall]),
+        "fell_before_cycle": before_cycle,
         "distance": walk.distance, "lateral_drift": walk.lateral_drift,
         "yaw_drift_deg": walk.yaw_drift_deg, "max_yaw_deg": walk.max_yaw_deg,
         "steps": walk.steps, "single_support": walk.single_support_fraction,
+        "lifted_share": walk.lifted_fraction,
+        "touchdowns_per_cycle": walk.touchdowns_per_cycle(cycle_duration),
+        "stepping": is_stepping(walk, cycle_duration),
         "speed": walk.speed, "duration": walk.duration,
+        "measured_duration": walk.measured_duration,
     }
 
 
@@ -192,27 +199,34 @@ class Runner:
 
     def joint_targets(self, joint_names: tuple[str, ...], cycle_q: np.ndarray,
                       cycle_contacts: np.ndarray | None = None,
-                      n_cycles: int | None = None) -> RunTargets:
+                      n_cycles: int | None = None,
+                      transition_duration: float | None = None) -> RunTargets:
         """``run_targets`` of an (L, m) joint cycle, rad, repeated ``n_cycles`` times (default
-        ``config.cycles_per_episode``); ``cycle_contacts`` as ``run_targets``'s."""
+        ``config.cycles_per_episode``), blending from home over ``transition_duration`` s
+        (default ``config.transition_duration``); ``cycle_contacts`` as ``run_targets``'s."""
         config = self.config
         return run_targets(joint_names, cycle_q,
                            config.cycles_per_episode if n_cycles is None else n_cycles,
                            self.command_period, config.hold_duration,
-                           config.transition_duration, self.balance_filter, cycle_contacts)
+                           config.transition_duration if transition_duration is None
+                           else transition_duration, self.balance_filter, cycle_contacts)
 
     def coords_targets(self, subspace: ActionSubspace, coords: np.ndarray,
-                       explored: np.ndarray | None = None) -> RunTargets:
+                       explored: np.ndarray | None = None,
+                       transition_duration: float | None = None) -> RunTargets:
         """The run of (L, n) cycle coordinates in ``subspace``: repeated
         ``config.cycles_per_episode`` times, or, given ``explored`` ((k · L, n), the
-        ``explored_coords`` of every cycle), those once, with cycles of L commands."""
+        ``explored_coords`` of every cycle), those once, with cycles of L commands;
+        ``transition_duration`` as ``joint_targets``'s."""
         names = tuple(subspace.model.joint_names)
         if explored is None:
             return self.joint_targets(names, subspace.to_joints(coords),
-                                      self.cycle_contacts(coords))
+                                      self.cycle_contacts(coords),
+                                      transition_duration=transition_duration)
         return dataclasses.replace(
             self.joint_targets(names, subspace.to_joints(explored),
-                               self.cycle_contacts(explored), n_cycles=1),
+                               self.cycle_contacts(explored), n_cycles=1,
+                               transition_duration=transition_duration),
             cycle_length=len(coords))
 
     def run(self, targets: RunTargets, metadata: dict[str, Any] | None = None) -> ExecutedRun:

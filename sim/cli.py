@@ -5,7 +5,9 @@
 
 The trajectory is resampled (linearly) to the command rate; joints it lacks hold the home pose;
 the robot starts in its first frame with the soles on the floor, settled for ``--settle`` s.
-A base pose in the trajectory is not used: the physics decides where the trunk goes.
+A base pose in the trajectory is not used: the physics decides where the trunk goes. A replay
+that falls is measured up to the fall. Exit status (``hoap2_description.exitcodes``): 0 done (a
+fall is reported, not an error), 1 bad input or an error, 2 usage, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoap2_description.exceptions import Hoap2Error
+from hoap2_description.exitcodes import ExitCode
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
 from hoap2_description.trajectory import JointTrajectory
@@ -35,13 +38,15 @@ def command_targets(trajectory: JointTrajectory, command_period: float) -> np.nd
 
 def summary(log: SensorLog) -> dict[str, float | bool | list[float]]:
     """What a replay did (``hoap2_description.walk.analyse_walk``): duration s, fall and its time
-    s (NaN if none), base drift m (horizontal) and yaw drift deg from the first frame to the
-    last, gyro RMS per axis rad/s, mean summed foot force left/right N."""
+    s (NaN if none), and up to the fall (``measured_duration`` s): base drift m (horizontal) and
+    yaw drift deg from the first frame to the last measured, gyro RMS per axis rad/s, mean
+    summed foot force left/right N."""
     walk = analyse_walk(log)
     return {
         "duration": walk.duration,
         "fell": walk.fell,
         "fall_time": walk.fall_time,
+        "measured_duration": walk.measured_duration,
         "base_drift": float(np.hypot(walk.distance, walk.lateral_drift)),
         "yaw_drift_deg": walk.yaw_drift_deg,
         "gyro_rms": list(walk.gyro_rms),
@@ -50,7 +55,8 @@ def summary(log: SensorLog) -> dict[str, float | bool | list[float]]:
 
 
 def format_summary(values: dict) -> str:
-    fell = f"yes, at {values['fall_time']:.2f} s" if values["fell"] else "no"
+    fell = (f"yes, at {values['fall_time']:.2f} s (figures below up to the fall)"
+            if values["fell"] else "no")
     gyro = " / ".join(f"{v:.3f}" for v in values["gyro_rms"])
     left, right = values["mean_foot_force"]
     return "\n".join([
@@ -101,11 +107,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"log saved to {log.save(args.log)}")
     except (Hoap2Error, OSError) as exc:
         print(f"hoap2-sim: error: {exc}", file=sys.stderr)
-        return 1
+        return ExitCode.ERROR
     except KeyboardInterrupt:
         print("hoap2-sim: interrupted, nothing saved", file=sys.stderr)
-        return 130
-    return 0
+        return ExitCode.INTERRUPTED
+    return ExitCode.SUCCESS
 
 
 if __name__ == "__main__":

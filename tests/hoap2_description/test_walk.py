@@ -7,7 +7,16 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hoap2_description.exceptions import InvalidLogError
-from hoap2_description.walk import FALL_HEIGHT, FALL_TILT, analyse_walk, first_fall, trunk_down
+from hoap2_description.walk import (
+    FALL_HEIGHT,
+    FALL_TILT,
+    STEPPING_LIFTED_SHARE,
+    STEPPING_TOUCHDOWNS,
+    analyse_walk,
+    first_fall,
+    is_stepping,
+    trunk_down,
+)
 
 
 def test_counts_steps_and_measures_distance_and_drift(synthetic_walk):
@@ -70,3 +79,41 @@ def test_first_fall_skips_frames_whose_trunk_pose_is_unknown(synthetic_walk):
     base[150:160, 3:] = np.nan  # height known, orientation not: not evidence of a fall
     assert first_fall(synthetic_walk.log(forces, base)) == 160
     assert first_fall(synthetic_walk.log(forces, np.full_like(base, np.nan))) is None
+
+
+def test_a_fallen_walk_is_measured_up_to_its_fall(synthetic_walk):
+    """After the fall at 2.0 s the trunk, on the floor, slides 1 m and spins 3 turns while the
+    soles flap: none of it is walking."""
+    forces, base = synthetic_walk.walk(6)
+    standing = analyse_walk(synthetic_walk.log(forces, base))
+    fall = 200
+    before = analyse_walk(synthetic_walk.log(forces[:fall + 1], base[:fall + 1]))
+    base[fall:, 2] = 0.05
+    base[fall:, 0] += np.linspace(0.0, 1.0, len(base) - fall)
+    base[fall:, 3:] = Rotation.from_euler("z", np.linspace(0, 6 * np.pi, len(base) - fall)[:, None]
+                                          ).as_quat()
+    forces[fall:] = np.where(np.arange(len(forces) - fall)[:, None] % 20 < 10, 0.0, 20.0)
+    fallen = analyse_walk(synthetic_walk.log(forces, base))
+    assert fallen.fell and fallen.fall_time == pytest.approx(2.0)
+    assert fallen.duration == standing.duration
+    assert fallen.measured_duration == pytest.approx(2.01)
+    assert fallen.steps == before.steps < standing.steps
+    assert fallen.distance == pytest.approx(base[fall, 0] - base[0, 0])
+    assert abs(fallen.yaw_drift_deg) < 1e-9 and fallen.max_yaw_deg < 1e-9
+
+
+def test_stepping_needs_a_lifted_sole_and_two_touch_downs_per_cycle(synthetic_walk):
+    forces, base = synthetic_walk.walk(6)  # 6 steps of 0.7 s: one cycle (2 steps) is 1.4 s
+    walk = analyse_walk(synthetic_walk.log(forces, base))
+    assert walk.lifted_fraction == pytest.approx(300 / len(forces))
+    assert is_stepping(walk, cycle_duration=len(forces) * 0.01 / 3)  # 3 cycles, 6 steps
+    assert not is_stepping(walk, cycle_duration=len(forces) * 0.01 / 4)  # 4 cycles: 1.75
+    # a shuffle: the same touch-downs, but each step lifts a sole for 60 ms of its 0.5 s
+    shuffle = forces.copy()
+    single = np.flatnonzero(np.isin(forces[:, :4].sum(axis=1), (0.0, 70.0)))  # one sole
+    for phase in np.split(single, np.flatnonzero(np.diff(single) > 1) + 1):
+        shuffle[phase[6:]] = 35.0 / 4
+    walk = analyse_walk(synthetic_walk.log(shuffle, base))
+    assert walk.steps == 6 and walk.lifted_fraction < STEPPING_LIFTED_SHARE
+    assert not is_stepping(walk, cycle_duration=len(forces) * 0.01 / 3)
+    assert STEPPING_TOUCHDOWNS == 2 and STEPPING_LIFTED_SHARE == 0.10

@@ -1,4 +1,5 @@
-"""The checkpoint store: the on-disk layout, reading runs back, refusing foreign checkpoints."""
+"""The checkpoint store: the on-disk layout, reading runs back, refusing other jobs'
+checkpoints, starting over, and the output directory's checks."""
 
 from __future__ import annotations
 
@@ -7,7 +8,16 @@ import json
 import numpy as np
 import pytest
 
-from planner.checkpoint import CYCLE_KIND, RUNS_DIR, STATE_FILE, CheckpointStore, LearningState
+from planner.checkpoint import (
+    CYCLE_KIND,
+    IDENTITY_FIELDS,
+    RUNS_DIR,
+    STATE_FILE,
+    CheckpointStore,
+    LearningState,
+    check_output_directory,
+    digest,
+)
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.learning import LearningLoop
@@ -41,8 +51,13 @@ def test_the_layout_is_state_json_and_one_directory_per_run(gentle, tmp_path):
         "report.json"}
     saved = json.loads(store.state_path.read_text())
     assert set(saved) == {"runs", "stage", "episodes_done", "schedule", "finished", "config",
-                          "source"}
+                          "source", "identity", "blend_factor", "invocation_wall_s"}
     assert saved["config"] == loop.config.to_dict()
+    assert set(saved["identity"]) == set(IDENTITY_FIELDS)
+    assert saved["identity"]["robot"] == {"name": "sim", "kp": 300.0, "kv": 3.0,
+                                          "friction": 1.0}
+    assert (saved["identity"]["dims"], saved["identity"]["embedding"]) == (3, "rbf")
+    assert saved["identity"]["motion"] == digest(gentle.initial_coords)
 
 
 def test_the_store_reads_a_run_back_as_it_was_written(gentle, tmp_path):
@@ -51,9 +66,10 @@ def test_the_store_reads_a_run_back_as_it_was_written(gentle, tmp_path):
     store = CheckpointStore(tmp_path)
     assert store.runs() == json.loads(json.dumps(loop.state.runs))
     assert CheckpointStore(tmp_path / "none").runs() == []
-    state = store.load_state(loop.config.to_dict())
+    state = store.load_state(loop.config.to_dict(), loop.identity)
     assert isinstance(state, LearningState) and state.schedule == loop.state.schedule
-    assert CheckpointStore(tmp_path / "none").load_state(loop.config.to_dict()) is None
+    assert CheckpointStore(tmp_path / "none").load_state(loop.config.to_dict(),
+                                                         loop.identity) is None
     np.testing.assert_array_equal(store.executed(0)["coords"], gentle.initial_coords)
     np.testing.assert_array_equal(store.executed_coords(0), gentle.initial_coords)
     episode = store.episode(0, loop.order, loop.config.sensors)
@@ -73,3 +89,52 @@ def test_resume_refuses_a_checkpoint_made_with_other_settings(gentle, tmp_path):
     (tmp_path / STATE_FILE).write_text("{not json")
     with pytest.raises(LearningError, match=STATE_FILE):
         _loop(gentle, tmp_path).run(progress=False)
+
+
+def test_resume_refuses_another_motion_robot_or_eigenposes_naming_what_differs(
+        gentle, sway_motion, tmp_path):
+    _loop(gentle, tmp_path).run(progress=False, max_runs=1)
+    other = prepare_motion(sway_motion(0.4))
+    with pytest.raises(LearningError, match=r"another job.*motion: \"[0-9a-f]{12}…\" in the "
+                                            r"checkpoint.*--restart"):
+        _loop(other, tmp_path).run(progress=False)
+    with pytest.raises(LearningError, match="dims: 3 in the checkpoint, 4 now"):
+        _loop(prepare_motion(sway_motion(0.5), dim=4), tmp_path).run(progress=False)
+    with pytest.raises(LearningError, match='embedding: "rbf" in the checkpoint, "spline" now'):
+        _loop(prepare_motion(sway_motion(0.5), method="spline"), tmp_path).run(progress=False)
+    with pytest.raises(LearningError, match=r"robot\.kp: 300\.0 in the checkpoint, 200\.0 now"):
+        _loop(gentle, tmp_path, kp=200.0).run(progress=False)
+    with pytest.raises(LearningError, match=r"robot\.name"):
+        LearningLoop(gentle.subspace, gentle.initial_coords, tmp_path,
+                     LearningConfig(**SHORT), robot="bridge").run(progress=False)
+    # the source's content hash, when the pipeline gives one, is the motion's identity
+    with pytest.raises(LearningError, match="motion"):
+        LearningLoop(gentle.subspace, gentle.initial_coords, tmp_path,
+                     LearningConfig(**SHORT), source={"sha256": "0" * 64}).run(progress=False)
+    assert len(_loop(gentle, tmp_path).run(progress=False).runs) == 3  # the same job resumes
+
+
+def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentle, tmp_path):
+    """Checkpoints written before identities were recorded cannot tell which motion they are
+    of: the same settings with another motion is exactly what they used to resume."""
+    _loop(gentle, tmp_path).run(progress=False, max_runs=1)
+    saved = json.loads((tmp_path / STATE_FILE).read_text())
+    del saved["identity"], saved["blend_factor"], saved["invocation_wall_s"]
+    (tmp_path / STATE_FILE).write_text(json.dumps(saved))
+    with pytest.raises(LearningError, match="written before checkpoints recorded the motion"):
+        _loop(gentle, tmp_path).run(progress=False)
+    CheckpointStore(tmp_path).clear()
+    assert not (tmp_path / STATE_FILE).exists() and not (tmp_path / RUNS_DIR).exists()
+    assert [r["run"] for r in _loop(gentle, tmp_path).run(progress=False).runs] == [0, 1, 2]
+
+
+def test_the_output_directory_must_be_a_writable_directory(tmp_path):
+    assert check_output_directory(tmp_path / "new" / "out") == tmp_path / "new" / "out"
+    assert not (tmp_path / "new").exists()  # checked, not created
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(LearningError, match=r"file is a file: expected a directory"):
+        check_output_directory(tmp_path / "file")
+    with pytest.raises(LearningError, match=r"out is inside .*file, a file"):
+        check_output_directory(tmp_path / "file" / "out")
+    with pytest.raises(LearningError, match="cannot write in /sys"):  # unwritable, even by root
+        check_output_directory("/sys/hoap2-out")

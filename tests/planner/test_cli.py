@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
+from hoap2_description.exitcodes import ExitCode
 from planner.cli import NOT_FLAGS, _parser, config_from_args, main
 from planner.config import LearningConfig
 from planner.pipeline import MOCAP_LEARNING
@@ -64,20 +71,91 @@ SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "", "--start-scale", "1
          "--no-plots", "--no-replay", "--quiet"]
 
 
-def test_learns_a_saved_trajectory_and_prints_the_report(sway_motion, tmp_path, capsys):
+def test_a_learned_motion_that_stands_without_stepping_exits_5(sway_motion, tmp_path, capsys):
+    """The sway rocks from sole to sole without lifting one: it learns, but does not step."""
     path = sway_motion(0.5).save(tmp_path / "sway.npz")
     code = main([str(path), "--out", str(tmp_path / "out"), *SHORT])
     out = capsys.readouterr().out
-    assert code == 0
-    assert "final" in out and "gyro RMS x/y/z: initial" in out
+    assert code == ExitCode.DID_NOT_STEP == 5
+    assert "final" in out and "gyro RMS x/y/z: initial" in out and "stepping: no" in out
     assert (tmp_path / "out" / "plan.npz").exists()
-    assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--json"]) == 0
+    assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--json"]) == 5
     report = json.loads(capsys.readouterr().out)
     assert report["finished"] and report["config"]["cycles_per_episode"] == 2
+    assert not report["runs"][report["learned_run"]]["stepping"]
+
+
+def test_the_reference_gait_learns_to_step_and_exits_0(tmp_path, capsys):
+    assert main(["--out", str(tmp_path / "out"), *SHORT]) == ExitCode.SUCCESS
+    assert "stepping: yes" in capsys.readouterr().out
+
+
+def test_a_learned_motion_that_falls_exits_4(sway_motion, tmp_path, capsys):
+    path = sway_motion(1.0).save(tmp_path / "sway.npz")  # falls at full scale, unbalanced
+    assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--balance", "off",
+                 "--json"]) == ExitCode.FELL == 4
+    report = json.loads(capsys.readouterr().out)
+    assert report["runs"][report["learned_run"]]["fell"]
+
+
+def test_usage_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--mode", "sideways"])
+    assert exit_.value.code == ExitCode.USAGE == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+def test_an_out_that_is_a_file_is_refused_before_any_run(tmp_path, capsys):
+    taken = tmp_path / "report.txt"
+    taken.write_text("mine")
+    started = time.perf_counter()
+    assert main(["--out", str(taken), *SHORT]) == ExitCode.ERROR
+    assert time.perf_counter() - started < 2.0  # not even the reference gait was generated
+    assert "report.txt is a file: expected a directory" in capsys.readouterr().err
+    assert taken.read_text() == "mine"
+    assert main(["--out", str(taken / "out"), *SHORT]) == ExitCode.ERROR
+    assert main(["--out", "/sys/hoap2-learn-out", *SHORT]) == ExitCode.ERROR
+    assert "cannot write in /sys" in capsys.readouterr().err
+
+
+def test_another_motion_in_the_same_out_is_refused_until_restart(sway_motion, tmp_path,
+                                                                 capsys):
+    first = sway_motion(0.5).save(tmp_path / "first.npz")
+    second = sway_motion(0.4).save(tmp_path / "second.npz")
+    out = str(tmp_path / "out")
+    main([str(first), "--out", out, *SHORT])
+    capsys.readouterr()
+    assert main([str(second), "--out", out, *SHORT]) == ExitCode.ERROR
+    err = capsys.readouterr().err
+    assert "another job" in err and "first.npz" in err and "motion:" in err
+    assert "--restart" in err and "another output directory" in err
+    assert main([str(second), "--out", out, *SHORT, "--restart", "--json"]) == 5
+    report = json.loads(capsys.readouterr().out)
+    assert report["source"]["path"] == str(second) and report["invocations"] == 1
+
+
+@pytest.mark.parametrize("delay", [0.3, 3.0])
+def test_ctrl_c_during_start_up_prints_one_line_and_exits_130(tmp_path, delay):
+    """At 0.3 s the toolkit is being imported; at 3 s the mocap file is being retargeted."""
+    walk = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap" / (
+        "cmu_07_01_walk_iclone.bvh")
+    root = Path(__file__).resolve().parents[2]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "planner.cli", str(walk), "--out", str(tmp_path / "out"),
+         "--quiet"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(root)})
+    time.sleep(delay)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == ExitCode.INTERRUPTED == 130, err
+    assert err.strip().splitlines() == [
+        "hoap2-learn: interrupted; the same command resumes from the last checkpoint"], err
+    assert "Traceback" not in err + out
 
 
 def test_bad_input_exits_1_naming_the_problem(tmp_path, capsys):
     assert main([str(tmp_path / "missing.npz"), "--out", str(tmp_path / "o"), *SHORT]) == 1
+    assert not (tmp_path / "o").exists()
     assert "missing.npz" in capsys.readouterr().err
     assert main(["--out", str(tmp_path / "o"), "--episodes", "0", *SHORT[4:]]) == 1
     assert "episodes_per_scale" in capsys.readouterr().err
@@ -98,8 +176,7 @@ def test_balance_is_on_by_default_and_can_be_turned_off(sway_motion, tmp_path, c
     chosen = config("side.bvh", "--contacts", "motion", "--min-clearance", "0.01")
     assert chosen.contacts == "motion" and chosen.balance_options == {"min_clearance": 0.01}
     path = sway_motion(0.5).save(tmp_path / "sway.npz")
-    assert main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--balance", "off",
-                 "--json"]) == 0
+    main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--balance", "off", "--json"])
     assert json.loads(capsys.readouterr().out)["config"]["balance"] is False
 
 

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from hoap2_description import JointTrajectory
+from hoap2_description.exitcodes import ExitCode
 from hoap2_description.sensors import SensorLog
 from planner.gait_cli import main
 
@@ -35,3 +38,13 @@ def test_impossible_parameters_exit_non_zero_and_save_nothing(tmp_path, capsys):
     assert main(["--foot-width", "0.07", "--save-trajectory", str(path)]) == 1
     assert "foot_width" in capsys.readouterr().err
     assert not path.exists()
+
+
+def test_a_walk_that_falls_exits_4_not_the_usage_status(capsys):
+    """Servos too weak to hold the robot up: it falls at once (exit 4; argparse's usage errors
+    keep 2)."""
+    assert main(["--steps", "2", "--kp", "5", "--kv", "0.5"]) == ExitCode.FELL == 4
+    assert "fell              yes" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_:
+        main(["--steps", "two"])
+    assert exit_.value.code == ExitCode.USAGE

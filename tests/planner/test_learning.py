@@ -75,9 +75,10 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     cycle = log.gyro[int(log.metadata["cycle_start"]):-1]
     assert runs[2]["measured_cost"] == pytest.approx(loop.objective(cycle).mean(), rel=1e-9)
     # run 0 executed no plan: runs 1–3 (the final) are the candidates (the gentle sway's
-    # touch-downs are scuffs: set them equal, the stepping rule is tested below)
+    # touch-downs are scuffs: set them equal and stepping, the stepping rules are tested below)
+    assert [loop.plan_source(k) for k in range(4)] == [None, 0, 1, 2]
     for run in runs:
-        run["steps"] = 10
+        run.update(steps=10, stepping=True)
     costs = {k: runs[k]["measured_cost"] for k in (1, 2, 3)}
     best = min(costs, key=costs.get)
     assert loop.learned_run() == best == loop.report()["learned_run"]
@@ -93,6 +94,11 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     loop.config = dataclasses.replace(loop.config, min_step_fraction=0.0)
     assert loop.learned_run() == best
     runs[best]["steps"] = 10
+    runs[best]["stepping"] = False  # a run that steps is preferred to one that does not
+    assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
+    for run in runs:
+        run["stepping"] = False  # when none steps, the least Γ among those that stand
+    assert loop.learned_run() == best
     # scaled up to where every plan fell: the best of the scale below
     runs[best]["fell"] = False
     runs[3].update(scale=2 * runs[3]["scale"], fell=True)
@@ -205,3 +211,45 @@ def test_loop_learns_from_the_explored_cycles_and_resumes_them(gentle, tmp_path)
     resumed._resume()
     np.testing.assert_array_equal(resumed.episodes[0].actions, loop.episodes[0].actions)
     assert state.runs[0]["cycle_steps"] == len(cycle)
+
+
+def _leaning_motion(sway_motion, lean: float):
+    """``sway_motion(0.3)`` crouched forward by ``lean`` rad at the hips (twice at the knees,
+    0.3 × at the ankles): at 0.6 the robot cannot stand in its first posture and topples in
+    any blend of 0.6 s or more (a shorter one, after the cycle has begun)."""
+    from hoap2_description.trajectory import JointTrajectory
+
+    motion = sway_motion(0.3)
+    q = motion.q.copy()
+    for side in ("left", "right"):
+        hip, knee, ankle = index_of([f"{side}_hip_pitch", f"{side}_knee",
+                                     f"{side}_ankle_pitch"])
+        q[:, hip] -= lean
+        q[:, knee] += 2 * lean
+        q[:, ankle] -= 0.3 * lean
+    return JointTrajectory(motion.joint_names, motion.rate, q)
+
+
+def test_a_fall_in_the_blend_slows_the_next_blend_and_gives_up_past_the_limit(sway_motion,
+                                                                              tmp_path):
+    from planner.learning import MAX_BLEND_SLOWDOWN
+
+    setup = prepare_motion(_leaning_motion(sway_motion, 0.6))
+    loop = _loop(setup, tmp_path, transition_duration=0.6, episodes_per_scale=1)
+    with pytest.raises(LearningError, match=r"fell in the blend .* even with a 2\.4 s blend"):
+        loop.run(progress=False)
+    assert MAX_BLEND_SLOWDOWN == 4.0
+    runs = loop.store.runs()
+    assert [(r["kind"], r["blend_s"], r["fell_before_cycle"]) for r in runs] == [
+        ("blend_fall", 0.6, True), ("blend_fall", 1.2, True)]
+    assert "slowed from 0.6 s to 1.2 s" in runs[0]["change"]
+    assert "slowed from 1.2 s to 2.4 s" in runs[1]["change"]
+    # the same cycle, slower into it: the runs differ in their blend, not in their cycle
+    logs = [loop.store.log(k) for k in range(2)]
+    assert logs[1].metadata["cycle_start"] - logs[0].metadata["cycle_start"] == 60
+    np.testing.assert_array_equal(loop.store.executed(0)["coords"],
+                                  loop.store.executed(1)["coords"])
+    # a resumed job keeps the slower blend
+    resumed = _loop(setup, tmp_path, transition_duration=0.6, episodes_per_scale=1)
+    resumed._resume()
+    assert resumed.state.blend_factor == 4.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import time
 
 import numpy as np
 import pytest
@@ -168,3 +169,26 @@ def test_the_sidesteps_contacts_make_the_filtered_cycle_step_the_humans_way():
         soles = filter_(targets.targets, 100.0, full).soles
         moved[name] = soles[-1, :, 1, 3].mean() - soles[0, :, 1, 3].mean()
     assert moved["motion"] > 0.3 and abs(moved["heights"]) < 0.1, moved
+
+
+def test_a_resumed_jobs_wall_time_is_every_invocations(sway_motion, tmp_path):
+    setup = prepare_motion(sway_motion(0.5))
+    partial = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False,
+                          max_runs=1, started=time.perf_counter() - 100.0)  # a slow start-up
+    assert partial.report["wall_time_s"] > 100.0
+    done = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False)
+    saved = json.loads((tmp_path / "state.json").read_text())["invocation_wall_s"]
+    assert len(saved) == 2 and saved[0] > 100.0 and 0 < saved[1] < 100.0
+    assert done.report["invocations"] == 2
+    assert done.report["wall_time_s"] == pytest.approx(sum(saved), abs=0.5)
+    assert done.wall_time == done.report["wall_time_s"] > partial.report["wall_time_s"]
+
+
+def test_restart_removes_the_old_checkpoint_and_outputs(sway_motion, tmp_path):
+    setup = prepare_motion(sway_motion(0.5))
+    learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False)
+    (tmp_path / "gyro.png").write_bytes(b"an old plot")
+    again = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False,
+                        restart=True)
+    assert again.report["invocations"] == 1 and len(again.report["runs"]) == 2
+    assert not (tmp_path / "gyro.png").exists()

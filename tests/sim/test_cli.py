@@ -47,6 +47,10 @@ def test_summary_reports_a_fall():
     values = cli.summary(simulation.run(np.tile(home_pose(), (150, 1))))
     assert values["fell"] and 0.1 < values["fall_time"] < 1.5
     assert values["gyro_rms"][0] > 0.5
+    # measured up to the fall: the frames on the floor after it are left out
+    assert values["measured_duration"] == pytest.approx(values["fall_time"], abs=0.011)
+    assert values["measured_duration"] < values["duration"] == 1.5
+    assert "figures below up to the fall" in cli.format_summary(values)
 
 
 def test_bad_input_exits_non_zero_naming_the_file(tmp_path, capsys):
