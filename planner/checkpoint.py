@@ -95,7 +95,8 @@ class LearningState:
     while searching the start scale).  episodes_done: episodes completed at this stage.
     schedule: (scale, episodes) list once the start scale is known.  finished: the final run
     is done.  blend_factor: the runs' blend from home lasts this many times
-    ``LearningConfig.transition_duration`` (doubled after a run falls in it).
+    ``LearningConfig.transition_duration`` (doubled after a run falls in it).  plan_from: the
+    run whose plan the next run executes (None: the initial cycle).
     invocation_wall_s: s of wall time of each invocation (``run``) of the job so far.
     """
 
@@ -105,6 +106,7 @@ class LearningState:
     schedule: list[tuple[float, int]] = field(default_factory=list)
     finished: bool = False
     blend_factor: float = 1.0
+    plan_from: int | None = None
     invocation_wall_s: list[float] = field(default_factory=list)
 
 
@@ -165,7 +167,7 @@ class CheckpointStore:
         saved = {"runs": state.runs, "stage": state.stage,
                  "episodes_done": state.episodes_done,
                  "schedule": state.schedule, "finished": state.finished,
-                 "blend_factor": state.blend_factor,
+                 "blend_factor": state.blend_factor, "plan_from": state.plan_from,
                  "invocation_wall_s": state.invocation_wall_s,
                  "config": settings, "source": source, "identity": identity}
         atomic_write_bytes(self.state_path, json.dumps(saved, indent=1, default=_json).encode())
@@ -207,7 +209,8 @@ class CheckpointStore:
                 + f"; {start_over}")
         return LearningState(saved["runs"], saved["stage"], saved["episodes_done"],
                              [tuple(s) for s in saved["schedule"]], saved["finished"],
-                             saved["blend_factor"], saved["invocation_wall_s"])
+                             saved["blend_factor"], saved["plan_from"],
+                             saved["invocation_wall_s"])
 
     def runs(self) -> list[dict[str, Any]]:
         """The committed runs' summaries, as they are ([] before the first)."""

@@ -6,9 +6,11 @@
     hoap2-learn --out learn-out                   # again: resumes from its last checkpoint
 
 Writes into --out: plan.npz (the learned cycle), learned_trajectory.npz, report.json, gyro.png,
-eigenposes.png, replay.html, and runs/NNN/ checkpoints. Ctrl-C stops after saving what is
-done; the same command resumes. A checkpoint of another job (another motion, robot, --dims,
---embedding or settings) is refused: use another --out, or --restart to start over.
+eigenposes.png, replay.html, and runs/NNN/ checkpoints. Ctrl-C during start-up (importing,
+loading or retargeting the motion) stops at once, with nothing written; during learning, with
+the runs done kept: the same command resumes. A checkpoint of another job (another motion,
+robot, --dims, --embedding or settings) is refused: use another --out, or --restart to start
+over.
 Exit status: 0 when the learned motion stepped without falling, 4 when it fell, 5 when it stood
 but did not step, 1 on bad input or an error, 2 on a usage error, 130 when interrupted.
 """
@@ -25,7 +27,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import json
 import logging
+import signal
 import sys
+import threading
 import types
 import typing
 from collections.abc import Sequence
@@ -35,8 +39,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from planner.config import LearningConfig
 
-# The toolkit is imported inside main, so that a Ctrl-C while it loads (seconds: MuJoCo,
-# Pinocchio, placo) ends like any other interrupt.
+# The toolkit is imported inside main, under its start-up SIGINT handler: loading it takes
+# seconds (MuJoCo, Pinocchio, placo).
 INTERRUPTED = 130
 """``hoap2_description.exitcodes.ExitCode.INTERRUPTED``, here before that can be imported."""
 
@@ -140,15 +144,30 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    default = signal.signal(signal.SIGINT, _stop_at_start_up) if in_main_thread else None
     try:
-        return _learn(argv)
+        return _learn(argv, lambda: in_main_thread and signal.signal(signal.SIGINT, default))
     except KeyboardInterrupt:
         print("hoap2-learn: interrupted; the same command resumes from the last checkpoint",
               file=sys.stderr)
         return INTERRUPTED
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGINT, default)
 
 
-def _learn(argv: Sequence[str] | None) -> int:
+def _stop_at_start_up(signum: int, frame: object) -> None:
+    """Ctrl-C before the learning loop starts: nothing has been written, so stop at once, with
+    one line. (Raised as KeyboardInterrupt it could surface inside an extension module's
+    import as an ImportError, with a traceback.)"""
+    os.write(2, b"hoap2-learn: interrupted during start-up; nothing was written\n")
+    os._exit(INTERRUPTED)
+
+
+def _learn(argv: Sequence[str] | None, end_start_up) -> int:
+    """The command, after ``main``'s start-up handler; ``end_start_up()`` restores Ctrl-C's
+    KeyboardInterrupt when the learning loop starts."""
     from hoap2_description.exceptions import Hoap2Error
     from hoap2_description.exitcodes import ExitCode
     from planner.pipeline import REFERENCE_GAIT, learn
@@ -161,7 +180,7 @@ def _learn(argv: Sequence[str] | None) -> int:
         result = learn(None if args.motion == REFERENCE_GAIT else args.motion, args.out,
                        config, dim=args.dims, method=args.embedding, plots=not args.no_plots,
                        replay=not args.no_replay, progress=not args.quiet,
-                       restart=args.restart)
+                       restart=args.restart, on_start=end_start_up)
     except (Hoap2Error, ValueError, OSError) as exc:
         print(f"hoap2-learn: error: {exc}", file=sys.stderr)
         return ExitCode.ERROR

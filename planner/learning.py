@@ -17,10 +17,12 @@ Each step executes one run (``planner.runner``) and checkpoints it (``planner.ch
 
 A run that falls in the blend from home into the cycle (before the cycle begins) recorded
 nothing of the cycle: repeating it would fall again. The loop doubles the blend's duration
-(``LearningState.blend_factor``, kept for the rest of the job) and runs the same cycle again,
-recording the run as kind "blend_fall" with what it changed (``change``) and a log line; after
-``MAX_BLEND_SLOWDOWN`` it gives up with a ``LearningError``. Probes that fall (anywhere) are
-followed by the next lower probe scale, as before.
+(``LearningState.blend_factor``) and runs the same cycle again, recording the run as kind
+"blend_fall" with what it changed (``change``) and a log line. If it still falls with a blend
+``MAX_BLEND_SLOWDOWN`` times ``transition_duration``, the scale is given up: the schedule ends
+at the scale below, whose last plan the final run executes (with the configured blend again);
+at the start scale there is nothing below, and the loop stops with a ``LearningError``. Probes
+that fall (anywhere) are followed by the next lower probe scale, as before.
 
 ``LearningLoop.run`` resumes from the last committed run; the simulation, the fits and the
 optimiser are seeded, so a resumed run gives the same results as an uninterrupted one.
@@ -49,6 +51,7 @@ from planner.exceptions import LearningError
 from planner.generator import MotionGenerator
 from planner.plan import Plan
 from planner.predictor import Predictor
+from planner.report import CYCLE_RUNS
 from planner.runner import RobotFactory, Runner, cycle_episode, explored_coords, scale_coords
 from planner.search import BruteForce
 
@@ -145,7 +148,7 @@ class LearningLoop:
 
     def report(self) -> dict[str, Any]:
         """The report so far: configuration, source, start scale and one row per run."""
-        episodes = [r for r in self.state.runs if r["kind"] != "probe"]
+        episodes = [r for r in self.state.runs if r["kind"] == "episode"]
         return {
             "source": self.source, "config": self.config.to_dict(), "identity": self.identity,
             "epsilon_phase": self.epsilon_phase, "min_phase_step": self.min_phase_step,
@@ -174,11 +177,11 @@ class LearningLoop:
         last = len(runs) - 1
         if self.config.learned_plan == "last":
             return last
-        first = next(r for r in runs if r["kind"] != "probe")
+        first = next(r for r in runs if r["kind"] == "episode")
         min_steps = self.config.min_step_fraction * first["steps"]
         qualified = [k for k in range(1, last + 1)
-                     if runs[k]["kind"] in ("episode", "final")
-                     and (made := self.plan_source(k)) is not None
+                     if runs[k]["kind"] in CYCLE_RUNS
+                     and (made := runs[k]["plan_from"]) is not None
                      and runs[made]["scale"] == runs[k]["scale"]
                      and not runs[k]["fell"] and not runs[k].get("explored")
                      and runs[k]["steps"] >= min_steps
@@ -189,12 +192,6 @@ class LearningLoop:
         scale = max(runs[k]["scale"] for k in pool)
         return min((k for k in pool if runs[k]["scale"] == scale),
                    key=lambda k: runs[k]["measured_cost"])
-
-    def plan_source(self, index: int) -> int | None:
-        """The run whose plan run ``index`` executed (the last episode before it), None for a
-        run of the initial cycle."""
-        return next((k for k in range(index - 1, -1, -1)
-                     if self.state.runs[k]["kind"] == "episode"), None)
 
     def wall_time(self) -> float:
         """s of wall time of the whole job: every invocation's, this one's until now."""
@@ -213,10 +210,16 @@ class LearningLoop:
         """The learned ``Plan`` (``learned_run``'s) and the subspace it was executed in; None
         until the final run or if no plan was made."""
         run = self.learned_run()
-        made = None if run is None else self.plan_source(run)
+        made = None if run is None else self.state.runs[run]["plan_from"]
         if made is None:
             return None
-        return self.store.plan(made), self.store.subspace(made)
+        return self.store.plan(made), self._plan_subspace(made)
+
+    def _plan_subspace(self, index: int) -> ActionSubspace:
+        """The subspace of the plan run ``index`` made, at the scale it was made at: the saved
+        one, refitted to the plan, and scaled up with it if the schedule moved up then."""
+        subspace = self.store.subspace(index)
+        return subspace if subspace.scale == 1.0 else subspace.scaled(1.0 / subspace.scale)
 
     # ---------------------------------------------------------------- one run
     def _step(self) -> None:
@@ -262,29 +265,53 @@ class LearningLoop:
 
     def _blend_fall(self, summary: dict[str, Any], sensor_log: SensorLog, coords: np.ndarray,
                     executed: ActionSubspace | None, explored: np.ndarray | None) -> bool:
-        """If the run fell in the blend into its cycle: commit it as a "blend_fall", slow the
-        blend down for the runs to come and return True (the same cycle runs next);
-        ``LearningError`` once the blend is ``MAX_BLEND_SLOWDOWN`` times the configured one."""
+        """If the run fell in the blend into its cycle: commit it as a "blend_fall", change what
+        runs next (a blend twice as slow, or, past ``MAX_BLEND_SLOWDOWN``, the scale below:
+        ``_give_up_scale``) and return True."""
         if not summary["fell_before_cycle"]:
             return False
         state = self.state
         before = self.config.transition_duration * state.blend_factor
-        if state.blend_factor * 2 > MAX_BLEND_SLOWDOWN:
-            raise LearningError(
-                f"run {summary['run']} fell in the blend into the cycle at scale "
-                f"{summary['scale']:.2f} (at {summary['fall_time']:.2f} s) even with a "
-                f"{before:.1f} s blend ({MAX_BLEND_SLOWDOWN:g}× transition_duration): the "
-                "cycle's first posture does not stand there; try a lower --target-scale or "
-                "--start-scale")
-        state.blend_factor *= 2
-        after = self.config.transition_duration * state.blend_factor
+        fell = f"fell in the blend into the cycle at {summary['fall_time']:.2f} s"
         summary["kind"] = "blend_fall"
-        summary["change"] = (f"fell in the blend into the cycle at {summary['fall_time']:.2f} "
-                             f"s: the blend from home slowed from {before:.1f} s to "
-                             f"{after:.1f} s, the same cycle runs again")
+        if state.blend_factor * 2 <= MAX_BLEND_SLOWDOWN:
+            state.blend_factor *= 2
+            after = self.config.transition_duration * state.blend_factor
+            summary["change"] = (f"{fell}: the blend from home slowed from {before:.1f} s to "
+                                 f"{after:.1f} s, the same cycle runs again")
+        else:
+            summary["change"] = f"{fell} even with a {before:.1f} s blend: " + (
+                self._give_up_scale(summary))
         log.warning("run %d %s", summary["run"], summary["change"])
         self._commit(summary, sensor_log, coords, executed=executed, explored=explored)
         return True
+
+    def _give_up_scale(self, summary: dict[str, Any]) -> str:
+        """End the schedule below the scale of ``summary``'s run (whose cycle cannot be entered):
+        the final run executes the last plan made at the scale below, in the subspace it was
+        made in, with the configured blend. Returns what changed; ``LearningError`` if no
+        episode was learned below (the start scale)."""
+        state, scale = self.state, summary["scale"]
+        below = [k for k, r in enumerate(state.runs) if r["kind"] == "episode"
+                 and r["scale"] < scale]
+        if not below:
+            raise LearningError(
+                f"run {summary['run']} fell in the blend into the cycle at scale {scale:.2f} "
+                f"(at {summary['fall_time']:.2f} s) even with a "
+                f"{self.config.transition_duration * state.blend_factor:.1f} s blend "
+                f"({MAX_BLEND_SLOWDOWN:g}× transition_duration), and no scale below was "
+                "learned at: the cycle's first posture does not stand there; try a lower "
+                "--start-scale")
+        last = below[-1]
+        lower = state.runs[last]["scale"]
+        state.schedule = [s for s in state.schedule if s[0] <= lower]
+        state.stage, state.episodes_done = len(state.schedule), 0
+        state.plan_from, state.blend_factor = last, 1.0
+        self.plan = self.store.plan(last)
+        self.current_coords = self.plan.coords
+        self.subspace = self._plan_subspace(last)
+        return (f"scale {scale:.2f} given up: the final run executes run {last}'s plan at scale "
+                f"{lower:.2f}, with the {self.config.transition_duration:.1f} s blend")
 
     def _learn(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
                coords: np.ndarray, episode: Episode | None,
@@ -340,6 +367,7 @@ class LearningLoop:
                 subspace = subspace.scaled(factor)
                 next_coords = scale_coords(plan.coords, factor)
         executed = self.subspace
+        state.plan_from = index
         self.predictor, self.plan = predictor, plan
         self.subspace, self.current_coords = subspace, next_coords
         self._commit(summary, sensor_log, coords, predictor, plan, executed, explored)
@@ -365,6 +393,7 @@ class LearningLoop:
         episode = cycle_episode(run.log, coords if explored is None else explored,
                                 targets.cycle_start, self.order, config.sensors)
         summary = {"run": len(self.state.runs), "scale": float(scale),
+                   "plan_from": self.state.plan_from,
                    "cycle_steps": len(coords), "cycle_duration": len(coords) * self.command_period,
                    "execute_s": run.execute_s, "explored": explored is not None,
                    "blend_s": blend,

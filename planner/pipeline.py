@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -274,26 +275,30 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
           config: LearningConfig | None = None, *, dim: int = 3, method: str | None = None,
           command_period: float = 0.01, robot_factory: RobotFactory | None = None,
           plots: bool = True, replay: bool = True, progress: bool = True,
-          max_runs: int | None = None, restart: bool = False) -> LearningResult:
+          max_runs: int | None = None, restart: bool = False,
+          on_start: Callable[[], object] | None = None) -> LearningResult:
     """Run the whole job on ``source`` (see ``load_motion``) into ``out_dir``, resuming from
     its checkpoint if there is one (of the same job: ``CheckpointStore.load_state``), or,
     with ``restart``, removing it and its outputs first. ``out_dir`` is checked first
     (``check_output_directory``). ``max_runs`` stops early (the outputs then show the
-    progress so far). Returns a ``LearningResult``."""
+    progress so far). ``on_start()`` is called when the learning loop starts, after the
+    motion is loaded and prepared (``hoap2-learn``'s start-up ends there). Returns a
+    ``LearningResult``."""
     started = time.perf_counter()
     check_output_directory(out_dir)
     trajectory, description = load_motion(source)
     setup = prepare_motion(trajectory, dim, method, command_period, description)
     return learn_setup(setup, out_dir, config, robot_factory=robot_factory, plots=plots,
                        replay=replay, progress=progress, max_runs=max_runs, started=started,
-                       restart=restart)
+                       restart=restart, on_start=on_start)
 
 
 def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
                 config: LearningConfig | None = None, *,
                 robot_factory: RobotFactory | None = None, plots: bool = True,
                 replay: bool = True, progress: bool = True, max_runs: int | None = None,
-                started: float | None = None, restart: bool = False) -> LearningResult:
+                started: float | None = None, restart: bool = False,
+                on_start: Callable[[], object] | None = None) -> LearningResult:
     """``learn`` for a prepared motion (commanded at its ``command_period``); ``started``:
     ``time.perf_counter()`` when the invocation began (default: now)."""
     out = check_output_directory(out_dir)
@@ -304,10 +309,12 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
     loop = LearningLoop(setup.subspace, setup.initial_coords, out, config,
                         command_period=setup.command_period, robot_factory=robot_factory,
                         source=setup.source, contacts=setup.contacts, started=started)
+    if on_start is not None:
+        on_start()
     state = loop.run(progress=progress, max_runs=max_runs)
     report = loop.report()
     files: dict[str, Path] = {}
-    episodes = [i for i, r in enumerate(state.runs) if r["kind"] != "probe"]
+    episodes = [i for i, r in enumerate(state.runs) if r["kind"] == "episode"]
     initial_log = loop.store.log(episodes[0]) if episodes else None
     # before the final run (max_runs) the outputs show the last run and the last plan
     shown = loop.learned_run() if state.finished else len(state.runs) - 1

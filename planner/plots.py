@@ -13,7 +13,7 @@ import numpy as np
 from hoap2_description.fileio import atomic_write_bytes
 from hoap2_description.sensors import SensorLog
 from planner.checkpoint import CheckpointStore
-from planner.report import learned
+from planner.report import CYCLE_RUNS, learned
 
 
 def _save(figure, path: str | os.PathLike) -> Path:
@@ -39,7 +39,7 @@ def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    runs = [r for r in report["runs"] if r["kind"] in CYCLE_RUNS]
     shown = learned(report) or runs[-1]
     labels = (f"initial (scale {runs[0]['scale']:.2f})",
               f"learned, run {shown['run']} (scale {shown['scale']:.2f})")
@@ -68,7 +68,7 @@ def plot_plans_in_eigenpose_space(store: CheckpointStore, report: dict[str, Any]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    runs = [r for r in report["runs"] if r["kind"] in CYCLE_RUNS]
     subspace = store.subspace(runs[0]["run"])
     figure = plt.figure(figsize=(7, 6))
     ax = figure.add_subplot(projection="3d")

@@ -8,6 +8,11 @@ from typing import Any
 
 from hoap2_description.walk import STEPPING_LIFTED_SHARE, STEPPING_TOUCHDOWNS
 
+CYCLE_RUNS = ("episode", "final")
+"""The kinds of run (``planner.learning``) that measure the motion: a learning episode and the
+final run. The others are "probe" (the start scale's search) and "blend_fall" (a run that fell
+in the blend into its cycle, repeated with a slower blend)."""
+
 COLUMNS = ("run", "kind", "scale", "gyro x", "gyro y", "gyro z", "fell", "dist m", "steps",
            "yaw °", "plan s", "fit s")
 
@@ -44,7 +49,7 @@ def learned(report: dict[str, Any]) -> dict[str, Any] | None:
 def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
     """The first episode (the unoptimised motion at the start scale) against the learned run
     (``learned``, at the highest scale where a plan stood). None before the final run."""
-    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    runs = [r for r in report["runs"] if r["kind"] in CYCLE_RUNS]
     last = learned(report)
     if last is None:
         return None

@@ -213,7 +213,10 @@ def test_command_line_bridge_runs_the_emulation_and_stops_by_itself():
 def test_command_line_rejects_bad_arguments():
     result = subprocess.run([sys.executable, "-m", "hw.bridge", "--vendor", "no.such:Thing"],
                             capture_output=True, text=True, timeout=30)
-    assert result.returncode == 2 and "no.such:Thing" in result.stderr
+    assert result.returncode == 1 and "no.such:Thing" in result.stderr  # bad input
+    usage = subprocess.run([sys.executable, "-m", "hw.bridge", "--port", "many"],
+                           capture_output=True, text=True, timeout=30)
+    assert usage.returncode == 2 and "--port" in usage.stderr  # argparse's usage status
 
 
 def test_bridge_restart_finds_the_servos_where_they_were(emulated, fast):

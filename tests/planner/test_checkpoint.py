@@ -51,7 +51,8 @@ def test_the_layout_is_state_json_and_one_directory_per_run(gentle, tmp_path):
         "report.json"}
     saved = json.loads(store.state_path.read_text())
     assert set(saved) == {"runs", "stage", "episodes_done", "schedule", "finished", "config",
-                          "source", "identity", "blend_factor", "invocation_wall_s"}
+                          "source", "identity", "blend_factor", "plan_from",
+                          "invocation_wall_s"}
     assert saved["config"] == loop.config.to_dict()
     assert set(saved["identity"]) == set(IDENTITY_FIELDS)
     assert saved["identity"]["robot"] == {"name": "sim", "kp": 300.0, "kv": 3.0,
@@ -119,7 +120,7 @@ def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentl
     of: the same settings with another motion is exactly what they used to resume."""
     _loop(gentle, tmp_path).run(progress=False, max_runs=1)
     saved = json.loads((tmp_path / STATE_FILE).read_text())
-    del saved["identity"], saved["blend_factor"], saved["invocation_wall_s"]
+    del saved["identity"], saved["blend_factor"], saved["plan_from"], saved["invocation_wall_s"]
     (tmp_path / STATE_FILE).write_text(json.dumps(saved))
     with pytest.raises(LearningError, match="written before checkpoints recorded the motion"):
         _loop(gentle, tmp_path).run(progress=False)

@@ -134,9 +134,10 @@ def test_another_motion_in_the_same_out_is_refused_until_restart(sway_motion, tm
     assert report["source"]["path"] == str(second) and report["invocations"] == 1
 
 
-@pytest.mark.parametrize("delay", [0.3, 3.0])
+@pytest.mark.parametrize("delay", [1.0, 4.0])
 def test_ctrl_c_during_start_up_prints_one_line_and_exits_130(tmp_path, delay):
-    """At 0.3 s the toolkit is being imported; at 3 s the mocap file is being retargeted."""
+    """At 1 s the toolkit is being imported, at 4 s the mocap file retargeted (or, on a fast
+    machine, the loop has begun: one line too)."""
     walk = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap" / (
         "cmu_07_01_walk_iclone.bvh")
     root = Path(__file__).resolve().parents[2]
@@ -148,8 +149,8 @@ def test_ctrl_c_during_start_up_prints_one_line_and_exits_130(tmp_path, delay):
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=60)
     assert process.returncode == ExitCode.INTERRUPTED == 130, err
-    assert err.strip().splitlines() == [
-        "hoap2-learn: interrupted; the same command resumes from the last checkpoint"], err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hoap2-learn: interrupted"), err
     assert "Traceback" not in err + out
 
 

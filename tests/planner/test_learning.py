@@ -76,7 +76,7 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     assert runs[2]["measured_cost"] == pytest.approx(loop.objective(cycle).mean(), rel=1e-9)
     # run 0 executed no plan: runs 1–3 (the final) are the candidates (the gentle sway's
     # touch-downs are scuffs: set them equal and stepping, the stepping rules are tested below)
-    assert [loop.plan_source(k) for k in range(4)] == [None, 0, 1, 2]
+    assert [r["plan_from"] for r in runs] == [None, 0, 1, 2]
     for run in runs:
         run.update(steps=10, stepping=True)
     costs = {k: runs[k]["measured_cost"] for k in (1, 2, 3)}
@@ -230,26 +230,48 @@ def _leaning_motion(sway_motion, lean: float):
     return JointTrajectory(motion.joint_names, motion.rate, q)
 
 
-def test_a_fall_in_the_blend_slows_the_next_blend_and_gives_up_past_the_limit(sway_motion,
-                                                                              tmp_path):
+def test_a_fall_in_the_blend_slows_the_next_blend_then_gives_the_scale_up(sway_motion,
+                                                                          tmp_path):
+    """Scaled about home, the crouch stands at 0.2; at full scale it topples in any blend: the
+    loop slows the blend twice, then ends the schedule at the scale below, whose last plan the
+    final run executes."""
     from planner.learning import MAX_BLEND_SLOWDOWN
 
+    setup = prepare_motion(_leaning_motion(sway_motion, 0.6), centre="home")
+    settings = {"transition_duration": 0.6, "episodes_per_scale": 1, "start_scale": 0.2,
+                "scale_ladder": (0.2, 1.0)}
+    loop = _loop(setup, tmp_path, **settings)
+    runs = loop.run(progress=False).runs
+    assert MAX_BLEND_SLOWDOWN == 4.0
+    assert [(r["kind"], r["scale"], r["blend_s"], r["fell_before_cycle"]) for r in runs] == [
+        ("episode", 0.2, 0.6, False), ("blend_fall", 1.0, 0.6, True),
+        ("blend_fall", 1.0, 1.2, True), ("blend_fall", 1.0, 2.4, True),
+        ("final", 0.2, 0.6, False)]
+    assert "slowed from 0.6 s to 1.2 s, the same cycle runs again" in runs[1]["change"]
+    assert "slowed from 1.2 s to 2.4 s" in runs[2]["change"]
+    assert "even with a 2.4 s blend: scale 1.00 given up: the final run executes run 0's plan " \
+           "at scale 0.20" in runs[3]["change"]
+    # the same cycle each time, slower into it
+    logs = [loop.store.log(k) for k in (1, 2)]
+    assert logs[1].metadata["cycle_start"] - logs[0].metadata["cycle_start"] == 60
+    np.testing.assert_array_equal(loop.store.executed(1)["coords"],
+                                  loop.store.executed(2)["coords"])
+    # the final run executes run 0's plan in the subspace it was made in, and is the learned one
+    assert runs[4]["plan_from"] == 0 and loop.learned_run() == 4
+    plan, subspace = loop.learned_plan()
+    np.testing.assert_array_equal(loop.store.executed(4)["coords"], plan.coords)
+    np.testing.assert_allclose(loop.store.executed(4)["q"], subspace.to_joints(plan.coords),
+                               atol=1e-9)
+    assert loop.report()["schedule"] == [[0.2, 1]]
+
+
+def test_a_fall_in_the_blend_at_the_start_scale_past_the_limit_stops_the_job(sway_motion,
+                                                                              tmp_path):
     setup = prepare_motion(_leaning_motion(sway_motion, 0.6))
     loop = _loop(setup, tmp_path, transition_duration=0.6, episodes_per_scale=1)
-    with pytest.raises(LearningError, match=r"fell in the blend .* even with a 2\.4 s blend"):
+    with pytest.raises(LearningError, match=r"even with a 2\.4 s blend .* no scale below"):
         loop.run(progress=False)
-    assert MAX_BLEND_SLOWDOWN == 4.0
-    runs = loop.store.runs()
-    assert [(r["kind"], r["blend_s"], r["fell_before_cycle"]) for r in runs] == [
-        ("blend_fall", 0.6, True), ("blend_fall", 1.2, True)]
-    assert "slowed from 0.6 s to 1.2 s" in runs[0]["change"]
-    assert "slowed from 1.2 s to 2.4 s" in runs[1]["change"]
-    # the same cycle, slower into it: the runs differ in their blend, not in their cycle
-    logs = [loop.store.log(k) for k in range(2)]
-    assert logs[1].metadata["cycle_start"] - logs[0].metadata["cycle_start"] == 60
-    np.testing.assert_array_equal(loop.store.executed(0)["coords"],
-                                  loop.store.executed(1)["coords"])
-    # a resumed job keeps the slower blend
+    assert [r["kind"] for r in loop.store.runs()] == ["blend_fall"] * 2
     resumed = _loop(setup, tmp_path, transition_duration=0.6, episodes_per_scale=1)
     resumed._resume()
-    assert resumed.state.blend_factor == 4.0
+    assert resumed.state.blend_factor == 4.0  # a resumed job keeps the slower blend

@@ -11,7 +11,8 @@ def _run(index, kind, scale, gyro, fell=False):
     return {"run": index, "kind": kind, "scale": scale, "gyro_rms": gyro, "fell": fell,
             "fall_time": 1.5 if fell else None, "distance": 0.25, "steps": 12,
             "yaw_drift_deg": -3.0, "planning_s": 0.5 if kind == "episode" else None,
-            "fit_s": 0.1 if kind == "episode" else None}
+            "fit_s": 0.1 if kind == "episode" else None, "stepping": True,
+            "lifted_share": 0.4, "touchdowns_per_cycle": 2.1}
 
 
 REPORT = {"source": {"kind": "reference-gait"}, "dim": 3, "method": "rbf",
@@ -32,7 +33,9 @@ def test_table_aligns_columns():
 
 def test_report_has_one_row_per_run_and_the_comparison():
     text = format_report(REPORT)
-    assert len(text.splitlines()) == 1 + 2 + 4 + 1  # source, header, rule, runs, summary
+    assert len(text.splitlines()) == 1 + 2 + 4 + 2  # source, header, rule, runs, summary
+    assert text.splitlines()[-1] == ("stepping: yes (a sole lifted 40% of the time, 2.1 "
+                                     "touch-downs per cycle; stepping needs 10% and 2)")
     assert "1.5s" in text  # the probe's fall time
     assert "initial 0.400 / 0.200 / 0.600 (scale 0.50) → learned 0.100 / 0.100 / 0.200" in text
     summary = comparison(REPORT)
@@ -43,3 +46,15 @@ def test_report_has_one_row_per_run_and_the_comparison():
 def test_no_comparison_before_the_final_run():
     assert comparison({**REPORT, "runs": REPORT["runs"][:3]}) is None
     assert "learned" not in format_report({**REPORT, "runs": REPORT["runs"][:3]})
+
+
+def test_what_a_fall_in_the_blend_changed_is_reported_and_not_compared():
+    fell = {**_run(2, "blend_fall", 0.5, [2.0, 2.0, 2.0], fell=True),
+            "change": "fell in the blend into the cycle at 1.50 s: the blend from home slowed "
+                      "from 1.0 s to 2.0 s, the same cycle runs again"}
+    report = {**REPORT, "runs": [*REPORT["runs"][:2], fell, *REPORT["runs"][2:]],
+              "wall_time_s": 12.0, "invocations": 2}
+    text = format_report(report)
+    assert "run 2 fell in the blend into the cycle at 1.50 s: the blend from home slowed" in text
+    assert comparison(report)["first_at_final_scale"]["run"] == 1  # not the blend fall
+    assert text.splitlines()[-1] == "wall time 12.0 s over 2 invocations"

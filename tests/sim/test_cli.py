@@ -49,7 +49,7 @@ def test_summary_reports_a_fall():
     assert values["gyro_rms"][0] > 0.5
     # measured up to the fall: the frames on the floor after it are left out
     assert values["measured_duration"] == pytest.approx(values["fall_time"], abs=0.011)
-    assert values["measured_duration"] < values["duration"] == 1.5
+    assert values["measured_duration"] < values["duration"] == pytest.approx(1.5)
     assert "figures below up to the fall" in cli.format_summary(values)
 
 
