@@ -59,7 +59,7 @@ log = logging.getLogger(__name__)
 
 MAX_BLEND_SLOWDOWN = 4.0
 """The blend from home is slowed (doubled) after each run that falls in it, up to this many
-times ``LearningConfig.transition_duration``; a fall in the blend beyond it ends the job."""
+times ``LearningConfig.transition_duration``; a fall in a blend that slow gives the scale up."""
 
 
 class LearningLoop:

@@ -260,7 +260,8 @@ class LearningResult:
     """out_dir: where everything was written.  report: the report dict (``report.json``).
     plan: the learned ``Plan`` (``LearningConfig.learned_plan``; None if no episode was
     planned).  final_log: the ``SensorLog`` of the run that executed it.  initial_log: the
-    first episode's (the unoptimised motion at the start scale).  wall_time: s."""
+    first episode's (the unoptimised motion at the start scale).  wall_time: s, the whole
+    job's (every invocation's, this one's outputs included)."""
 
     out_dir: Path
     report: dict[str, Any]
