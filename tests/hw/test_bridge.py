@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import time
@@ -217,6 +218,16 @@ def test_command_line_rejects_bad_arguments():
     usage = subprocess.run([sys.executable, "-m", "hw.bridge", "--port", "many"],
                            capture_output=True, text=True, timeout=30)
     assert usage.returncode == 2 and "--port" in usage.stderr  # argparse's usage status
+
+
+def test_ctrl_c_stops_the_bridge_with_status_130_and_sigterm_with_0():
+    for stop, status in ((signal.SIGINT, 130), (signal.SIGTERM, 0)):
+        bridge = subprocess.Popen([sys.executable, "-m", "hw.bridge", "--emulated", "--port", "0"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert "listening on" in bridge.stdout.readline()
+        bridge.send_signal(stop)
+        out, err = bridge.communicate(timeout=30)
+        assert bridge.returncode == status and "stopped; counters" in out, err
 
 
 def test_bridge_restart_finds_the_servos_where_they_were(emulated, fast):
