@@ -432,15 +432,15 @@ def _serve(args: argparse.Namespace) -> int:
         adapter.close()
         print(f"hw.bridge: cannot listen on {args.bind}:{args.port}: {error}", file=sys.stderr)
         return ExitCode.ERROR
-    # Everything allocated so far (the model, numpy, mujoco) lives as long as the bridge: take it
-    # out of the garbage collector's sweeps, whose full passes would otherwise stall the servo
-    # loop for ~20 ms.
-    gc.freeze()
-    signal.signal(signal.SIGTERM, lambda *_: server._stop.set())
-    host, port = server.address
-    print(f"hw.bridge: listening on {host}:{port}, session {server.session:08x}", flush=True)
     status = ExitCode.SUCCESS
-    try:
+    try:  # from here on, whatever stops the bridge (Ctrl-C included) stops the servos cleanly
+        # Everything allocated so far (the model, numpy, mujoco) lives as long as the bridge:
+        # take it out of the garbage collector's sweeps, whose full passes would otherwise
+        # stall the servo loop for ~20 ms.
+        gc.freeze()
+        signal.signal(signal.SIGTERM, lambda *_: server._stop.set())
+        host, port = server.address
+        print(f"hw.bridge: listening on {host}:{port}, session {server.session:08x}", flush=True)
         server.serve(args.duration)
     except KeyboardInterrupt:
         status = ExitCode.INTERRUPTED
