@@ -134,10 +134,11 @@ def test_another_motion_in_the_same_out_is_refused_until_restart(sway_motion, tm
     assert report["source"]["path"] == str(second) and report["invocations"] == 1
 
 
-@pytest.mark.parametrize("delay", [1.0, 4.0])
-def test_ctrl_c_during_start_up_prints_one_line_and_exits_130(tmp_path, delay):
-    """At 1 s the toolkit is being imported, at 4 s the mocap file retargeted (or, on a fast
-    machine, the loop has begun: one line too)."""
+@pytest.mark.parametrize("after", [0.0, 2.5])
+def test_ctrl_c_during_start_up_prints_one_line_and_exits_130(tmp_path, after):
+    """Ctrl-C once ``main`` has begun importing the toolkit (numpy is being loaded: the
+    package and the command's module load none of it), and 2.5 s later, while the mocap file
+    is retargeted (or, on a fast machine, the loop has begun: one line too)."""
     walk = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap" / (
         "cmu_07_01_walk_iclone.bvh")
     root = Path(__file__).resolve().parents[2]
@@ -145,7 +146,11 @@ def test_ctrl_c_during_start_up_prints_one_line_and_exits_130(tmp_path, delay):
         [sys.executable, "-m", "planner.cli", str(walk), "--out", str(tmp_path / "out"),
          "--quiet"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONPATH": str(root)})
-    time.sleep(delay)
+    maps = Path(f"/proc/{process.pid}/maps")
+    deadline = time.monotonic() + 60
+    while "numpy" not in maps.read_text() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    time.sleep(after)
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=60)
     assert process.returncode == ExitCode.INTERRUPTED == 130, err
