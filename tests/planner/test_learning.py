@@ -263,6 +263,12 @@ def test_a_fall_in_the_blend_slows_the_next_blend_then_gives_the_scale_up(sway_m
     np.testing.assert_allclose(loop.store.executed(4)["q"], subspace.to_joints(plan.coords),
                                atol=1e-9)
     assert loop.report()["schedule"] == [[0.2, 1]]
+    # interrupted after each of the blend falls, the job resumes to the same runs
+    parts = tmp_path / "parts"
+    for runs_now in (2, 1, 1):  # stopped after runs 1, 2 and 3
+        _loop(setup, parts, **settings).run(progress=False, max_runs=runs_now)
+    resumed = _loop(setup, parts, **settings).run(progress=False).runs
+    assert json.dumps(_without_timings(resumed)) == json.dumps(_without_timings(runs))
 
 
 def test_a_fall_in_the_blend_at_the_start_scale_past_the_limit_stops_the_job(sway_motion,
