@@ -15,6 +15,15 @@ Each step executes one run (``planner.runner``) and checkpoints it (``planner.ch
    last episode at a scale fell, the schedule stops there: the motion is not ready for more.
 4. A final run executes the last plan: the learned motion, as measured.
 
+A run that falls in the blend from home into the cycle (before the cycle begins) recorded
+nothing of the cycle: repeating it would fall again. The loop doubles the blend's duration
+(``LearningState.blend_factor``) and runs the same cycle again, recording the run as kind
+"blend_fall" with what it changed (``change``) and a log line. If it still falls with a blend
+``MAX_BLEND_SLOWDOWN`` times ``transition_duration``, the scale is given up: the schedule ends
+at the scale below, whose last plan the final run executes (with the configured blend again);
+at the start scale there is nothing below, and the loop stops with a ``LearningError``. Probes
+that fall (anywhere) are followed by the next lower probe scale, as before.
+
 ``LearningLoop.run`` resumes from the last committed run; the simulation, the fits and the
 optimiser are seeded, so a resumed run gives the same results as an uninterrupted one.
 """
@@ -35,17 +44,22 @@ from hoap2_description.angles import wrap_angle
 from hoap2_description.fileio import software_versions
 from hoap2_description.sensors import SensorLog
 from planner.balance import ContactSchedule
-from planner.checkpoint import CheckpointStore, LearningState
+from planner.checkpoint import CheckpointStore, LearningState, digest, job_identity
 from planner.config import PHASE_STEP_RULES, LearningConfig
 from planner.episode import Episode
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator
 from planner.plan import Plan
 from planner.predictor import Predictor
+from planner.report import CYCLE_RUNS
 from planner.runner import RobotFactory, Runner, cycle_episode, explored_coords, scale_coords
 from planner.search import BruteForce
 
 log = logging.getLogger(__name__)
+
+MAX_BLEND_SLOWDOWN = 4.0
+"""The blend from home is slowed (doubled) after each run that falls in it, up to this many
+times ``LearningConfig.transition_duration``; a fall in a blend that slow gives the scale up."""
 
 
 class LearningLoop:
@@ -55,16 +69,22 @@ class LearningLoop:
     out_dir: checkpoint directory (created; ``CheckpointStore``).  config: ``LearningConfig``.
     command_period: s per command, the period ``initial_coords`` are sampled at.
     robot_factory: a fresh robot at home for each run (default: ``simulated_robot``).
-    source: a description of the motion, for the report.  contacts: the motion's
-    ``ContactSchedule`` (``planner.pipeline.motion_contacts``), used by the balance filter when
-    ``config.contacts`` is "motion"; None: judged from heights.
+    source: a description of the motion, for the report; its "sha256" (the motion's content
+    hash, ``planner.pipeline.load_motion``) keys the checkpoint, else the hash of
+    ``initial_coords``.  contacts: the motion's ``ContactSchedule``
+    (``planner.pipeline.motion_contacts``), used by the balance filter when ``config.contacts``
+    is "motion"; None: judged from heights.
+    robot: the robot's name in the checkpoint's identity ("sim": the simulated HOAP-2 with
+    ``config``'s kp, kv and friction).  started: ``time.perf_counter()`` when this invocation
+    of the job began (default: now), for its wall time.
     """
 
     def __init__(self, subspace: ActionSubspace, initial_coords: np.ndarray,
                  out_dir: str | Path, config: LearningConfig | None = None, *,
                  command_period: float = 0.01, robot_factory: RobotFactory | None = None,
                  source: dict[str, Any] | None = None,
-                 contacts: ContactSchedule | None = None) -> None:
+                 contacts: ContactSchedule | None = None, robot: str = "sim",
+                 started: float | None = None) -> None:
         self.subspace = subspace
         self.initial_coords = np.asarray(initial_coords, dtype=float)
         if self.initial_coords.ndim != 2 or self.initial_coords.shape[1] != subspace.dim:
@@ -97,6 +117,12 @@ class LearningLoop:
         self.current_coords = self.initial_coords
         self.predictor: Predictor | None = None
         self.plan: Plan | None = None
+        self.identity = job_identity(
+            self.source.get("sha256") or digest(self.initial_coords),
+            {"name": robot, "kp": self.config.kp, "kv": self.config.kv,
+             "friction": self.config.friction},
+            subspace.dim, subspace.method)
+        self.started = time.perf_counter() if started is None else started
 
     # ---------------------------------------------------------------- public API
     def run(self, progress: bool = True, max_runs: int | None = None) -> LearningState:
@@ -122,9 +148,9 @@ class LearningLoop:
 
     def report(self) -> dict[str, Any]:
         """The report so far: configuration, source, start scale and one row per run."""
-        episodes = [r for r in self.state.runs if r["kind"] != "probe"]
+        episodes = [r for r in self.state.runs if r["kind"] == "episode"]
         return {
-            "source": self.source, "config": self.config.to_dict(),
+            "source": self.source, "config": self.config.to_dict(), "identity": self.identity,
             "epsilon_phase": self.epsilon_phase, "min_phase_step": self.min_phase_step,
             "max_phase_change": self.max_phase_change,
             "joint_names": list(self.joint_names),
@@ -133,40 +159,67 @@ class LearningLoop:
             "start_scale": episodes[0]["scale"] if episodes else None,
             "schedule": [list(s) for s in self.state.schedule],
             "finished": self.state.finished, "learned_run": self.learned_run(),
+            "wall_time_s": self.wall_time(), "invocations": len(self.state.invocation_wall_s),
             "runs": self.state.runs,
             "software_versions": software_versions(),
         }
 
     def learned_run(self) -> int | None:
         """Index (into ``state.runs``) of the run that executed the learned plan, by
-        ``config.learned_plan``; None until the final run."""
+        ``config.learned_plan``; None until the final run. "best": of the runs that executed,
+        unperturbed, a plan made at their scale, did not fall, and took at least
+        ``min_step_fraction`` of the first episode's touch-downs, those that step
+        (``hoap2_description.walk.is_stepping``) if any do, at the highest scale among them,
+        the one of least measured Γ; the last run if none qualifies."""
         runs = self.state.runs
         if not self.state.finished:
             return None
         last = len(runs) - 1
         if self.config.learned_plan == "last":
             return last
-        first = next(r for r in runs if r["kind"] != "probe")
+        first = next(r for r in runs if r["kind"] == "episode")
         min_steps = self.config.min_step_fraction * first["steps"]
-        standing = [k for k in range(1, last + 1)
-                    if runs[k - 1]["kind"] == "episode"  # made the plan run k executed
-                    and runs[k - 1]["scale"] == runs[k]["scale"]
-                    and not runs[k]["fell"] and not runs[k].get("explored")
-                    and runs[k]["steps"] >= min_steps
-                    and runs[k].get("measured_cost") is not None]
-        if not standing:
+        qualified = [k for k in range(1, last + 1)
+                     if runs[k]["kind"] in CYCLE_RUNS
+                     and (made := runs[k]["plan_from"]) is not None
+                     and runs[made]["scale"] == runs[k]["scale"]
+                     and not runs[k]["fell"] and not runs[k].get("explored")
+                     and runs[k]["steps"] >= min_steps
+                     and runs[k].get("measured_cost") is not None]
+        pool = [k for k in qualified if runs[k].get("stepping")] or qualified
+        if not pool:
             return last
-        scale = max(runs[k]["scale"] for k in standing)
-        return min((k for k in standing if runs[k]["scale"] == scale),
+        scale = max(runs[k]["scale"] for k in pool)
+        return min((k for k in pool if runs[k]["scale"] == scale),
                    key=lambda k: runs[k]["measured_cost"])
+
+    def wall_time(self) -> float:
+        """s of wall time of the whole job: every invocation's, this one's until now."""
+        earlier = self.state.invocation_wall_s[:-1]
+        return sum(earlier) + time.perf_counter() - self.started
+
+    def save_wall_time(self) -> None:
+        """Record this invocation's wall time until now in the checkpoint (``commit`` does at
+        every run; call it after the outputs are written)."""
+        if self.state.invocation_wall_s:
+            self._record_wall_time()
+            self.store.save_state(self.state, self.config.to_dict(), self.source,
+                                  self.identity)
 
     def learned_plan(self) -> tuple[Plan, ActionSubspace] | None:
         """The learned ``Plan`` (``learned_run``'s) and the subspace it was executed in; None
         until the final run or if no plan was made."""
         run = self.learned_run()
-        if run is None or run == 0 or self.state.runs[run - 1]["kind"] != "episode":
+        made = None if run is None else self.state.runs[run]["plan_from"]
+        if made is None:
             return None
-        return self.store.plan(run - 1), self.store.subspace(run - 1)
+        return self.store.plan(made), self._plan_subspace(made)
+
+    def _plan_subspace(self, index: int) -> ActionSubspace:
+        """The subspace of the plan run ``index`` made, at the scale it was made at: the saved
+        one, refitted to the plan, and scaled up with it if the schedule moved up then."""
+        subspace = self.store.subspace(index)
+        return subspace if subspace.scale == 1.0 else subspace.scaled(1.0 / subspace.scale)
 
     # ---------------------------------------------------------------- one run
     def _step(self) -> None:
@@ -185,6 +238,8 @@ class LearningLoop:
                 self._commit(summary, sensor_log, coords, executed=probed,
                              explored=explored)
                 return
+            if self._blend_fall(summary, sensor_log, coords, probed, explored):
+                return
             if searching and summary["fell"]:
                 raise LearningError(
                     f"the motion falls at every probe scale {probes}: try smaller scales "
@@ -199,12 +254,64 @@ class LearningLoop:
             final = state.stage >= len(state.schedule)
             summary, sensor_log, episode, explored = self._execute(coords, scale,
                                                                    explore=not final)
+            if self._blend_fall(summary, sensor_log, coords, None, explored):
+                return
             summary["kind"] = "final" if final else "episode"
         if summary["kind"] == "final":
             state.finished = True
             self._commit(summary, sensor_log, coords)
             return
         self._learn(index, summary, sensor_log, coords, episode, explored)
+
+    def _blend_fall(self, summary: dict[str, Any], sensor_log: SensorLog, coords: np.ndarray,
+                    executed: ActionSubspace | None, explored: np.ndarray | None) -> bool:
+        """If the run fell in the blend into its cycle: commit it as a "blend_fall", change what
+        runs next (a blend twice as slow, or, past ``MAX_BLEND_SLOWDOWN``, the scale below:
+        ``_give_up_scale``) and return True."""
+        if not summary["fell_before_cycle"]:
+            return False
+        state = self.state
+        before = self.config.transition_duration * state.blend_factor
+        fell = f"fell in the blend into the cycle at {summary['fall_time']:.2f} s"
+        summary["kind"] = "blend_fall"
+        if state.blend_factor * 2 <= MAX_BLEND_SLOWDOWN:
+            state.blend_factor *= 2
+            after = self.config.transition_duration * state.blend_factor
+            summary["change"] = (f"{fell}: the blend from home slowed from {before:.1f} s to "
+                                 f"{after:.1f} s, the same cycle runs again")
+        else:
+            summary["change"] = f"{fell} even with a {before:.1f} s blend: " + (
+                self._give_up_scale(summary))
+        log.warning("run %d %s", summary["run"], summary["change"])
+        self._commit(summary, sensor_log, coords, executed=executed, explored=explored)
+        return True
+
+    def _give_up_scale(self, summary: dict[str, Any]) -> str:
+        """End the schedule below the scale of ``summary``'s run (whose cycle cannot be entered):
+        the final run executes the last plan made at the scale below, in the subspace it was
+        made in, with the configured blend. Returns what changed; ``LearningError`` if no
+        episode was learned below (the start scale)."""
+        state, scale = self.state, summary["scale"]
+        below = [k for k, r in enumerate(state.runs) if r["kind"] == "episode"
+                 and r["scale"] < scale]
+        if not below:
+            raise LearningError(
+                f"run {summary['run']} fell in the blend into the cycle at scale {scale:.2f} "
+                f"(at {summary['fall_time']:.2f} s) even with a "
+                f"{self.config.transition_duration * state.blend_factor:.1f} s blend "
+                f"({MAX_BLEND_SLOWDOWN:g}× transition_duration), and no scale below was "
+                "learned at: the cycle's first posture does not stand there; try a lower "
+                "--start-scale")
+        last = below[-1]
+        lower = state.runs[last]["scale"]
+        state.schedule = [s for s in state.schedule if s[0] <= lower]
+        state.stage, state.episodes_done = len(state.schedule), 0
+        state.plan_from, state.blend_factor = last, 1.0
+        self.plan = self.store.plan(last)
+        self.current_coords = self.plan.coords
+        self.subspace = self._plan_subspace(last)
+        return (f"scale {scale:.2f} given up: the final run executes run {last}'s plan at scale "
+                f"{lower:.2f}, with the {self.config.transition_duration:.1f} s blend")
 
     def _learn(self, index: int, summary: dict[str, Any], sensor_log: SensorLog,
                coords: np.ndarray, episode: Episode | None,
@@ -260,6 +367,7 @@ class LearningLoop:
                 subspace = subspace.scaled(factor)
                 next_coords = scale_coords(plan.coords, factor)
         executed = self.subspace
+        state.plan_from = index
         self.predictor, self.plan = predictor, plan
         self.subspace, self.current_coords = subspace, next_coords
         self._commit(summary, sensor_log, coords, predictor, plan, executed, explored)
@@ -279,13 +387,16 @@ class LearningLoop:
                 coords, config.cycles_per_episode, config.exploration,
                 config.exploration_smoothing / self.command_period,
                 np.random.default_rng([config.seed, len(self.state.runs)]))
-        targets = self.runner.coords_targets(subspace, coords, explored)
+        blend = config.transition_duration * self.state.blend_factor
+        targets = self.runner.coords_targets(subspace, coords, explored, blend)
         run = self.runner.run(targets, {"scale": scale})
         episode = cycle_episode(run.log, coords if explored is None else explored,
                                 targets.cycle_start, self.order, config.sensors)
         summary = {"run": len(self.state.runs), "scale": float(scale),
+                   "plan_from": self.state.plan_from,
                    "cycle_steps": len(coords), "cycle_duration": len(coords) * self.command_period,
                    "execute_s": run.execute_s, "explored": explored is not None,
+                   "blend_s": blend,
                    "measured_cost": None if episode is None
                    else float(self.objective(episode.states).mean()),
                    **run.summary}
@@ -302,19 +413,26 @@ class LearningLoop:
         current); ``explored``: its perturbed coordinates, all cycles (``explored_coords``), if
         any."""
         self.state.runs.append(summary)
-        self.store.commit(self.state, self.config.to_dict(), self.source, self.report(),
+        self._record_wall_time()
+        self.store.commit(self.state, self.config.to_dict(), self.source, self.identity,
+                          self.report(),
                           sensor_log=sensor_log, coords=coords,
                           q=(executed or self.subspace).to_joints(coords),
                           subspace=self.subspace, next_coords=self.current_coords,
                           plan=plan, predictor=predictor, explored=explored)
 
+    def _record_wall_time(self) -> None:
+        self.state.invocation_wall_s[-1] = time.perf_counter() - self.started
+
     def _resume(self) -> None:
-        if self.state.runs:
+        if self.state.invocation_wall_s:  # this invocation has started (or resumed) already
             return
-        saved = self.store.load_state(self.config.to_dict())
+        saved = self.store.load_state(self.config.to_dict(), self.identity)
         if saved is None:
+            self.state.invocation_wall_s.append(0.0)
             return
         self.state = saved
+        self.state.invocation_wall_s.append(0.0)
         for index, summary in enumerate(self.state.runs):
             if summary["kind"] == "probe":
                 continue

@@ -1,11 +1,18 @@
 """The learning report as a table: one row per run (scale, gyro RMS per axis, fall, distance,
-steps, yaw, planning time), plus the unoptimised-vs-learned comparison."""
+steps, yaw, planning time), what the loop changed after a fall in the blend, the
+unoptimised-vs-learned comparison and whether the learned motion steps."""
 
 from __future__ import annotations
 
 from typing import Any
 
 from hoap2_description.fileio import software_versions_line
+from hoap2_description.walk import STEPPING_LIFTED_SHARE, STEPPING_TOUCHDOWNS
+
+CYCLE_RUNS = ("episode", "final")
+"""The kinds of run (``planner.learning``) that measure the motion: a learning episode and the
+final run. The others are "probe" (the start scale's search) and "blend_fall" (a run that fell
+in the blend into its cycle, repeated with a slower blend)."""
 
 COLUMNS = ("run", "kind", "scale", "gyro x", "gyro y", "gyro z", "fell", "dist m", "steps",
            "yaw °", "plan s", "fit s")
@@ -43,7 +50,7 @@ def learned(report: dict[str, Any]) -> dict[str, Any] | None:
 def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
     """The first episode (the unoptimised motion at the start scale) against the learned run
     (``learned``, at the highest scale where a plan stood). None before the final run."""
-    runs = [r for r in report["runs"] if r["kind"] != "probe"]
+    runs = [r for r in report["runs"] if r["kind"] in CYCLE_RUNS]
     last = learned(report)
     if last is None:
         return None
@@ -61,6 +68,7 @@ def format_report(report: dict[str, Any]) -> str:
              f"eigenposes ({report['method']}), mode {report['config']['mode']}, predictor "
              f"{report['config']['predictor']}, start scale {report['start_scale']}"]
     lines.append(format_table([_row(r) for r in report["runs"]], COLUMNS))
+    lines += [f"run {r['run']} {r['change']}" for r in report["runs"] if r.get("change")]
     summary = comparison(report)
     if summary is not None:
         first, last = summary["initial"], summary["final"]
@@ -71,8 +79,15 @@ def format_report(report: dict[str, Any]) -> str:
                      + f" (scale {last['scale']:.2f}); learned run {last['run']} "
                      + f"({last['kind']}) " + ("fell" if last["fell"] else "did not fall")
                      + f", {last['distance']:.3f} m, {last['steps']} steps")
+        lines.append(f"stepping: {'yes' if last.get('stepping') else 'no'} (a sole lifted "
+                     f"{last.get('lifted_share', float('nan')):.0%} of the time, "
+                     f"{last.get('touchdowns_per_cycle', float('nan')):.1f} touch-downs per "
+                     f"cycle; stepping needs {STEPPING_LIFTED_SHARE:.0%} and "
+                     f"{STEPPING_TOUCHDOWNS})")
     if "wall_time_s" in report:
-        lines.append(f"wall time {report['wall_time_s']:.1f} s")
+        invocations = report.get("invocations", 1)
+        lines.append(f"wall time {report['wall_time_s']:.1f} s"
+                     + (f" over {invocations} invocations" if invocations > 1 else ""))
     if "software_versions" in report:
         lines.append(software_versions_line(report["software_versions"]))
     return "\n".join(lines)
