@@ -35,6 +35,11 @@ class InvalidPlanError(PlannerError, ValueError):
     """A ``Plan`` whose arrays, names or timing are inconsistent or not finite."""
 
 
+class PredictionDivergedError(PlannerError, ArithmeticError):
+    """Every candidate of a planning step has a non-finite predicted cost: the predictor's
+    rollout over the cycle has diverged, so it cannot rank the next action."""
+
+
 class IncompleteCycleWarning(Hoap2Error, UserWarning):
     """The generator hit its step limit before the phase completed a cycle."""
 

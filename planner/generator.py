@@ -24,6 +24,7 @@ from hoap2_description.fileio import software_versions
 from planner.exceptions import (
     IncompleteCycleWarning,
     OutOfRangeWarning,
+    PredictionDivergedError,
     SearchSpaceError,
     ShapeError,
 )
@@ -143,8 +144,10 @@ class MotionGenerator:
 
         def cost(candidates: np.ndarray) -> np.ndarray:
             prediction = predict(self.coords(candidates))
-            return (self.objective(prediction.states)
-                    + self.out_of_range_cost * prediction.out_of_range)
+            total = (self.objective(prediction.states)
+                     + self.out_of_range_cost * prediction.out_of_range)
+            # A diverged (inf or NaN) prediction ranks last: NaN would otherwise win argmin.
+            return np.where(np.isfinite(total), total, np.inf)
 
         return cost
 
@@ -180,6 +183,10 @@ class MotionGenerator:
             cost = self.step_cost(*history)
             result = self.optimiser.minimise(cost, self.box(phase, step_size), rng)
             evaluations += result.evaluations
+            if not np.isfinite(result.cost):
+                raise PredictionDivergedError(
+                    f"the predictor's rollout diverged at step {len(chosen)} of the plan "
+                    f"(φ = {phase:.3f} rad): no candidate has a finite predicted cost")
             if result.candidate[0] >= end_phase:
                 break
             action = self.coords(result.candidate[None, :])

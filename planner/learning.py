@@ -47,7 +47,7 @@ from planner.balance import ContactSchedule
 from planner.checkpoint import CheckpointStore, LearningState, digest, job_identity
 from planner.config import PHASE_STEP_RULES, LearningConfig
 from planner.episode import Episode
-from planner.exceptions import LearningError
+from planner.exceptions import LearningError, PredictionDivergedError
 from planner.generator import MotionGenerator
 from planner.plan import Plan
 from planner.predictor import Predictor
@@ -341,20 +341,28 @@ class LearningLoop:
                          if last >= 2 else None)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            plan = generator.plan_cycle(history.states[-order:],
-                                        history.actions[len(history) - order:last],
-                                        self.command_period,
-                                        max_steps=4 * len(self.initial_coords), episode=index,
-                                        previous_step=previous_step)
+            try:
+                plan = generator.plan_cycle(history.states[-order:],
+                                            history.actions[len(history) - order:last],
+                                            self.command_period,
+                                            max_steps=4 * len(self.initial_coords),
+                                            episode=index, previous_step=previous_step)
+            except PredictionDivergedError as error:
+                plan = None
+                summary["change"] = f"no plan: {error}; the next run repeats this run's cycle"
+                log.warning("run %d: %s", index, summary["change"])
         summary["warnings"] = [str(w.message) for w in caught]
-        timings = plan.metadata["timings"]
-        summary.update(planning_s=timings["planning_s"], plan_steps=plan.n_steps,
-                       plan_completed=plan.metadata["completed"],
-                       predicted_cost=float(plan.predicted_cost.mean()),
-                       plan_out_of_range=int(np.count_nonzero(plan.out_of_range)))
-        subspace = self.subspace.refit(plan.coords)
+        if plan is None:
+            planned, subspace = coords, self.subspace
+        else:
+            timings = plan.metadata["timings"]
+            summary.update(planning_s=timings["planning_s"], plan_steps=plan.n_steps,
+                           plan_completed=plan.metadata["completed"],
+                           predicted_cost=float(plan.predicted_cost.mean()),
+                           plan_out_of_range=int(np.count_nonzero(plan.out_of_range)))
+            planned, subspace = plan.coords, self.subspace.refit(plan.coords)
         state.episodes_done += 1
-        next_coords = plan.coords
+        next_coords = planned
         scale, episodes = state.schedule[state.stage]
         if state.episodes_done >= episodes:
             if summary["fell"] and state.stage + 1 < len(state.schedule):
@@ -365,10 +373,11 @@ class LearningLoop:
             if state.stage < len(state.schedule):
                 factor = state.schedule[state.stage][0] / scale
                 subspace = subspace.scaled(factor)
-                next_coords = scale_coords(plan.coords, factor)
+                next_coords = scale_coords(planned, factor)
         executed = self.subspace
-        state.plan_from = index
-        self.predictor, self.plan = predictor, plan
+        if plan is not None:
+            state.plan_from, self.plan = index, plan
+        self.predictor = predictor
         self.subspace, self.current_coords = subspace, next_coords
         self._commit(summary, sensor_log, coords, predictor, plan, executed, explored)
 

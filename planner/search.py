@@ -132,7 +132,7 @@ class ZoomSearch(Optimiser):
             values = cost(box.from_unit(unit))
             evaluations += len(unit)
             order = np.argsort(values)
-            if values[order[0]] < best_cost:
+            if best_unit is None or values[order[0]] < best_cost:
                 best_unit, best_cost = unit[order[0]], float(values[order[0]])
             spacing = (cells[0][1] - cells[0][0]) / (self.n_points - 1)
             centres = unit[order[: self.beam]]

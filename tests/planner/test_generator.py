@@ -7,6 +7,7 @@ from planner.episode import Episode
 from planner.exceptions import (
     IncompleteCycleWarning,
     OutOfRangeWarning,
+    PredictionDivergedError,
     SearchSpaceError,
     ShapeError,
 )
@@ -210,3 +211,28 @@ def test_inconsistent_settings_are_rejected(bowl_rbf, curve):
         MotionGenerator(bowl_rbf, curve, epsilon_phase=7.0)
     with pytest.raises(ShapeError, match="coordinates"):
         MotionGenerator(bowl_rbf, HyperCurve(), epsilon_phase=0.1)
+
+
+@pytest.mark.parametrize("optimiser", [BruteForce(), ZoomSearch(), CrossEntropy()])
+def test_a_diverged_rollout_is_refused_with_a_typed_error(bowl_episodes, curve, history,
+                                                          optimiser):
+    # Kernel weights past float range: every prediction, and so every candidate's cost, is
+    # inf or NaN, as when a predictor's rollout over a cycle has blown up.
+    diverged = TimeDelayRBF(max_kernels=600, seed=3).fit(bowl_episodes)
+    diverged.weights = diverged.weights * 1e308
+    generator = MotionGenerator(diverged, curve, epsilon_phase=EPSILON_PHASE,
+                                optimiser=optimiser)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the overflow itself
+        with pytest.raises(PredictionDivergedError, match="diverged at step 0"):
+            generator.plan_cycle(*history, command_period=0.01)
+
+
+def test_a_diverged_candidate_never_wins_over_a_finite_one(bowl_rbf, curve, history):
+    generator = MotionGenerator(bowl_rbf, curve, epsilon_phase=EPSILON_PHASE)
+    cost = generator.step_cost(*history)
+    candidates = np.array([[0.05], [0.10]])
+    finite = cost(candidates)
+    assert np.all(np.isfinite(finite))
+    poisoned = generator.step_cost(history[0] * np.array([np.nan]), history[1])(candidates)
+    assert np.all(poisoned == np.inf)
