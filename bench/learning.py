@@ -45,7 +45,7 @@ from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator, default_optimiser
 from planner.pipeline import MOCAP_LEARNING, learn_setup, load_motion, prepare_motion
-from planner.report import format_report, format_table, learned
+from planner.report import CYCLE_RUNS, format_report, format_table, learned
 from planner.runner import Runner, scale_coords
 from planner.search import BruteForce
 
@@ -73,7 +73,7 @@ def run_case(name: str, setup, config: LearningConfig, out: Path):
     print(f"\n=== case {name}", flush=True)
     result = learn_setup(setup, out / name, config, progress=False, replay=False)
     print(format_report(result.report), flush=True)
-    runs = [r for r in result.report["runs"] if r["kind"] != "probe"]
+    runs = [r for r in result.report["runs"] if r["kind"] in CYCLE_RUNS]
     return result, runs[0], learned(result.report)
 
 
@@ -120,7 +120,7 @@ def predictor_accuracy(out: Path, config: LearningConfig) -> list[str]:
     against episode k (the plan it made), one-step RMS / "next = current" RMS per axis."""
     store = CheckpointStore(out)
     episodes = [store.episode(index, config.make_predictor().order, config.sensors)
-                for index, run in enumerate(store.runs()) if run["kind"] != "probe"]
+                for index, run in enumerate(store.runs()) if run["kind"] in CYCLE_RUNS]
     first = episodes[0]
     split = int(0.75 * len(first))
     same = prediction_accuracy(config.make_predictor().fit(
