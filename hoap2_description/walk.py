@@ -1,13 +1,15 @@
 """What a walk did, from its ``SensorLog``: the one fall rule and the one walk analysis.
 
 A fall is a frame whose trunk pose is known and down (``trunk_down``): the simulation latches its
-``fallen`` flag by the same rule over the same frames, and a log without trunk poses (the
-physical robot without motion capture) cannot show one. Steps are counted from the foot force
-sensors (a sole touching down after carrying less than ``CONTACT_FRACTION`` of the robot's
-weight), so the count means the same on the simulation and on the physical robot. Distance,
-speed, drift and yaw need the trunk pose; they are NaN when a frame lacks it. A walk that fell is
-measured up to its fall: what the robot does lying on the floor (rolling, turning, its soles
-flapping) is not walking. ``is_stepping`` is the one rule for whether a walk stepped at all.
+``fallen`` flag by the same rule over the same frames. A log without trunk poses (the physical
+robot, or a simulated one that reports only what it would) falls by its IMU instead
+(``imu_fall``: the accelerometer's low-passed gravity direction tilted past ``FALL_TILT``).
+Steps are counted from the foot force sensors (a sole touching down after carrying less than
+``CONTACT_FRACTION`` of the robot's weight), so the count means the same on the simulation and
+on the physical robot. Distance, speed, drift and yaw need the trunk pose; they are NaN when a
+frame lacks it. A walk that fell is measured up to its fall: what the robot does lying on the
+floor (rolling, turning, its soles flapping) is not walking. ``is_stepping`` is the one rule for
+whether a walk stepped at all.
 """
 
 from __future__ import annotations
@@ -28,6 +30,13 @@ pose and 0.18 m in a deep crouch (knees at 1.6 rad); lying on the floor it is be
 FALL_TILT = np.radians(45)
 """rad: the trunk's z axis tilted further than this from vertical means a fall. The home pose
 leans 0.09 rad; past 45° the centre of mass is far outside any support polygon the feet make."""
+
+IMU_TIME_CONSTANT = 0.05
+"""s: the time constant of the first-order low-pass applied to the accelerometer before its
+direction is read as gravity's. Unfiltered, the trunk's own accelerations tilt it: a 40 N push
+reads as 27° at once, the reference gait's steps up to 18°; filtered, walks stay below 14° and
+the simulated falls pass ``FALL_TILT`` within 0.15 s of the trunk-pose rule
+(tests/hoap2_description/test_walk.py)."""
 
 CONTACT_FRACTION = 0.1
 """A sole carrying more than this fraction of the mean total foot force is in contact."""
@@ -50,12 +59,42 @@ def trunk_down(base_pose: np.ndarray) -> bool:
     return bool(base_pose[2] < FALL_HEIGHT or cos_tilt < np.cos(FALL_TILT))
 
 
+def imu_tilt(log: SensorLog) -> np.ndarray:
+    """(T,) rad: the angle between the trunk's z axis and gravity's direction as the
+    accelerometer reads it (specific force, +z up when still), low-passed causally with
+    ``IMU_TIME_CONSTANT`` (started at the first reading), so a run is judged as it goes."""
+    from scipy.signal import lfilter
+
+    period = float(log.metadata.get("command_period", 0.01))
+    alpha = period / (IMU_TIME_CONSTANT + period)
+    accel = np.asarray(log.accel, dtype=float)
+    smooth = lfilter([alpha], [1.0, alpha - 1.0], accel, axis=0,
+                     zi=(1.0 - alpha) * accel[:1])[0]
+    norm = np.linalg.norm(smooth, axis=1)
+    cos_tilt = np.divide(smooth[:, 2], norm, out=np.ones(len(norm)), where=norm > 0)
+    return np.arccos(np.clip(cos_tilt, -1.0, 1.0))
+
+
+def imu_fall(log: SensorLog) -> int | None:
+    """Row of the first frame whose ``imu_tilt`` is past ``FALL_TILT``, None if there is none:
+    the fall rule of a robot that reports no trunk pose. The foot forces are no rule of their
+    own: lying on its back a fallen HOAP-2 still rests ~20 % of its weight on a sole, and
+    where they do drop to zero the tilt has passed too."""
+    if len(log) == 0:
+        return None
+    down = np.flatnonzero(imu_tilt(log) > FALL_TILT)
+    return int(down[0]) if len(down) else None
+
+
 def first_fall(log: SensorLog) -> int | None:
-    """Row of the first frame whose trunk pose is known (finite) and down (``trunk_down``), None
-    if there is none."""
-    down = [k for k, pose in enumerate(log.base_pose)
-            if np.all(np.isfinite(pose)) and trunk_down(pose)]
-    return down[0] if down else None
+    """Row of the first fall, None if there is none: where some frame's trunk pose is known
+    (finite), the first frame whose pose is known and down (``trunk_down``); in a log with no
+    trunk pose at all, the IMU's (``imu_fall``)."""
+    known = np.all(np.isfinite(log.base_pose), axis=1)
+    if not known.any():
+        return imu_fall(log)
+    down = [k for k in np.flatnonzero(known) if trunk_down(log.base_pose[k])]
+    return int(down[0]) if down else None
 
 
 def slice_log(log: SensorLog, start: int, stop: int) -> SensorLog:

@@ -117,6 +117,10 @@ class LearningConfig:
         "for one where it does not fall.")})
     seed: int = field(default=0, metadata={
         "help": "seeds the predictor fits, the optimiser and the simulation."})
+    robot: str = field(default="sim", metadata={"help": (
+        'the robot the runs execute on: "sim", the nominal simulated HOAP-2 (the planner\'s '
+        'own model); "sim-gap:SEED", a perturbed HOAP-2 drawn from SEED (sim.robots, the '
+        "physical robot's stand-in: the loop sees only what it reports).")})
     kp: float = field(default=300.0, metadata={
         "help": "the simulated robot's servo stiffness, N·m/rad."})
     kv: float = field(default=3.0, metadata={
@@ -196,6 +200,14 @@ class LearningConfig:
             raise LearningError(f"LearningConfig.balance_options has unknown settings "
                                 f"{unknown}; expected some of {sorted(known)}")
         BalanceOptions(**self.balance_options)  # validates the values now, not at a run
+        if self.robot != "sim":
+            from sim.exceptions import SimulationParameterError
+            from sim.robots import parse_robot_spec
+
+            try:
+                parse_robot_spec(self.robot)
+            except SimulationParameterError as error:
+                raise LearningError(f"LearningConfig.robot: {error}") from None
 
     @classmethod
     @functools.cache

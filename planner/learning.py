@@ -68,22 +68,23 @@ class LearningLoop:
         ``subspace.coords`` sampled at the command rate), executed first.
     out_dir: checkpoint directory (created; ``CheckpointStore``).  config: ``LearningConfig``.
     command_period: s per command, the period ``initial_coords`` are sampled at.
-    robot_factory: a fresh robot at home for each run (default: ``simulated_robot``).
+    robot_factory: a fresh robot at home for each run (default: ``config.robot``'s).
     source: a description of the motion, for the report; its "sha256" (the motion's content
     hash, ``planner.pipeline.load_motion``) keys the checkpoint, else the hash of
     ``initial_coords``.  contacts: the motion's ``ContactSchedule``
     (``planner.pipeline.motion_contacts``), used by the balance filter when ``config.contacts``
     is "motion"; None: judged from heights.
-    robot: the robot's name in the checkpoint's identity ("sim": the simulated HOAP-2 with
-    ``config``'s kp, kv and friction).  started: ``time.perf_counter()`` when this invocation
-    of the job began (default: now), for its wall time.
+    robot: the robot's name in the checkpoint's identity (None: ``config.robot``, the spec
+    "sim" or "sim-gap:SEED", with ``config``'s kp, kv and friction).
+    started: ``time.perf_counter()`` when this invocation of the job began (default: now), for
+    its wall time.
     """
 
     def __init__(self, subspace: ActionSubspace, initial_coords: np.ndarray,
                  out_dir: str | Path, config: LearningConfig | None = None, *,
                  command_period: float = 0.01, robot_factory: RobotFactory | None = None,
                  source: dict[str, Any] | None = None,
-                 contacts: ContactSchedule | None = None, robot: str = "sim",
+                 contacts: ContactSchedule | None = None, robot: str | None = None,
                  started: float | None = None) -> None:
         self.subspace = subspace
         self.initial_coords = np.asarray(initial_coords, dtype=float)
@@ -119,7 +120,7 @@ class LearningLoop:
         self.plan: Plan | None = None
         self.identity = job_identity(
             self.source.get("sha256") or digest(self.initial_coords),
-            {"name": robot, "kp": self.config.kp, "kv": self.config.kv,
+            {"name": robot or self.config.robot, "kp": self.config.kp, "kv": self.config.kv,
              "friction": self.config.friction},
             subspace.dim, subspace.method)
         self.started = time.perf_counter() if started is None else started
@@ -183,7 +184,7 @@ class LearningLoop:
                      if runs[k]["kind"] in CYCLE_RUNS
                      and (made := runs[k]["plan_from"]) is not None
                      and runs[made]["scale"] == runs[k]["scale"]
-                     and not runs[k]["fell"] and not runs[k].get("explored")
+                     and not runs[k]["fell_detected"] and not runs[k].get("explored")
                      and runs[k]["steps"] >= min_steps
                      and runs[k].get("measured_cost") is not None]
         pool = [k for k in qualified if runs[k].get("stepping")] or qualified
@@ -233,14 +234,14 @@ class LearningLoop:
             probed = self.subspace.scaled(scale)
             summary, sensor_log, episode, explored = self._execute(coords, scale, probed)
             searching = config.start_scale is None
-            if searching and summary["fell"] and tried + 1 < len(probes):
+            if searching and summary["fell_detected"] and tried + 1 < len(probes):
                 summary["kind"] = "probe"
                 self._commit(summary, sensor_log, coords, executed=probed,
                              explored=explored)
                 return
             if self._blend_fall(summary, sensor_log, coords, probed, explored):
                 return
-            if searching and summary["fell"]:
+            if searching and summary["fell_detected"]:
                 raise LearningError(
                     f"the motion falls at every probe scale {probes}: try smaller scales "
                     "(probe_scales)")
@@ -268,11 +269,11 @@ class LearningLoop:
         """If the run fell in the blend into its cycle: commit it as a "blend_fall", change what
         runs next (a blend twice as slow, or, past ``MAX_BLEND_SLOWDOWN``, the scale below:
         ``_give_up_scale``) and return True."""
-        if not summary["fell_before_cycle"]:
+        if not summary["fell_before_cycle_detected"]:
             return False
         state = self.state
         before = self.config.transition_duration * state.blend_factor
-        fell = f"fell in the blend into the cycle at {summary['fall_time']:.2f} s"
+        fell = f"fell in the blend into the cycle at {summary['fall_time_detected']:.2f} s"
         summary["kind"] = "blend_fall"
         if state.blend_factor * 2 <= MAX_BLEND_SLOWDOWN:
             state.blend_factor *= 2
@@ -297,7 +298,7 @@ class LearningLoop:
         if not below:
             raise LearningError(
                 f"run {summary['run']} fell in the blend into the cycle at scale {scale:.2f} "
-                f"(at {summary['fall_time']:.2f} s) even with a "
+                f"(at {summary['fall_time_detected']:.2f} s) even with a "
                 f"{self.config.transition_duration * state.blend_factor:.1f} s blend "
                 f"({MAX_BLEND_SLOWDOWN:g}× transition_duration), and no scale below was "
                 "learned at: the cycle's first posture does not stand there; try a lower "
@@ -365,7 +366,7 @@ class LearningLoop:
         next_coords = planned
         scale, episodes = state.schedule[state.stage]
         if state.episodes_done >= episodes:
-            if summary["fell"] and state.stage + 1 < len(state.schedule):
+            if summary["fell_detected"] and state.stage + 1 < len(state.schedule):
                 log.warning("the last episode at scale %.2f fell: not scaling up", scale)
                 state.schedule = state.schedule[: state.stage + 1]
             state.stage += 1
@@ -398,7 +399,7 @@ class LearningLoop:
                 np.random.default_rng([config.seed, len(self.state.runs)]))
         blend = config.transition_duration * self.state.blend_factor
         targets = self.runner.coords_targets(subspace, coords, explored, blend)
-        run = self.runner.run(targets, {"scale": scale})
+        run = self.runner.run(targets, {"scale": scale}, index=len(self.state.runs))
         episode = cycle_episode(run.log, coords if explored is None else explored,
                                 targets.cycle_start, self.order, config.sensors)
         summary = {"run": len(self.state.runs), "scale": float(scale),

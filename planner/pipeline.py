@@ -50,7 +50,7 @@ from retarget.stance import detect_stance
 REFERENCE_GAIT = "reference-gait"
 """The ``source`` name of the built-in default motion."""
 OUTPUT_FILES = ("plan.npz", "subspace.npz", "learned_trajectory.npz", "report.json", "gyro.png",
-                "eigenposes.png", "replay.html")
+                "eigenposes.png", "replay.html", "robot_gap.json")
 """What ``learn`` writes into its directory beside the checkpoint (``restart`` removes them)."""
 CENTRES = ("origin", "home", "double_support")
 """Scaling centres of ``prepare_motion`` (see ``centre_posture``)."""
@@ -310,11 +310,14 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
     loop = LearningLoop(setup.subspace, setup.initial_coords, out, config,
                         command_period=setup.command_period, robot_factory=robot_factory,
                         source=setup.source, contacts=setup.contacts, started=started)
+    files: dict[str, Path] = {}
+    gap = getattr(loop.runner.robot_factory, "gap", None)
+    if gap is not None:  # the perturbations, for evaluation only: never in what the loop reads
+        files["robot_gap"] = gap.save(out / "robot_gap.json")
     if on_start is not None:
         on_start()
     state = loop.run(progress=progress, max_runs=max_runs)
     report = loop.report()
-    files: dict[str, Path] = {}
     episodes = [i for i, r in enumerate(state.runs) if r["kind"] == "episode"]
     initial_log = loop.store.log(episodes[0]) if episodes else None
     # before the final run (max_runs) the outputs show the last run and the last plan

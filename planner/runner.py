@@ -13,11 +13,10 @@ targets (``run_targets``, ``explored_coords``) and read the log back (``cycle_ep
 from __future__ import annotations
 
 import dataclasses
-import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,23 +31,26 @@ from planner.balance import BalanceFilter, ContactSchedule
 from planner.config import LearningConfig
 from planner.episode import Episode
 
+if TYPE_CHECKING:
+    from sim.robots import SimulatedRobots
+
 RobotFactory = Callable[[LearningConfig], Robot]
 """Makes a robot standing at the home pose, ready for one run."""
 
 
-def simulated_robot(config: LearningConfig, command_period: float) -> Robot:
-    """The MuJoCo HOAP-2 behind the safety layer, commanded every ``command_period`` s,
-    settled at the home pose."""
-    from hw.safety import SafeRobot
-    from sim.backend import MujocoRobot
-    from sim.model import ServoGains
-    from sim.simulation import Simulation
+def robot_factory_of(config: LearningConfig, command_period: float) -> SimulatedRobots:
+    """The factory of ``config.robot`` (``sim.robots.make_robot``): one fresh, settled robot
+    per call, commanded every ``command_period`` s, with ``config``'s gains, friction, seed
+    and settling time."""
+    from sim.robots import make_robot
 
-    simulation = Simulation(command_period=command_period, seed=config.seed,
-                            gains=ServoGains(kp=config.kp, kv=config.kv),
-                            friction=config.friction)
-    simulation.reset(home_pose(), settle=config.settle)
-    return SafeRobot(MujocoRobot(simulation))
+    return make_robot(config.robot, kp=config.kp, kv=config.kv, friction=config.friction,
+                      command_period=command_period, seed=config.seed, settle=config.settle)
+
+
+def simulated_robot(config: LearningConfig, command_period: float) -> Robot:
+    """One robot of ``robot_factory_of(config, command_period)``, behind the safety layer."""
+    return robot_factory_of(config, command_period)()
 
 
 def scale_coords(coords: np.ndarray, factor: float) -> np.ndarray:
@@ -134,23 +136,37 @@ def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
     return Episode.from_sensor_log(slice_log(sensor_log, cycle_start, stop), tiled, sensors)
 
 
-def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
+def run_summary(sensor_log: SensorLog, targets: RunTargets,
+                truth: SensorLog | None = None) -> dict[str, Any]:
     """Figures of a run's cycle part, up to a fall (``analyse_walk``): gyro RMS per axis, fall,
     distance, drift, yaw, steps, the share of the time one sole alone carries the robot
     (``single_support``) and whether it stepped (``hoap2_description.walk.is_stepping``, with
     its touch-downs per cycle and the share of the time a sole is lifted). A run that fell
     before its cycle began (``fell_before_cycle``: in the blend from home) is measured from
-    its start to the fall."""
-    fall = first_fall(sensor_log)
+    its start to the fall.
+
+    ``truth``: the simulator's exact log of the same run (``sim.backend.GroundTruthLog.log``),
+    where there is one: the evaluation figures (fall, distance, drift, yaw, steps, stepping)
+    are then its, the gyro RMS stays what the robot reported. ``fell_detected``,
+    ``fall_time_detected`` and ``fell_before_cycle_detected`` are always the reported log's
+    (``first_fall``: the IMU's when it has no trunk pose): what the learning loop decides by."""
+    detected = first_fall(sensor_log)
+    evaluated = sensor_log if truth is None else truth
+    fall = detected if truth is None else first_fall(truth)
     before_cycle = fall is not None and fall <= targets.cycle_start
-    walk = analyse_walk(slice_log(sensor_log, 0 if before_cycle else targets.cycle_start,
-                                  len(sensor_log)))
+    walk = analyse_walk(slice_log(evaluated, 0 if before_cycle else targets.cycle_start,
+                                  len(evaluated)))
     cycle_duration = targets.cycle_length * float(
         sensor_log.metadata.get("command_period", sensor_log.time[1] - sensor_log.time[0]))
+    gyro_rms = walk.gyro_rms if truth is None else analyse_walk(slice_log(
+        sensor_log, 0 if before_cycle else targets.cycle_start, len(sensor_log))).gyro_rms
     return {
-        "gyro_rms": list(walk.gyro_rms), "fell": fall is not None,
-        "fall_time": None if fall is None else float(sensor_log.time[fall]),
+        "gyro_rms": list(gyro_rms), "fell": fall is not None,
+        "fall_time": None if fall is None else float(evaluated.time[fall]),
         "fell_before_cycle": before_cycle,
+        "fell_detected": detected is not None,
+        "fall_time_detected": None if detected is None else float(sensor_log.time[detected]),
+        "fell_before_cycle_detected": detected is not None and detected <= targets.cycle_start,
         "distance": walk.distance, "lateral_drift": walk.lateral_drift,
         "yaw_drift_deg": walk.yaw_drift_deg, "max_yaw_deg": walk.max_yaw_deg,
         "steps": walk.steps, "single_support": walk.single_support_fraction,
@@ -164,19 +180,22 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class ExecutedRun:
-    """targets: what the run commanded.  log: what followed (its metadata has the cycle's
-    ``cycle_start`` and ``cycle_length``).  summary: ``run_summary`` of the log.
-    execute_s: s of wall time the robot took."""
+    """targets: what the run commanded.  log: what followed, as the robot reported it (its
+    metadata has the cycle's ``cycle_start`` and ``cycle_length``).  summary: ``run_summary``
+    of the log (and of ``truth``).  execute_s: s of wall time the robot took.
+    truth: the simulator's exact log of the run, for evaluation; None for a robot without one."""
 
     targets: RunTargets
     log: SensorLog
     summary: dict[str, Any]
     execute_s: float
+    truth: SensorLog | None = None
 
 
 class Runner:
     """Executes runs with ``config``'s timing, cycle count and balance filter, each on a fresh
-    robot from ``robot_factory`` (default: ``simulated_robot`` at ``command_period``).
+    robot from ``robot_factory`` (default: ``robot_factory_of(config, command_period)``,
+    the robot ``config.robot`` names).
 
     command_period: s per command, the period the cycles' rows are sampled at.  contacts: the
     motion's ``ContactSchedule`` (``planner.pipeline.motion_contacts``), given to the balance
@@ -188,8 +207,7 @@ class Runner:
                  contacts: ContactSchedule | None = None) -> None:
         self.config = config
         self.command_period = float(command_period)
-        self.robot_factory = robot_factory or functools.partial(
-            simulated_robot, command_period=self.command_period)
+        self.robot_factory = robot_factory or robot_factory_of(config, self.command_period)
         self.contacts = contacts if config.contacts == "motion" else None
         self.balance_filter = config.make_balance_filter()
 
@@ -229,12 +247,21 @@ class Runner:
                                transition_duration=transition_duration),
             cycle_length=len(coords))
 
-    def run(self, targets: RunTargets, metadata: dict[str, Any] | None = None) -> ExecutedRun:
-        """Execute ``targets`` on a fresh robot; ``metadata`` goes into the log's."""
+    def run(self, targets: RunTargets, metadata: dict[str, Any] | None = None,
+            index: int | None = None) -> ExecutedRun:
+        """Execute ``targets`` on a fresh robot; ``metadata`` goes into the log's. ``index``:
+        the run's number in its job, which seeds a simulated robot's sensor noise
+        (``sim.robots.SimulatedRobots``), so that a resumed job draws what an uninterrupted
+        one would; None: the factory's next."""
+        if index is not None and hasattr(self.robot_factory, "episodes"):
+            self.robot_factory.episodes = index
         started = time.perf_counter()
         with self.robot_factory(self.config) as robot:
             sensor_log = execute(robot, targets.targets,
                                  {"cycle_start": targets.cycle_start,
                                   "cycle_length": targets.cycle_length, **(metadata or {})})
         execute_s = time.perf_counter() - started
-        return ExecutedRun(targets, sensor_log, run_summary(sensor_log, targets), execute_s)
+        simulated = getattr(self.robot_factory, "last_robot", None)
+        truth = None if simulated is None else simulated.ground_truth().log
+        return ExecutedRun(targets, sensor_log, run_summary(sensor_log, targets, truth),
+                           execute_s, truth)

@@ -66,12 +66,13 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
     config = LearningConfig.from_dict(SAVED)
     assert config.mode == "full" and config.scale_ladder == () and config.final_episodes == 10
     assert config.balance_options == {"min_clearance": 0.01}
-    assert config.to_dict() == SAVED  # the resume check compares exactly this
+    # the resume check compares exactly this; a setting added since (robot) is its default
+    assert config.to_dict() == {**SAVED, "robot": "sim"}
     assert LearningConfig().to_dict() == {**SAVED, **{
         "mode": "phase", "predictor": "rbf", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,
-        "balance_options": {}, "contacts": "heights", "learned_plan": "best"}}
+        "balance_options": {}, "contacts": "heights", "learned_plan": "best", "robot": "sim"}}
 
 
 def test_every_field_is_documented_once_and_the_docstring_is_made_from_it():
