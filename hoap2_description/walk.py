@@ -34,9 +34,9 @@ leans 0.09 rad; past 45° the centre of mass is far outside any support polygon 
 IMU_TIME_CONSTANT = 0.05
 """s: the time constant of the first-order low-pass applied to the accelerometer before its
 direction is read as gravity's. Unfiltered, the trunk's own accelerations tilt it: a 40 N push
-reads as 27° at once, the reference gait's steps up to 18°; filtered, walks stay below 14° and
-the simulated falls pass ``FALL_TILT`` within 0.15 s of the trunk-pose rule
-(tests/hoap2_description/test_walk.py)."""
+reads as 27° at once, the reference gait's steps up to 18°; filtered, the reference gait stays
+below 16° on ``sim`` and ``sim-gap:0``…``5``, and pushed falls pass ``FALL_TILT`` 0.01–0.08 s
+after the trunk-pose rule flags them (tests/hoap2_description/test_walk.py)."""
 
 CONTACT_FRACTION = 0.1
 """A sole carrying more than this fraction of the mean total foot force is in contact."""

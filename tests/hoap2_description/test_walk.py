@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import hw
 from hoap2_description.exceptions import InvalidLogError
+from hoap2_description.poses import home_pose
 from hoap2_description.walk import (
     FALL_HEIGHT,
     FALL_TILT,
@@ -14,6 +18,8 @@ from hoap2_description.walk import (
     STEPPING_TOUCHDOWNS,
     analyse_walk,
     first_fall,
+    imu_fall,
+    imu_tilt,
     is_stepping,
     trunk_down,
 )
@@ -117,3 +123,78 @@ def test_stepping_needs_a_lifted_sole_and_two_touch_downs_per_cycle(synthetic_wa
     assert walk.steps == 6 and walk.lifted_fraction < STEPPING_LIFTED_SHARE
     assert not is_stepping(walk, cycle_duration=len(forces) * 0.01 / 3)
     assert STEPPING_TOUCHDOWNS == 2 and STEPPING_LIFTED_SHARE == 0.10
+
+
+def _without_trunk_pose(log):
+    """The log as the physical robot reports it: no trunk pose."""
+    return dataclasses.replace(log, base_pose=np.full_like(log.base_pose, np.nan))
+
+
+@pytest.fixture(scope="module")
+def pushed_falls():
+    """Real simulated falls of the nominal HOAP-2 standing at home: pushed 0.2 s at 40 N
+    forward, backward and sideways (each falls: sim/README.md's fall detection)."""
+    from sim.robots import make_robot
+
+    logs = {}
+    for name, push in {"forward": (40, 0, 0), "backward": (-40, 0, 0),
+                       "sideways": (0, 40, 0)}.items():
+        robots = make_robot("sim", kp=300.0, kv=3.0, settle=0.5)
+        with robots() as robot:
+            robots.last_robot.simulation.apply_push(np.array(push, dtype=float), 0.2)
+            logs[name] = hw.execute(robot, np.tile(home_pose(), (150, 1)))
+    return logs
+
+
+@pytest.fixture(scope="module")
+def reference_walks():
+    """The reference gait replayed on the nominal robot and on a perturbed one (sim-gap:4, the
+    largest gyro among seeds 0-5): (reported log, ground-truth log) each; both walk."""
+    from planner.reference_gait import generate_reference_gait
+    from sim.robots import make_robot
+
+    gait = generate_reference_gait()
+    walks = {}
+    for spec in ("sim", "sim-gap:4"):
+        robots = make_robot(spec, kp=300.0, kv=3.0, settle=0.5)
+        with robots() as robot:
+            walks[spec] = (hw.execute(robot, gait.q), robots.last_robot.ground_truth().log)
+    return walks
+
+
+def test_the_imu_rule_flags_the_falls_the_trunk_pose_rule_flags_soon_after(pushed_falls):
+    for name, log in pushed_falls.items():
+        by_pose = first_fall(log)
+        assert by_pose is not None, name
+        by_imu = imu_fall(log)
+        assert by_imu is not None and 0 <= (by_imu - by_pose) * 0.01 <= 0.1, (name, by_imu,
+                                                                              by_pose)
+        # without a trunk pose the fall is the IMU's
+        assert first_fall(_without_trunk_pose(log)) == by_imu
+        assert analyse_walk(_without_trunk_pose(log)).fall_time == pytest.approx(
+            log.time[by_imu])
+
+
+def test_the_imu_rule_flags_no_fall_in_walks_on_the_model_or_a_perturbed_robot(
+        reference_walks):
+    for spec, (reported, truth) in reference_walks.items():
+        assert first_fall(truth) is None, spec
+        assert imu_fall(reported) is None, spec
+        assert np.degrees(imu_tilt(reported).max()) < 25, spec  # well below FALL_TILT's 45°
+        if spec != "sim":
+            assert np.isnan(reported.base_pose).all()  # what the planner sees
+            assert first_fall(reported) is None
+
+
+def test_the_imu_tilt_reads_the_accelerometers_gravity_low_passed(synthetic_walk):
+    forces, base = synthetic_walk.walk(2)
+    log = synthetic_walk.log(forces, base)
+    tilted = np.radians(60)
+    log = dataclasses.replace(log, accel=np.tile([0.0, 0.0, 9.81], (len(log), 1)))
+    log.accel[100:] = 9.81 * np.array([np.sin(tilted), 0.0, np.cos(tilted)])
+    tilt = imu_tilt(log)
+    assert tilt[:100] == pytest.approx(0.0, abs=1e-12)
+    assert tilt[100] < FALL_TILT < tilt[-1]  # a step in gravity's direction is smoothed
+    assert tilt[-1] == pytest.approx(tilted, abs=1e-3)
+    assert imu_fall(log) > 100
+    assert imu_fall(dataclasses.replace(log, accel=np.zeros_like(log.accel))) is None

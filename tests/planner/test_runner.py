@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
+
 import numpy as np
 import pytest
 
+import hw
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
 from planner.config import LearningConfig
-from planner.pipeline import prepare_motion
+from planner.exceptions import LearningError
+from planner.pipeline import learn_setup, prepare_motion
 from planner.runner import (
     Runner,
+    RunTargets,
     cycle_episode,
     explored_coords,
     run_summary,
@@ -116,3 +122,75 @@ def test_a_run_executes_on_a_fresh_robot_at_the_runners_command_period(gentle):
     assert run.log.metadata["scale"] == 1.0
     assert run.summary == run_summary(run.log, targets) and not run.summary["fell"]
     np.testing.assert_array_equal(run.log.gyro, again.log.gyro)  # seeded: reproducible
+
+
+def test_the_default_robot_is_the_configs_and_a_gap_robot_is_evaluated_by_its_ground_truth(
+        gentle):
+    nominal = Runner(SHORT, 0.01)
+    assert nominal.robot_factory.gap is None
+    config = dataclasses.replace(SHORT, robot="sim-gap:1")
+    runner = Runner(config, 0.01)
+    assert runner.robot_factory.gap.seed == 1 and runner.robot_factory.seed == config.seed
+    targets = runner.coords_targets(gentle.subspace, gentle.initial_coords)
+    run = runner.run(targets, {"scale": 1.0}, index=3)
+    assert np.isnan(run.log.base_pose).all()  # what the planner sees
+    assert np.isfinite(run.truth.base_pose).all()  # what the evaluation uses
+    assert run.summary == run_summary(run.log, targets, run.truth)
+    truth_walk = run_summary(run.truth, targets)
+    for key in ("distance", "yaw_drift_deg", "steps", "fell"):
+        assert run.summary[key] == truth_walk[key], key
+    assert np.isfinite(run.summary["distance"])
+    assert run.summary["gyro_rms"] != truth_walk["gyro_rms"]  # the gyro as reported: noisy
+    assert not run.summary["fell"] and not run.summary["fell_detected"]
+    # the run's index seeds its sensor noise: a resumed job draws what an uninterrupted one did
+    np.testing.assert_array_equal(runner.run(targets, index=3).log.gyro, run.log.gyro)
+    assert not np.array_equal(runner.run(targets, index=4).log.gyro, run.log.gyro)
+    with pytest.raises(LearningError, match=r"LearningConfig\.robot: robot 'sim-gap:x': "
+                                            r"expected one of sim, sim-gap:SEED"):
+        LearningConfig(robot="sim-gap:x")
+
+
+def test_a_fall_is_the_ground_truths_and_the_loop_decides_by_what_the_robot_reported():
+    """A real fall (the robot at home pushed 40 N for 0.2 s) as a robot without a trunk pose
+    reports it: ``fell`` is the simulator's, ``fell_detected`` the IMU's, a little later."""
+    from sim.robots import make_robot
+
+    robots = make_robot("sim", kp=300.0, kv=3.0, settle=0.5)
+    with robots() as robot:
+        robots.last_robot.simulation.apply_push(np.array([40.0, 0.0, 0.0]), 0.2)
+        truth = hw.execute(robot, np.tile(home_pose(), (150, 1)))
+    reported = dataclasses.replace(truth, base_pose=np.full_like(truth.base_pose, np.nan))
+    targets = RunTargets(np.tile(home_pose(), (150, 1)), cycle_start=35, cycle_length=50)
+    summary = run_summary(reported, targets, truth)
+    assert summary["fell"] and summary["fell_detected"]
+    assert 0 < summary["fall_time_detected"] - summary["fall_time"] <= 0.1
+    # the simulator saw the fall before the cycle began, the IMU only after
+    assert summary["fell_before_cycle"] and not summary["fell_before_cycle_detected"]
+    alone = run_summary(reported, targets)  # no ground truth: the reported log's alone
+    assert alone["fall_time"] == summary["fall_time_detected"] and alone["fell_before_cycle"] \
+        == summary["fell_before_cycle_detected"]
+    assert np.isnan(alone["distance"]) and np.isfinite(summary["distance"])
+
+
+def test_a_learning_run_on_a_gap_robot_keeps_its_perturbations_out_of_the_report(
+        gentle, tmp_path):
+    config = dataclasses.replace(SHORT, robot="sim-gap:1", episodes_per_scale=1,
+                                 scale_ladder=(), start_scale=1.0)
+    result = learn_setup(gentle, tmp_path, config, plots=False, replay=False, progress=False)
+    gap = json.loads((tmp_path / "robot_gap.json").read_text())
+    assert gap["seed"] == 1 and result.files["robot_gap"] == tmp_path / "robot_gap.json"
+    text = (tmp_path / "report.json").read_text()
+    report = json.loads(text)
+    assert report["config"]["robot"] == "sim-gap:1"
+    assert report["identity"]["robot"]["name"] == "sim-gap:1"
+    drawn = [str(gap[k])[:8] for k in ("friction_scale", "servo_stiffness_scale",
+                                        "servo_damping_scale")]
+    assert not any(value in text for value in drawn) and "delay" not in text
+    assert [r["kind"] for r in report["runs"]] == ["episode", "final"]
+    assert all("fell_detected" in r and np.isfinite(r["distance"]) for r in report["runs"])
+    assert np.isnan(result.final_log.base_pose).all()
+    # another robot on the same --out is another job: refused by the identity check
+    with pytest.raises(LearningError, match=r'robot\.name: "sim-gap:1" in the checkpoint, '
+                                            r'"sim-gap:2" now'):
+        learn_setup(gentle, tmp_path, dataclasses.replace(config, robot="sim-gap:2"),
+                    plots=False, replay=False, progress=False)
