@@ -86,9 +86,10 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     executed = np.load(loop.store.run_dir(best) / "executed.npz")
     np.testing.assert_array_equal(executed["coords"], plan.coords)
     np.testing.assert_allclose(executed["q"], subspace.to_joints(plan.coords))
-    runs[best]["fell"] = True  # a run that fell is never the learned one
+    # a run that fell (as the robot reported it: the loop decides by that) is never the learned one
+    runs[best]["fell_detected"] = True
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
-    runs[best]["fell"] = False  # nor one that stopped stepping (half the first run's steps)
+    runs[best]["fell_detected"] = False  # nor one that stopped stepping (half the first's steps)
     runs[best]["steps"] = 4
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
     loop.config = dataclasses.replace(loop.config, min_step_fraction=0.0)
@@ -100,10 +101,9 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
         run["stepping"] = False  # when none steps, the least Γ among those that stand
     assert loop.learned_run() == best
     # scaled up to where every plan fell: the best of the scale below
-    runs[best]["fell"] = False
-    runs[3].update(scale=2 * runs[3]["scale"], fell=True)
+    runs[3].update(scale=2 * runs[3]["scale"], fell_detected=True)
     assert loop.learned_run() == min(set(costs) - {3}, key=costs.get)
-    runs[1]["fell"] = runs[2]["fell"] = True  # nothing stood: the last plan
+    runs[1]["fell_detected"] = runs[2]["fell_detected"] = True  # nothing stood: the last plan
     assert loop.learned_run() == 3
     loop.config = dataclasses.replace(loop.config, learned_plan="last")
     assert loop.learned_run() == 3
