@@ -13,7 +13,8 @@ Layout of ``out_dir`` (existing output directories must keep resuming, so it doe
 A run is written to ``runs/NNN.partial`` and renamed, and then committed by rewriting
 ``state.json`` atomically: a run killed while saving is ignored and redone.
 
-A checkpoint resumes only the job that made it: the same settings and the same identity (the
+A checkpoint resumes only the job that made it: the same settings (a setting added to
+``LearningConfig`` since it was written counts at its default) and the same identity (the
 source motion's content hash, the robot, the eigenpose dimensions and embedding); anything
 else is refused, naming what differs. A checkpoint written before identities were recorded is
 refused too (its settings may match while its motion does not, and that cannot be told).
@@ -35,6 +36,7 @@ import numpy as np
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import atomic_write_bytes, load_archive, require, save_archive
 from hoap2_description.sensors import SensorLog
+from planner.config import LearningConfig
 from planner.episode import Episode
 from planner.exceptions import LearningError
 from planner.plan import Plan
@@ -198,9 +200,12 @@ class CheckpointStore:
                 f"robot and eigenposes they learn, so whether it is this job's cannot be told; "
                 f"{start_over}")
         differences = _differences("", saved["identity"], identity)
-        if saved.get("config") != settings:
+        # A setting added since the checkpoint was written takes its default there, so a
+        # checkpoint of the same job still resumes under a newer LearningConfig.
+        recorded = _with_defaults(saved.get("config", {}))
+        if recorded != settings:
             differences.append("different settings (" + ", ".join(
-                _differences("", saved.get("config", {}), settings)) + ")")
+                _differences("", recorded, settings)) + ")")
         if differences:
             was = saved.get("source", {})
             raise LearningError(
@@ -281,3 +286,10 @@ def _json(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+def _with_defaults(config: dict[str, Any]) -> dict[str, Any]:
+    """A saved configuration with the settings it lacks at ``LearningConfig``'s defaults (its
+    unknown or invalid settings left as they are, for the differences to name)."""
+    defaults = LearningConfig().to_dict()
+    return {**{k: v for k, v in defaults.items() if k not in config}, **config}

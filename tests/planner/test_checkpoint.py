@@ -115,6 +115,20 @@ def test_resume_refuses_another_motion_robot_or_eigenposes_naming_what_differs(
     assert len(_loop(gentle, tmp_path).run(progress=False).runs) == 3  # the same job resumes
 
 
+def test_a_setting_added_since_the_checkpoint_takes_its_default_and_the_job_resumes(
+        gentle, tmp_path):
+    _loop(gentle, tmp_path).run(progress=False, max_runs=1)
+    saved = json.loads((tmp_path / STATE_FILE).read_text())
+    del saved["config"]["robot"]  # as written before LearningConfig had it
+    (tmp_path / STATE_FILE).write_text(json.dumps(saved))
+    assert len(_loop(gentle, tmp_path).run(progress=False).runs) == 3
+    saved = json.loads((tmp_path / STATE_FILE).read_text())
+    saved["config"]["seed"] += 1  # a setting that differs is still refused
+    (tmp_path / STATE_FILE).write_text(json.dumps(saved))
+    with pytest.raises(LearningError, match="different settings"):
+        _loop(gentle, tmp_path).run(progress=False)
+
+
 def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentle, tmp_path):
     """Checkpoints written before identities were recorded cannot tell which motion they are
     of: the same settings with another motion is exactly what they used to resume."""
