@@ -37,6 +37,8 @@ EpsilonPhaseRule = Literal["max", "median"]
 Optimiser = Literal["fast", "brute_force"]
 ContactSource = Literal["heights", "motion"]
 LearnedPlanRule = Literal["best", "last"]
+TempoMode = Literal["natural", "source", "feasible", "free"]
+"""``planner.tempo.TEMPO_MODES`` (that module imports this one, so the alias is spelled here)."""
 
 PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
@@ -157,6 +159,17 @@ class LearningConfig:
         'a "best" candidate must also take at least this fraction of the touch-downs of the '
         "first episode (the unoptimised motion): a plan that calms the gyro by sliding its "
         "soles instead of stepping has given up the motion. 0: any run.")})
+    tempo: TempoMode = field(default="free", metadata={"help": (
+        "the bound on a plan's cycle duration (planner.tempo.TempoBound) at each scale: "
+        '"natural", ±10 % of the larger of the source cycle\'s duration and the feasible one '
+        "(TOPP-RA's shortest within the URDF speed limits and acceleration_limit, of the "
+        'commanded cycle at that scale); "source" / "feasible", ±10 % of that one alone; '
+        '"free" (the thesis): unbounded. A bound sets every plan step\'s phase advance '
+        "within [2π / most, 2π / fewest] commands (TempoBound.phase_step_bounds) and bounds "
+        "the baselines' even re-timings.")})
+    acceleration_limit: float = field(default=50.0, metadata={"help": (
+        "rad/s², every joint's acceleration bound of the feasible duration (the URDF has "
+        "none; planner.tempo.DEFAULT_ACCELERATION_LIMIT).")})
 
     def __post_init__(self) -> None:
         for name, allowed in self.choices().items():
@@ -181,6 +194,9 @@ class LearningConfig:
         if self.start_scale is not None and self.start_scale > self.target_scale:
             raise LearningError(f"start_scale {self.start_scale} is above target_scale "
                                 f"{self.target_scale}")
+        if not (np.isfinite(self.acceleration_limit) and self.acceleration_limit > 0):
+            raise LearningError(f"LearningConfig.acceleration_limit is "
+                                f"{self.acceleration_limit}, expected > 0 rad/s²")
         for name in ("hold_duration", "transition_duration", "settle", "exploration",
                      "exploration_smoothing", "min_step_fraction"):
             if not getattr(self, name) >= 0:

@@ -24,12 +24,33 @@ at the scale below, whose last plan the final run executes (with the configured 
 at the start scale there is nothing below, and the loop stops with a ``LearningError``. Probes
 that fall (anywhere) are followed by the next lower probe scale, as before.
 
+5. Baselines (issue 14 item 2): after the final run, at the learned run's scale, the loop
+   executes, with no learning, (a) the unoptimised cycle ("unoptimised"), (b) that cycle
+   re-timed evenly to the learned plan's duration (``planner.tempo.retime_coords``,
+   "learned_duration") and (c) the same at each of ``BASELINE_DURATIONS`` durations spread over
+   the tempo bound at that scale (``planner.tempo.even_durations``; with tempo "free", from
+   ``FREE_TEMPO_SPREAD`` below the shorter to as much above the longer of the source's and the
+   learned cycle's durations), of which ``planner.tempo.best_even_retiming`` keeps the least
+   measured Γ ("best_even"; a run that fell counts as Γ = ∞). A duration already run is not
+   run twice. They are runs of kind "baseline" (``report.BASELINE_KIND``), checkpointed like
+   the others, never episodes and never candidates for the learned plan;
+   ``report()["baselines"]`` names them.
+
+Tempo (``LearningConfig.tempo``): a bounded tempo ("natural", "source", "feasible") sets each
+plan step's phase advance within ``TempoBound.phase_step_bounds`` of the bound at the scale
+the plan is made at, narrowed by ε_φ and the minimum phase step where those are tighter. This
+per-step box is used rather than a bound on the cycle's total duration because it holds the
+whole cycle within the bound with the generator's greedy step-by-step search as it is (a
+total-duration bound would need the search to budget the steps left) and also keeps each step's
+speed within it. Every run's summary has its ``peak_joint_speed`` against the URDF limit.
+
 ``LearningLoop.run`` resumes from the last committed run; the simulation, the fits and the
 optimiser are seeded, so a resumed run gives the same results as an uninterrupted one.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 import warnings
@@ -51,15 +72,29 @@ from planner.exceptions import LearningError, PredictionDivergedError
 from planner.generator import MotionGenerator
 from planner.plan import Plan
 from planner.predictor import Predictor
-from planner.report import CYCLE_RUNS
+from planner.report import BASELINE_KIND, CYCLE_RUNS, gamma
 from planner.runner import RobotFactory, Runner, cycle_episode, explored_coords, scale_coords
 from planner.search import BruteForce
+from planner.tempo import (
+    TempoBound,
+    best_even_retiming,
+    commanded_cycle,
+    even_durations,
+    peak_joint_speed,
+    retime_coords,
+    toppra_feasible_duration,
+)
 
 log = logging.getLogger(__name__)
 
 MAX_BLEND_SLOWDOWN = 4.0
 """The blend from home is slowed (doubled) after each run that falls in it, up to this many
 times ``LearningConfig.transition_duration``; a fall in a blend that slow gives the scale up."""
+BASELINE_DURATIONS = 5
+"""Durations (command periods per cycle) the "best_even" baseline tries, spread over the bound."""
+FREE_TEMPO_SPREAD = 0.1
+"""With tempo "free", the "best_even" baseline's durations span from this share below the
+shorter to this share above the longer of the source's and the learned cycle's durations."""
 
 
 class LearningLoop:
@@ -86,6 +121,7 @@ class LearningLoop:
                  contacts: ContactSchedule | None = None, robot: str = "sim",
                  started: float | None = None) -> None:
         self.subspace = subspace
+        self.source_subspace = subspace
         self.initial_coords = np.asarray(initial_coords, dtype=float)
         if self.initial_coords.ndim != 2 or self.initial_coords.shape[1] != subspace.dim:
             raise LearningError(f"initial_coords has shape {self.initial_coords.shape}, "
@@ -123,6 +159,7 @@ class LearningLoop:
              "friction": self.config.friction},
             subspace.dim, subspace.method)
         self.started = time.perf_counter() if started is None else started
+        self._tempo_bounds: dict[float, TempoBound] = {}
 
     # ---------------------------------------------------------------- public API
     def run(self, progress: bool = True, max_runs: int | None = None) -> LearningState:
@@ -133,7 +170,7 @@ class LearningLoop:
                    desc="learning", disable=not progress)
         done = 0
         try:
-            while not self.state.finished and (max_runs is None or done < max_runs):
+            while not self.complete and (max_runs is None or done < max_runs):
                 self._step()
                 done += 1
                 bar.total = max(self._expected_runs(), len(self.state.runs))
@@ -146,8 +183,14 @@ class LearningLoop:
             bar.close()
         return self.state
 
+    @property
+    def complete(self) -> bool:
+        """The final run and every baseline run are done."""
+        return self.state.finished and self._next_baseline() is None
+
     def report(self) -> dict[str, Any]:
-        """The report so far: configuration, source, start scale and one row per run."""
+        """The report so far: configuration, source, start scale, one row per run and the
+        baselines (``baselines``)."""
         episodes = [r for r in self.state.runs if r["kind"] == "episode"]
         return {
             "source": self.source, "config": self.config.to_dict(), "identity": self.identity,
@@ -160,7 +203,7 @@ class LearningLoop:
             "schedule": [list(s) for s in self.state.schedule],
             "finished": self.state.finished, "learned_run": self.learned_run(),
             "wall_time_s": self.wall_time(), "invocations": len(self.state.invocation_wall_s),
-            "runs": self.state.runs,
+            "runs": self.state.runs, "baselines": self.baselines(),
             "software_versions": software_versions(),
         }
 
@@ -174,7 +217,7 @@ class LearningLoop:
         runs = self.state.runs
         if not self.state.finished:
             return None
-        last = len(runs) - 1
+        last = next(k for k in reversed(range(len(runs))) if runs[k]["kind"] == "final")
         if self.config.learned_plan == "last":
             return last
         first = next(r for r in runs if r["kind"] == "episode")
@@ -192,6 +235,85 @@ class LearningLoop:
         scale = max(runs[k]["scale"] for k in pool)
         return min((k for k in pool if runs[k]["scale"] == scale),
                    key=lambda k: runs[k]["measured_cost"])
+
+    def tempo_bound(self, scale: float) -> TempoBound:
+        """The ``TempoBound`` of ``config.tempo`` at ``scale``: the source cycle's duration and
+        the feasible one (``toppra_feasible_duration`` of the initial cycle at ``scale`` as the
+        runner commands it, ``commanded_cycle``, under ``config.acceleration_limit``)."""
+        key = round(float(scale), 12)
+        if key not in self._tempo_bounds:
+            coords = scale_coords(self.initial_coords, scale)
+            cycle, names = commanded_cycle(self.runner, self.source_subspace.scaled(scale),
+                                           coords)
+            feasible = toppra_feasible_duration(cycle, names, self.config.acceleration_limit)
+            self._tempo_bounds[key] = TempoBound.of(
+                self.config.tempo, len(coords) * self.command_period, feasible.duration)
+        return self._tempo_bounds[key]
+
+    def baseline_durations(self) -> list[int] | None:
+        """Command periods per cycle the "best_even" baseline tries (``BASELINE_DURATIONS``
+        over the tempo bound at the learned run's scale; for "free" see ``FREE_TEMPO_SPREAD``);
+        None before the final run."""
+        learned = self.learned_run()
+        if learned is None:
+            return None
+        run = self.state.runs[learned]
+        bound = self.tempo_bound(run["scale"])
+        if bound.max_duration is None:
+            shortest, longest = sorted((len(self.initial_coords), run["cycle_steps"]))
+            bound = dataclasses.replace(
+                bound, min_duration=(1 - FREE_TEMPO_SPREAD) * shortest * self.command_period,
+                max_duration=(1 + FREE_TEMPO_SPREAD) * longest * self.command_period)
+        return even_durations(bound, self.command_period, BASELINE_DURATIONS)
+
+    def baselines(self) -> dict[str, Any] | None:
+        """The baseline runs of the learned run (see the module docstring): its scale and
+        duration, the tempo bound there, the durations tried and the run index of each of
+        ``report.BASELINES`` (None until run); None before the final run."""
+        learned = self.learned_run()
+        if learned is None:
+            return None
+        runs, source_steps = self.state.runs, len(self.initial_coords)
+        scale, steps = runs[learned]["scale"], runs[learned]["cycle_steps"]
+        done = {r["cycle_steps"]: k for k, r in enumerate(runs) if r["kind"] == BASELINE_KIND}
+        durations = self.baseline_durations()
+        roles = {"unoptimised": done.get(source_steps),
+                 "learned_duration": done.get(steps), "best_even": None}
+        if all(d in done for d in durations):
+            best = best_even_retiming(lambda d: gamma(runs[done[d]]), self.tempo_bound(scale),
+                                      self.command_period, durations=durations)
+            roles["best_even"] = done[best.steps]
+        return {"learned_run": learned, "scale": scale, "learned_steps": steps,
+                "source_steps": source_steps,
+                "tempo": self.tempo_bound(scale).to_dict(), "durations": durations,
+                "runs": sorted(done.values()), **roles}
+
+    def _next_baseline(self) -> tuple[str, int] | None:
+        """(role, command periods per cycle) of the next baseline run to execute; None when
+        all are done (or before the final run)."""
+        learned = self.learned_run()
+        if learned is None:
+            return None
+        done = {r["cycle_steps"] for r in self.state.runs if r["kind"] == BASELINE_KIND}
+        wanted = [("unoptimised", len(self.initial_coords)),
+                  ("learned_duration", self.state.runs[learned]["cycle_steps"]),
+                  *(("even", d) for d in self.baseline_durations())]
+        return next(((role, d) for role, d in wanted if d not in done), None)
+
+    def _baseline_step(self) -> None:
+        """Execute the next baseline run (``_next_baseline``) at the learned run's scale, with
+        its blend, unperturbed, and commit it."""
+        role, steps = self._next_baseline()
+        learned = self.state.runs[self.learned_run()]
+        scale = learned["scale"]
+        coords = scale_coords(self.initial_coords, scale)
+        if role != "unoptimised":
+            coords = retime_coords(coords, steps)
+        subspace = self.source_subspace.scaled(scale)
+        summary, sensor_log, _, _ = self._execute(coords, scale, subspace, explore=False,
+                                                  blend=learned["blend_s"])
+        summary.update(kind=BASELINE_KIND, baseline=role, plan_from=None)
+        self._commit(summary, sensor_log, coords, executed=subspace)
 
     def wall_time(self) -> float:
         """s of wall time of the whole job: every invocation's, this one's until now."""
@@ -224,6 +346,9 @@ class LearningLoop:
     # ---------------------------------------------------------------- one run
     def _step(self) -> None:
         state, config = self.state, self.config
+        if state.finished:
+            self._baseline_step()
+            return
         index = len(state.runs)
         if state.stage < 0:
             probes = config.probes()
@@ -322,17 +447,19 @@ class LearningLoop:
         if not self.episodes:
             raise LearningError(f"run {index} recorded no cycle before falling: nothing to "
                                 "learn from")
+        scale, episodes = state.schedule[state.stage]
+        min_phase_step, epsilon_phase, max_steps = self._phase_step_box(scale)
         started = time.perf_counter()
         predictor = config.make_predictor().fit(self.episodes)
         summary["fit_s"] = time.perf_counter() - started
         summary["training_rows"] = predictor.fit_info.get("n_rows")
         history, order = self.episodes[-1], self.order
         generator = MotionGenerator(
-            predictor, self.subspace, epsilon_phase=self.epsilon_phase, mode=config.mode,
+            predictor, self.subspace, epsilon_phase=epsilon_phase, mode=config.mode,
             epsilon_offsets=config.epsilon_offsets, objective=self.objective,
             optimiser=BruteForce() if config.optimiser == "brute_force" else None,
             joint_names=self.joint_names, seed=config.seed + index,
-            min_phase_step=self.min_phase_step, out_of_range_cost=config.out_of_range_cost,
+            min_phase_step=min_phase_step, out_of_range_cost=config.out_of_range_cost,
             max_phase_change=self.max_phase_change)
         # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
         last = len(history) - 1
@@ -345,7 +472,7 @@ class LearningLoop:
                 plan = generator.plan_cycle(history.states[-order:],
                                             history.actions[len(history) - order:last],
                                             self.command_period,
-                                            max_steps=4 * len(self.initial_coords),
+                                            max_steps=max_steps,
                                             episode=index, previous_step=previous_step)
             except PredictionDivergedError as error:
                 plan = None
@@ -363,7 +490,6 @@ class LearningLoop:
             planned, subspace = plan.coords, self.subspace.refit(plan.coords)
         state.episodes_done += 1
         next_coords = planned
-        scale, episodes = state.schedule[state.stage]
         if state.episodes_done >= episodes:
             if summary["fell"] and state.stage + 1 < len(state.schedule):
                 log.warning("the last episode at scale %.2f fell: not scaling up", scale)
@@ -381,13 +507,30 @@ class LearningLoop:
         self.subspace, self.current_coords = subspace, next_coords
         self._commit(summary, sensor_log, coords, predictor, plan, executed, explored)
 
+    def _phase_step_box(self, scale: float) -> tuple[float, float, int]:
+        """(min_phase_step, epsilon_phase, max_steps) of a plan made at ``scale``: the loop's
+        own, or, under a bounded tempo, the bound's (``TempoBound.phase_step_bounds``) narrowed
+        by the loop's where those are tighter (where they leave nothing, the bound's alone), and
+        at most the bound's most command periods (one more for the step that ends the cycle)."""
+        if self.config.tempo == "free":
+            return self.min_phase_step, self.epsilon_phase, 4 * len(self.initial_coords)
+        bound = self.tempo_bound(scale)
+        low, high = bound.phase_step_bounds(self.command_period)
+        _, most = bound.command_periods(self.command_period)
+        narrowed = max(low, self.min_phase_step), min(high, self.epsilon_phase)
+        if narrowed[0] < narrowed[1]:
+            low, high = narrowed
+        return low, high, most + 1
+
     def _execute(self, coords: np.ndarray, scale: float, subspace: ActionSubspace | None = None,
-                 explore: bool = True
+                 explore: bool = True, blend: float | None = None
                  ) -> tuple[dict[str, Any], SensorLog, Episode | None, np.ndarray | None]:
         """Run ``coords`` (L, n); with ``config.exploration`` (and ``explore``), perturbed by
         ``explored_coords`` (seeded by the run), returned as the 4th element (else None). The
         3rd is the run's ``cycle_episode`` (the executed coordinates paired with the readings),
-        also the source of its ``measured_cost``."""
+        also the source of its ``measured_cost``. ``blend``: s of the blend from home (default:
+        the state's).  The summary's ``peak_joint_speed`` is the commanded targets' against the
+        URDF limits (``planner.tempo.PeakSpeed.to_dict``)."""
         config = self.config
         subspace = subspace or self.subspace
         explored = None
@@ -396,7 +539,8 @@ class LearningLoop:
                 coords, config.cycles_per_episode, config.exploration,
                 config.exploration_smoothing / self.command_period,
                 np.random.default_rng([config.seed, len(self.state.runs)]))
-        blend = config.transition_duration * self.state.blend_factor
+        if blend is None:
+            blend = config.transition_duration * self.state.blend_factor
         targets = self.runner.coords_targets(subspace, coords, explored, blend)
         run = self.runner.run(targets, {"scale": scale})
         episode = cycle_episode(run.log, coords if explored is None else explored,
@@ -408,6 +552,8 @@ class LearningLoop:
                    "blend_s": blend,
                    "measured_cost": None if episode is None
                    else float(self.objective(episode.states).mean()),
+                   "peak_joint_speed": peak_joint_speed(targets.targets,
+                                                        self.command_period).to_dict(),
                    **run.summary}
         log.info("run %d scale %.2f: gyro %s, %s", summary["run"], scale,
                  np.round(summary["gyro_rms"], 3), "fell" if summary["fell"] else "no fall")
@@ -448,7 +594,9 @@ class LearningLoop:
             episode = self.store.episode(index, self.order, self.config.sensors)
             if episode is not None and summary["kind"] == "episode":
                 self.episodes.append(episode)
-        last = len(self.state.runs) - 1
+        # baseline runs change nothing the loop continues from
+        last = next(k for k in reversed(range(len(self.state.runs)))
+                    if self.state.runs[k]["kind"] != BASELINE_KIND)
         self.subspace = self.store.subspace(last)
         self.current_coords = self.store.next_coords(last)
         if self.store.has_plan(last):
@@ -459,4 +607,4 @@ class LearningLoop:
     def _expected_runs(self) -> int:
         schedule = self.state.schedule or self.config.schedule(self.config.probes()[0])
         probes = sum(r["kind"] == "probe" for r in self.state.runs)
-        return probes + sum(e for _, e in schedule) + 1
+        return probes + sum(e for _, e in schedule) + 1 + 2 + BASELINE_DURATIONS

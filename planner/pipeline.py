@@ -332,10 +332,15 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
                                                "run": str(loop.store.run_dir(shown))})
         files["learned_trajectory"] = trajectory.save(out / "learned_trajectory.npz")
     if plots and initial_log is not None:
-        from planner.plots import plot_gyro_comparison, plot_plans_in_eigenpose_space
+        from planner.plots import (
+            baseline_runs,
+            plot_gyro_comparison,
+            plot_plans_in_eigenpose_space,
+        )
 
-        files["gyro_plot"] = plot_gyro_comparison(initial_log, final_log, report,
-                                                  out / "gyro.png")
+        files["gyro_plot"] = plot_gyro_comparison(
+            initial_log, final_log, report, out / "gyro.png",
+            [loop.store.log(k) for k in baseline_runs(report)])
         files["eigenpose_plot"] = plot_plans_in_eigenpose_space(loop.store, report,
                                                                 out / "eigenposes.png")
     if replay and final_log is not None:

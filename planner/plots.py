@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ import numpy as np
 from hoap2_description.fileio import atomic_write_bytes
 from hoap2_description.sensors import SensorLog
 from planner.checkpoint import CheckpointStore
-from planner.report import CYCLE_RUNS, learned
+from planner.report import BASELINE_NAMES, BASELINES, CYCLE_RUNS, learned
 
 
 def _save(figure, path: str | os.PathLike) -> Path:
@@ -31,9 +32,25 @@ def _cycle_part(sensor_log: SensorLog) -> tuple[np.ndarray, np.ndarray]:
     return time, sensor_log.gyro[start:]
 
 
+def baseline_runs(report: dict[str, Any]) -> list[int]:
+    """The distinct runs of ``report["baselines"]`` (``report.BASELINES`` order)."""
+    section = report.get("baselines") or {}
+    runs = [section.get(role) for role in BASELINES]
+    return list(dict.fromkeys(k for k in runs if k is not None))
+
+
+def _baseline_label(report: dict[str, Any], index: int) -> str:
+    section, run = report["baselines"], report["runs"][index]
+    roles = ", ".join(BASELINE_NAMES[role] for role in BASELINES if section.get(role) == index)
+    return f"baseline {roles}, run {index} ({run['cycle_steps']} cmds)"
+
+
 def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str, Any],
-                         path: str | os.PathLike) -> Path:
-    """Three panels (gyro x, y, z, rad/s) of the cycle part of two runs, RMS in the legend."""
+                         path: str | os.PathLike,
+                         baselines: Sequence[SensorLog] = ()) -> Path:
+    """Three panels (gyro x, y, z, rad/s) of the cycle part of the initial and the learned run
+    and of ``baselines`` (the logs of ``baseline_runs(report)``, in that order), RMS in the
+    legend: one entry for every run drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -41,14 +58,16 @@ def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str,
 
     runs = [r for r in report["runs"] if r["kind"] in CYCLE_RUNS]
     shown = learned(report) or runs[-1]
-    labels = (f"initial (scale {runs[0]['scale']:.2f})",
-              f"learned, run {shown['run']} (scale {shown['scale']:.2f})")
-    figure, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for label, sensor_log in zip(labels, (initial, final), strict=True):
+    labels = [f"initial (scale {runs[0]['scale']:.2f})",
+              f"learned, run {shown['run']} (scale {shown['scale']:.2f})",
+              *(_baseline_label(report, k) for k in baseline_runs(report)[:len(baselines)])]
+    figure, axes = plt.subplots(3, 1, figsize=(8, 7 + len(baselines)), sharex=True)
+    for label, sensor_log in zip(labels, (initial, final, *baselines), strict=True):
         time, gyro = _cycle_part(sensor_log)
         rms = np.sqrt(np.mean(gyro**2, axis=0))
         for axis, ax in enumerate(axes):
-            ax.plot(time, gyro[:, axis], lw=0.9, label=f"{label}, RMS {rms[axis]:.3f}")
+            ax.plot(time, gyro[:, axis], lw=0.9, alpha=0.8,
+                    label=f"{label}, RMS {rms[axis]:.3f}")
     for axis, ax in zip("xyz", axes, strict=True):
         ax.set_ylabel(f"gyro {axis} (rad/s)")
         ax.legend(loc="upper right", fontsize=8)

@@ -1,9 +1,11 @@
-"""The learning report as a table: one row per run (scale, gyro RMS per axis, fall, distance,
-steps, yaw, planning time), what the loop changed after a fall in the blend, the
-unoptimised-vs-learned comparison and whether the learned motion steps."""
+"""The learning report as a table: one row per run (scale, commands per cycle, gyro RMS per
+axis, fall, distance, steps, yaw, peak joint speed against its limit, planning time), what the
+loop changed after a fall in the blend, the unoptimised-vs-learned comparison, whether the
+learned motion steps, and the verdict against the baselines (``baseline_verdicts``)."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from hoap2_description.fileio import software_versions_line
@@ -12,18 +14,31 @@ from hoap2_description.walk import STEPPING_LIFTED_SHARE, STEPPING_TOUCHDOWNS
 CYCLE_RUNS = ("episode", "final")
 """The kinds of run (``planner.learning``) that measure the motion: a learning episode and the
 final run. The others are "probe" (the start scale's search) and "blend_fall" (a run that fell
-in the blend into its cycle, repeated with a slower blend)."""
+in the blend into its cycle, repeated with a slower blend) and ``BASELINE_KIND``."""
+BASELINE_KIND = "baseline"
+"""The kind of a baseline run: executed after the final run with no learning, never an episode
+nor a candidate for the learned plan (``planner.learning``)."""
+BASELINES = ("unoptimised", "learned_duration", "best_even")
+"""The baselines of a report's ``baselines`` section, each the index of a baseline run: the
+unoptimised cycle at the learned run's scale, that cycle re-timed evenly to the learned plan's
+duration, and the best even re-timing within the tempo bound."""
+BASELINE_NAMES = {"unoptimised": "unoptimised", "learned_duration": "re-timed to the learned "
+                  "duration", "best_even": "best even re-timing"}
 
-COLUMNS = ("run", "kind", "scale", "gyro x", "gyro y", "gyro z", "fell", "dist m", "steps",
-           "yaw °", "plan s", "fit s")
+COLUMNS = ("run", "kind", "scale", "cmds", "gyro x", "gyro y", "gyro z", "Γ", "fell", "dist m",
+           "steps", "yaw °", "peak v/lim", "plan s", "fit s")
 
 
 def _row(run: dict[str, Any]) -> list[str]:
     fell = "no" if not run["fell"] else f"{run['fall_time']:.1f}s"
     timing = [f"{run[k]:.2f}" if run.get(k) is not None else "-" for k in ("planning_s", "fit_s")]
-    return [str(run["run"]), run["kind"], f"{run['scale']:.2f}",
-            *(f"{v:.3f}" for v in run["gyro_rms"]), fell, f"{run['distance']:.3f}",
-            str(run["steps"]), f"{run['yaw_drift_deg']:+.1f}", *timing]
+    kind = run["kind"] if run["kind"] != BASELINE_KIND else f"baseline {run['baseline']}"
+    peak = run.get("peak_joint_speed")
+    cost = run.get("measured_cost")
+    return [str(run["run"]), kind, f"{run['scale']:.2f}", str(run.get("cycle_steps", "-")),
+            *(f"{v:.3f}" for v in run["gyro_rms"]), "-" if cost is None else f"{cost:.3f}",
+            fell, f"{run['distance']:.3f}", str(run["steps"]), f"{run['yaw_drift_deg']:+.1f}",
+            "-" if peak is None else f"{peak['worst_ratio']:.2f}", *timing]
 
 
 def format_table(rows: list[list[str]], header: tuple[str, ...] | list[str],
@@ -41,10 +56,64 @@ def learned(report: dict[str, Any]) -> dict[str, Any] | None:
     """The run that executed the learned plan (``report["learned_run"]``; older reports: the
     final run). None before the final run."""
     runs = report["runs"]
-    if not runs or runs[-1]["kind"] != "final":
+    final = [r for r in runs if r["kind"] == "final"]
+    if not final:
         return None
     index = report.get("learned_run")
-    return runs[-1] if index is None else runs[index]
+    return final[-1] if index is None else runs[index]
+
+
+def gamma(run: dict[str, Any]) -> float:
+    """A run's measured Γ (``measured_cost``) for comparisons: ∞ for a run that fell or
+    recorded no cycle."""
+    cost = run.get("measured_cost")
+    return math.inf if run["fell"] or cost is None else float(cost)
+
+
+def baseline_verdicts(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per baseline of ``report["baselines"]`` that has run (``BASELINES`` order): its run,
+    whether the learned run (``learned``, at the same scale) beats it — it did not fall, and
+    the baseline fell or has a higher measured Γ — and ``gamma_ratio``, learned Γ / baseline
+    Γ (None when either fell). Empty without baselines."""
+    section, last = report.get("baselines"), learned(report)
+    if not section or last is None:
+        return []
+    verdicts = []
+    for role in BASELINES:
+        if section.get(role) is None:
+            continue
+        baseline = report["runs"][section[role]]
+        ours, theirs = gamma(last), gamma(baseline)
+        verdicts.append({
+            "baseline": role, "run": section[role], "cycle_steps": baseline["cycle_steps"],
+            "fell": baseline["fell"],
+            "beaten": not last["fell"] and (baseline["fell"] or ours < theirs),
+            "gamma_ratio": ours / theirs if math.isfinite(ours) and 0 < theirs < math.inf
+            else None})
+    return verdicts
+
+
+def format_verdicts(report: dict[str, Any]) -> str | None:
+    """The summary line against the baselines: which the learned run beats, by what ratio of Γ,
+    or that it beats none; None without baselines."""
+    verdicts, last = baseline_verdicts(report), learned(report)
+    if not verdicts:
+        return None
+
+    def name(v: dict[str, Any]) -> str:
+        ratio = "fell" if v["fell"] else (
+            "learned fell" if v["gamma_ratio"] is None else f"Γ ratio {v['gamma_ratio']:.2f}")
+        return (f"{BASELINE_NAMES[v['baseline']]} (run {v['run']}, {v['cycle_steps']} cmds, "
+                f"{ratio})")
+
+    beaten = [name(v) for v in verdicts if v["beaten"]]
+    kept = [name(v) for v in verdicts if not v["beaten"]]
+    head = (f"baselines at scale {last['scale']:.2f}: learned run {last['run']} "
+            f"({last['cycle_steps']} cmds, Γ {gamma(last):.3f}) ")
+    if not beaten:
+        return head + "beats none: " + "; ".join(kept)
+    return head + "beats " + "; ".join(beaten) + (
+        f"; does not beat {'; '.join(kept)}" if kept else "")
 
 
 def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
@@ -84,6 +153,9 @@ def format_report(report: dict[str, Any]) -> str:
                      f"{last.get('touchdowns_per_cycle', float('nan')):.1f} touch-downs per "
                      f"cycle; stepping needs {STEPPING_LIFTED_SHARE:.0%} and "
                      f"{STEPPING_TOUCHDOWNS})")
+    verdict = format_verdicts(report)
+    if verdict is not None:
+        lines.append(verdict)
     if "wall_time_s" in report:
         invocations = report.get("invocations", 1)
         lines.append(f"wall time {report['wall_time_s']:.1f} s"

@@ -10,6 +10,7 @@ import pytest
 
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
+from planner.tempo import DEFAULT_ACCELERATION_LIMIT, TEMPO_MODES
 
 # A configuration as state.json holds it (``to_dict``), written before the configuration had
 # its own module: existing checkpoints must still load and compare equal.
@@ -24,6 +25,9 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
  "kv": 3.0, "friction": 1.0, "exploration": 0.0, "exploration_smoothing": 0.1,
  "balance": true, "balance_options": {"min_clearance": 0.01}, "contacts": "motion",
  "learned_plan": "last", "min_step_fraction": 0.5}""")
+
+NEWER_DEFAULTS = {"tempo": "free", "acceleration_limit": 50.0}
+"""Settings added since ``SAVED`` was written, at their defaults."""
 
 
 def test_config_rejects_bad_settings_by_name():
@@ -53,7 +57,8 @@ def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
                        "predictor_inputs": ("points", "polar"),
                        "epsilon_phase_rule": ("max", "median"),
                        "optimiser": ("fast", "brute_force"),
-                       "contacts": ("heights", "motion"), "learned_plan": ("best", "last")}
+                       "contacts": ("heights", "motion"), "learned_plan": ("best", "last"),
+                       "tempo": TEMPO_MODES}
     for name, allowed in choices.items():
         for value in allowed:
             config = LearningConfig(**{name: value})
@@ -66,8 +71,10 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
     config = LearningConfig.from_dict(SAVED)
     assert config.mode == "full" and config.scale_ladder == () and config.final_episodes == 10
     assert config.balance_options == {"min_clearance": 0.01}
-    assert config.to_dict() == SAVED  # the resume check compares exactly this
-    assert LearningConfig().to_dict() == {**SAVED, **{
+    # the resume check compares exactly this: a checkpoint from before the tempo settings
+    # differs in them (its job ran no baselines) and is refused by name
+    assert config.to_dict() == {**SAVED, **NEWER_DEFAULTS}
+    assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
         "mode": "phase", "predictor": "rbf", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,
@@ -107,3 +114,14 @@ def test_the_pressure_term_adds_the_foot_forces_to_the_state_and_the_objective()
     states[1, 3:7] = [10.0, 10.0, 0.0, 0.0]  # the left foot's load all on its front sensors
     np.testing.assert_allclose(config.make_objective()(states)[0], 0.0)
     assert config.make_objective()(states)[1] > 1.0
+
+
+def test_tempo_is_free_by_default_and_the_acceleration_limit_a_positive_recorded_setting():
+    config = LearningConfig()
+    assert config.tempo == "free"  # the thesis's behaviour until the default is re-measured
+    assert config.acceleration_limit == DEFAULT_ACCELERATION_LIMIT
+    assert LearningConfig(tempo="natural", acceleration_limit=20.0).to_dict()[
+        "acceleration_limit"] == 20.0
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(LearningError, match=r"acceleration_limit is .*expected > 0 rad/s²"):
+            LearningConfig(acceleration_limit=bad)

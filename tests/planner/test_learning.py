@@ -18,7 +18,9 @@ from planner.exceptions import LearningError
 from planner.learning import LearningLoop
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
+from planner.report import gamma
 from planner.runner import scale_coords
+from planner.tempo import peak_joint_speed, retime_coords
 
 # The loop's mechanics as the thesis runs it (no balance filter: the targets are the motion's).
 SHORT = {"cycles_per_episode": 2, "hold_duration": 0.1, "transition_duration": 0.3,
@@ -45,8 +47,8 @@ def _without_timings(runs):
 def test_loop_learns_two_episodes_and_checkpoints_each_run(gentle, tmp_path):
     loop = _loop(gentle, tmp_path)
     state = loop.run(progress=False)
-    assert [r["kind"] for r in state.runs] == ["episode", "episode", "final"]
-    assert state.finished and all(not r["fell"] for r in state.runs)
+    assert [r["kind"] for r in state.runs][:3] == ["episode", "episode", "final"]
+    assert state.finished and all(not r["fell"] for r in state.runs[:3])
     for index in range(2):
         run = loop.store.run_dir(index)
         assert {p.name for p in run.iterdir()} >= {"log.npz", "executed.npz", "plan.npz",
@@ -68,7 +70,7 @@ def test_loop_learns_two_episodes_and_checkpoints_each_run(gentle, tmp_path):
 def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(gentle,
                                                                                  tmp_path):
     loop = _loop(gentle, tmp_path, episodes_per_scale=3)
-    runs = loop.run(progress=False).runs
+    runs = loop.run(progress=False, max_runs=4).runs  # up to the final run, no baselines
     assert [r["kind"] for r in runs] == ["episode"] * 3 + ["final"]
     # measured Γ: the objective's mean over the run's cycle part
     log = SensorLog.load(loop.store.run_dir(2) / "log.npz")
@@ -281,3 +283,75 @@ def test_a_fall_in_the_blend_at_the_start_scale_past_the_limit_stops_the_job(swa
     resumed = _loop(setup, tmp_path, transition_duration=0.6, episodes_per_scale=1)
     resumed._resume()
     assert resumed.state.blend_factor == 4.0  # a resumed job keeps the slower blend
+
+
+def test_baselines_run_after_the_final_run_at_its_scale_and_resume_midway(gentle, tmp_path):
+    whole = _loop(gentle, tmp_path / "whole")
+    runs = whole.run(progress=False).runs
+    kinds = [r["kind"] for r in runs]
+    final = kinds.index("final")
+    assert kinds[:final + 1] == ["episode", "episode", "final"]
+    assert set(kinds[final + 1:]) == {"baseline"} and whole.complete
+    assert len(whole.episodes) == 2  # the baselines are not episodes
+    section = whole.report()["baselines"]
+    learned = runs[section["learned_run"]]
+    assert section["runs"] == list(range(final + 1, len(runs)))
+    assert all(runs[k]["scale"] == learned["scale"] and runs[k]["plan_from"] is None
+               and not runs[k]["explored"] for k in section["runs"])
+    source = scale_coords(gentle.initial_coords, learned["scale"])
+    unoptimised = whole.store.executed(section["unoptimised"])["coords"]
+    np.testing.assert_array_equal(unoptimised, source)
+    np.testing.assert_allclose(whole.store.executed(section["learned_duration"])["coords"],
+                               retime_coords(source, learned["cycle_steps"]))
+    # tempo "free": the even re-timings span 0.9 × the shorter to 1.1 × the longer duration
+    shortest, longest = sorted((len(source), learned["cycle_steps"]))
+    durations = section["durations"]
+    assert durations[0] == round(0.9 * shortest) and durations[-1] == round(1.1 * longest)
+    tried = {runs[k]["cycle_steps"]: gamma(runs[k]) for k in section["runs"]
+             if runs[k]["cycle_steps"] in durations}
+    assert sorted(tried) == durations  # each duration run once
+    assert runs[section["best_even"]]["cycle_steps"] == min(tried, key=tried.get)
+    # resumed between two baseline runs: the same runs as the uninterrupted job
+    parts = _loop(gentle, tmp_path / "parts")
+    parts.run(progress=False, max_runs=final + 3)
+    assert parts.state.finished and not parts.complete
+    resumed = _loop(gentle, tmp_path / "parts")
+    assert (json.dumps(_without_timings(resumed.run(progress=False).runs))
+            == json.dumps(_without_timings(runs)))
+    assert resumed.report()["baselines"] == section
+    # never a candidate for the learned plan, however low its Γ
+    for k in section["runs"]:
+        runs[k].update(measured_cost=0.0, steps=100, stepping=True)
+    assert whole.learned_run() == section["learned_run"]
+
+
+@pytest.mark.parametrize("tempo", ["source", "feasible"])
+def test_a_bounded_tempo_keeps_every_plan_within_the_bound(gentle, tmp_path, tempo):
+    loop = _loop(gentle, tmp_path, tempo=tempo)
+    runs = loop.run(progress=False).runs
+    bound = loop.tempo_bound(1.0)
+    fewest, most = bound.command_periods(loop.command_period)
+    assert bound.mode == tempo and bound.source_duration == pytest.approx(1.0)
+    plans = [loop.store.plan(k) for k, r in enumerate(runs) if loop.store.has_plan(k)]
+    assert len(plans) == 2
+    # the cycle ends within the step that would pass 2π: up to one command short of fewest
+    assert all(fewest - 1 <= p.n_steps <= most for p in plans), [p.n_steps for p in plans]
+    durations = loop.report()["baselines"]["durations"]
+    assert fewest <= min(durations) and max(durations) <= most
+    # free (the thesis): the same job's plans leave the source's bound
+    if tempo == "source":
+        free = _loop(gentle, tmp_path / "free")
+        free.run(progress=False)
+        assert max(free.store.plan(k).n_steps for k in (0, 1)) > most
+
+
+def test_every_run_reports_its_peak_joint_speed_against_the_limit(gentle, tmp_path):
+    loop = _loop(gentle, tmp_path, episodes_per_scale=1)
+    runs = loop.run(progress=False).runs
+    assert {r["kind"] for r in runs} == {"episode", "final", "baseline"}
+    for index, run in enumerate(runs):
+        log = loop.store.log(index)
+        peak = peak_joint_speed(log.q_cmd, loop.command_period, log.joint_names)
+        assert run["peak_joint_speed"] == peak.to_dict()
+        assert run["peak_joint_speed"]["worst_limit"] > 0
+        assert 0 < run["peak_joint_speed"]["worst_ratio"] < 1  # the gentle sway is slow

@@ -5,7 +5,14 @@ from __future__ import annotations
 import pytest
 
 from hoap2_description.fileio import software_versions_line
-from planner.report import comparison, format_report, format_table
+from planner.report import (
+    baseline_verdicts,
+    comparison,
+    format_report,
+    format_table,
+    format_verdicts,
+    gamma,
+)
 
 
 def _run(index, kind, scale, gyro, fell=False):
@@ -13,7 +20,7 @@ def _run(index, kind, scale, gyro, fell=False):
             "fall_time": 1.5 if fell else None, "distance": 0.25, "steps": 12,
             "yaw_drift_deg": -3.0, "planning_s": 0.5 if kind == "episode" else None,
             "fit_s": 0.1 if kind == "episode" else None, "stepping": True,
-            "lifted_share": 0.4, "touchdowns_per_cycle": 2.1}
+            "lifted_share": 0.4, "touchdowns_per_cycle": 2.1, "cycle_steps": 100}
 
 
 REPORT = {"source": {"kind": "reference-gait"}, "dim": 3, "method": "rbf",
@@ -65,3 +72,61 @@ def test_what_a_fall_in_the_blend_changed_is_reported_and_not_compared():
     assert "run 2 fell in the blend into the cycle at 1.50 s: the blend from home slowed" in text
     assert comparison(report)["first_at_final_scale"]["run"] == 1  # not the blend fall
     assert text.splitlines()[-1] == "wall time 12.0 s over 2 invocations"
+
+
+def _with_baselines(learned_cost, costs, fell=(False, False, False), learned_fell=False):
+    """REPORT with its final run of Γ ``learned_cost`` and three baseline runs (4–6) of Γ
+    ``costs`` as unoptimised, learned-duration and best even re-timing."""
+    final = {**REPORT["runs"][3], "measured_cost": learned_cost, "fell": learned_fell,
+             "fall_time": 2.0 if learned_fell else None, "cycle_steps": 150}
+    baselines = [{**_run(4 + k, "baseline", 0.5, [0.2, 0.2, 0.2], fell=f),
+                  "baseline": role, "measured_cost": cost, "cycle_steps": steps}
+                 for k, (role, cost, f, steps) in enumerate(zip(
+                     ("unoptimised", "learned_duration", "even"), costs, fell,
+                     (100, 150, 180), strict=True))]
+    return {**REPORT, "runs": [*REPORT["runs"][:3], final, *baselines], "learned_run": 3,
+            "baselines": {"unoptimised": 4, "learned_duration": 5, "best_even": 6}}
+
+
+def test_the_learned_run_beats_the_baselines_of_higher_measured_gamma():
+    report = _with_baselines(0.1, [0.4, 0.2, 0.125])
+    verdicts = baseline_verdicts(report)
+    assert [(v["baseline"], v["beaten"]) for v in verdicts] == [
+        ("unoptimised", True), ("learned_duration", True), ("best_even", True)]
+    assert [v["gamma_ratio"] for v in verdicts] == pytest.approx([0.25, 0.5, 0.8])
+    line = format_verdicts(report)
+    assert line.startswith("baselines at scale 0.50: learned run 3 (150 cmds, Γ 0.100) beats "
+                           "unoptimised (run 4, 100 cmds, Γ ratio 0.25); ")
+    assert "does not beat" not in line and line in format_report(report).splitlines()
+    assert "baseline unoptimised" in format_report(report)  # the baselines are table rows
+
+
+def test_a_learned_run_that_beats_only_some_baselines_names_the_others():
+    line = format_verdicts(_with_baselines(0.1, [0.4, 0.08, 0.05]))
+    assert "beats unoptimised (run 4, 100 cmds, Γ ratio 0.25); does not beat re-timed to " in line
+    assert "best even re-timing (run 6, 180 cmds, Γ ratio 2.00)" in line
+
+
+def test_a_learned_run_of_higher_gamma_than_every_baseline_beats_none():
+    report = _with_baselines(0.5, [0.4, 0.2, 0.1])
+    assert not any(v["beaten"] for v in baseline_verdicts(report))
+    assert "learned run 3 (150 cmds, Γ 0.500) beats none: unoptimised" in format_verdicts(report)
+
+
+def test_a_baseline_that_falls_is_beaten_by_a_learned_run_that_stands_not_by_one_that_falls():
+    report = _with_baselines(0.5, [0.4, 0.2, 0.1], fell=(False, True, True))
+    assert [v["beaten"] for v in baseline_verdicts(report)] == [False, True, True]
+    assert [v["gamma_ratio"] for v in baseline_verdicts(report)][1:] == [None, None]
+    assert "re-timed to the learned duration (run 5, 150 cmds, fell)" in format_verdicts(report)
+    fallen = _with_baselines(0.05, [0.4, 0.2, 0.1], fell=(False, True, True), learned_fell=True)
+    assert gamma(fallen["runs"][3]) == float("inf")
+    assert not any(v["beaten"] for v in baseline_verdicts(fallen))
+    assert "beats none" in format_verdicts(fallen)
+
+
+def test_no_verdict_without_baselines_or_before_they_ran():
+    assert format_verdicts(REPORT) is None and baseline_verdicts(REPORT) == []
+    partial = _with_baselines(0.1, [0.4, 0.2, 0.125])
+    partial["baselines"] = {**partial["baselines"], "best_even": None}
+    assert [v["baseline"] for v in baseline_verdicts(partial)] == ["unoptimised",
+                                                                   "learned_duration"]
