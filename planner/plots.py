@@ -48,9 +48,15 @@ def _baseline_label(report: dict[str, Any], index: int) -> str:
 def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str, Any],
                          path: str | os.PathLike,
                          baselines: Sequence[SensorLog] = ()) -> Path:
+    """``gyro_comparison_figure`` saved as a PNG at ``path``."""
+    return _save(gyro_comparison_figure(initial, final, report, baselines), path)
+
+
+def gyro_comparison_figure(initial: SensorLog, final: SensorLog, report: dict[str, Any],
+                           baselines: Sequence[SensorLog] = ()):
     """Three panels (gyro x, y, z, rad/s) of the cycle part of the initial and the learned run
     and of ``baselines`` (the logs of ``baseline_runs(report)``, in that order), RMS in the
-    legend: one entry for every run drawn."""
+    legend: one entry for every run drawn. Returns the matplotlib figure."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -73,9 +79,10 @@ def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str,
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time since the cycle started (s)")
-    figure.suptitle("Torso gyro before and after learning")
+    figure.suptitle("Torso gyro before and after learning"
+                    + (", and the baselines" if baselines else ""))
     figure.tight_layout()
-    return _save(figure, path)
+    return figure
 
 
 def plot_plans_in_eigenpose_space(store: CheckpointStore, report: dict[str, Any],

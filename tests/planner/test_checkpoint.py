@@ -112,7 +112,8 @@ def test_resume_refuses_another_motion_robot_or_eigenposes_naming_what_differs(
     with pytest.raises(LearningError, match="motion"):
         LearningLoop(gentle.subspace, gentle.initial_coords, tmp_path,
                      LearningConfig(**SHORT), source={"sha256": "0" * 64}).run(progress=False)
-    assert len(_loop(gentle, tmp_path).run(progress=False).runs) == 3  # the same job resumes
+    resumed = _loop(gentle, tmp_path).run(progress=False, max_runs=2).runs  # the same job
+    assert [r["kind"] for r in resumed] == ["episode", "episode", "final"]
 
 
 def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentle, tmp_path):

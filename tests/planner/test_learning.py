@@ -245,7 +245,8 @@ def test_a_fall_in_the_blend_slows_the_next_blend_then_gives_the_scale_up(sway_m
     loop = _loop(setup, tmp_path, **settings)
     runs = loop.run(progress=False).runs
     assert MAX_BLEND_SLOWDOWN == 4.0
-    assert [(r["kind"], r["scale"], r["blend_s"], r["fell_before_cycle"]) for r in runs] == [
+    assert [(r["kind"], r["scale"], r["blend_s"], r["fell_before_cycle"]) for r in runs
+            if r["kind"] != "baseline"] == [
         ("episode", 0.2, 0.6, False), ("blend_fall", 1.0, 0.6, True),
         ("blend_fall", 1.0, 1.2, True), ("blend_fall", 1.0, 2.4, True),
         ("final", 0.2, 0.6, False)]

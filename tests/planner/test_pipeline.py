@@ -66,7 +66,8 @@ def test_learn_writes_plan_report_plots_and_replay(sway_motion, tmp_path):
                  "gyro.png", "eigenposes.png", "replay.html"):
         assert (out / name).stat().st_size > 0, name
     report = json.loads((out / "report.json").read_text())
-    assert [r["kind"] for r in report["runs"]] == ["episode", "final"]
+    assert [r["kind"] for r in report["runs"]][:2] == ["episode", "final"]
+    assert {r["kind"] for r in report["runs"][2:]} == {"baseline"}  # planner.learning
     assert report["source"]["path"] == str(path)
     assert report["software_versions"] == software_versions()
     assert len(report["runs"][0]["gyro_rms"]) == 3
@@ -84,7 +85,7 @@ def test_learn_setup_without_outputs_stops_early_and_resumes(sway_motion, tmp_pa
                           max_runs=1)
     assert not partial.report["finished"] and len(partial.report["runs"]) == 1
     done = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False)
-    assert done.report["finished"] and len(done.report["runs"]) == 2
+    assert done.report["finished"] and done.report["runs"][1]["kind"] == "final"
     assert not (tmp_path / "gyro.png").exists()
 
 
@@ -192,5 +193,5 @@ def test_restart_removes_the_old_checkpoint_and_outputs(sway_motion, tmp_path):
     (tmp_path / "gyro.png").write_bytes(b"an old plot")
     again = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False,
                         restart=True)
-    assert again.report["invocations"] == 1 and len(again.report["runs"]) == 2
+    assert again.report["invocations"] == 1 and again.report["runs"][1]["kind"] == "final"
     assert not (tmp_path / "gyro.png").exists()
