@@ -68,7 +68,7 @@ from planner.balance import ContactSchedule
 from planner.checkpoint import CheckpointStore, LearningState, digest, job_identity
 from planner.config import PHASE_STEP_RULES, LearningConfig
 from planner.episode import Episode
-from planner.exceptions import LearningError, PredictionDivergedError
+from planner.exceptions import LearningError, PredictionDivergedError, TempoError
 from planner.generator import MotionGenerator
 from planner.plan import Plan
 from planner.predictor import Predictor
@@ -80,6 +80,7 @@ from planner.tempo import (
     best_even_retiming,
     commanded_cycle,
     even_durations,
+    even_feasible_duration,
     peak_joint_speed,
     retime_coords,
     toppra_feasible_duration,
@@ -239,13 +240,21 @@ class LearningLoop:
     def tempo_bound(self, scale: float) -> TempoBound:
         """The ``TempoBound`` of ``config.tempo`` at ``scale``: the source cycle's duration and
         the feasible one (``toppra_feasible_duration`` of the initial cycle at ``scale`` as the
-        runner commands it, ``commanded_cycle``, under ``config.acceleration_limit``)."""
+        runner commands it, ``commanded_cycle``, under ``config.acceleration_limit``; where
+        TOPP-RA finds none, a ``LearningError``, or for "free" the even feasible duration)."""
         key = round(float(scale), 12)
         if key not in self._tempo_bounds:
             coords = scale_coords(self.initial_coords, scale)
             cycle, names = commanded_cycle(self.runner, self.source_subspace.scaled(scale),
                                            coords)
-            feasible = toppra_feasible_duration(cycle, names, self.config.acceleration_limit)
+            try:
+                feasible = toppra_feasible_duration(cycle, names, self.config.acceleration_limit)
+            except TempoError as error:
+                if self.config.tempo != "free":
+                    raise LearningError(f"tempo {self.config.tempo!r} at scale {scale:.2f}: "
+                                        f"{error}; try --tempo source or free") from None
+                # free bounds nothing: the even duration is recorded instead
+                feasible = even_feasible_duration(cycle, names, self.config.acceleration_limit)
             self._tempo_bounds[key] = TempoBound.of(
                 self.config.tempo, len(coords) * self.command_period, feasible.duration)
         return self._tempo_bounds[key]

@@ -127,7 +127,8 @@ def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentl
         _loop(gentle, tmp_path).run(progress=False)
     CheckpointStore(tmp_path).clear()
     assert not (tmp_path / STATE_FILE).exists() and not (tmp_path / RUNS_DIR).exists()
-    assert [r["run"] for r in _loop(gentle, tmp_path).run(progress=False).runs] == [0, 1, 2]
+    assert [r["run"] for r in _loop(gentle, tmp_path).run(progress=False, max_runs=3).runs] == [
+        0, 1, 2]
 
 
 def test_the_output_directory_must_be_a_writable_directory(tmp_path):
