@@ -112,7 +112,8 @@ def test_resume_refuses_another_motion_robot_or_eigenposes_naming_what_differs(
     with pytest.raises(LearningError, match="motion"):
         LearningLoop(gentle.subspace, gentle.initial_coords, tmp_path,
                      LearningConfig(**SHORT), source={"sha256": "0" * 64}).run(progress=False)
-    assert len(_loop(gentle, tmp_path).run(progress=False).runs) == 3  # the same job resumes
+    resumed = _loop(gentle, tmp_path).run(progress=False, max_runs=2).runs  # the same job
+    assert [r["kind"] for r in resumed] == ["episode", "episode", "final"]
 
 
 def test_a_setting_added_since_the_checkpoint_takes_its_default_and_the_job_resumes(
@@ -121,7 +122,8 @@ def test_a_setting_added_since_the_checkpoint_takes_its_default_and_the_job_resu
     saved = json.loads((tmp_path / STATE_FILE).read_text())
     del saved["config"]["robot"]  # as written before LearningConfig had it
     (tmp_path / STATE_FILE).write_text(json.dumps(saved))
-    assert len(_loop(gentle, tmp_path).run(progress=False).runs) == 3
+    runs = _loop(gentle, tmp_path).run(progress=False).runs
+    assert [r["kind"] for r in runs if r["kind"] != "baseline"] == ["episode", "episode", "final"]
     saved = json.loads((tmp_path / STATE_FILE).read_text())
     saved["config"]["seed"] += 1  # a setting that differs is still refused
     (tmp_path / STATE_FILE).write_text(json.dumps(saved))
@@ -140,7 +142,8 @@ def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentl
         _loop(gentle, tmp_path).run(progress=False)
     CheckpointStore(tmp_path).clear()
     assert not (tmp_path / STATE_FILE).exists() and not (tmp_path / RUNS_DIR).exists()
-    assert [r["run"] for r in _loop(gentle, tmp_path).run(progress=False).runs] == [0, 1, 2]
+    assert [r["run"] for r in _loop(gentle, tmp_path).run(progress=False, max_runs=3).runs] == [
+        0, 1, 2]
 
 
 def test_the_output_directory_must_be_a_writable_directory(tmp_path):

@@ -186,7 +186,7 @@ def test_a_learning_run_on_a_gap_robot_keeps_its_perturbations_out_of_the_report
     drawn = [str(gap[k])[:8] for k in ("friction_scale", "servo_stiffness_scale",
                                         "servo_damping_scale")]
     assert not any(value in text for value in drawn) and "delay" not in text
-    assert [r["kind"] for r in report["runs"]] == ["episode", "final"]
+    assert [r["kind"] for r in report["runs"] if r["kind"] != "baseline"] == ["episode", "final"]
     assert all("fell_detected" in r and np.isfinite(r["distance"]) for r in report["runs"])
     assert np.isnan(result.final_log.base_pose).all()
     # another robot on the same --out is another job: refused by the identity check
