@@ -37,7 +37,7 @@ BINS = 5
 def stance_profile(log: SensorLog) -> np.ndarray:
     """(BINS, 2) mean force, N, under the back and the front sensors of a sole in stance, over
     the normalised stance phase (touch-down to lift-off), both soles' stance phases pooled."""
-    contact = sole_contacts(log, log.metadata["command_period"])
+    contact = sole_contacts(log, log.command_period)
     profiles = []
     for side, name in enumerate(("left", "right")):
         front = [i for i, s in enumerate(FOOT_SENSOR_NAMES) if s.startswith(f"{name}_foot_front")]

@@ -143,6 +143,17 @@ class SensorLog:
         return len(self.time)
 
     @property
+    def command_period(self) -> float:
+        """s between two rows: the ``command_period`` the log was recorded with (metadata), else
+        its first time step; ``SensorLogError`` when a log of one row does not say."""
+        if "command_period" in self.metadata:
+            return float(self.metadata["command_period"])
+        if len(self) < 2:
+            raise SensorLogError(f"a log of {len(self)} rows without command_period metadata: "
+                                 "its command period cannot be told")
+        return float(self.time[1] - self.time[0])
+
+    @property
     def foot_force_totals(self) -> np.ndarray:
         """(T, 2) summed force under the left and the right sole, N."""
         return self.foot_forces.reshape(-1, 2, 4).sum(axis=2)

@@ -65,7 +65,7 @@ def imu_tilt(log: SensorLog) -> np.ndarray:
     ``IMU_TIME_CONSTANT`` (started at the first reading), so a run is judged as it goes."""
     from scipy.signal import lfilter
 
-    period = float(log.metadata.get("command_period", 0.01))
+    period = log.command_period
     alpha = period / (IMU_TIME_CONSTANT + period)
     accel = np.asarray(log.accel, dtype=float)
     smooth = lfilter([alpha], [1.0, alpha - 1.0], accel, axis=0,
@@ -191,7 +191,7 @@ def analyse_walk(log: SensorLog) -> WalkAnalysis:
     ``command_period`` metadata, else its first time step."""
     if len(log) < 2:
         raise InvalidLogError(f"the log has {len(log)} frames, a walk analysis needs at least 2")
-    period = float(log.metadata.get("command_period", log.time[1] - log.time[0]))
+    period = log.command_period
     whole = log
     fall = first_fall(log)
     log = slice_log(log, 0, len(log) if fall is None else max(fall + 1, 2))

@@ -362,7 +362,7 @@ def write_replay(sensor_log: SensorLog, path: str | os.PathLike) -> Path:
     from hoap2_description.viewer import Viewer
 
     with Viewer() as viewer:
-        rate = 1.0 / float(sensor_log.metadata.get("command_period", 0.01))
+        rate = 1.0 / sensor_log.command_period
         base = sensor_log.base_pose if np.all(np.isfinite(sensor_log.base_pose)) else None
         viewer.animate(rate, q=sensor_log.q, base_pose=base)
         return viewer.save_html(path)

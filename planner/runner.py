@@ -156,8 +156,7 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets,
     before_cycle = fall is not None and fall <= targets.cycle_start
     walk = analyse_walk(slice_log(evaluated, 0 if before_cycle else targets.cycle_start,
                                   len(evaluated)))
-    cycle_duration = targets.cycle_length * float(
-        sensor_log.metadata.get("command_period", sensor_log.time[1] - sensor_log.time[0]))
+    cycle_duration = targets.cycle_length * sensor_log.command_period
     gyro_rms = walk.gyro_rms if truth is None else analyse_walk(slice_log(
         sensor_log, 0 if before_cycle else targets.cycle_start, len(sensor_log))).gyro_rms
     return {

@@ -94,3 +94,17 @@ def test_foot_sensors_sit_at_the_corners_of_hoap3s_rectangle():
         assert y == pytest.approx(0.0235 if name.endswith("_left") else -0.0235)
     with pytest.raises(ValueError, match="read-only"):
         FOOT_SENSOR_POSITIONS[0, 0] = 0.0
+
+
+def test_command_period_is_the_recorded_one_else_the_first_time_step(synthetic_walk):
+    forces, base = synthetic_walk.walk(1)
+    log = synthetic_walk.log(forces, base)
+    assert log.command_period == synthetic_walk.period
+    log.metadata["command_period"] = 0.02  # what the log says wins over its time column
+    assert log.command_period == 0.02
+    del log.metadata["command_period"]
+    assert log.command_period == pytest.approx(synthetic_walk.period)
+    single = synthetic_walk.log(forces[:1], base[:1])
+    del single.metadata["command_period"]
+    with pytest.raises(SensorLogError, match="command period cannot be told"):
+        single.command_period  # noqa: B018
