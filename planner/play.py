@@ -37,6 +37,7 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.exceptions import Hoap2Error
 from hoap2_description.exitcodes import ExitCode
 from hoap2_description.fileio import atomic_write_bytes, software_versions, software_versions_line
+from planner.checkpoint import check_output_directory
 from planner.config import LearningConfig
 from planner.exceptions import InvalidPlanError
 from planner.plan import Plan
@@ -107,10 +108,8 @@ def play(plan_path: str | os.PathLike, robot: str = "sim", out: str | os.PathLik
     period = plan.command_period
     factory = (bridge_factory(robot[len(BRIDGE) + 1:], period) if bridge
                else robot_factory_of(config, period))
-    out_dir = None if out is None else Path(out)
+    out_dir = None if out is None else check_output_directory(out)
     if out_dir is not None:
-        if out_dir.exists() and not out_dir.is_dir():
-            raise InvalidPlanError(f"--out {out_dir}: is a file, expected a directory")
         out_dir.mkdir(parents=True, exist_ok=True)
     runner = Runner(config, period, factory)
     run = runner.run(runner.coords_targets(subspace, plan.coords),
