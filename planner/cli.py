@@ -6,8 +6,9 @@
     hoap2-learn --out learn-out                   # again: resumes from its last checkpoint
 
 Writes into --out: plan.npz (the learned cycle), learned_trajectory.npz, report.json, gyro.png,
-eigenposes.png, replay.html, and runs/NNN/ checkpoints. Ctrl-C during start-up (importing,
-loading or retargeting the motion) stops at once, with nothing written; during learning, with
+eigenposes.png, replay.html, report.html (all of it on one page, the replay embedded), and
+runs/NNN/ checkpoints. Ctrl-C during start-up (importing, loading or retargeting the motion)
+stops at once, with nothing written; during learning, with
 the runs done kept: the same command resumes. A checkpoint of another job (another motion,
 robot, --dims, --embedding or settings) is refused: use another --out, or --restart to start
 over.

@@ -9,7 +9,8 @@
         first ``dim`` components (steps 1–2), scaled about its mean (the thesis) or, for
         mocap, about the home pose (``ActionSubspace.with_centre``)
       → ``LearningLoop`` (steps 3–7)
-      → out_dir: plan.npz, learned_trajectory.npz, report.json, plots, replay.html.
+      → out_dir: plan.npz, learned_trajectory.npz, report.json, plots, replay.html,
+        report.html (``planner.html_report``).
 
 The output directory is checked before anything runs (``check_output_directory``); the motion's
 content hash (``load_motion``'s "sha256") keys the checkpoint with the robot and the
@@ -42,6 +43,7 @@ from planner.balance import ContactSchedule
 from planner.checkpoint import CheckpointStore, check_output_directory, digest
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
+from planner.html_report import PAGE_NAME, write_report_page
 from planner.learning import LearningLoop
 from planner.plan import Plan
 from planner.runner import RobotFactory
@@ -50,7 +52,7 @@ from retarget.stance import detect_stance
 REFERENCE_GAIT = "reference-gait"
 """The ``source`` name of the built-in default motion."""
 OUTPUT_FILES = ("plan.npz", "subspace.npz", "learned_trajectory.npz", "report.json", "gyro.png",
-                "eigenposes.png", "replay.html", "robot_gap.json")
+                "eigenposes.png", "replay.html", "report.html", "robot_gap.json")
 """What ``learn`` writes into its directory beside the checkpoint (``restart`` removes them)."""
 CENTRES = ("origin", "home", "double_support")
 """Scaling centres of ``prepare_motion`` (see ``centre_posture``)."""
@@ -348,8 +350,10 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
                                                                 out / "eigenposes.png")
     if replay and final_log is not None:
         files["replay"] = write_replay(final_log, out / "replay.html")
+    files["report_html"] = out / PAGE_NAME
     report["files"] = {k: str(v) for k, v in files.items()}
     report["wall_time_s"] = loop.wall_time()  # the whole job's, its outputs included
+    write_report_page(out, report)
     files["report"] = atomic_write_bytes(out / "report.json",
                                          json.dumps(report, indent=1, default=str).encode())
     loop.save_wall_time()

@@ -29,7 +29,8 @@ COLUMNS = ("run", "kind", "scale", "cmds", "gyro x", "gyro y", "gyro z", "Γ", "
            "steps", "yaw °", "peak v/lim", "plan s", "fit s")
 
 
-def _row(run: dict[str, Any]) -> list[str]:
+def run_row(run: dict[str, Any]) -> list[str]:
+    """A run's cells of the report's table (``COLUMNS``)."""
     fell = "no" if not run["fell"] else f"{run['fall_time']:.1f}s"
     timing = [f"{run[k]:.2f}" if run.get(k) is not None else "-" for k in ("planning_s", "fit_s")]
     kind = run["kind"] if run["kind"] != BASELINE_KIND else f"baseline {run['baseline']}"
@@ -116,6 +117,19 @@ def format_verdicts(report: dict[str, Any]) -> str | None:
         f"; does not beat {'; '.join(kept)}" if kept else "")
 
 
+
+
+def outcome(report: dict[str, Any]) -> str:
+    """The job's outcome by its learned run (``learned``): "success" when it stepped without
+    falling, "fell", "did not step", or "unfinished" before the final run."""
+    last = learned(report)
+    if last is None:
+        return "unfinished"
+    if last["fell"]:
+        return "fell"
+    return "success" if last.get("stepping") else "did not step"
+
+
 def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
     """The first episode (the unoptimised motion at the start scale) against the learned run
     (``learned``, at the highest scale where a plan stood). None before the final run."""
@@ -136,8 +150,15 @@ def format_report(report: dict[str, Any]) -> str:
     lines = [f"source: {source.get('path', source.get('kind', '?'))}, {report['dim']}-D "
              f"eigenposes ({report['method']}), mode {report['config']['mode']}, predictor "
              f"{report['config']['predictor']}, start scale {report['start_scale']}"]
-    lines.append(format_table([_row(r) for r in report["runs"]], COLUMNS))
-    lines += [f"run {r['run']} {r['change']}" for r in report["runs"] if r.get("change")]
+    lines.append(format_table([run_row(r) for r in report["runs"]], COLUMNS))
+    return "\n".join([*lines, *summary_lines(report)])
+
+
+def summary_lines(report: dict[str, Any]) -> list[str]:
+    """The lines under the table: what the loop changed after a fall in the blend, the
+    initial-vs-learned comparison, stepping, the verdict against the baselines, the wall time
+    and the versions the runs were made with."""
+    lines = [f"run {r['run']} {r['change']}" for r in report["runs"] if r.get("change")]
     summary = comparison(report)
     if summary is not None:
         first, last = summary["initial"], summary["final"]
@@ -162,4 +183,4 @@ def format_report(report: dict[str, Any]) -> str:
                      + (f" over {invocations} invocations" if invocations > 1 else ""))
     if "software_versions" in report:
         lines.append(software_versions_line(report["software_versions"]))
-    return "\n".join(lines)
+    return lines

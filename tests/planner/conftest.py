@@ -170,3 +170,18 @@ def make_sway_motion(amplitude: float = 1.0, period: float = 1.0, cycles: int = 
 def sway_motion():
     """``make_sway_motion``, the factory (tests choose the amplitude)."""
     return make_sway_motion
+
+
+@pytest.fixture(scope="session")
+def short_job(tmp_path_factory):
+    """A finished short ``hoap2-learn`` job (``planner.pipeline.learn_setup``) on the sway at
+    amplitude 0.5, with its outputs and baselines: one episode, the final run and the
+    baselines, a cycle each. Returns its ``LearningResult``; tests must not change its
+    directory."""
+    from planner.config import LearningConfig
+    from planner.pipeline import learn_setup, prepare_motion
+
+    config = LearningConfig(cycles_per_episode=1, hold_duration=0.1, transition_duration=0.2,
+                            settle=0.1, episodes_per_scale=1, scale_ladder=(), start_scale=1.0)
+    return learn_setup(prepare_motion(make_sway_motion(0.5)), tmp_path_factory.mktemp("job"),
+                       config, progress=False)

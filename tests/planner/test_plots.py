@@ -1,60 +1,89 @@
-"""The learning figures are written as PNG files from a real (short) run."""
+"""The learning figures, as PNG files and as inline SVG, from a real (short) job."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
-from planner.config import LearningConfig
-from planner.learning import LearningLoop
-from planner.pipeline import prepare_motion
+from planner.checkpoint import CheckpointStore
 from planner.plots import (
+    EIGENPOSE_PANEL,
+    GYRO_PANELS,
     baseline_runs,
-    gyro_comparison_figure,
+    eigenpose_figure,
+    figure_svg,
+    gyro_figure_of,
     plot_gyro_comparison,
     plot_plans_in_eigenpose_space,
+    shown_runs,
 )
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def learned_loop(sway_motion, tmp_path_factory):
-    """A finished short job, its baselines included."""
-    setup = prepare_motion(sway_motion(0.5))
-    config = LearningConfig(cycles_per_episode=1, hold_duration=0.1, transition_duration=0.2,
-                            settle=0.1, episodes_per_scale=1, scale_ladder=(), start_scale=1.0)
-    loop = LearningLoop(setup.subspace, setup.initial_coords, tmp_path_factory.mktemp("run"),
-                        config)
-    loop.run(progress=False)
-    return loop
+def job(short_job):
+    return CheckpointStore(short_job.out_dir), short_job.report
 
 
-def test_gyro_and_eigenpose_figures(learned_loop, tmp_path):
-    loop, report = learned_loop, learned_loop.report()
-    first, last = (loop.store.log(i) for i in (0, 1))
-    logs = [loop.store.log(k) for k in baseline_runs(report)]
+def test_gyro_and_eigenpose_figures(job, tmp_path):
+    store, report = job
+    first, last = (store.log(k) for k in shown_runs(report))
+    logs = [store.log(k) for k in baseline_runs(report)]
     gyro = plot_gyro_comparison(first, last, report, tmp_path / "gyro.png", logs)
-    plans = plot_plans_in_eigenpose_space(loop.store, report, tmp_path / "plans.png")
+    plans = plot_plans_in_eigenpose_space(store, report, tmp_path / "plans.png")
     for path in (gyro, plans):
         assert path.read_bytes()[:8] == PNG and path.stat().st_size > 10_000
 
 
-def test_the_gyro_figure_has_a_legend_entry_for_every_run_drawn(learned_loop):
-    import matplotlib.pyplot as plt
+def _legend_labels(ax) -> list[str]:
+    return [text.get_text() for text in ax.get_legend().get_texts()]
 
-    loop, report = learned_loop, learned_loop.report()
+
+def test_the_gyro_figure_has_a_legend_entry_for_every_run_drawn(job):
+    store, report = job
     drawn = baseline_runs(report)
     section = report["baselines"]
     assert drawn[0] == section["unoptimised"] and set(drawn) == {
         section[role] for role in ("unoptimised", "learned_duration", "best_even")}
-    figure = gyro_comparison_figure(loop.store.log(0), loop.store.log(1), report,
-                                    [loop.store.log(k) for k in drawn])
+    assert shown_runs(report) == (0, report["learned_run"])
+    figure = gyro_figure_of(store, report)
+    assert [ax.get_gid() for ax in figure.axes] == list(GYRO_PANELS)
     for ax in figure.axes:
-        labels = [text.get_text() for text in ax.get_legend().get_texts()]
+        labels = _legend_labels(ax)
         assert len(labels) == len(ax.get_lines()) == 2 + len(drawn)
-        assert labels[0].startswith("initial") and labels[1].startswith("learned, run 1")
+        assert labels[0].startswith("initial, run 0") and labels[1].startswith("learned, run 1")
         for label, k in zip(labels[2:], drawn, strict=True):
             assert label.startswith("baseline ") and f"run {k} (" in label
         assert any("unoptimised" in label for label in labels[2:])
         assert any("best even re-timing" in label for label in labels[2:])
-    plt.close(figure)
+    figure_svg(figure)  # closes it
+
+
+def test_the_eigenpose_figure_has_a_legend_entry_for_every_run_drawn(job):
+    store, report = job
+    figure = eigenpose_figure(store, report)
+    (ax,) = figure.axes
+    labels = _legend_labels(ax)
+    drawn = [line.get_gid() for line in ax.get_lines()]
+    # the episode, the final (learned) run and the unoptimised baseline, each named
+    assert drawn == [f"{EIGENPOSE_PANEL}-run-{k}" for k in (0, 1, report["baselines"][
+        "unoptimised"])]
+    assert [int(re.search(r"\brun (\d+)", label)[1]) for label in labels] == [
+        int(gid.rsplit("-", 1)[1]) for gid in drawn]
+    assert labels[0].startswith("initial, episode") and labels[1].startswith("learned, final")
+    assert labels[2].startswith("baseline unoptimised")
+    figure_svg(figure)
+
+
+def test_the_svg_has_the_legend_as_text_and_an_id_for_every_line(job):
+    store, report = job
+    figure = gyro_figure_of(store, report)
+    figure.axes[0].plot([0, 1], [0, 0])  # a line drawn outside the run helper
+    svg = figure_svg(figure)
+    assert svg.startswith("<svg") and "<?xml" not in svg
+    assert '<g id="gyro-x-legend">' in svg and ">initial, run 0 (scale 1.00), RMS" in svg
+    for k in (0, 1, *baseline_runs(report)):
+        assert all(f'<g id="{panel}-run-{k}">' in svg for panel in GYRO_PANELS)
+    assert '<g id="gyro-x-line-5">' in svg  # tagged, so that a page check can see it

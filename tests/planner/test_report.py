@@ -12,6 +12,9 @@ from planner.report import (
     format_table,
     format_verdicts,
     gamma,
+    outcome,
+    run_row,
+    summary_lines,
 )
 
 
@@ -130,3 +133,18 @@ def test_no_verdict_without_baselines_or_before_they_ran():
     partial["baselines"] = {**partial["baselines"], "best_even": None}
     assert [v["baseline"] for v in baseline_verdicts(partial)] == ["unoptimised",
                                                                    "learned_duration"]
+
+
+def test_the_outcome_is_the_learned_runs_success_fall_or_standing_still():
+    assert outcome(REPORT) == "success"
+    assert outcome(_with_baselines(0.1, [0.4, 0.2, 0.1], learned_fell=True)) == "fell"
+    still = {**REPORT, "runs": [*REPORT["runs"][:3], {**REPORT["runs"][3], "stepping": False}]}
+    assert outcome(still) == "did not step"
+    assert outcome({**REPORT, "runs": REPORT["runs"][:3]}) == "unfinished"
+
+
+def test_the_printed_report_is_its_rows_and_its_summary_lines():
+    report = _with_baselines(0.1, [0.4, 0.2, 0.125])
+    lines = format_report(report).splitlines()
+    assert lines[-len(summary_lines(report)):] == summary_lines(report)
+    assert lines[3].split() == run_row(report["runs"][0])
