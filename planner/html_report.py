@@ -9,7 +9,7 @@
 - the gyro and eigenpose figures (``planner.plots``) as inline SVG, their texts as SVG text;
 - the meshcat replay (``replay.html``) embedded in an ``<iframe srcdoc>``: the page is the
   whole record, it still works when copied alone or when its folder is moved, at the cost of
-  holding the replay a second time (about 1 MB).
+  holding the replay a second time (2.9 MB of the default job's 3.4 MB page).
 
 Nothing is fetched from the network: no CDN, no external stylesheet or script.
 """

@@ -173,9 +173,9 @@ def eigenpose_figure(store: CheckpointStore, report: dict[str, Any]):
     for k, run in enumerate(drawn):
         points = subspace.to_points(store.executed(run["run"])["coords"])[:, :3]
         first, last = run is runs[0], run["run"] == shown
-        if run["kind"] == "baseline":
+        if k == len(runs):  # the unoptimised baseline, drawn last
             style, label = {"color": "0.5", "lw": 1.4, "ls": ":"}, _baseline_label(
-                report, run["run"]) + " (the re-timed baselines follow its path)"
+                report, run["run"]) + "; the re-timed baselines follow its path"
         else:
             style = {"color": "k" if first else colours[k], "lw": 2.2 if last else 0.9,
                      "ls": "--" if first else "-"}
