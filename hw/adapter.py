@@ -62,6 +62,13 @@ class RobotAdapter(ABC):
         None (the default): it starts from the measured pose."""
         return None
 
+    def host_connected(self) -> bool:
+        """A new host session has bound the bridge. An emulated robot may stand in for the
+        operator's reset between runs here (``hoap2-bridge --emulated --reset-on-connect``):
+        True if the robot was reset (the bridge then starts from its new pose). The default,
+        the physical robot: nothing happens, False."""
+        return False
+
     @abstractmethod
     def step(self) -> None:
         """End this servo tick: wait for the next one (real robot) or simulate it (lockstep)."""

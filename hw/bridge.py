@@ -20,6 +20,7 @@ import argparse
 import gc
 import importlib
 import json
+import logging
 import os
 import secrets
 import select
@@ -48,6 +49,8 @@ from hw.protocol import (
     encode,
     sensor_payload,
 )
+
+log = logging.getLogger(__name__)
 
 RECEIVE_BUFFER = 65536  # bytes: read whole datagrams, however long, to refuse them as oversized
 
@@ -201,6 +204,9 @@ class BridgeServer(BackgroundLoop):
         self._host_session = packet.session
         self._filter = SequenceFilter(self.config.max_age)
         self._mode = Mode.HOLD
+        if self.adapter.host_connected():  # the emulated robot was reset: start from its pose
+            self._frame = self.adapter.read()
+            self._target = self._estop_pose = self._measured_pose()
         self._desired = self._target
 
     def _apply(self, packet: Packet, receive_ns: int) -> None:
@@ -220,9 +226,13 @@ class BridgeServer(BackgroundLoop):
         elif kind is PacketType.ESTOP:
             if not self._estopped:
                 self._estop_pose = self._measured_pose()
+                log.warning("emergency stop latched at robot time %.3f s: holding the "
+                            "measured pose", self._frame.time)
             self._estopped = True
             self._enter_hold()
         elif kind is PacketType.CLEAR_ESTOP:
+            if self._estopped:
+                log.warning("emergency stop released at robot time %.3f s", self._frame.time)
             self._estopped = False
             self._enter_hold()
         elif kind is PacketType.SET_MODE:
@@ -369,7 +379,8 @@ def make_adapter(args) -> RobotAdapter:
     if args.emulated:
         emulation = load_class(EMULATED_ADAPTER, RobotAdapter, "--emulated")
         return emulation(servo_period=args.period, physics_dt=args.physics_dt, seed=args.seed,
-                         robot=args.robot)
+                         robot=args.robot,
+                         reset_settle=args.settle if args.reset_on_connect else None)
     from hw.vendor import EncoderScale, VendorAdapter
 
     offsets = None
@@ -400,6 +411,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", default="sim", metavar="SPEC",
                         help="emulated: the robot simulated, 'sim' (the model itself, default) "
                              "or 'sim-gap:SEED' (a perturbed HOAP-2 drawn from SEED)")
+    parser.add_argument("--reset-on-connect", action="store_true",
+                        help="emulated: each new host session finds the robot reset at the "
+                             "home pose, as an operator resets the physical one between runs")
+    parser.add_argument("--settle", type=float, default=0.5,
+                        help="emulated, with --reset-on-connect: s the reset robot settles "
+                             "before its clock starts (default 0.5)")
     defaults = BridgeConfig()
     parser.add_argument("--watchdog-ms", type=float, default=defaults.watchdog_timeout * 1e3)
     parser.add_argument("--ramp-after-ms", type=float, default=defaults.ramp_after * 1e3)
@@ -411,8 +428,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--realtime-priority", type=int, metavar="N",
                         help="run under SCHED_FIFO priority N (1-99; needs the right to)")
     args = parser.parse_args(argv)
-    if args.vendor and args.robot != "sim":
-        parser.error("--robot chooses the emulated robot: it needs --emulated")
+    logging.basicConfig(level=logging.WARNING, format="hw.bridge: %(message)s",
+                        stream=sys.stdout)
+    if args.vendor and (args.robot != "sim" or args.reset_on_connect):
+        parser.error("--robot and --reset-on-connect are the emulated robot's: they need "
+                     "--emulated")
     try:
         return _serve(args)
     except KeyboardInterrupt:  # before the server runs (e.g. while the model loads)

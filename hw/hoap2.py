@@ -25,7 +25,7 @@ import numpy as np
 
 from hoap2_description.joints import JOINT_NAMES
 from hoap2_description.sensors import SensorFrame
-from hw.exceptions import PacketError, RobotConnectionError
+from hw.exceptions import EmergencyStopError, PacketError, RobotConnectionError
 from hw.limits import JointLimits
 from hw.protocol import (
     PACKET_REJECTIONS,
@@ -101,9 +101,11 @@ class Hoap2Robot:
 
     # -- connection -------------------------------------------------------------------------
 
-    def connect(self) -> Hoap2Robot:
+    def connect(self, release_estop: bool = False) -> Hoap2Robot:
         """Bind the bridge to this host and switch it to TRACK; ``RobotConnectionError`` if the
-        bridge does not answer within ``connect_timeout``."""
+        bridge does not answer within ``connect_timeout``. A bridge whose emergency stop is
+        latched (by an earlier host) is released first with ``release_estop`` (the operator has
+        made the robot safe), else ``EmergencyStopError``."""
         if self._socket is not None:
             return self
         try:
@@ -117,6 +119,13 @@ class Hoap2Robot:
             self._thread = receiver
             self._exchange(PacketType.CONNECT, joint_count_payload(len(self.joint_names)),
                            lambda report: True, "CONNECT")
+            if Status.ESTOP in self.report.status:
+                if not release_estop:
+                    raise EmergencyStopError(
+                        f"Hoap2Robot {self._where}: the bridge's emergency stop is latched; "
+                        "make the robot safe, then connect(release_estop=True)")
+                self._exchange(PacketType.CLEAR_ESTOP, b"",
+                               lambda r: Status.ESTOP not in r.status, "CLEAR_ESTOP")
             self._exchange(PacketType.SET_MODE, mode_payload(Mode.TRACK),
                            lambda report: report.mode is Mode.TRACK, "SET_MODE TRACK")
         except BaseException as exc:  # also an interrupt while waiting: nothing stays half-open

@@ -10,6 +10,7 @@ waits on the wall clock).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -49,11 +50,15 @@ class Robot(Protocol):
     def __exit__(self, *exc_info) -> None: ...
 
 
-def execute(robot: Robot, q_targets: np.ndarray, metadata: dict | None = None) -> SensorLog:
+def execute(robot: Robot, q_targets: np.ndarray, metadata: dict | None = None,
+            stop: Callable[[list[np.ndarray], list[SensorFrame]], bool] | None = None
+            ) -> SensorLog:
     """Send (T, J) targets one per command period and return the log of what followed.
 
     ``q_cmd`` in the log records, per period, what the safety layer let through when the robot
     is a ``hw.safety.SafeRobot`` (its ``last_safe_command``), else the targets as submitted.
+    ``stop(commands, frames)``, if given, is asked after every period with the log so far; True
+    ends the run there (the log then has that period's row last, the rest is not sent).
     """
     q_targets = np.asarray(q_targets, dtype=float)
     frames, commands = [], []
@@ -63,5 +68,7 @@ def execute(robot: Robot, q_targets: np.ndarray, metadata: dict | None = None) -
         commands.append(q if safe is None else safe)
         robot.sync()
         frames.append(robot.read())
+        if stop is not None and stop(commands, frames):
+            break
     info = {"command_period": robot.command_period, **(metadata or {})}
     return SensorLog.from_frames(robot.joint_names, commands, frames, info)

@@ -86,6 +86,8 @@ def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> Non
                  f"{getattr(LearningConfig(), name)!r})")
     else:
         text += " (default %(default)s)"
+    if name == "robot":  # "bridge HOST:PORT" may come as one argument or as two
+        options["nargs"] = "+"
     flag = FLAG_NAMES.get(name, "--" + name.replace("_", "-"))
     if "choices" not in options and "metavar" not in options:
         options["metavar"] = flag[2:].upper().replace("-", "_")
@@ -96,6 +98,7 @@ def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> Non
 def _parser() -> argparse.ArgumentParser:
     from planner.config import LearningConfig
     from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT
+    from planner.runner import PACINGS
 
     d = LearningConfig()
     parser = argparse.ArgumentParser(prog="hoap2-learn", description=__doc__.split("\n")[0],
@@ -119,6 +122,15 @@ def _parser() -> argparse.ArgumentParser:
     settings.add_argument("--min-clearance", type=float, default=None,
                           help="m, least mid-swing height of a swinging sole in the balance "
                                "filter (balance_options; default: the motion's own)")
+    bridge = parser.add_argument_group("a robot behind a bridge (--robot bridge HOST:PORT)")
+    bridge.add_argument("--pacing", choices=PACINGS, default="realtime",
+                        help='"realtime" (default): one command per period on the wall clock, '
+                             'for the physical robot; "lockstep": the next command as soon as '
+                             "the bridge has simulated the last, only for hoap2-bridge "
+                             "--emulated")
+    bridge.add_argument("--no-confirm", action="store_true",
+                        help="do not wait for the operator before each run after the first "
+                             "(unattended, for an emulated bridge with --reset-on-connect)")
     out = parser.add_argument_group("output")
     out.add_argument("--no-plots", action="store_true")
     out.add_argument("--no-replay", action="store_true", help="skip the meshcat HTML")
@@ -139,6 +151,8 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
     chosen.update({name: defaults[name] if chosen[name] is None else chosen[name]
                    for name in MOCAP_LEARNING})
     chosen["balance"] = chosen["balance"] == "on"
+    if isinstance(chosen["robot"], list):  # given on the command line (nargs "+")
+        chosen["robot"] = " ".join(chosen["robot"])
     return LearningConfig(**chosen, balance_options={} if args.min_clearance is None else {
         "min_clearance": args.min_clearance})
 
@@ -148,9 +162,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     default = signal.signal(signal.SIGINT, _stop_at_start_up) if in_main_thread else None
     try:
         return _learn(argv, lambda: in_main_thread and signal.signal(signal.SIGINT, default))
-    except KeyboardInterrupt:
-        print("hoap2-learn: interrupted; the same command resumes from the last checkpoint",
-              file=sys.stderr)
+    except KeyboardInterrupt as interrupt:  # its text: the emergency stop of a bridge robot
+        print(f"hoap2-learn: interrupted{': ' if interrupt.args else ''}{interrupt}; the same "
+              "command resumes from the last checkpoint", file=sys.stderr)
         return INTERRUPTED
     finally:
         if in_main_thread:
@@ -170,8 +184,10 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
     KeyboardInterrupt when the learning loop starts."""
     from hoap2_description.exceptions import Hoap2Error
     from hoap2_description.exitcodes import ExitCode
+    from planner.exceptions import JobStopped
     from planner.pipeline import REFERENCE_GAIT, learn
     from planner.report import format_report, learned
+    from planner.runner import BridgeOptions
 
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="hoap2-learn: %(message)s")
@@ -180,7 +196,11 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
         result = learn(None if args.motion == REFERENCE_GAIT else args.motion, args.out,
                        config, dim=args.dims, method=args.embedding, plots=not args.no_plots,
                        replay=not args.no_replay, progress=not args.quiet,
-                       restart=args.restart, on_start=end_start_up)
+                       restart=args.restart, on_start=end_start_up,
+                       bridge=BridgeOptions(args.pacing, confirm=not args.no_confirm))
+    except JobStopped as stopped:
+        print(f"hoap2-learn: {stopped}", file=sys.stderr)
+        return ExitCode.INTERRUPTED
     except (Hoap2Error, ValueError, OSError) as exc:
         print(f"hoap2-learn: error: {exc}", file=sys.stderr)
         return ExitCode.ERROR

@@ -122,7 +122,10 @@ class LearningConfig:
     robot: str = field(default="sim", metadata={"help": (
         'the robot the runs execute on: "sim", the nominal simulated HOAP-2 (the planner\'s '
         'own model); "sim-gap:SEED", a perturbed HOAP-2 drawn from SEED (sim.robots, the '
-        "physical robot's stand-in: the loop sees only what it reports).")})
+        "physical robot's stand-in: the loop sees only what it reports); \"bridge HOST:PORT\", "
+        "the physical HOAP-2 or the emulated one behind hoap2-bridge at that address "
+        "(planner.runner.BridgeRobots: the operator confirms each run after the first, Ctrl-C "
+        "and a fall are emergency stops).")})
     kp: float = field(default=300.0, metadata={
         "help": "the simulated robot's servo stiffness, N·m/rad."})
     kv: float = field(default=3.0, metadata={
@@ -217,13 +220,23 @@ class LearningConfig:
                                 f"{unknown}; expected some of {sorted(known)}")
         BalanceOptions(**self.balance_options)  # validates the values now, not at a run
         if self.robot != "sim":
-            from sim.exceptions import SimulationParameterError
-            from sim.robots import parse_robot_spec
+            self._check_robot()
 
-            try:
+    def _check_robot(self) -> None:
+        """``LearningError`` naming ``robot`` and what was expected unless it is a spec of
+        ``planner.runner.ROBOT_SPECS``."""
+        from planner.runner import ROBOT_SPECS, bridge_address
+        from sim.exceptions import SimulationParameterError
+        from sim.robots import parse_robot_spec
+
+        try:
+            if bridge_address(self.robot) is None:
                 parse_robot_spec(self.robot)
-            except SimulationParameterError as error:
-                raise LearningError(f"LearningConfig.robot: {error}") from None
+        except SimulationParameterError:
+            raise LearningError(f"LearningConfig.robot: robot '{self.robot}': expected one of "
+                                f"{', '.join(ROBOT_SPECS)} (SEED an integer >= 0)") from None
+        except LearningError as error:
+            raise LearningError(f"LearningConfig.robot: {error}") from None
 
     @classmethod
     @functools.cache

@@ -56,3 +56,8 @@ class BalanceError(PlannerError, ValueError):
 class TempoError(PlannerError, ValueError):
     """A cycle, tempo bound or re-timing that cannot be computed (bad shapes, an unknown tempo
     mode, a bound holding no whole command period, no feasible time parameterisation)."""
+
+
+class JobStopped(PlannerError):
+    """The operator stopped a learning job between runs (on a robot behind a bridge); its
+    checkpoint is kept and the same command resumes it."""

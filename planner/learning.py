@@ -68,7 +68,7 @@ from planner.balance import ContactSchedule
 from planner.checkpoint import CheckpointStore, LearningState, digest, job_identity
 from planner.config import PHASE_STEP_RULES, LearningConfig
 from planner.episode import Episode
-from planner.exceptions import LearningError, PredictionDivergedError, TempoError
+from planner.exceptions import JobStopped, LearningError, PredictionDivergedError, TempoError
 from planner.generator import MotionGenerator
 from planner.plan import Plan
 from planner.predictor import Predictor
@@ -354,7 +354,36 @@ class LearningLoop:
         return subspace if subspace.scale == 1.0 else subspace.scaled(1.0 / subspace.scale)
 
     # ---------------------------------------------------------------- one run
+    def _wait_for_operator(self) -> None:
+        """On a robot whose factory has an operator to ask (``confirm``: a bridge robot,
+        ``planner.runner.BridgeRobots``), before every run but the job's first: say what runs
+        next and wait while the robot is reset; ``JobStopped`` if the operator stops (the
+        checkpoint is kept: the same command resumes). Simulated robots never wait."""
+        confirm = getattr(self.runner.robot_factory, "confirm", None)
+        runs, state = self.state.runs, self.state
+        if confirm is None or not runs:
+            return
+        if state.finished:
+            role, steps = self._next_baseline()
+            kind, scale = f"baseline {role}", runs[self.learned_run()]["scale"]
+        elif state.stage < 0:
+            kind, steps = "probe", len(self.initial_coords)
+            scale = self.config.probes()[sum(r["kind"] == "probe" for r in runs)]
+        else:
+            scale, _ = state.schedule[min(state.stage, len(state.schedule) - 1)]
+            kind = "final" if state.stage >= len(state.schedule) else "episode"
+            steps = len(self.current_coords)
+        last = runs[-1]
+        before = (f"run {last['run']} ({last['kind']}) "
+                  + (f"fell at {last['fall_time_detected']:.2f} s" if last["fell_detected"]
+                     else "did not fall") + (f"; {last['change']}" if last.get("change") else ""))
+        if not confirm(f"next: run {len(runs)}, {kind} at scale {scale:.2f}, {steps} commands "
+                       f"per cycle; {before}"):
+            raise JobStopped(f"stopped by the operator before run {len(runs)}; the checkpoint "
+                             f"in {self.out_dir} is kept and the same command resumes")
+
     def _step(self) -> None:
+        self._wait_for_operator()
         state, config = self.state, self.config
         if state.finished:
             self._baseline_step()

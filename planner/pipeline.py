@@ -44,7 +44,7 @@ from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.learning import LearningLoop
 from planner.plan import Plan
-from planner.runner import RobotFactory
+from planner.runner import BridgeOptions, RobotFactory, robot_factory_of
 from retarget.stance import detect_stance
 
 REFERENCE_GAIT = "reference-gait"
@@ -277,13 +277,15 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
           command_period: float = 0.01, robot_factory: RobotFactory | None = None,
           plots: bool = True, replay: bool = True, progress: bool = True,
           max_runs: int | None = None, restart: bool = False,
-          on_start: Callable[[], object] | None = None) -> LearningResult:
+          on_start: Callable[[], object] | None = None,
+          bridge: BridgeOptions | None = None) -> LearningResult:
     """Run the whole job on ``source`` (see ``load_motion``) into ``out_dir``, resuming from
     its checkpoint if there is one (of the same job: ``CheckpointStore.load_state``), or,
     with ``restart``, removing it and its outputs first. ``out_dir`` is checked first
     (``check_output_directory``). ``max_runs`` stops early (the outputs then show the
     progress so far). ``on_start()`` is called when the learning loop starts, after the
-    motion is loaded and prepared (``hoap2-learn``'s start-up ends there). Returns a
+    motion is loaded and prepared (``hoap2-learn``'s start-up ends there). ``bridge``: how a
+    ``bridge HOST:PORT`` robot is driven (``planner.runner.robot_factory_of``). Returns a
     ``LearningResult``."""
     started = time.perf_counter()
     check_output_directory(out_dir)
@@ -291,7 +293,7 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
     setup = prepare_motion(trajectory, dim, method, command_period, description)
     return learn_setup(setup, out_dir, config, robot_factory=robot_factory, plots=plots,
                        replay=replay, progress=progress, max_runs=max_runs, started=started,
-                       restart=restart, on_start=on_start)
+                       restart=restart, on_start=on_start, bridge=bridge)
 
 
 def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
@@ -299,10 +301,14 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
                 robot_factory: RobotFactory | None = None, plots: bool = True,
                 replay: bool = True, progress: bool = True, max_runs: int | None = None,
                 started: float | None = None, restart: bool = False,
-                on_start: Callable[[], object] | None = None) -> LearningResult:
+                on_start: Callable[[], object] | None = None,
+                bridge: BridgeOptions | None = None) -> LearningResult:
     """``learn`` for a prepared motion (commanded at its ``command_period``); ``started``:
     ``time.perf_counter()`` when the invocation began (default: now)."""
     out = check_output_directory(out_dir)
+    if robot_factory is None and bridge is not None:
+        robot_factory = robot_factory_of(config or LearningConfig(), setup.command_period,
+                                         bridge)
     if restart:
         CheckpointStore(out).clear()
         for name in OUTPUT_FILES:

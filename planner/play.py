@@ -15,7 +15,9 @@ for evaluation) are written there, each atomically.
 A simulated robot's figures are its ground truth's (``run_summary``); ``fell_detected`` is what
 the robot itself reported (the IMU's rule where it reports no trunk pose). ``bridge HOST:PORT``
 is the physical HOAP-2, or the emulated one behind ``hoap2-bridge --emulated``, through
-``hw.SafeRobot(hw.Hoap2Robot(HOST, PORT))``: its figures are what it reports.
+``planner.runner.BridgeRobots`` (``hw.SafeRobot(hw.Hoap2Robot(HOST, PORT))``, ``--pacing``
+realtime or, against an emulated bridge only, lockstep): its figures are what it reports (with
+no trunk pose, distance, drift and yaw are unknown); Ctrl-C and a fall are emergency stops.
 
 Exit status (``hoap2_description.exitcodes.ExitCode``): 0 when the robot did not fall, 4 when it
 fell, 1 on bad input or an error, 2 on a usage error, 130 when interrupted.
@@ -41,11 +43,16 @@ from planner.checkpoint import check_output_directory
 from planner.config import LearningConfig
 from planner.exceptions import InvalidPlanError
 from planner.plan import Plan
-from planner.runner import ExecutedRun, RobotFactory, Runner, robot_factory_of
-
-BRIDGE = "bridge"
-"""The ``--robot`` of a robot behind a bridge: ``bridge HOST:PORT``."""
-ROBOT_CHOICES = ("sim", "sim-gap:SEED", f"{BRIDGE} HOST:PORT")
+from planner.report import UNKNOWN
+from planner.runner import (
+    BRIDGE_PREFIX,
+    PACINGS,
+    ROBOT_SPECS,
+    BridgeOptions,
+    ExecutedRun,
+    Runner,
+    robot_factory_of,
+)
 
 
 @dataclass(frozen=True)
@@ -56,18 +63,6 @@ class PlayResult:
     run: ExecutedRun
     robot: str
     files: dict[str, Path] = field(default_factory=dict)
-
-
-def bridge_factory(address: str, command_period: float) -> RobotFactory:
-    """The robot behind a bridge at ``address`` ("HOST:PORT"), behind the safety layer, commanded
-    every ``command_period`` s; ``InvalidPlanError`` naming the address for a malformed one."""
-    from hw import Hoap2Robot, SafeRobot
-
-    host, _, port = address.rpartition(":")
-    if not (host and port.isascii() and port.isdigit() and 0 < int(port) < 65536):
-        raise InvalidPlanError(f"--robot {BRIDGE} {address}: expected HOST:PORT (a port "
-                               "1-65535), e.g. 127.0.0.1:15000")
-    return lambda config: SafeRobot(Hoap2Robot(host, int(port), command_period=command_period))
 
 
 def learning_settings(plan_path: Path) -> LearningConfig:
@@ -84,10 +79,11 @@ def learning_settings(plan_path: Path) -> LearningConfig:
 
 
 def play(plan_path: str | os.PathLike, robot: str = "sim", out: str | os.PathLike | None = None,
-         cycles: int | None = None) -> PlayResult:
+         cycles: int | None = None, pacing: str = "realtime") -> PlayResult:
     """Play the plan at ``plan_path`` (its ``subspace.npz`` beside it) on ``robot`` (one of
-    ``ROBOT_CHOICES``), ``cycles`` times (default: the learning's cycles per episode), writing
-    into ``out`` if given. See the module's documentation."""
+    ``planner.runner.ROBOT_SPECS``), ``cycles`` times (default: the learning's cycles per
+    episode), writing into ``out`` if given; ``pacing``: a bridge robot's
+    (``planner.runner.PACINGS``). See the module's documentation."""
     plan_path = Path(plan_path)
     plan = Plan.load(plan_path)
     subspace_path = plan_path.with_name("subspace.npz")
@@ -100,18 +96,16 @@ def play(plan_path: str | os.PathLike, robot: str = "sim", out: str | os.PathLik
         raise InvalidPlanError(f"{plan_path}: coords have {plan.coords.shape[1]} columns, "
                                f"{subspace_path} is {subspace.dim}-D")
     settings = learning_settings(plan_path)
-    bridge = robot.startswith(BRIDGE + " ")
-    changes: dict[str, Any] = {} if bridge else {"robot": robot}
+    changes: dict[str, Any] = {"robot": robot}
     if cycles is not None:
         changes["cycles_per_episode"] = cycles
     config = dataclasses.replace(settings, **changes)
-    period = plan.command_period
-    factory = (bridge_factory(robot[len(BRIDGE) + 1:], period) if bridge
-               else robot_factory_of(config, period))
+    # one run, started by the operator: nothing to confirm
+    factory = robot_factory_of(config, plan.command_period, BridgeOptions(pacing, confirm=False))
     out_dir = None if out is None else check_output_directory(out)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    runner = Runner(config, period, factory)
+    runner = Runner(config, plan.command_period, factory)
     run = runner.run(runner.coords_targets(subspace, plan.coords),
                      {"source": "planner.play", "plan": str(plan_path), "robot": robot})
     files: dict[str, Path] = {}
@@ -137,9 +131,16 @@ def format_summary(result: PlayResult) -> str:
     if s["fell_detected"] != s["fell"]:
         lines.append("fell (reported)   " + (f"yes, at {s['fall_time_detected']:.2f} s"
                                              if s["fell_detected"] else "no"))
-    lines += [f"distance          {s['distance']:.3f} m",
-              f"lateral drift     {s['lateral_drift']:+.3f} m",
-              f"yaw drift         {s['yaw_drift_deg']:+.1f}° (max {s['max_yaw_deg']:.1f}°)",
+    if s.get("emergency_stop"):
+        lines.append(f"emergency stop    {s['emergency_stop']['reason']}, at "
+                     f"{s['emergency_stop']['time']:.2f} s")
+    if s["distance"] is None:
+        lines.append(f"distance, drift, yaw  {UNKNOWN} (the robot reports no trunk pose)")
+    else:
+        lines += [f"distance          {s['distance']:.3f} m",
+                  f"lateral drift     {s['lateral_drift']:+.3f} m",
+                  f"yaw drift         {s['yaw_drift_deg']:+.1f}° (max {s['max_yaw_deg']:.1f}°)"]
+    lines += [
               f"steps             {s['steps']} ({'stepping' if s['stepping'] else 'not stepping'})",
               "gyro RMS x/y/z    " + " / ".join(f"{v:.3f}" for v in s["gyro_rms"]) + " rad/s",
               f"duration          {s['duration']:.2f} s",
@@ -152,7 +153,10 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hoap2-play", description=__doc__.split("\n")[0])
     parser.add_argument("plan", metavar="PLAN", help="a plan.npz written by hoap2-learn")
     parser.add_argument("--robot", nargs="+", default=["sim"], metavar="SPEC",
-                        help="the robot: " + " | ".join(ROBOT_CHOICES) + " (default sim)")
+                        help="the robot: " + " | ".join(ROBOT_SPECS) + " (default sim)")
+    parser.add_argument("--pacing", choices=PACINGS, default="realtime",
+                        help="a bridge robot's: realtime (default, the physical robot) or "
+                             "lockstep (only hoap2-bridge --emulated)")
     parser.add_argument("--out", metavar="DIR", help="write log.npz, play.json (and, on a "
                         "sim-gap robot, robot_gap.json) here")
     parser.add_argument("--cycles", type=int, metavar="N",
@@ -165,17 +169,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     robot = " ".join(args.robot)
-    if len(args.robot) > 2 or (len(args.robot) == 2) != (args.robot[0] == BRIDGE):
-        parser.error(f"--robot {robot}: expected one of {', '.join(ROBOT_CHOICES)}")
+    if len(args.robot) > 2 or (len(args.robot) == 2) != (args.robot[0] == BRIDGE_PREFIX.strip()):
+        parser.error(f"--robot {robot}: expected one of {', '.join(ROBOT_SPECS)}")
     if args.cycles is not None and args.cycles < 1:
         parser.error(f"--cycles {args.cycles}: expected an integer >= 1")
     try:
-        result = play(args.plan, robot, args.out, args.cycles)
+        result = play(args.plan, robot, args.out, args.cycles, args.pacing)
     except (Hoap2Error, ValueError, OSError) as exc:
         print(f"hoap2-play: error: {exc}", file=sys.stderr)
         return ExitCode.ERROR
-    except KeyboardInterrupt:
-        print("hoap2-play: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as interrupt:  # its text: the emergency stop of a bridge robot
+        print(f"hoap2-play: interrupted{': ' if interrupt.args else ''}{interrupt}",
+              file=sys.stderr)
         return ExitCode.INTERRUPTED
     if args.json:
         print(json.dumps({"robot": robot, **result.run.summary}, indent=1))

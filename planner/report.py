@@ -25,6 +25,10 @@ duration, and the best even re-timing within the tempo bound."""
 BASELINE_NAMES = {"unoptimised": "unoptimised", "learned_duration": "re-timed to the learned "
                   "duration", "best_even": "best even re-timing"}
 
+UNKNOWN = "unknown"
+"""How a figure the robot cannot measure (``run_summary``'s None: distance and yaw without a
+trunk pose, on a robot behind a bridge) is shown."""
+
 COLUMNS = ("run", "kind", "scale", "cmds", "gyro x", "gyro y", "gyro z", "Γ", "fell", "dist m",
            "steps", "yaw °", "peak v/lim", "plan s", "fit s")
 
@@ -37,8 +41,13 @@ def _row(run: dict[str, Any]) -> list[str]:
     cost = run.get("measured_cost")
     return [str(run["run"]), kind, f"{run['scale']:.2f}", str(run.get("cycle_steps", "-")),
             *(f"{v:.3f}" for v in run["gyro_rms"]), "-" if cost is None else f"{cost:.3f}",
-            fell, f"{run['distance']:.3f}", str(run["steps"]), f"{run['yaw_drift_deg']:+.1f}",
+            fell, _figure(run["distance"], ".3f"), str(run["steps"]),
+            _figure(run["yaw_drift_deg"], "+.1f"),
             "-" if peak is None else f"{peak['worst_ratio']:.2f}", *timing]
+
+
+def _figure(value: float | None, spec: str) -> str:
+    return UNKNOWN if value is None else format(value, spec)
 
 
 def format_table(rows: list[list[str]], header: tuple[str, ...] | list[str],
@@ -138,6 +147,8 @@ def format_report(report: dict[str, Any]) -> str:
              f"{report['config']['predictor']}, start scale {report['start_scale']}"]
     lines.append(format_table([_row(r) for r in report["runs"]], COLUMNS))
     lines += [f"run {r['run']} {r['change']}" for r in report["runs"] if r.get("change")]
+    lines += [f"run {r['run']} emergency stop ({stop['reason']}) at {stop['time']:.2f} s"
+              for r in report["runs"] if (stop := r.get("emergency_stop"))]
     summary = comparison(report)
     if summary is not None:
         first, last = summary["initial"], summary["final"]
@@ -147,7 +158,9 @@ def format_report(report: dict[str, Any]) -> str:
                      + " / ".join(f"{v:.3f}" for v in last["gyro_rms"])
                      + f" (scale {last['scale']:.2f}); learned run {last['run']} "
                      + f"({last['kind']}) " + ("fell" if last["fell"] else "did not fall")
-                     + f", {last['distance']:.3f} m, {last['steps']} steps")
+                     + f", {_figure(last['distance'], '.3f')} m, {last['steps']} steps"
+                     + (" (distance and yaw unknown: the robot reports no trunk pose)"
+                        if last["distance"] is None else ""))
         lines.append(f"stepping: {'yes' if last.get('stepping') else 'no'} (a sole lifted "
                      f"{last.get('lifted_share', float('nan')):.0%} of the time, "
                      f"{last.get('touchdowns_per_cycle', float('nan')):.1f} touch-downs per "

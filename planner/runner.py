@@ -13,6 +13,11 @@ targets (``run_targets``, ``explored_coords``) and read the log back (``cycle_ep
 from __future__ import annotations
 
 import dataclasses
+import logging
+import math
+import signal
+import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -23,25 +28,128 @@ import numpy as np
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
-from hoap2_description.sensors import SensorLog
+from hoap2_description.sensors import SensorFrame, SensorLog
 from hoap2_description.trajectory import minimum_jerk_profile
 from hoap2_description.walk import analyse_walk, first_fall, is_stepping, slice_log
+from hw.exceptions import RobotError
 from hw.robot import Robot, execute
 from planner.balance import BalanceFilter, ContactSchedule
 from planner.config import LearningConfig
 from planner.episode import Episode
+from planner.exceptions import LearningError
 
 if TYPE_CHECKING:
     from sim.robots import SimulatedRobots
 
+log = logging.getLogger(__name__)
+
 RobotFactory = Callable[[LearningConfig], Robot]
 """Makes a robot standing at the home pose, ready for one run."""
 
+BRIDGE_PREFIX = "bridge "
+"""A ``LearningConfig.robot`` spelled ``bridge HOST:PORT`` is the robot behind ``hoap2-bridge``
+at that address: the physical HOAP-2, or the emulated one (``hoap2-bridge --emulated``)."""
+ROBOT_SPECS = ("sim", "sim-gap:SEED", BRIDGE_PREFIX + "HOST:PORT")
+"""Every robot spec: ``sim.robots.ROBOT_SPECS`` and the bridge's."""
+PACINGS = ("realtime", "lockstep")
+"""``hw.Hoap2Robot``'s pacings: "realtime" for the physical robot, "lockstep" only against an
+emulated bridge (it sends the next command as soon as the last one is simulated)."""
+FALL_CHECK_PERIODS = 5
+"""A run on a bridge robot evaluates the fall rule (``first_fall``) on its log so far every
+this many command periods (50 ms at 10 ms)."""
 
-def robot_factory_of(config: LearningConfig, command_period: float) -> SimulatedRobots:
-    """The factory of ``config.robot`` (``sim.robots.make_robot``): one fresh, settled robot
-    per call, commanded every ``command_period`` s, with ``config``'s gains, friction, seed
-    and settling time."""
+
+def bridge_address(spec: str) -> tuple[str, int] | None:
+    """(host, port) of a ``bridge HOST:PORT`` spec, None for another spec; ``LearningError``
+    naming the spec for a malformed address."""
+    if not spec.startswith(BRIDGE_PREFIX):
+        return None
+    address = spec[len(BRIDGE_PREFIX):].strip()
+    host, _, port = address.rpartition(":")
+    if not (host and port.isascii() and port.isdigit() and 0 < int(port) < 65536):
+        raise LearningError(f"robot '{spec}': expected {BRIDGE_PREFIX}HOST:PORT (a port "
+                            "1-65535), e.g. 'bridge 127.0.0.1:15000'")
+    return host, int(port)
+
+
+class StdinOperator:
+    """The operator at the terminal: ``confirm`` prints what is about to run to stderr and reads
+    one line from stdin (a test feeds it through a pipe)."""
+
+    def confirm(self, message: str) -> bool:
+        """True to go on (an empty line), False to stop ("q", or stdin closed)."""
+        print(f"{message}\nreset the robot at home, then press Enter to run it (q: stop)",
+              file=sys.stderr, flush=True)
+        answer = sys.stdin.readline()
+        return bool(answer) and answer.strip().lower() != "q"
+
+
+@dataclass(frozen=True)
+class BridgeOptions:
+    """How ``hoap2-learn`` and ``hoap2-play`` drive a robot behind a bridge.
+
+    pacing: one of ``PACINGS``.  confirm: wait for the operator (``StdinOperator``) before each
+    run after the first; False: unattended, for an emulated bridge.
+    """
+
+    pacing: str = "realtime"
+    confirm: bool = True
+
+    def __post_init__(self) -> None:
+        if self.pacing not in PACINGS:
+            raise LearningError(f"bridge pacing {self.pacing!r}: expected one of {PACINGS}")
+
+
+class BridgeRobots:
+    """Makes one robot per run behind the bridge at ``host``:``port``: ``hw.Hoap2Robot`` behind
+    ``hw.SafeRobot``, commanded every ``command_period`` s with ``options.pacing``.
+
+    The runs are supervised (``Runner.run``): Ctrl-C and a fall seen by ``first_fall`` are
+    emergency stops, which latch on the bridge. A latch is released when the next robot
+    connects only after ``confirm`` said yes (the operator has reset the robot; always, without
+    an operator). gap: None (a bridge robot's perturbations are unknown); last_robot: None (it
+    has no ground truth).
+    """
+
+    supervised = True
+    gap = None
+    last_robot = None
+
+    def __init__(self, host: str, port: int, command_period: float,
+                 options: BridgeOptions = BridgeOptions()) -> None:
+        self.host, self.port = host, port
+        self.command_period = command_period
+        self.options = options
+        self.operator = StdinOperator() if options.confirm else None
+        self._release_estop = self.operator is None
+
+    def confirm(self, message: str) -> bool:
+        """Ask the operator to reset the robot for the run ``message`` describes; True to run
+        it. Without an operator: True at once."""
+        ready = self.operator is None or self.operator.confirm(message)
+        self._release_estop = ready
+        return ready
+
+    def __call__(self, config: object = None) -> Robot:
+        from hw import Hoap2Robot, SafeRobot
+
+        backend = Hoap2Robot(self.host, self.port, command_period=self.command_period,
+                             pacing=self.options.pacing)
+        backend.connect(release_estop=self._release_estop)
+        self._release_estop = self.operator is None
+        return SafeRobot(backend)
+
+
+def robot_factory_of(config: LearningConfig, command_period: float,
+                     bridge: BridgeOptions | None = None) -> SimulatedRobots | BridgeRobots:
+    """The factory of ``config.robot``: for ``sim`` / ``sim-gap:SEED``, ``sim.robots.make_robot``
+    (one fresh, settled robot per call, with ``config``'s gains, friction, seed and settling
+    time); for ``bridge HOST:PORT``, ``BridgeRobots`` with ``bridge`` (default
+    ``BridgeOptions()``: real time, the operator confirms). Commanded every ``command_period``
+    s."""
+    address = bridge_address(config.robot)
+    if address is not None:
+        return BridgeRobots(*address, command_period, bridge or BridgeOptions())
     from sim.robots import make_robot
 
     return make_robot(config.robot, kp=config.kp, kv=config.kv, friction=config.friction,
@@ -136,6 +244,14 @@ def cycle_episode(sensor_log: SensorLog, coords: np.ndarray, cycle_start: int,
     return Episode.from_sensor_log(slice_log(sensor_log, cycle_start, stop), tiled, sensors)
 
 
+TRUNK_POSE_FIGURES = ("distance", "lateral_drift", "yaw_drift_deg", "max_yaw_deg", "speed")
+"""``run_summary``'s figures measured from the trunk pose: None (unknown) where there is none."""
+
+
+def _known(value: float) -> float | None:
+    return None if math.isnan(value) else value
+
+
 def run_summary(sensor_log: SensorLog, targets: RunTargets,
                 truth: SensorLog | None = None) -> dict[str, Any]:
     """Figures of a run's cycle part, up to a fall (``analyse_walk``): gyro RMS per axis, fall,
@@ -144,6 +260,10 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets,
     its touch-downs per cycle and the share of the time a sole is lifted). A run that fell
     before its cycle began (``fell_before_cycle``: in the blend from home) is measured from
     its start to the fall.
+
+    Figures that need the trunk pose (distance, drift, yaw, speed) are None, unknown, for a
+    robot that reports none and has no ``truth`` (the physical robot, a ``sim-gap`` robot
+    behind a bridge); steps and stepping come from the foot forces, which every robot reports.
 
     ``truth``: the simulator's exact log of the same run (``sim.backend.GroundTruthLog.log``),
     where there is one: the evaluation figures (fall, distance, drift, yaw, steps, stepping)
@@ -166,13 +286,12 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets,
         "fell_detected": detected is not None,
         "fall_time_detected": None if detected is None else float(sensor_log.time[detected]),
         "fell_before_cycle_detected": detected is not None and detected <= targets.cycle_start,
-        "distance": walk.distance, "lateral_drift": walk.lateral_drift,
-        "yaw_drift_deg": walk.yaw_drift_deg, "max_yaw_deg": walk.max_yaw_deg,
+        **{name: _known(getattr(walk, name)) for name in TRUNK_POSE_FIGURES},
         "steps": walk.steps, "single_support": walk.single_support_fraction,
         "lifted_share": walk.lifted_fraction,
         "touchdowns_per_cycle": walk.touchdowns_per_cycle(cycle_duration),
         "stepping": is_stepping(walk, cycle_duration),
-        "speed": walk.speed, "duration": walk.duration,
+        "duration": walk.duration,
         "measured_duration": walk.measured_duration,
     }
 
@@ -254,13 +373,91 @@ class Runner:
         one would; None: the factory's next."""
         if index is not None and hasattr(self.robot_factory, "episodes"):
             self.robot_factory.episodes = index
+        info = {"cycle_start": targets.cycle_start, "cycle_length": targets.cycle_length,
+                **(metadata or {})}
         started = time.perf_counter()
+        stop = None
         with self.robot_factory(self.config) as robot:
-            sensor_log = execute(robot, targets.targets,
-                                 {"cycle_start": targets.cycle_start,
-                                  "cycle_length": targets.cycle_length, **(metadata or {})})
+            if getattr(self.robot_factory, "supervised", False):
+                sensor_log, stop = supervised_execute(robot, targets.targets, info)
+            else:
+                sensor_log = execute(robot, targets.targets, info)
         execute_s = time.perf_counter() - started
         simulated = getattr(self.robot_factory, "last_robot", None)
         truth = None if simulated is None else simulated.ground_truth().log
-        return ExecutedRun(targets, sensor_log, run_summary(sensor_log, targets, truth),
-                           execute_s, truth)
+        summary = run_summary(sensor_log, targets, truth)
+        if stop is not None:
+            summary["emergency_stop"] = stop
+        return ExecutedRun(targets, sensor_log, summary, execute_s, truth)
+
+
+class _Supervisor:
+    """The ``stop`` of ``hw.execute`` on a supervised robot: Ctrl-C (SIGINT, in the main
+    thread) sets ``reason`` "interrupt" and stops at the end of the period; every
+    ``check_every`` periods ``first_fall`` of the log so far, if it finds one, sets "fall"."""
+
+    def __init__(self, joint_names: tuple[str, ...], command_period: float,
+                 check_every: int) -> None:
+        self.joint_names = joint_names
+        self.info = {"command_period": command_period}
+        self.check_every = check_every
+        self.reason: str | None = None
+        self._previous = None
+
+    def __enter__(self) -> _Supervisor:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._interrupt)
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def _interrupt(self, signum: int, frame: object) -> None:
+        self.reason = "interrupt"
+
+    def __call__(self, commands: list[np.ndarray], frames: list[SensorFrame]) -> bool:
+        if self.reason is None and len(frames) % self.check_every == 0 and first_fall(
+                SensorLog.from_frames(self.joint_names, commands, frames, self.info)) is not None:
+            self.reason = "fall"
+        return self.reason is not None
+
+
+def supervised_execute(robot: Robot, q_targets: np.ndarray, metadata: dict[str, Any],
+                       check_every: int = FALL_CHECK_PERIODS
+                       ) -> tuple[SensorLog, dict[str, Any] | None]:
+    """``hw.execute`` on a robot behind a bridge, with its two emergency stops (the robot's
+    ``emergency_stop()``: the servos hold the measured pose, latched on the bridge too):
+
+    - a fall by ``first_fall`` (the IMU's rule where the robot reports no trunk pose), checked
+      every ``check_every`` periods: the run ends there, its log up to the check;
+    - Ctrl-C: the run ends at the end of the period, then ``KeyboardInterrupt`` is raised.
+
+    Returns the log and what stopped it (None, or {"reason", "time" s of the log's last row,
+    "row", "acknowledged": whether the robot confirmed the stop, "error"})."""
+    with _Supervisor(tuple(robot.joint_names), robot.command_period, check_every) as watch:
+        sensor_log = execute(robot, q_targets, metadata, stop=watch)
+        # still under the supervisor: a second Ctrl-C does not cut the stop short
+        stop = None if watch.reason is None else _emergency_stop(robot, sensor_log, watch.reason)
+    if watch.reason == "interrupt":  # (stop is None if it came after the run's last period)
+        raise KeyboardInterrupt("after the run's last period" if stop is None else (
+            f"emergency stop at {stop['time']:.2f} s of the run: the servos hold their pose"
+            + _unacknowledged(stop)))
+    if stop is not None:
+        log.warning("emergency stop: the robot fell at %.2f s of the run%s", stop["time"],
+                    _unacknowledged(stop))
+    return sensor_log, stop
+
+
+def _emergency_stop(robot: Robot, sensor_log: SensorLog, reason: str) -> dict[str, Any]:
+    stop = {"reason": reason, "row": len(sensor_log) - 1, "time": float(sensor_log.time[-1]),
+            "acknowledged": True, "error": None}
+    try:
+        robot.emergency_stop()
+    except RobotError as error:  # the local latch holds; the bridge's watchdog takes over
+        stop.update(acknowledged=False, error=str(error))
+    return stop
+
+
+def _unacknowledged(stop: dict[str, Any]) -> str:
+    return "" if stop["acknowledged"] else f" (not acknowledged: {stop['error']})"

@@ -169,7 +169,9 @@ def test_a_fall_is_the_ground_truths_and_the_loop_decides_by_what_the_robot_repo
     alone = run_summary(reported, targets)  # no ground truth: the reported log's alone
     assert alone["fall_time"] == summary["fall_time_detected"] and alone["fell_before_cycle"] \
         == summary["fell_before_cycle_detected"]
-    assert np.isnan(alone["distance"]) and np.isfinite(summary["distance"])
+    # without a trunk pose and no ground truth the distance is unknown, not 0 or NaN
+    assert alone["distance"] is None and alone["yaw_drift_deg"] is None
+    assert np.isfinite(summary["distance"])
 
 
 def test_a_learning_run_on_a_gap_robot_keeps_its_perturbations_out_of_the_report(
