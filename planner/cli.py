@@ -86,8 +86,6 @@ def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> Non
                  f"{getattr(LearningConfig(), name)!r})")
     else:
         text += " (default %(default)s)"
-    if name == "robot":  # "bridge HOST:PORT" may come as one argument or as two
-        options["nargs"] = "+"
     flag = FLAG_NAMES.get(name, "--" + name.replace("_", "-"))
     if "choices" not in options and "metavar" not in options:
         options["metavar"] = flag[2:].upper().replace("-", "_")
@@ -151,8 +149,6 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
     chosen.update({name: defaults[name] if chosen[name] is None else chosen[name]
                    for name in MOCAP_LEARNING})
     chosen["balance"] = chosen["balance"] == "on"
-    if isinstance(chosen["robot"], list):  # given on the command line (nargs "+")
-        chosen["robot"] = " ".join(chosen["robot"])
     return LearningConfig(**chosen, balance_options={} if args.min_clearance is None else {
         "min_clearance": args.min_clearance})
 
@@ -187,9 +183,9 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
     from planner.exceptions import JobStopped
     from planner.pipeline import REFERENCE_GAIT, learn
     from planner.report import format_report, learned
-    from planner.runner import BridgeOptions
+    from planner.runner import BridgeOptions, bridge_spec_as_one
 
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(bridge_spec_as_one(sys.argv[1:] if argv is None else argv))
     logging.basicConfig(level=logging.WARNING, format="hoap2-learn: %(message)s")
     try:
         config = config_from_args(args)

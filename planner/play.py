@@ -45,12 +45,12 @@ from planner.exceptions import InvalidPlanError
 from planner.plan import Plan
 from planner.report import UNKNOWN
 from planner.runner import (
-    BRIDGE_PREFIX,
     PACINGS,
     ROBOT_SPECS,
     BridgeOptions,
     ExecutedRun,
     Runner,
+    bridge_spec_as_one,
     robot_factory_of,
 )
 
@@ -152,8 +152,9 @@ def format_summary(result: PlayResult) -> str:
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hoap2-play", description=__doc__.split("\n")[0])
     parser.add_argument("plan", metavar="PLAN", help="a plan.npz written by hoap2-learn")
-    parser.add_argument("--robot", nargs="+", default=["sim"], metavar="SPEC",
-                        help="the robot: " + " | ".join(ROBOT_SPECS) + " (default sim)")
+    parser.add_argument("--robot", default="sim", metavar="SPEC",
+                        help="the robot: " + " | ".join(ROBOT_SPECS) + " (default sim; "
+                             "'bridge HOST:PORT' as one argument or two)")
     parser.add_argument("--pacing", choices=PACINGS, default="realtime",
                         help="a bridge robot's: realtime (default, the physical robot) or "
                              "lockstep (only hoap2-bridge --emulated)")
@@ -167,10 +168,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
-    args = parser.parse_args(argv)
-    robot = " ".join(args.robot)
-    if len(args.robot) > 2 or (len(args.robot) == 2) != (args.robot[0] == BRIDGE_PREFIX.strip()):
-        parser.error(f"--robot {robot}: expected one of {', '.join(ROBOT_SPECS)}")
+    args = parser.parse_args(bridge_spec_as_one(sys.argv[1:] if argv is None else argv))
+    robot = args.robot
     if args.cycles is not None and args.cycles < 1:
         parser.error(f"--cycles {args.cycles}: expected an integer >= 1")
     try:

@@ -19,7 +19,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -70,6 +70,16 @@ def bridge_address(spec: str) -> tuple[str, int] | None:
         raise LearningError(f"robot '{spec}': expected {BRIDGE_PREFIX}HOST:PORT (a port "
                             "1-65535), e.g. 'bridge 127.0.0.1:15000'")
     return host, int(port)
+
+
+def bridge_spec_as_one(argv: Sequence[str]) -> list[str]:
+    """A command line with ``--robot bridge HOST:PORT`` (two arguments) joined into the one
+    spec ``--robot "bridge HOST:PORT"``: both spellings for ``hoap2-learn`` and ``hoap2-play``."""
+    args = list(argv)
+    for k in range(len(args) - 2):
+        if args[k] == "--robot" and args[k + 1] == BRIDGE_PREFIX.strip():
+            args[k + 1:k + 3] = [BRIDGE_PREFIX + args[k + 2]]
+    return args
 
 
 class StdinOperator:

@@ -23,6 +23,7 @@ from hw.protocol import (
     joint_count_payload,
     mode_payload,
 )
+from sim.bridge_adapter import SimulationAdapter
 
 N = 25
 DAMAGE = ("oversized", "malformed", "bad_version", "bad_checksum", "bad_length", "unknown_type")
@@ -139,7 +140,7 @@ def test_watchdog_holds_then_ramps_to_the_safe_pose(bridge, raw_host, emulated, 
 
 
 def test_emergency_stop_latches_until_cleared(bridge, raw_host, emulated,
-                                              assert_servo_targets_safe):
+                                              assert_servo_targets_safe, caplog):
     host = armed(raw_host)
     for _ in range(5):
         host.send(PacketType.COMMAND, command_payload(emulated.safe_pose + 0.05))
@@ -164,6 +165,10 @@ def test_emergency_stop_latches_until_cleared(bridge, raw_host, emulated,
     host.send(PacketType.SET_MODE, mode_payload(Mode.TRACK))
     assert host.frames(0.02)[-1].mode is Mode.TRACK
     assert_servo_targets_safe(emulated)
+    # the bridge's log: when the stop latched and was released, on the robot's clock
+    logged = [r.getMessage() for r in caplog.records if r.name == "hw.bridge"]
+    assert len(logged) == 2 and logged[0].startswith("emergency stop latched at robot time ")
+    assert logged[1].startswith("emergency stop released at robot time ")
 
 
 def test_a_second_host_cannot_take_over_an_active_one(bridge, raw_host, fast):
@@ -251,6 +256,28 @@ def test_bridge_restart_finds_the_servos_where_they_were(emulated, fast):
     second = BridgeServer(emulated, port=port, config=fast)
     np.testing.assert_array_equal(second._target, held)
     second.stop()
+
+
+def test_reset_on_connect_gives_each_new_host_the_robot_at_home(fast):
+    """The emulated operator: a new host session finds the robot reset, and the bridge tracks
+    from the reset pose, not from where the last host left the servos."""
+    adapter = SimulationAdapter(reset_settle=0.1)
+    adapter.open()
+    with BridgeServer(adapter, config=fast) as bridge:
+        with Hoap2Robot(*bridge.address, pacing="lockstep") as robot:
+            for _ in range(20):
+                robot.command(adapter.safe_pose + 0.04)
+                robot.sync()
+        assert robot.report.frame.time > 0.15
+        time.sleep(fast.watchdog_timeout * 1.5)  # the last host has gone quiet
+        with Hoap2Robot(*bridge.address, pacing="lockstep") as robot:
+            assert robot.report.frame.time < 0.05  # the clock restarted at the reset
+            np.testing.assert_allclose(bridge._target, adapter.limits.clip(adapter.read().q))
+            np.testing.assert_allclose(bridge._target, adapter.safe_pose, atol=0.02)
+    assert adapter.resets == 2
+    usage = subprocess.run([sys.executable, "-m", "hw.bridge", "--vendor", "a:B",
+                            "--reset-on-connect"], capture_output=True, text=True, timeout=30)
+    assert usage.returncode == 2 and "--emulated" in usage.stderr
 
 
 def test_help_names_the_console_script(capsys):

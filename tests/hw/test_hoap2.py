@@ -134,3 +134,22 @@ def test_the_host_reconnects_to_a_restarted_bridge(emulated, fast, wait_until):
         np.testing.assert_array_equal(emulated.written_targets[-1], target)
         assert robot.counters["reconnect_attempts"] >= 1
     server.stop()
+
+
+def test_a_latched_bridge_is_refused_at_connect_unless_the_host_releases_it(bridge, emulated,
+                                                                           wait_until):
+    """An e-stop left latched by an earlier host: the next one is told at once, and tracks
+    only after releasing it explicitly (the operator has made the robot safe)."""
+    with Hoap2Robot(*bridge.address, pacing="lockstep") as robot:
+        robot.emergency_stop()
+    assert wait_until(lambda: time.monotonic() - bridge._last_packet_ns / 1e9 > 0.06)
+    started = time.monotonic()
+    with pytest.raises(EmergencyStopError, match="emergency stop is latched"):
+        Hoap2Robot(*bridge.address, pacing="lockstep").connect()
+    assert time.monotonic() - started < 1.0  # told, not timed out (connect_timeout 2 s)
+    assert Status.ESTOP in bridge.status
+    with Hoap2Robot(*bridge.address, pacing="lockstep").connect(release_estop=True) as robot:
+        assert Status.ESTOP not in robot.report.status and robot.report.mode is Mode.TRACK
+        robot.command(emulated.safe_pose)
+        robot.sync()
+    assert bridge.counters["refused_estop"] == 0

@@ -39,3 +39,16 @@ def test_q_cmd_records_what_the_safety_layer_let_through(plan):
 def test_without_a_safety_layer_q_cmd_is_the_plan_as_submitted(plan):
     log = execute(sim.MujocoRobot(sim.Simulation()), plan)
     np.testing.assert_array_equal(log.q_cmd, plan)
+
+
+def test_a_stop_ends_the_run_after_the_period_it_says_so(plan):
+    robot = SafeRobot(sim.MujocoRobot(sim.Simulation()))
+    asked = []
+
+    def stop(commands, frames):
+        asked.append((len(commands), len(frames)))
+        return len(frames) == 7
+
+    log = execute(robot, plan, stop=stop)
+    assert len(log) == 7 and asked == [(k, k) for k in range(1, 8)]
+    np.testing.assert_array_equal(log.q_cmd, plan[:7])

@@ -236,3 +236,20 @@ def test_every_field_has_a_flag_with_its_help_or_is_excluded_by_name(capsys):
     assert (added.kp, added.exploration, added.hold_duration) == (200.0, 0.05, 0.2)
     assert added.probe_scales == (0.5, 0.2) and added.objective_weights == (1.0, 1.0, 1.0)
     assert added.epsilon_phase == 0.1
+
+
+def test_a_bridge_robot_is_one_argument_or_two_and_a_bad_one_is_named(tmp_path, capsys):
+    args = _parser().parse_args(["--robot", "bridge 127.0.0.1:15000"])
+    assert config_from_args(args).robot == "bridge 127.0.0.1:15000"
+    assert (args.pacing, args.no_confirm) == ("realtime", False)  # the physical robot's
+    args = _parser().parse_args(["walk.bvh", "--pacing", "lockstep", "--no-confirm"])
+    assert (args.pacing, args.no_confirm, args.motion) == ("lockstep", True, "walk.bvh")
+    # two arguments, as hoap2-play takes them; nothing listens there, so the first run fails
+    code = main(["--robot", "bridge", "127.0.0.1:9", "--out", str(tmp_path / "o"), *SHORT])
+    err = capsys.readouterr().err
+    assert code == ExitCode.ERROR and "Hoap2Robot 127.0.0.1:9: no answer to CONNECT" in err
+    assert main(["--robot", "bridge", "localhost", "--out", str(tmp_path / "p"), *SHORT]) == 1
+    assert "robot 'bridge localhost': expected bridge HOST:PORT" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exited:
+        main(["--pacing", "fast"])
+    assert exited.value.code == ExitCode.USAGE

@@ -101,3 +101,28 @@ def test_playing_on_the_emulated_robot_behind_a_bridge(learned, tmp_path):
     assert not (tmp_path / "robot_gap.json").exists()
     assert len(log) == len(play(out / "plan.npz").run.log)  # the whole run, period by period
     assert np.isfinite(log.gyro).all() and summary["steps"] == summary["steps"] // 1
+
+
+def test_a_robot_without_a_trunk_pose_behind_a_bridge_reports_its_distance_as_unknown(
+        learned, tmp_path, capsys):
+    """``--robot "bridge HOST:PORT"`` as one argument, lockstep, on an emulated perturbed
+    robot: the figures are what it reports, so distance and yaw are unknown, not 0.000 m."""
+    from hw.bridge import BridgeServer
+    from sim.bridge_adapter import SimulationAdapter
+
+    out, _ = learned
+    adapter = SimulationAdapter(robot="sim-gap:1")
+    adapter.open()
+    try:
+        with BridgeServer(adapter) as server:
+            host, port = server.address
+            code = main([str(out / "plan.npz"), "--robot", f"bridge {host}:{port}",
+                         "--pacing", "lockstep", "--cycles", "2", "--out", str(tmp_path)])
+    finally:
+        adapter.close()
+    printed = capsys.readouterr().out
+    summary = json.loads((tmp_path / "play.json").read_text())
+    assert code == (ExitCode.FELL if summary["fell"] else ExitCode.SUCCESS)
+    assert summary["distance"] is None and summary["yaw_drift_deg"] is None
+    assert "distance, drift, yaw  unknown (the robot reports no trunk pose)" in printed
+    assert "0.000 m" not in printed and isinstance(summary["steps"], int)

@@ -6,6 +6,7 @@ import pytest
 
 from hoap2_description.fileio import software_versions_line
 from planner.report import (
+    UNKNOWN,
     baseline_verdicts,
     comparison,
     format_report,
@@ -130,3 +131,16 @@ def test_no_verdict_without_baselines_or_before_they_ran():
     partial["baselines"] = {**partial["baselines"], "best_even": None}
     assert [v["baseline"] for v in baseline_verdicts(partial)] == ["unoptimised",
                                                                    "learned_duration"]
+
+
+def test_figures_a_robot_cannot_measure_are_shown_as_unknown_and_its_stops_are_listed():
+    """A robot behind a bridge that reports no trunk pose: distance and yaw are None (unknown,
+    ``run_summary``), never 0.000 m; an emergency stop after a fall is named under the table."""
+    runs = [{**r, "distance": None, "yaw_drift_deg": None} for r in REPORT["runs"]]
+    runs[0]["emergency_stop"] = {"reason": "fall", "time": 1.5}
+    text = format_report({**REPORT, "runs": runs})
+    rows = text.splitlines()[3:7]
+    assert all(row.count(UNKNOWN) == 2 for row in rows) and "0.000" not in text
+    assert "unknown m, 12 steps (distance and yaw unknown: the robot reports no trunk pose)" \
+        in text
+    assert "run 0 emergency stop (fall) at 1.50 s" in text.splitlines()

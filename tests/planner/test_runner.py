@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 
 import numpy as np
@@ -12,18 +13,25 @@ import hw
 from hoap2_description.joints import JOINT_NAMES, WALKING_JOINTS, index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
+from hoap2_description.walk import first_fall
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.pipeline import learn_setup, prepare_motion
 from planner.runner import (
+    BridgeOptions,
+    BridgeRobots,
     Runner,
     RunTargets,
+    bridge_address,
+    bridge_spec_as_one,
     cycle_episode,
     explored_coords,
+    robot_factory_of,
     run_summary,
     run_targets,
     simulated_robot,
     slice_log,
+    supervised_execute,
 )
 
 SHORT = LearningConfig(cycles_per_episode=2, hold_duration=0.1, transition_duration=0.3,
@@ -196,3 +204,62 @@ def test_a_learning_run_on_a_gap_robot_keeps_its_perturbations_out_of_the_report
                                             r'"sim-gap:2" now'):
         learn_setup(gentle, tmp_path, dataclasses.replace(config, robot="sim-gap:2"),
                     plots=False, replay=False, progress=False)
+
+
+def test_a_bridge_spec_names_its_address_and_is_validated_with_what_was_expected():
+    assert bridge_address("bridge 127.0.0.1:15000") == ("127.0.0.1", 15000)
+    assert bridge_address("bridge robot-pc.local:80") == ("robot-pc.local", 80)
+    assert bridge_address("sim-gap:1") is None and bridge_address("sim") is None
+    for bad in ("bridge localhost", "bridge :15000", "bridge host:0", "bridge host:65536",
+                "bridge host:x1"):
+        with pytest.raises(LearningError, match=rf"LearningConfig\.robot: robot '{bad}': "
+                                                r"expected bridge HOST:PORT \(a port 1-65535\)"):
+            LearningConfig(robot=bad)
+    with pytest.raises(LearningError, match=r"robot 'bridge': expected one of sim, "
+                                            r"sim-gap:SEED, bridge HOST:PORT"):
+        LearningConfig(robot="bridge")
+    # both spellings on a command line: one argument, or two
+    assert bridge_spec_as_one(["p.npz", "--robot", "bridge", "h:1", "--out", "o"]) == [
+        "p.npz", "--robot", "bridge h:1", "--out", "o"]
+    assert bridge_spec_as_one(["--robot", "bridge h:1"]) == ["--robot", "bridge h:1"]
+    assert bridge_spec_as_one(["--robot", "sim", "walk.bvh"]) == ["--robot", "sim", "walk.bvh"]
+
+
+def test_a_bridge_robot_has_its_own_factory_pacing_and_operator(monkeypatch):
+    """The one robot-spec → factory definition: a bridge spec gives ``BridgeRobots`` (no gap,
+    no ground truth, supervised); its operator reads stdin and only it is ever asked."""
+    config = LearningConfig(robot="bridge 10.0.0.2:15000")
+    factory = robot_factory_of(config, 0.02)
+    assert isinstance(factory, BridgeRobots) and factory.supervised
+    assert (factory.host, factory.port, factory.command_period) == ("10.0.0.2", 15000, 0.02)
+    assert factory.options == BridgeOptions("realtime", confirm=True)
+    assert factory.gap is None and factory.last_robot is None
+    assert not hasattr(robot_factory_of(LearningConfig(), 0.01), "confirm")  # sim never waits
+    with pytest.raises(LearningError, match="bridge pacing 'fast': expected one of"):
+        BridgeOptions("fast")
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n  Q \n"))
+    assert factory.confirm("next: run 1") and not factory.confirm("next: run 2")
+    assert not factory.confirm("next: run 3")  # stdin closed: no operator, stop
+    unattended = robot_factory_of(config, 0.01, BridgeOptions("lockstep", confirm=False))
+    assert unattended.operator is None and unattended.confirm("anything")
+
+
+def test_a_supervised_run_stops_at_a_fall_and_holds_the_robot():
+    """``supervised_execute`` on a simulated robot behind the safety layer (the transport is
+    test_bridge_learning.py's): pushed over, the run ends at the fall's check and the robot
+    is emergency-stopped; without a fall it runs to the end."""
+    from sim.robots import make_robot
+
+    robots = make_robot("sim", kp=300.0, kv=3.0, settle=0.5)
+    targets = np.tile(home_pose(), (200, 1))
+    with robots() as robot:
+        robots.last_robot.simulation.apply_push(np.array([40.0, 0.0, 0.0]), 0.2)
+        log, stop = supervised_execute(robot, targets, {"run": 1}, check_every=5)
+        assert robot.estopped and stop["reason"] == "fall" and stop["acknowledged"]
+    assert len(log) < len(targets) and len(log) % 5 == 0 and stop["row"] == len(log) - 1
+    fall = first_fall(log)
+    assert fall is not None and len(log) - 5 <= fall < len(log)  # found at the first check
+    assert log.metadata["run"] == 1
+    with robots() as robot:
+        log, stop = supervised_execute(robot, targets, {}, check_every=5)
+        assert stop is None and not robot.estopped and len(log) == len(targets)

@@ -55,3 +55,26 @@ def test_a_gap_robot_can_be_emulated_and_reports_no_base_pose():
 def test_a_bad_robot_spec_is_refused_with_the_choices():
     with pytest.raises(SimulationParameterError, match="sim-gap:SEED"):
         SimulationAdapter(robot="sim-gap:three")
+
+
+def test_reset_on_connect_stands_the_emulated_robot_at_home_again_for_each_host():
+    """As an operator resets the robot between runs: each new host session finds it at home,
+    settled, its clock at 0, with its own sensor noise (a gap robot); without it, nothing."""
+    kept = SimulationAdapter()
+    kept.open()
+    assert not kept.host_connected()
+    robot = SimulationAdapter(robot="sim-gap:3", reset_settle=0.2)
+    robot.open()
+    home = robot.read().q
+    for _ in range(30):
+        robot.write(home + 0.3 * (np.arange(25) == 3))
+        robot.step()
+    assert robot.read().time > 0.2
+    gyros = []
+    for _ in range(2):
+        assert robot.host_connected()
+        frame = robot.read()
+        assert frame.time == 0.0 and np.allclose(frame.q, home, atol=0.02)
+        np.testing.assert_allclose(robot.servo_targets(), robot.limits.clip(frame.q))
+        gyros.append(frame.gyro)
+    assert robot.resets == 2 and not np.array_equal(*gyros)  # another run, another noise draw
