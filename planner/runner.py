@@ -13,6 +13,7 @@ targets (``run_targets``, ``explored_coords``) and read the log back (``cycle_ep
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import logging
 import math
 import signal
@@ -132,6 +133,9 @@ class BridgeRobots:
         self.options = options
         self.operator = StdinOperator() if options.confirm else None
         self._release_estop = self.operator is None
+        # The fall rule's filter (scipy.signal) takes up to a second to import: now, not while
+        # a connected robot waits for its commands (the bridge's watchdog would hold it).
+        importlib.import_module("scipy.signal")
 
     def confirm(self, message: str) -> bool:
         """Ask the operator to reset the robot for the run ``message`` describes; True to run
