@@ -4,6 +4,8 @@
     hoap2-learn walk.bvh --out walk-out           # a mocap file (retargeted first)
     hoap2-learn walk.npz --dims 20 --predictor narx --mode phase --start-scale 0.5
     hoap2-learn --out learn-out                   # again: resumes from its last checkpoint
+    hoap2-learn --robot bridge 127.0.0.1:15000    # the robot behind hoap2-bridge: Enter between
+                                                  # runs, Ctrl-C and falls stop its servos
 
 Writes into --out: plan.npz (the learned cycle), learned_trajectory.npz, report.json, gyro.png,
 eigenposes.png, replay.html, and runs/NNN/ checkpoints. Ctrl-C during start-up (importing,
@@ -12,7 +14,8 @@ the runs done kept: the same command resumes. A checkpoint of another job (anoth
 robot, --dims, --embedding or settings) is refused: use another --out, or --restart to start
 over.
 Exit status: 0 when the learned motion stepped without falling, 4 when it fell, 5 when it stood
-but did not step, 1 on bad input or an error, 2 on a usage error, 130 when interrupted.
+but did not step, 1 on bad input or an error, 2 on a usage error, 130 when interrupted (or
+stopped with q at the operator's prompt).
 """
 
 from __future__ import annotations
