@@ -88,10 +88,14 @@ class StdinOperator:
     one line from stdin (a test feeds it through a pipe)."""
 
     def confirm(self, message: str) -> bool:
-        """True to go on (an empty line), False to stop ("q", or stdin closed)."""
+        """True to go on (an empty line), False to stop ("q", or no stdin to read: closed,
+        or none at all)."""
         print(f"{message}\nreset the robot at home, then press Enter to run it (q: stop)",
               file=sys.stderr, flush=True)
-        answer = sys.stdin.readline()
+        try:
+            answer = sys.stdin.readline()
+        except (OSError, ValueError):  # e.g. captured, or closed: nobody to confirm
+            answer = ""
         return bool(answer) and answer.strip().lower() != "q"
 
 

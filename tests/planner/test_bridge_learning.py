@@ -53,15 +53,19 @@ class Process:
             lines.append(line.rstrip("\n"))
 
     def wait_for(self, pattern: str, lines: list[str], timeout: float = 60.0) -> re.Match:
+        """The first of ``lines`` (``out`` or ``err``) matching ``pattern``, as it comes; fails
+        after ``timeout`` s, or once the process has ended and none did."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
+            ended = not any(reader.is_alive() for reader in self._readers)
             for line in list(lines):
                 if found := re.search(pattern, line):
                     return found
-            assert self.popen.poll() is None or any(re.search(pattern, x) for x in lines), (
-                f"exited {self.popen.returncode} before {pattern!r}:\n" + "\n".join(self.err))
+            if ended:
+                break
             time.sleep(0.02)
-        raise AssertionError(f"no {pattern!r} within {timeout} s:\n" + "\n".join(lines))
+        raise AssertionError(f"no {pattern!r} (exit {self.popen.poll()}):\n"
+                             + "\n".join(self.out + self.err))
 
     def finish(self, timeout: float = 120.0) -> int:
         code = self.popen.wait(timeout)

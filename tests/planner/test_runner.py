@@ -239,7 +239,11 @@ def test_a_bridge_robot_has_its_own_factory_pacing_and_operator(monkeypatch):
         BridgeOptions("fast")
     monkeypatch.setattr("sys.stdin", io.StringIO("\n  Q \n"))
     assert factory.confirm("next: run 1") and not factory.confirm("next: run 2")
-    assert not factory.confirm("next: run 3")  # stdin closed: no operator, stop
+    assert not factory.confirm("next: run 3")  # stdin at its end: no operator, stop
+    closed = io.StringIO()
+    closed.close()
+    monkeypatch.setattr("sys.stdin", closed)
+    assert not factory.confirm("next: run 4")
     unattended = robot_factory_of(config, 0.01, BridgeOptions("lockstep", confirm=False))
     assert unattended.operator is None and unattended.confirm("anything")
 
