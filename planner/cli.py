@@ -4,6 +4,8 @@
     hoap2-learn walk.bvh --out walk-out           # a mocap file (retargeted first)
     hoap2-learn walk.npz --dims 20 --predictor narx --mode phase --start-scale 0.5
     hoap2-learn --out learn-out                   # again: resumes from its last checkpoint
+    hoap2-learn --robot bridge 127.0.0.1:15000    # the robot behind hoap2-bridge: Enter between
+                                                  # runs, Ctrl-C and falls stop its servos
 
 Writes into --out: plan.npz (the learned cycle), learned_trajectory.npz, report.json, gyro.png,
 eigenposes.png, replay.html, report.html (all of it on one page, the replay embedded), and
@@ -13,7 +15,8 @@ the runs done kept: the same command resumes. A checkpoint of another job (anoth
 robot, --dims, --embedding or settings) is refused: use another --out, or --restart to start
 over.
 Exit status: 0 when the learned motion stepped without falling, 4 when it fell, 5 when it stood
-but did not step, 1 on bad input or an error, 2 on a usage error, 130 when interrupted.
+but did not step, 1 on bad input or an error, 2 on a usage error, 130 when interrupted (or
+stopped with q at the operator's prompt).
 """
 
 from __future__ import annotations
@@ -97,6 +100,7 @@ def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> Non
 def _parser() -> argparse.ArgumentParser:
     from planner.config import LearningConfig
     from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT
+    from planner.runner import PACINGS
 
     d = LearningConfig()
     parser = argparse.ArgumentParser(prog="hoap2-learn", description=__doc__.split("\n")[0],
@@ -120,6 +124,15 @@ def _parser() -> argparse.ArgumentParser:
     settings.add_argument("--min-clearance", type=float, default=None,
                           help="m, least mid-swing height of a swinging sole in the balance "
                                "filter (balance_options; default: the motion's own)")
+    bridge = parser.add_argument_group("a robot behind a bridge (--robot bridge HOST:PORT)")
+    bridge.add_argument("--pacing", choices=PACINGS, default="realtime",
+                        help='"realtime" (default): one command per period on the wall clock, '
+                             'for the physical robot; "lockstep": the next command as soon as '
+                             "the bridge has simulated the last, only for hoap2-bridge "
+                             "--emulated")
+    bridge.add_argument("--no-confirm", action="store_true",
+                        help="do not wait for the operator before each run after the first "
+                             "(unattended, for an emulated bridge with --reset-on-connect)")
     out = parser.add_argument_group("output")
     out.add_argument("--no-plots", action="store_true")
     out.add_argument("--no-replay", action="store_true", help="skip the meshcat HTML")
@@ -149,9 +162,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     default = signal.signal(signal.SIGINT, _stop_at_start_up) if in_main_thread else None
     try:
         return _learn(argv, lambda: in_main_thread and signal.signal(signal.SIGINT, default))
-    except KeyboardInterrupt:
-        print("hoap2-learn: interrupted; the same command resumes from the last checkpoint",
-              file=sys.stderr)
+    except KeyboardInterrupt as interrupt:  # its text: the emergency stop of a bridge robot
+        print(f"hoap2-learn: interrupted{': ' if interrupt.args else ''}{interrupt}; the same "
+              "command resumes from the last checkpoint", file=sys.stderr)
         return INTERRUPTED
     finally:
         if in_main_thread:
@@ -171,17 +184,23 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
     KeyboardInterrupt when the learning loop starts."""
     from hoap2_description.exceptions import Hoap2Error
     from hoap2_description.exitcodes import ExitCode
+    from planner.exceptions import JobStopped
     from planner.pipeline import REFERENCE_GAIT, learn
     from planner.report import format_report, learned
+    from planner.runner import BridgeOptions, bridge_spec_as_one
 
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(bridge_spec_as_one(sys.argv[1:] if argv is None else argv))
     logging.basicConfig(level=logging.WARNING, format="hoap2-learn: %(message)s")
     try:
         config = config_from_args(args)
         result = learn(None if args.motion == REFERENCE_GAIT else args.motion, args.out,
                        config, dim=args.dims, method=args.embedding, plots=not args.no_plots,
                        replay=not args.no_replay, progress=not args.quiet,
-                       restart=args.restart, on_start=end_start_up)
+                       restart=args.restart, on_start=end_start_up,
+                       bridge=BridgeOptions(args.pacing, confirm=not args.no_confirm))
+    except JobStopped as stopped:
+        print(f"hoap2-learn: {stopped}", file=sys.stderr)
+        return ExitCode.INTERRUPTED
     except (Hoap2Error, ValueError, OSError) as exc:
         print(f"hoap2-learn: error: {exc}", file=sys.stderr)
         return ExitCode.ERROR
