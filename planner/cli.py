@@ -4,6 +4,8 @@
     hoap2-learn walk.bvh --out walk-out           # a mocap file (retargeted first)
     hoap2-learn walk.npz --dims 20 --predictor narx --mode phase --start-scale 0.5
     hoap2-learn --out learn-out                   # again: resumes from its last checkpoint
+    hoap2-learn --search cma --tempo natural      # whole-cycle search within the tempo bound
+    hoap2-learn --method thesis --balance off     # the thesis's way, as of 2026-12-17
 
 Writes into --out: plan.npz (the learned cycle), learned_trajectory.npz, report.json, gyro.png,
 eigenposes.png, replay.html, and runs/NNN/ checkpoints. Ctrl-C during start-up (importing,
@@ -62,20 +64,23 @@ def _numbers(text: str) -> tuple[float, ...]:
                                          "e.g. 0.3,0.5,0.7,0.8") from None
 
 
-def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> None:
+def _add_setting(group: argparse._ArgumentGroup, name: str) -> None:
     """The flag of ``LearningConfig`` field ``name``, typed from the field's type, with its
-    help; ``default`` as given (None: decided in ``config_from_args``)."""
+    help and its default named there; its value is None unless given (``config_from_args``
+    decides the rest)."""
     from planner.config import LearningConfig
     from planner.pipeline import MOCAP_LEARNING
 
     hint = LearningConfig.types()[name]
-    options: dict[str, Any] = {"dest": name, "default": default}
+    default = getattr(LearningConfig(), name)
+    options: dict[str, Any] = {"dest": name, "default": None}
     if isinstance(hint, types.UnionType):  # X | None: None is the field's own default
         hint = next(a for a in typing.get_args(hint) if a is not type(None))
     if name in LearningConfig.choices():
         options["choices"] = LearningConfig.choices()[name]
     elif hint is bool:
-        options.update(choices=("on", "off"), default="on" if default else "off")
+        options["choices"] = ("on", "off")
+        default = "on" if default else "off"
     elif typing.get_origin(hint) is tuple:
         options.update(type=_numbers, metavar="X,Y,…")
     else:
@@ -85,19 +90,18 @@ def _add_setting(group: argparse._ArgumentGroup, name: str, default: Any) -> Non
         text += (f" (default: {MOCAP_LEARNING[name]!r} for a mocap file, else "
                  f"{getattr(LearningConfig(), name)!r})")
     else:
-        text += " (default %(default)s)"
+        text += f" (default {default})"
     flag = FLAG_NAMES.get(name, "--" + name.replace("_", "-"))
     if "choices" not in options and "metavar" not in options:
         options["metavar"] = flag[2:].upper().replace("-", "_")
-    group.add_argument(flag, help=text.replace("%", "%%").replace("%%(default)s", "%(default)s"),
-                       **options)
+    group.add_argument(flag, help=text.replace("%", "%%"), **options)
 
 
 def _parser() -> argparse.ArgumentParser:
     from planner.config import LearningConfig
-    from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT
+    from planner.methods import METHODS
+    from planner.pipeline import REFERENCE_GAIT
 
-    d = LearningConfig()
     parser = argparse.ArgumentParser(prog="hoap2-learn", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog="\n".join(__doc__.split("\n")[2:]))
@@ -112,10 +116,15 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--embedding", choices=("rbf", "spline"), default=None,
                         help="g(φ) model (default: rbf for 3-D, spline above)")
     settings = parser.add_argument_group("learning settings (LearningConfig, SI units)")
+    settings.add_argument("--method", choices=tuple(METHODS), default=None,
+                          help="a named preset of these settings (planner.methods), applied "
+                               "before a mocap file's own settings and the flags given: "
+                               "\"thesis\", the thesis's way as of 2026-12-17 (TD-RBF/NARX "
+                               "predictors, greedy search, free tempo, the balance filter on), "
+                               "which repeats that day's figures when the defaults change")
     for f in fields(LearningConfig):
         if f.name not in NOT_FLAGS:
-            _add_setting(settings, f.name, None if f.name in MOCAP_LEARNING
-                         else getattr(d, f.name))
+            _add_setting(settings, f.name)
     settings.add_argument("--min-clearance", type=float, default=None,
                           help="m, least mid-swing height of a swinging sole in the balance "
                                "filter (balance_options; default: the motion's own)")
@@ -128,19 +137,23 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> LearningConfig:
-    """The ``LearningConfig`` of the command line: the defaults are ``LearningConfig``'s (the
-    thesis's), with ``MOCAP_LEARNING`` for a mocap file; every flag given overrides them."""
+    """The ``LearningConfig`` of the command line: ``LearningConfig``'s defaults, then the
+    ``--method`` preset (``planner.methods.METHODS``), then ``MOCAP_LEARNING`` for a mocap
+    file; every flag given overrides them."""
     from planner.config import LearningConfig
+    from planner.methods import METHODS
     from planner.pipeline import MOCAP_LEARNING, is_mocap
 
-    defaults = {**LearningConfig().to_dict(), **(MOCAP_LEARNING if is_mocap(args.motion) else {})}
-    chosen = {f.name: getattr(args, f.name) for f in fields(LearningConfig)
-              if f.name not in NOT_FLAGS}
-    chosen.update({name: defaults[name] if chosen[name] is None else chosen[name]
-                   for name in MOCAP_LEARNING})
-    chosen["balance"] = chosen["balance"] == "on"
-    return LearningConfig(**chosen, balance_options={} if args.min_clearance is None else {
-        "min_clearance": args.min_clearance})
+    chosen = {**LearningConfig().to_dict(), **METHODS.get(args.method, {}),
+              **(MOCAP_LEARNING if is_mocap(args.motion) else {})}
+    given = {f.name: getattr(args, f.name) for f in fields(LearningConfig)
+             if f.name not in NOT_FLAGS and getattr(args, f.name) is not None}
+    if "balance" in given:
+        given["balance"] = given["balance"] == "on"
+    chosen.update(given)
+    if args.min_clearance is not None:
+        chosen["balance_options"] = {"min_clearance": args.min_clearance}
+    return LearningConfig.from_dict(chosen)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

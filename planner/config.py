@@ -39,6 +39,7 @@ ContactSource = Literal["heights", "motion"]
 LearnedPlanRule = Literal["best", "last"]
 TempoMode = Literal["natural", "source", "feasible", "free"]
 """``planner.tempo.TEMPO_MODES`` (that module imports this one, so the alias is spelled here)."""
+SearchKind = Literal["greedy", "cma"]
 
 PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
@@ -174,16 +175,45 @@ class LearningConfig:
     acceleration_limit: float = field(default=50.0, metadata={"help": (
         "rad/s², every joint's acceleration bound of the feasible duration (the URDF has "
         "none; planner.tempo.DEFAULT_ACCELERATION_LIMIT).")})
+    search: SearchKind = field(default="greedy", metadata={"help": (
+        '"greedy": the thesis\'s step-by-step search (MotionGenerator; optimiser chooses '
+        'inside it); "cma": whole-cycle optimisation (planner.cycle_search), CMA-ES over a '
+        "cycle's duration within the tempo bound, its phase-rate profile and, in \"full\" mode, "
+        "offset profiles of r and h, each candidate judged by the predictor's rollout over the "
+        "whole cycle.")})
+    cycle_population: int = field(default=12, metadata={"help": (
+        "candidates per CMA-ES generation (--search cma), ≥ 2.")})
+    cycle_generations: int = field(default=20, metadata={"help": (
+        "CMA-ES generations per plan (--search cma): with cycle_population, the model "
+        "rollouts a plan costs (12 × 20 take seconds).")})
+    cycle_rate_knots: int = field(default=4, metadata={"help": (
+        "knots of the cycle's periodic phase-rate profile (--search cma); 0: an even tempo, "
+        "the duration alone.")})
+    cycle_offset_knots: int = field(default=4, metadata={"help": (
+        'knots of each periodic offset profile δr(φ), δh(φ) (--search cma, "full" mode; '
+        "bounded by epsilon_offsets); 0: none.")})
+    cycle_rollout_cycles: int = field(default=2, metadata={"help": (
+        "repetitions of a candidate cycle each model rollout predicts (--search cma); Γ is "
+        "their mean, as a run's measured Γ is over its cycles.")})
 
     def __post_init__(self) -> None:
         for name, allowed in self.choices().items():
             if getattr(self, name) not in allowed:
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     f"expected one of {allowed}")
-        for name in ("cycles_per_episode", "episodes_per_scale"):
+        for name in ("cycles_per_episode", "episodes_per_scale", "cycle_population",
+                     "cycle_generations", "cycle_rollout_cycles"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     "expected an int >= 1")
+        for name in ("cycle_rate_knots", "cycle_offset_knots"):
+            if not (isinstance(getattr(self, name), int) and (getattr(self, name) == 0
+                                                              or getattr(self, name) >= 3)):
+                raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
+                                    "expected 0 or an int >= 3")
+        if self.cycle_population < 2:
+            raise LearningError(f"LearningConfig.cycle_population is {self.cycle_population}, "
+                                "expected >= 2")
         if self.final_episodes is not None and not self.final_episodes >= 1:
             raise LearningError(f"LearningConfig.final_episodes is {self.final_episodes!r}, "
                                 "expected >= 1 or None")

@@ -50,6 +50,10 @@ class RolloutCyclePredictor:
         predictor.require_fitted()
         self.predictor = predictor
 
+    def describe(self) -> dict:
+        """The step predictor's description (``Predictor.describe``), for metadata."""
+        return self.predictor.describe()
+
     def history(self, context: Episode) -> tuple[np.ndarray, np.ndarray]:
         """(order, S) last states and (order − 1, n) the actions that led to them, oldest
         first: the ``state_history`` and ``action_history`` of ``Predictor.rollout``."""

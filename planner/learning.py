@@ -67,12 +67,15 @@ from hoap2_description.sensors import SensorLog
 from planner.balance import ContactSchedule
 from planner.checkpoint import CheckpointStore, LearningState, digest, job_identity
 from planner.config import PHASE_STEP_RULES, LearningConfig
+from planner.cycle_parameters import CycleParameterisation
+from planner.cycle_predictor import CyclePredictor, RolloutCyclePredictor
+from planner.cycle_search import CycleSearch
 from planner.episode import Episode
 from planner.exceptions import LearningError, PredictionDivergedError, TempoError
 from planner.generator import MotionGenerator
 from planner.plan import Plan
 from planner.predictor import Predictor
-from planner.report import BASELINE_KIND, CYCLE_RUNS, gamma
+from planner.report import BASELINE_KIND, CYCLE_RUNS, budget, gamma
 from planner.runner import RobotFactory, Runner, cycle_episode, explored_coords, scale_coords
 from planner.search import BruteForce
 from planner.tempo import (
@@ -206,6 +209,7 @@ class LearningLoop:
             "finished": self.state.finished, "learned_run": self.learned_run(),
             "wall_time_s": self.wall_time(), "invocations": len(self.state.invocation_wall_s),
             "runs": self.state.runs, "baselines": self.baselines(),
+            "budget": budget(self.state.runs, self.wall_time()),
             "software_versions": software_versions(),
         }
 
@@ -463,27 +467,12 @@ class LearningLoop:
         predictor = config.make_predictor().fit(self.episodes)
         summary["fit_s"] = time.perf_counter() - started
         summary["training_rows"] = predictor.fit_info.get("n_rows")
-        history, order = self.episodes[-1], self.order
-        generator = MotionGenerator(
-            predictor, self.subspace, epsilon_phase=epsilon_phase, mode=config.mode,
-            epsilon_offsets=config.epsilon_offsets, objective=self.objective,
-            optimiser=BruteForce() if config.optimiser == "brute_force" else None,
-            joint_names=self.joint_names, seed=config.seed + index,
-            min_phase_step=min_phase_step, out_of_range_cost=config.out_of_range_cost,
-            max_phase_change=self.max_phase_change)
-        # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
-        last = len(history) - 1
-        previous_step = (float(wrap_angle(history.actions[last - 1, 0]
-                                          - history.actions[last - 2, 0]))
-                         if last >= 2 else None)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                plan = generator.plan_cycle(history.states[-order:],
-                                            history.actions[len(history) - order:last],
-                                            self.command_period,
-                                            max_steps=max_steps,
-                                            episode=index, previous_step=previous_step)
+                plan = (self._cycle_plan(predictor, scale, index) if config.search == "cma"
+                        else self._greedy_plan(predictor, index, min_phase_step,
+                                               epsilon_phase, max_steps))
             except PredictionDivergedError as error:
                 plan = None
                 summary["change"] = f"no plan: {error}; the next run repeats this run's cycle"
@@ -495,6 +484,9 @@ class LearningLoop:
             timings = plan.metadata["timings"]
             summary.update(planning_s=timings["planning_s"], plan_steps=plan.n_steps,
                            plan_completed=plan.metadata["completed"],
+                           search=plan.metadata["search"],
+                           model_rollouts=plan.metadata["model_rollouts"],
+                           model_steps=plan.metadata["model_steps"],
                            predicted_cost=float(plan.predicted_cost.mean()),
                            plan_out_of_range=int(np.count_nonzero(plan.out_of_range)))
             planned, subspace = plan.coords, self.subspace.refit(plan.coords)
@@ -516,6 +508,80 @@ class LearningLoop:
         self.predictor = predictor
         self.subspace, self.current_coords = subspace, next_coords
         self._commit(summary, sensor_log, coords, predictor, plan, executed, explored)
+
+    def _greedy_plan(self, predictor: Predictor, index: int, min_phase_step: float,
+                     epsilon_phase: float, max_steps: int) -> Plan:
+        """``search`` "greedy": the thesis's step-by-step ``MotionGenerator`` plan of one cycle
+        from the last episode's history, in the phase-step box of ``_phase_step_box``."""
+        config, history, order = self.config, self.episodes[-1], self.order
+        generator = MotionGenerator(
+            predictor, self.subspace, epsilon_phase=epsilon_phase, mode=config.mode,
+            epsilon_offsets=config.epsilon_offsets, objective=self.objective,
+            optimiser=BruteForce() if config.optimiser == "brute_force" else None,
+            joint_names=self.joint_names, seed=config.seed + index,
+            min_phase_step=min_phase_step, out_of_range_cost=config.out_of_range_cost,
+            max_phase_change=self.max_phase_change)
+        # a_{t-1} led to s_t (Episode's alignment): the actions before the last state.
+        last = len(history) - 1
+        previous_step = (float(wrap_angle(history.actions[last - 1, 0]
+                                          - history.actions[last - 2, 0]))
+                         if last >= 2 else None)
+        plan = generator.plan_cycle(history.states[-order:],
+                                    history.actions[len(history) - order:last],
+                                    self.command_period, max_steps=max_steps, episode=index,
+                                    previous_step=previous_step)
+        plan.metadata.update(search="greedy", model_rollouts=0,
+                             model_steps=plan.metadata["timings"]["candidates_evaluated"])
+        return plan
+
+    def _cycle_plan(self, predictor: Predictor, scale: float, index: int) -> Plan:
+        """``search`` "cma": the whole-cycle search (``CycleSearch``) over the source cycle at
+        ``scale`` (``CycleParameterisation``, durations ``cycle_durations``), on rollouts of
+        the predictor from the last episode, warm-started from the last plan's parameters
+        where it was made so too."""
+        config = self.config
+        fewest, nominal, most = self.cycle_durations(scale)
+        parameters = CycleParameterisation(
+            scale_coords(self.initial_coords, scale), fewest, nominal, most,
+            rate_knots=config.cycle_rate_knots,
+            offset_knots=config.cycle_offset_knots if config.mode == "full" else 0,
+            offset_bounds=config.epsilon_offsets)
+        # a predictor of whole cycles is used as it is; a step predictor through its rollouts
+        cycles = (predictor if isinstance(predictor, CyclePredictor)
+                  else RolloutCyclePredictor(predictor))
+        search = CycleSearch(cycles, parameters, self.objective,
+                             self.subspace.to_joints, self.joint_names,
+                             population=config.cycle_population,
+                             generations=config.cycle_generations,
+                             rollout_cycles=config.cycle_rollout_cycles,
+                             out_of_range_cost=config.out_of_range_cost,
+                             seed=config.seed + index)
+        start = None
+        if self.state.plan_from is not None:
+            previous = self.store.plan(self.state.plan_from).metadata
+            vector = previous.get("parameters", {}).get("vector")
+            if previous.get("search") == "cma" and len(vector) == parameters.dim:
+                start = np.array(vector)
+        return search.plan(self.episodes[-1], self.command_period, start=start, episode=index)
+
+    def cycle_durations(self, scale: float) -> tuple[int, int, int]:
+        """(fewest, nominal, most) command periods per cycle of a whole-cycle plan at ``scale``:
+        under a bounded tempo, the bound's (``TempoBound.command_periods``) and its middle;
+        under "free", those the greedy search's phase-step box allows (2π / ε_φ up to
+        2π / the minimum phase step) and the source cycle's."""
+        source = len(self.initial_coords)
+        if self.config.tempo == "free":
+            fewest = int(np.ceil(2 * np.pi / self.epsilon_phase - 1e-9))
+            most = (int(np.floor(2 * np.pi / self.min_phase_step + 1e-9))
+                    if self.min_phase_step > 0 else 4 * source)
+            nominal = source
+        else:
+            bound = self.tempo_bound(scale)
+            fewest, most = bound.command_periods(self.command_period)
+            nominal = round((bound.min_duration + bound.max_duration) / 2 / self.command_period)
+        fewest = max(fewest, 4)
+        most = max(most, fewest)
+        return fewest, int(np.clip(nominal, fewest, most)), most
 
     def _phase_step_box(self, scale: float) -> tuple[float, float, int]:
         """(min_phase_step, epsilon_phase, max_steps) of a plan made at ``scale``: the loop's

@@ -1,7 +1,8 @@
 """The learning report as a table: one row per run (scale, commands per cycle, gyro RMS per
 axis, fall, distance, steps, yaw, peak joint speed against its limit, planning time), what the
 loop changed after a fall in the blend, the unoptimised-vs-learned comparison, whether the
-learned motion steps, and the verdict against the baselines (``baseline_verdicts``)."""
+learned motion steps, the verdict against the baselines (``baseline_verdicts``) and what the
+learning cost (``budget``: robot episodes, model rollouts, the wall-time split)."""
 
 from __future__ import annotations
 
@@ -116,6 +117,41 @@ def format_verdicts(report: dict[str, Any]) -> str | None:
         f"; does not beat {'; '.join(kept)}" if kept else "")
 
 
+def budget(runs: list[dict[str, Any]], wall_time_s: float | None = None) -> dict[str, Any]:
+    """What the learning cost: ``robot_episodes``, every run on the robot the learning uses
+    (probes, episodes, blend falls, the final run, identification runs), apart from
+    ``baseline_runs``; ``model_rollouts`` (whole-cycle predictions of the cycle search) and
+    ``model_steps`` (one-step predictions, of either search); and the wall time, s, split into
+    ``robot`` (the learning's runs), ``identification`` (model identification, where a
+    predictor does it), ``optimisation`` (planning), ``model_fit`` (predictor fits) and
+    ``baselines`` (the baseline runs), beside the job's ``total``."""
+    learning = [r for r in runs if r["kind"] != BASELINE_KIND]
+    baselines = [r for r in runs if r["kind"] == BASELINE_KIND]
+
+    def total(rows: list[dict[str, Any]], key: str) -> float:
+        return float(sum(r.get(key) or 0.0 for r in rows))
+
+    return {"robot_episodes": len(learning), "baseline_runs": len(baselines),
+            "model_rollouts": int(total(runs, "model_rollouts")),
+            "model_steps": int(total(runs, "model_steps")),
+            "wall_s": {"robot": total(learning, "execute_s"),
+                       "identification": total(runs, "identification_s"),
+                       "optimisation": total(runs, "planning_s"),
+                       "model_fit": total(runs, "fit_s"),
+                       "baselines": total(baselines, "execute_s"), "total": wall_time_s}}
+
+
+def format_budget(report: dict[str, Any]) -> str:
+    """One line of ``budget``: the robot's and the model's counts and the wall-time split."""
+    cost = budget(report["runs"], report.get("wall_time_s"))
+    wall = cost["wall_s"]
+    split = ", ".join(f"{name.replace('_', ' ')} {wall[name]:.1f} s" for name in (
+        "robot", "identification", "optimisation", "model_fit", "baselines"))
+    return (f"budget: {cost['robot_episodes']} robot episodes (+{cost['baseline_runs']} "
+            f"baseline runs), {cost['model_rollouts']} model rollouts, {cost['model_steps']} "
+            f"model steps; wall: {split}")
+
+
 def comparison(report: dict[str, Any]) -> dict[str, Any] | None:
     """The first episode (the unoptimised motion at the start scale) against the learned run
     (``learned``, at the highest scale where a plan stood). None before the final run."""
@@ -156,6 +192,7 @@ def format_report(report: dict[str, Any]) -> str:
     verdict = format_verdicts(report)
     if verdict is not None:
         lines.append(verdict)
+    lines.append(format_budget(report))
     if "wall_time_s" in report:
         invocations = report.get("invocations", 1)
         lines.append(f"wall time {report['wall_time_s']:.1f} s"

@@ -236,3 +236,28 @@ def test_every_field_has_a_flag_with_its_help_or_is_excluded_by_name(capsys):
     assert (added.kp, added.exploration, added.hold_duration) == (200.0, 0.05, 0.2)
     assert added.probe_scales == (0.5, 0.2) and added.objective_weights == (1.0, 1.0, 1.0)
     assert added.epsilon_phase == 0.1
+
+
+@pytest.mark.parametrize("motion", [[], ["walk.bvh"], ["walk.npz"]], ids=["gait", "bvh", "npz"])
+def test_method_thesis_is_the_defaults_of_2026_12_17_under_the_flags(motion):
+    from planner.methods import METHODS
+
+    def config(*argv):
+        return config_from_args(_parser().parse_args([*motion, *argv]))
+
+    # today the preset is the defaults, so cases 1–2 repeat to the digit under it
+    assert config("--method", "thesis") == config()
+    assert LearningConfig(**METHODS["thesis"]) == LearningConfig()
+    assert config().search == "greedy" and config().tempo == "free"
+    # the motion's own settings, then the flags given, go over the preset
+    told = config("--method", "thesis", "--balance", "off", "--search", "cma", "--seed", "3")
+    assert not told.balance and told.search == "cma" and told.seed == 3
+    if motion == ["walk.bvh"]:
+        assert config("--method", "thesis").pressure_weight == MOCAP_LEARNING["pressure_weight"]
+
+
+def test_an_unknown_method_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        _parser().parse_args(["--method", "fastest"])
+    assert exit_info.value.code == ExitCode.USAGE
+    assert "--method" in capsys.readouterr().err

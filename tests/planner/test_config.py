@@ -26,7 +26,9 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
  "balance": true, "balance_options": {"min_clearance": 0.01}, "contacts": "motion",
  "learned_plan": "last", "min_step_fraction": 0.5}""")
 
-NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0}
+NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
+                  "search": "greedy", "cycle_population": 12, "cycle_generations": 20,
+                  "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2}
 """Settings added since ``SAVED`` was written, at their defaults."""
 
 
@@ -49,6 +51,12 @@ def test_config_rejects_bad_settings_by_name():
         LearningConfig(exploration=-0.1)
     with pytest.raises(LearningError, match="unknown learning settings"):
         LearningConfig.from_dict({"mdoe": "phase"})
+    with pytest.raises(LearningError, match="cycle_population is 1, expected >= 2"):
+        LearningConfig(cycle_population=1)
+    with pytest.raises(LearningError, match="cycle_rate_knots is 2, expected 0 or an int >= 3"):
+        LearningConfig(cycle_rate_knots=2)
+    with pytest.raises(LearningError, match="cycle_generations"):
+        LearningConfig(cycle_generations=0)
 
 
 def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
@@ -58,7 +66,7 @@ def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
                        "epsilon_phase_rule": ("max", "median"),
                        "optimiser": ("fast", "brute_force"),
                        "contacts": ("heights", "motion"), "learned_plan": ("best", "last"),
-                       "tempo": TEMPO_MODES}
+                       "tempo": TEMPO_MODES, "search": ("greedy", "cma")}
     for name, allowed in choices.items():
         for value in allowed:
             config = LearningConfig(**{name: value})

@@ -18,7 +18,7 @@ from planner.exceptions import LearningError
 from planner.learning import LearningLoop
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
-from planner.report import gamma
+from planner.report import format_report, gamma
 from planner.runner import scale_coords
 from planner.tempo import peak_joint_speed, retime_coords
 
@@ -356,3 +356,57 @@ def test_every_run_reports_its_peak_joint_speed_against_the_limit(gentle, tmp_pa
         assert run["peak_joint_speed"] == peak.to_dict()
         assert run["peak_joint_speed"]["worst_limit"] > 0
         assert 0 < run["peak_joint_speed"]["worst_ratio"] < 1  # the gentle sway is slow
+
+
+@pytest.mark.parametrize(("search", "tempo"), [("cma", "free"), ("cma", "source"),
+                                               ("greedy", "free")])
+def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
+        gentle, tmp_path, search, tempo):
+    settings = {"search": search, "tempo": tempo, "cycle_population": 6,
+                "cycle_generations": 3}
+    loop = _loop(gentle, tmp_path, **settings)
+    runs = loop.run(progress=False).runs
+    plans = [loop.store.plan(k) for k in (0, 1)]
+    assert all(p.metadata["search"] == search for p in plans)
+    for run, plan in zip(runs, plans, strict=False):
+        assert run["search"] == search and run["plan_steps"] == plan.n_steps
+        assert run["model_rollouts"] == plan.metadata["model_rollouts"]
+        assert run["model_steps"] == plan.metadata["model_steps"] > 0
+    if search == "cma":
+        fewest, nominal, most = loop.cycle_durations(1.0)
+        assert all(fewest <= p.n_steps <= most for p in plans)
+        if tempo == "source":
+            assert (fewest, nominal, most) == (90, 100, 110)
+        # the first plan starts from the unoptimised cycle, the second from the first plan
+        assert plans[0].metadata["model_rollouts"] == 1 + 6 * 3
+        assert plans[1].metadata["model_rollouts"] in (1 + 6 * 3, 2 + 6 * 3)
+        assert plans[0].metadata["best_predicted_cost"] <= plans[0].metadata[
+            "zero_predicted_cost"]
+        # executed as planned: the second episode runs the first plan's coordinates
+        np.testing.assert_allclose(loop.store.executed(1)["coords"], plans[0].coords)
+    else:
+        assert all(r.get("model_rollouts") in (None, 0) for r in runs)
+    report = loop.report()
+    budget = report["budget"]
+    baselines = [r for r in runs if r["kind"] == "baseline"]
+    assert budget["robot_episodes"] == len(runs) - len(baselines) == 3
+    assert budget["baseline_runs"] == len(baselines) > 0
+    assert budget["model_rollouts"] == sum(r.get("model_rollouts") or 0 for r in runs)
+    assert (budget["model_rollouts"] > 0) == (search == "cma")
+    wall = budget["wall_s"]
+    assert wall["robot"] == pytest.approx(sum(r["execute_s"] for r in runs[:3]))
+    assert wall["baselines"] == pytest.approx(sum(r["execute_s"] for r in baselines))
+    assert wall["optimisation"] == pytest.approx(sum(p.metadata["timings"]["planning_s"]
+                                                     for p in plans))
+    assert wall["identification"] == 0 and wall["total"] >= wall["robot"] + wall["baselines"]
+    assert f"budget: 3 robot episodes (+{len(baselines)} baseline runs)" in format_report(
+        report)
+
+
+def test_a_cycle_search_job_resumes_with_identical_results(gentle, tmp_path):
+    settings = {"search": "cma", "cycle_population": 4, "cycle_generations": 2,
+                "episodes_per_scale": 3}
+    whole = _loop(gentle, tmp_path / "whole", **settings).run(progress=False).runs
+    _loop(gentle, tmp_path / "parts", **settings).run(progress=False, max_runs=2)
+    resumed = _loop(gentle, tmp_path / "parts", **settings).run(progress=False).runs
+    assert (json.dumps(_without_timings(resumed)) == json.dumps(_without_timings(whole)))

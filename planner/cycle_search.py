@@ -1,0 +1,171 @@
+"""``CycleSearch``: whole-cycle optimisation (issue 14 item 5) — CMA-ES (``cma``) over the few
+parameters of a cycle (``planner.cycle_parameters.CycleParameterisation``), each candidate
+judged by a model rollout over the whole cycle (``planner.cycle_predictor.CyclePredictor``).
+
+A candidate's cost is the objective Γ (``planner.objective``: the gyro term, plus the
+centre-of-pressure term when it is on) averaged over the predicted states of ``rollout_cycles``
+repetitions of its cycle, the measure the loop applies to a run (``measured_cost``), plus
+``out_of_range_cost`` per predictor input outside its training range, averaged likewise, where
+the predictor reports it (``RangeReportingCyclePredictor``). The tempo bound is in the
+parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
+
+CMA-ES runs ``generations`` generations of ``population`` candidates from a start vector (the
+zero vector, the unoptimised cycle, or a warm start) with step size ``SIGMA0``; the start and the
+zero vector are evaluated too, so the plan is never predicted worse than either. Sampling draws
+from a generator seeded with ``seed`` (numpy's global state is left alone).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from hoap2_description.fileio import software_versions
+from planner.cycle_parameters import CycleParameterisation
+from planner.cycle_predictor import CyclePredictor, RangeReportingCyclePredictor
+from planner.episode import Episode
+from planner.exceptions import PredictionDivergedError, SearchSpaceError
+from planner.objective import Objective
+from planner.plan import Plan
+
+SIGMA0 = 0.3
+"""CMA-ES's initial step size in the parameters' units (each bounded to [−1, 1])."""
+DIVERGED_COST = 1e12
+"""The cost CMA-ES is told for a candidate whose predicted Γ is not finite (it ranks last)."""
+
+
+class CycleSearch:
+    """predictor: a ``CyclePredictor``.  parameters: the ``CycleParameterisation`` searched.
+    objective: Γ of (K, S) states.  to_joints: (L, n) coordinates → (L, m) joint angles, rad
+    (the subspace the plan is executed in); joint_names: its m names.
+    population / generations: CMA-ES's λ and its number of generations (≥ 2 and ≥ 1).
+    rollout_cycles: repetitions of a candidate cycle each rollout predicts (≥ 1).
+    out_of_range_cost: cost per predictor input outside its training range, ≥ 0.
+    seed: seeds the sampling.
+    """
+
+    def __init__(self, predictor: CyclePredictor, parameters: CycleParameterisation,
+                 objective: Objective, to_joints: Callable[[np.ndarray], np.ndarray],
+                 joint_names: Sequence[str], *, population: int = 12, generations: int = 20,
+                 rollout_cycles: int = 2, out_of_range_cost: float = 0.0,
+                 seed: int = 0) -> None:
+        if not isinstance(predictor, CyclePredictor):
+            raise SearchSpaceError(f"{type(predictor).__name__} is not a CyclePredictor "
+                                   "(it has no predict_cycles)")
+        if population < 2 or generations < 1 or rollout_cycles < 1:
+            raise SearchSpaceError(f"population {population}, generations {generations}, "
+                                   f"rollout_cycles {rollout_cycles}: expected population ≥ 2, "
+                                   "generations ≥ 1 and rollout_cycles ≥ 1")
+        if not out_of_range_cost >= 0:
+            raise SearchSpaceError(f"out_of_range_cost is {out_of_range_cost}, expected ≥ 0")
+        self.predictor, self.parameters, self.objective = predictor, parameters, objective
+        self.to_joints, self.joint_names = to_joints, tuple(joint_names)
+        self.population, self.generations = int(population), int(generations)
+        self.rollout_cycles = int(rollout_cycles)
+        self.out_of_range_cost = float(out_of_range_cost)
+        self.seed = int(seed)
+
+    def costs(self, context: Episode, vectors: Sequence[np.ndarray]) -> tuple[np.ndarray, int]:
+        """(K,) predicted Γ of the cycles of K parameter vectors, continued from ``context``
+        (non-finite where the rollout diverged), and the model steps (one-step predictions)
+        the rollouts took."""
+        cycles = [np.tile(self.parameters.coords(x), (self.rollout_cycles, 1)) for x in vectors]
+        if isinstance(self.predictor, RangeReportingCyclePredictor):
+            rollouts = self.predictor.rollout_cycles(context, cycles)
+            states = [r.states for r in rollouts]
+            outside = [self.out_of_range_cost * r.out_of_range.mean() for r in rollouts]
+        else:
+            states = self.predictor.predict_cycles(context, cycles)
+            outside = [0.0] * len(cycles)
+        with np.errstate(all="ignore"):
+            values = np.array([float(np.mean(self.objective(s))) + o
+                               for s, o in zip(states, outside, strict=True)])
+        return values, sum(len(c) for c in cycles)
+
+    def plan(self, context: Episode, command_period: float, *,
+             start: np.ndarray | None = None, episode: int | None = None) -> Plan:
+        """The cycle of least predicted Γ found from ``start`` (default: the zero vector), as a
+        ``Plan`` continuing ``context``. Raises ``PredictionDivergedError`` when no candidate
+        has a finite predicted Γ."""
+        import cma
+
+        started = time.perf_counter()
+        zero = self.parameters.zero()
+        x0 = zero if start is None else np.clip(np.asarray(start, dtype=float), -1, 1)
+        if x0.shape != zero.shape:
+            raise SearchSpaceError(f"start vector has shape {x0.shape}, expected {zero.shape}")
+        rng = np.random.default_rng(self.seed)
+        lower, upper = self.parameters.bounds
+        strategy = cma.CMAEvolutionStrategy(x0, SIGMA0, {
+            "popsize": self.population, "maxiter": self.generations,
+            "bounds": [lower.tolist(), upper.tolist()], "seed": np.nan,
+            "randn": lambda *shape: rng.standard_normal(shape), "verbose": -9, "verb_log": 0,
+            "verb_disp": 0, "tolfun": 0.0, "tolx": 0.0})
+        firsts = [x0, zero] if np.any(x0 != zero) else [x0]
+        first_costs, steps = self.costs(context, firsts)
+        best_x, best_cost = min(zip(firsts, first_costs, strict=True),
+                                key=lambda pair: _rankable(pair[1]))
+        rollouts, generations = len(firsts), 0
+        while generations < self.generations and not strategy.stop():
+            candidates = [np.asarray(c) for c in strategy.ask()]
+            values, taken = self.costs(context, candidates)
+            rollouts, steps = rollouts + len(candidates), steps + taken
+            generations += 1
+            strategy.tell(candidates, [_rankable(v) for v in values])
+            k = int(np.argmin([_rankable(v) for v in values]))
+            if _rankable(values[k]) < _rankable(best_cost):
+                best_x, best_cost = np.clip(candidates[k], -1, 1), values[k]
+        if not np.isfinite(best_cost):
+            raise PredictionDivergedError(
+                f"the predictor's rollouts diverged for all {rollouts} candidate cycles: no "
+                "candidate has a finite predicted Γ")
+        return self._plan(context, best_x, command_period, {
+            "model_rollouts": rollouts, "generations": generations,
+            "model_steps": steps, "best_predicted_cost": float(best_cost),
+            "start_predicted_cost": float(first_costs[0]),
+            "zero_predicted_cost": float(first_costs[-1]), "episode": episode,
+            "planning_s": time.perf_counter() - started})
+
+    def _plan(self, context: Episode, x: np.ndarray, command_period: float,
+              found: dict[str, Any]) -> Plan:
+        coords = self.parameters.coords(x)
+        if isinstance(self.predictor, RangeReportingCyclePredictor):
+            rollout = self.predictor.rollout_cycles(context, [coords])[0]
+            states, outside = rollout.states, rollout.out_of_range
+        else:
+            states = self.predictor.predict_cycles(context, [coords])[0]
+            outside = np.zeros(len(coords), dtype=int)
+        history = getattr(self.predictor, "history", None)
+        initial_states, initial_actions = (history(context) if history is not None else
+                                           (context.states[-1:], context.actions[:0]))
+        return Plan(
+            coords=coords, phase=coords[0, 0] + np.concatenate(
+                [[0.0], np.cumsum(np.mod(np.diff(coords[:, 0]), 2 * np.pi))]),
+            joint_names=self.joint_names,
+            q=np.asarray(self.to_joints(coords), dtype=float).reshape(len(coords), -1),
+            command_period=command_period, predicted_states=states,
+            predicted_cost=self.objective(states), out_of_range=outside,
+            initial_states=initial_states, initial_actions=initial_actions,
+            metadata=self._metadata(x, found))
+
+    def _metadata(self, x: np.ndarray, found: dict[str, Any]) -> dict[str, Any]:
+        return {
+            "search": "cma", "parameters": self.parameters.describe(x),
+            "population": self.population, "max_generations": self.generations,
+            "rollout_cycles": self.rollout_cycles, "sigma0": SIGMA0,
+            "out_of_range_cost": self.out_of_range_cost, "objective": self.objective.describe(),
+            "predictor": (self.predictor.describe() if hasattr(self.predictor, "describe")
+                          else {"kind": type(self.predictor).__name__}),
+            "seed": self.seed, "episode": found.pop("episode"), "completed": True,
+            "start_phase": float(self.parameters.base[0, 0]),
+            "timings": {"planning_s": found.pop("planning_s"),
+                        "candidates_evaluated": found["model_rollouts"]},
+            **found, "software_versions": software_versions(),
+        }
+
+
+def _rankable(cost: float) -> float:
+    return float(cost) if np.isfinite(cost) else DIVERGED_COST

@@ -1,0 +1,122 @@
+"""CMA-ES over a cycle's parameters finds the cycle of least predicted Γ."""
+
+import numpy as np
+import pytest
+
+from planner.cycle_parameters import CycleParameterisation
+from planner.cycle_predictor import RolloutCyclePredictor
+from planner.cycle_search import CycleSearch
+from planner.episode import Episode
+from planner.exceptions import PredictionDivergedError, SearchSpaceError
+from planner.objective import GyroObjective
+
+TWO_PI = 2 * np.pi
+
+
+class KnownMinimum:
+    """A CyclePredictor whose "gyro" is zero only for a cycle of ``best_steps`` commands at an
+    even tempo, ``shift`` above the base in r: (steps − best) / best, the phase step's spread,
+    and r's offset from base r + shift."""
+
+    def __init__(self, base_r, best_steps: int, shift: float) -> None:
+        self.base_r, self.best_steps, self.shift = base_r, best_steps, shift
+        self.calls = 0
+
+    def predict_cycles(self, context, cycles):
+        self.calls += 1
+        out = []
+        for cycle in cycles:
+            steps = np.mod(np.diff(cycle[:, 0], append=cycle[0, 0]), TWO_PI)
+            spread = (steps - TWO_PI / len(cycle)) * len(cycle)
+            offset = cycle[:, 1] - self.base_r(cycle[:, 0]) - self.shift
+            out.append(np.column_stack([np.full(len(cycle), (len(cycle) - self.best_steps)
+                                                / self.best_steps), spread, offset]))
+        return out
+
+
+def _even_cycle(curve, steps: int) -> np.ndarray:
+    phi = TWO_PI * np.arange(steps) / steps
+    return np.column_stack([phi, curve.g(phi)])
+
+
+def test_the_search_finds_a_known_minimum(curve):
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=4, offset_knots=4,
+                                       offset_bounds=0.5)
+    predictor = KnownMinimum(lambda phi: curve.g(phi)[:, 0], 75, 0.1)
+    search = CycleSearch(predictor, parameters, GyroObjective(), curve.to_joints,
+                         curve.joint_names, population=12, generations=100, rollout_cycles=1,
+                         seed=3)
+    context = Episode(np.zeros((5, 3)), base[:5])
+    plan = search.plan(context, 0.01, episode=4)
+    assert abs(plan.n_steps - 75) <= 1
+    np.testing.assert_allclose(plan.coords[:, 1] - curve.g(plan.coords[:, 0])[:, 0], 0.1,
+                               atol=0.02)
+    meta = plan.metadata
+    assert meta["best_predicted_cost"] < 1e-3 < meta["zero_predicted_cost"]
+    assert meta["model_rollouts"] == 1 + 12 * meta["generations"] and meta["generations"] == 100
+    assert meta["model_steps"] > meta["model_rollouts"] * 40
+    assert meta["episode"] == 4 and meta["timings"]["planning_s"] > 0
+    assert meta["parameters"]["steps"] == plan.n_steps
+    np.testing.assert_allclose(plan.q, curve.to_joints(plan.coords))
+    assert np.all(np.diff(plan.phase) > 0)
+    # seeded: the same search again finds the same plan
+    again = CycleSearch(predictor, parameters, GyroObjective(), curve.to_joints,
+                        curve.joint_names, population=12, generations=100, rollout_cycles=1,
+                        seed=3).plan(context, 0.01)
+    np.testing.assert_array_equal(again.coords, plan.coords)
+
+
+def test_the_search_on_a_learned_model_finds_its_best_step_and_offsets(curve, bowl_rbf,
+                                                                       synthetic):
+    """``bowl_gyro`` is calm at a phase step of ``best_step`` ≈ 2π / 90 with the action
+    ``best_offsets`` off the curve: the search on the fitted RBF's rollouts, continued from two
+    recorded cycles of the base (as the loop continues from its last episode), finds both."""
+    base = _even_cycle(curve, 70)
+    recorded = np.vstack([base, base])
+    context = Episode(synthetic.bowl_gyro(recorded, curve, np.random.default_rng(5)), recorded)
+    parameters = CycleParameterisation(base, 50, 70, 110, rate_knots=0, offset_knots=3,
+                                       offset_bounds=0.3)
+    search = CycleSearch(RolloutCyclePredictor(bowl_rbf), parameters, GyroObjective(),
+                         curve.to_joints, curve.joint_names, population=10, generations=25,
+                         rollout_cycles=1, seed=1)
+    plan = search.plan(context, 0.01)
+    assert abs(plan.n_steps - TWO_PI / synthetic.best_step) <= 8
+    offsets = plan.coords[:, 1:] - curve.g(plan.coords[:, 0])
+    np.testing.assert_allclose(np.median(offsets, axis=0), synthetic.best_offsets, atol=0.05)
+    assert plan.metadata["best_predicted_cost"] < 0.2 * plan.metadata["zero_predicted_cost"]
+    # the plan's predicted states are its own rollout from the context
+    direct = bowl_rbf.rollout(*RolloutCyclePredictor(bowl_rbf).history(context), plan.coords,
+                              warn=False)
+    np.testing.assert_allclose(plan.predicted_states, direct.states, atol=1e-6)
+
+
+def test_a_warm_start_is_kept_when_nothing_beats_it(curve):
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=4)
+    predictor = KnownMinimum(lambda phi: curve.g(phi)[:, 0], 100, 0.0)
+    search = CycleSearch(predictor, parameters, GyroObjective(), curve.to_joints,
+                         curve.joint_names, population=4, generations=1, rollout_cycles=1)
+    start = np.array([1.0, 0, 0, 0, 0])
+    plan = search.plan(Episode(np.zeros((3, 3)), base[:3]), 0.01, start=start)
+    assert plan.n_steps == 100 and plan.metadata["start_predicted_cost"] == pytest.approx(0)
+    assert plan.metadata["model_rollouts"] == 2 + 4  # the start, the zero vector, one generation
+
+
+def test_diverged_rollouts_and_bad_settings_raise(curve):
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100)
+
+    class Diverging:
+        def predict_cycles(self, context, cycles):
+            return [np.full((len(c), 3), np.nan) for c in cycles]
+
+    search = CycleSearch(Diverging(), parameters, GyroObjective(), curve.to_joints,
+                         curve.joint_names, population=4, generations=2)
+    with pytest.raises(PredictionDivergedError, match="diverged for all 9 candidate cycles"):
+        search.plan(Episode(np.zeros((3, 3)), base[:3]), 0.01)
+    with pytest.raises(SearchSpaceError, match="population 1"):
+        CycleSearch(Diverging(), parameters, GyroObjective(), curve.to_joints,
+                    curve.joint_names, population=1)
+    with pytest.raises(SearchSpaceError, match="not a CyclePredictor"):
+        CycleSearch(object(), parameters, GyroObjective(), curve.to_joints, curve.joint_names)
