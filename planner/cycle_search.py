@@ -35,6 +35,13 @@ SIGMA0 = 0.3
 """CMA-ES's initial step size in the parameters' units (each bounded to [−1, 1])."""
 DIVERGED_COST = 1e12
 """The cost CMA-ES is told for a candidate whose predicted Γ is not finite (it ranks last)."""
+TRUST_FACTOR = 10.0
+"""A model whose rollout of the cycle just run predicts a Γ more than this many times the
+measured one (or under 1 / this) is not trusted to rank cycles: after one episode the TD-RBF's
+closed-loop rollout of the reference gait grows to Γ ≈ 1e5 within a cycle whose measured Γ is
+0.08, and repeating that cycle does not mend it (Γ 1e43 after two), while one other cycle does
+(docs/experiments/2026-12-17-whole-cycle-search.md). The plan is then an exploratory cycle:
+the start vector moved by a seeded draw of N(0, SIGMA0²) per parameter, clipped to the bounds."""
 
 
 class CycleSearch:
@@ -86,10 +93,13 @@ class CycleSearch:
         return values, sum(len(c) for c in cycles)
 
     def plan(self, context: Episode, command_period: float, *,
-             start: np.ndarray | None = None, episode: int | None = None) -> Plan:
+             start: np.ndarray | None = None, episode: int | None = None,
+             reference: tuple[np.ndarray, float] | None = None) -> Plan:
         """The cycle of least predicted Γ found from ``start`` (default: the zero vector), as a
-        ``Plan`` continuing ``context``. Raises ``PredictionDivergedError`` when no candidate
-        has a finite predicted Γ."""
+        ``Plan`` continuing ``context``. ``reference``: the (L, n) coordinates of the cycle just
+        run and its measured Γ, to check the model against first (``TRUST_FACTOR``; failed, the
+        plan is an exploratory cycle and its metadata's ``untrusted`` says why). Raises
+        ``PredictionDivergedError`` when no candidate has a finite predicted Γ."""
         import cma
 
         started = time.perf_counter()
@@ -98,6 +108,14 @@ class CycleSearch:
         if x0.shape != zero.shape:
             raise SearchSpaceError(f"start vector has shape {x0.shape}, expected {zero.shape}")
         rng = np.random.default_rng(self.seed)
+        untrusted = None if reference is None else self._distrust(context, *reference)
+        if untrusted is not None:
+            drawn = np.clip(x0 + SIGMA0 * rng.standard_normal(len(x0)), -1, 1)
+            return self._plan(context, drawn, command_period, {
+                "model_rollouts": 1, "generations": 0,
+                "model_steps": self.rollout_cycles * len(reference[0]),
+                "best_predicted_cost": None, "untrusted": untrusted, "episode": episode,
+                "planning_s": time.perf_counter() - started})
         lower, upper = self.parameters.bounds
         strategy = cma.CMAEvolutionStrategy(x0, SIGMA0, {
             "popsize": self.population, "maxiter": self.generations,
@@ -129,6 +147,18 @@ class CycleSearch:
             "zero_predicted_cost": float(first_costs[-1]), "episode": episode,
             "planning_s": time.perf_counter() - started})
 
+    def _distrust(self, context: Episode, coords: np.ndarray, measured: float) -> str | None:
+        """Why the model cannot rank cycles (its rollout of ``coords``, the cycle just run,
+        against that run's ``measured`` Γ: ``TRUST_FACTOR``), or None when it can."""
+        predicted = self.predictor.predict_cycles(
+            context, [np.tile(coords, (self.rollout_cycles, 1))])[0]
+        with np.errstate(all="ignore"):
+            gamma = float(np.mean(self.objective(predicted)))
+        if np.isfinite(gamma) and measured / TRUST_FACTOR <= gamma <= TRUST_FACTOR * measured:
+            return None
+        return (f"the model's rollout of the cycle just run predicts Γ {gamma:.3g} against the "
+                f"measured {measured:.3g} (beyond {TRUST_FACTOR:g}× either way)")
+
     def _plan(self, context: Episode, x: np.ndarray, command_period: float,
               found: dict[str, Any]) -> Plan:
         coords = self.parameters.coords(x)
@@ -138,6 +168,9 @@ class CycleSearch:
         else:
             states = self.predictor.predict_cycles(context, [coords])[0]
             outside = np.zeros(len(coords), dtype=int)
+        # a diverged rollout (an exploratory plan's may be) is recorded clipped
+        states = np.clip(np.nan_to_num(states, nan=DIVERGED_COST, posinf=DIVERGED_COST,
+                                       neginf=-DIVERGED_COST), -DIVERGED_COST, DIVERGED_COST)
         history = getattr(self.predictor, "history", None)
         initial_states, initial_actions = (history(context) if history is not None else
                                            (context.states[-1:], context.actions[:0]))

@@ -470,7 +470,8 @@ class LearningLoop:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                plan = (self._cycle_plan(predictor, scale, index) if config.search == "cma"
+                plan = (self._cycle_plan(predictor, scale, index, coords,
+                                         summary["measured_cost"]) if config.search == "cma"
                         else self._greedy_plan(predictor, index, min_phase_step,
                                                epsilon_phase, max_steps))
             except PredictionDivergedError as error:
@@ -478,6 +479,10 @@ class LearningLoop:
                 summary["change"] = f"no plan: {error}; the next run repeats this run's cycle"
                 log.warning("run %d: %s", index, summary["change"])
         summary["warnings"] = [str(w.message) for w in caught]
+        if plan is not None and plan.metadata.get("untrusted"):
+            summary["change"] = (f"not planned: {plan.metadata['untrusted']}; the next run "
+                                 "explores a cycle drawn around the last plan's")
+            log.warning("run %d: %s", index, summary["change"])
         if plan is None:
             planned, subspace = coords, self.subspace
         else:
@@ -534,11 +539,13 @@ class LearningLoop:
                              model_steps=plan.metadata["timings"]["candidates_evaluated"])
         return plan
 
-    def _cycle_plan(self, predictor: Predictor, scale: float, index: int) -> Plan:
+    def _cycle_plan(self, predictor: Predictor, scale: float, index: int, coords: np.ndarray,
+                    measured_cost: float | None) -> Plan:
         """``search`` "cma": the whole-cycle search (``CycleSearch``) over the source cycle at
         ``scale`` (``CycleParameterisation``, durations ``cycle_durations``), on rollouts of
         the predictor from the last episode, warm-started from the last plan's parameters
-        where it was made so too."""
+        where it was made so too, once the model's rollout of the cycle just run (``coords``)
+        agrees with its ``measured_cost`` (``CycleSearch.plan``'s ``reference``)."""
         config = self.config
         fewest, nominal, most = self.cycle_durations(scale)
         parameters = CycleParameterisation(
@@ -562,7 +569,9 @@ class LearningLoop:
             vector = previous.get("parameters", {}).get("vector")
             if previous.get("search") == "cma" and len(vector) == parameters.dim:
                 start = np.array(vector)
-        return search.plan(self.episodes[-1], self.command_period, start=start, episode=index)
+        reference = None if measured_cost is None else (coords, measured_cost)
+        return search.plan(self.episodes[-1], self.command_period, start=start, episode=index,
+                           reference=reference)
 
     def cycle_durations(self, scale: float) -> tuple[int, int, int]:
         """(fewest, nominal, most) command periods per cycle of a whole-cycle plan at ``scale``:

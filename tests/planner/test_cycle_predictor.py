@@ -13,12 +13,13 @@ from planner.exceptions import InvalidEpisodeError, ShapeError
 from planner.narx import NARX
 from planner.rbf import TimeDelayRBF
 
+STEP_PREDICTORS = {"rbf": lambda: TimeDelayRBF(max_kernels=300, seed=1),
+                   "narx": lambda: NARX(hidden=6, max_iterations=150, seed=1)}
 
-@pytest.fixture(scope="module", params=["rbf", "narx"])
+
+@pytest.fixture(scope="module", params=sorted(STEP_PREDICTORS))
 def fitted(request, resonant_episodes):
-    if request.param == "rbf":
-        return TimeDelayRBF(max_kernels=300, seed=1).fit(resonant_episodes[:4])
-    return NARX(hidden=6, max_iterations=150, seed=1).fit(resonant_episodes[:4])
+    return STEP_PREDICTORS[request.param]().fit(resonant_episodes[:4])
 
 
 def test_batched_cycles_match_the_predictors_own_rollout(fitted, resonant_episodes):

@@ -120,3 +120,27 @@ def test_diverged_rollouts_and_bad_settings_raise(curve):
                     curve.joint_names, population=1)
     with pytest.raises(SearchSpaceError, match="not a CyclePredictor"):
         CycleSearch(object(), parameters, GyroObjective(), curve.to_joints, curve.joint_names)
+
+
+def test_a_model_that_does_not_reproduce_the_cycle_just_run_explores_instead(curve):
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=4)
+    predictor = KnownMinimum(lambda phi: curve.g(phi)[:, 0], 75, 0.0)
+    search = CycleSearch(predictor, parameters, GyroObjective(), curve.to_joints,
+                         curve.joint_names, population=4, generations=1, rollout_cycles=1,
+                         seed=2)
+    context = Episode(np.zeros((3, 3)), base[:3])
+    predicted = (60 - 75) ** 2 / 75 ** 2  # KnownMinimum's Γ of the base: its duration term
+    trusted = search.plan(context, 0.01, reference=(base, 3 * predicted))
+    assert "untrusted" not in trusted.metadata and trusted.metadata["model_rollouts"] == 1 + 4
+    for measured in (predicted / 11, 11 * predicted):
+        explored = search.plan(context, 0.01, reference=(base, measured))
+        meta = explored.metadata
+        assert "cannot" not in meta["untrusted"] and f"{measured:.3g}" in meta["untrusted"]
+        assert meta["model_rollouts"] == 1 and meta["generations"] == 0
+        # a seeded draw around the start (here the zero vector): a cycle other than the base
+        vector = np.array(meta["parameters"]["vector"])
+        assert 0 < np.abs(vector).max() <= 1 and not np.allclose(explored.coords[:5], base[:5])
+        np.testing.assert_array_equal(
+            vector, search.plan(context, 0.01, reference=(base, measured)).metadata[
+                "parameters"]["vector"])

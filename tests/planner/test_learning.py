@@ -377,11 +377,15 @@ def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
         assert all(fewest <= p.n_steps <= most for p in plans)
         if tempo == "source":
             assert (fewest, nominal, most) == (90, 100, 110)
-        # the first plan starts from the unoptimised cycle, the second from the first plan
-        assert plans[0].metadata["model_rollouts"] == 1 + 6 * 3
-        assert plans[1].metadata["model_rollouts"] in (1 + 6 * 3, 2 + 6 * 3)
-        assert plans[0].metadata["best_predicted_cost"] <= plans[0].metadata[
-            "zero_predicted_cost"]
+        # each plan is searched from the last one (or the unoptimised cycle), or, where the
+        # model does not reproduce the run just done, explores a drawn cycle instead
+        for run, plan in zip(runs, plans, strict=False):
+            meta = plan.metadata
+            if meta.get("untrusted"):
+                assert meta["model_rollouts"] == 1 and "explores" in run["change"]
+            else:
+                assert meta["model_rollouts"] in (1 + 6 * 3, 2 + 6 * 3)
+                assert meta["best_predicted_cost"] <= meta["zero_predicted_cost"]
         # executed as planned: the second episode runs the first plan's coordinates
         np.testing.assert_allclose(loop.store.executed(1)["coords"], plans[0].coords)
     else:
