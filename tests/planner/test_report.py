@@ -7,6 +7,7 @@ import pytest
 from hoap2_description.fileio import software_versions_line
 from planner.report import (
     baseline_verdicts,
+    budget,
     comparison,
     format_report,
     format_table,
@@ -41,8 +42,9 @@ def test_table_aligns_columns():
 
 def test_report_has_one_row_per_run_and_the_comparison():
     text = format_report(REPORT)
-    assert len(text.splitlines()) == 1 + 2 + 4 + 2  # source, header, rule, runs, summary
-    assert text.splitlines()[-1] == ("stepping: yes (a sole lifted 40% of the time, 2.1 "
+    # source, header and rule, runs, summary, budget
+    assert len(text.splitlines()) == 1 + 2 + 4 + 2 + 1
+    assert text.splitlines()[-2] == ("stepping: yes (a sole lifted 40% of the time, 2.1 "
                                      "touch-downs per cycle; stepping needs 10% and 2)")
     assert "1.5s" in text  # the probe's fall time
     assert "initial 0.400 / 0.200 / 0.600 (scale 0.50) → learned 0.100 / 0.100 / 0.200" in text
@@ -130,3 +132,23 @@ def test_no_verdict_without_baselines_or_before_they_ran():
     partial["baselines"] = {**partial["baselines"], "best_even": None}
     assert [v["baseline"] for v in baseline_verdicts(partial)] == ["unoptimised",
                                                                    "learned_duration"]
+
+
+def test_the_budget_counts_robot_episodes_apart_from_baselines_and_model_rollouts():
+    runs = [{**run, "execute_s": 2.0} for run in REPORT["runs"]]
+    runs[1].update(model_rollouts=50, model_steps=5000, identification_s=1.5)
+    runs[2].update(model_rollouts=0, model_steps=700)
+    runs.append({**_run(4, "identification", 0.5, [0.1, 0.1, 0.1]), "execute_s": 3.0})
+    runs.append({**_run(5, "baseline", 0.5, [0.2, 0.2, 0.2]), "baseline": "unoptimised",
+                 "execute_s": 4.0})
+    cost = budget(runs, 30.0)
+    # the probe, both episodes, the final run and the identification run; not the baseline
+    assert cost["robot_episodes"] == 5 and cost["baseline_runs"] == 1
+    assert (cost["model_rollouts"], cost["model_steps"]) == (50, 5700)
+    assert cost["wall_s"] == {"robot": 11.0, "identification": 1.5, "optimisation": 1.0,
+                              "model_fit": pytest.approx(0.2), "baselines": 4.0,
+                              "total": 30.0}
+    line = format_report({**REPORT, "runs": runs}).splitlines()[-1]
+    assert line.startswith("budget: 5 robot episodes (+1 baseline runs), 50 model rollouts, "
+                           "5700 model steps; wall: robot 11.0 s, identification 1.5 s, "
+                           "optimisation 1.0 s, model fit 0.2 s, baselines 4.0 s")
