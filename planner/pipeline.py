@@ -58,12 +58,16 @@ CENTRES = ("origin", "home", "double_support")
 """Scaling centres of ``prepare_motion`` (see ``centre_posture``)."""
 STARTS = ("nearest_home", "double_support")
 """Cycle starts of ``prepare_motion``."""
-ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0}
-"""``retarget.IKOptions`` for a motion the robot is to learn: soles kept level in pitch (the
+ROBOT_RETARGET_OPTIONS = {"pitch_level_weight": 0.1, "balance_weight": 10.0,
+                          "torso_landmark": "chest", "stance_weight": 1000.0}
+"""``retarget_file`` options for a motion the robot is to learn: soles kept level in pitch (the
 robot has no toes) and the centre of mass kept over the support (the robot's mass is
 distributed unlike the human's). ``yaw_weight`` (hip and arm yaw held near home) is not used:
 it removes the retargeted hips' swing but makes the mocap motions learn worse
-(docs/experiments/2026-12-13-human-walk.md)."""
+(docs/experiments/2026-12-13-human-walk.md). A skeleton's torso stays on the robot's chest
+and its stance feet keep their lock weight (``torso_landmark``, ``stance_weight``): the CoM
+task holds the waist either way, and the learned CMU walk was tuned on that retargeting
+(retarget/README.md, "Waist pitch")."""
 
 MOCAP_LEARNING = {"epsilon_phase_rule": "median", "out_of_range_cost": 1.0,
                   "pressure_weight": 1000.0}

@@ -111,3 +111,35 @@ def _sole_rest_position(targets: RobotTargets, sole: str) -> np.ndarray:
     """(3,) the sole frame's position at the robot's zero pose (its rotation is the identity
     there: legs straight, soles level), in the frame of ``rest_positions``."""
     return robot_rest_points([sole], np.zeros((1, 3)))[0]
+
+
+def calibrate_waist(traj: MarkerTrajectory, markerset: MarkerSet) -> tuple[MarkerSet, dict]:
+    """``markerset`` with the robot point of its ``waist`` target fitted to the subject's pelvis.
+
+    The hip targets lie on the hip axis and leave the pelvis's pitch to the waist target (the
+    subject's lowest spine joint). Its robot point, on the trunk at the waist joint's height, is
+    turned fore or aft to the median direction of that joint from the subject's hip centre in
+    the pelvis's sagittal plane (forward = left-hip-to-right-hip × up), so that the robot's
+    pelvis is upright where the subject's is at its median tilt. Returns the new marker set and
+    the tilt (deg) and offset (m, trunk frame); unchanged without the targets or their markers.
+    """
+    needed = ("pelvis", "waist", "left_hip", "right_hip")
+    found = {t.name: t.landmark_for(traj.names) for t in markerset.targets if t.name in needed}
+    if any(found.get(n) is None for n in needed):
+        return markerset, {}
+    points = {n: landmark.evaluate(traj) for n, landmark in found.items()}
+    seen = np.logical_and.reduce([valid for _, valid in points.values()])
+    if seen.sum() < MIN_STANCE_FRAMES:
+        return markerset, {}
+    p = {n: position[seen] for n, (position, _) in points.items()}
+    forward = np.cross(p["left_hip"] - p["right_hip"], [0.0, 0.0, 1.0])
+    lumbar = p["waist"] - p["pelvis"]
+    tilt = float(np.median(np.arctan2(np.einsum("ij,ij->i", lumbar, forward)
+                                      / np.linalg.norm(forward, axis=1), lumbar[:, 2])))
+    waist = next(t for t in markerset.targets if t.name == "waist")
+    offset = (float(waist.offset[2] * np.tan(tilt)), waist.offset[1], waist.offset[2])
+    fitted = tuple(replace(t, offset=offset) if t.name == "waist" else t
+                   for t in markerset.targets)
+    report = {"pelvis_tilt_deg": np.degrees(tilt), "offset_before": list(waist.offset),
+              "offset_after": list(offset)}
+    return MarkerSet(markerset.name, markerset.description, fitted), report

@@ -78,7 +78,10 @@ class IKOptions:
         targets. The leg and arm targets hardly constrain the rotation about the limb's own
         axis, so without it the yaw joints absorb marker error and swing far wider than a
         human's hip rotation (about ±8°).
-    stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks.
+    stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks. At
+        1000 the skeleton presets' waist target (which pulls the trunk) let the locked foot
+        slide up to 4.9 mm/s; 3000 holds it under 1.7 mm/s for +0.05 mm of lower-body RMS
+        (docs/experiments/2026-12-17-waist-pitch-2.md).
     balance_weight: weight (per m²) of keeping the robot's centre of mass over its support
         (``hoap2_description.support``); 0 (default) follows the human's pelvis instead. The
         robot's mass is distributed unlike the human's (HOAP-2's trunk CoM lies behind its
@@ -102,7 +105,7 @@ class IKOptions:
     level_weight: float = 1e-3
     pitch_level_weight: float = 0.0
     yaw_weight: float = 0.0
-    stance_weight: float = 1000.0
+    stance_weight: float = 3000.0
     stance_settle: float = 0.1
     floor_weight: float = 100.0
     balance_weight: float = 0.0

@@ -4,7 +4,7 @@ A ``MarkerSet`` lists ``Target``s. Robot side: a robot frame, an offset in that 
 scale), a weight, and a parent target (the chain used for scaling, see ``retarget.scaling``).
 Human side: a ``Landmark`` expression with optional alternatives, the first whose markers the
 clip has being used. Standard targets (``STANDARD_TARGETS``: joint centres, toe, heel, pelvis,
-torso, head) carry their robot side; a user TOML file (schema in retarget/README.md) names
+waist, torso, head) carry their robot side; a user TOML file (schema in retarget/README.md) names
 them or defines its own, and may start from a preset or the structural mapping (``base``) and
 change only some targets (``MarkerSetOverride``).
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -109,8 +109,17 @@ def _sided() -> dict[str, StandardTarget]:
     return targets
 
 
+WAIST_JOINT_IN_TRUNK = (0.034, 0.0, 0.055)
+"""m: the origin of HOAP-2's waist_pitch joint in the trunk frame (hoap2.urdf)."""
+NECK_BASE_FRAME = "head_base"
+"""The robot frame at the base of the neck, on the torso link, level with the shoulders' top:
+where a skeleton's neck joint sits (the skeleton presets' torso target)."""
+
 STANDARD_TARGETS: dict[str, StandardTarget] = {
     "pelvis": StandardTarget("trunk", (0, 0, 0), None, "pelvis"),
+    # A skeleton's lowest spine joint is the human counterpart of the robot's waist joint; on the
+    # trunk link, it fixes the pelvis's pitch, which the hip targets (on the hip axis) leave free.
+    "waist": StandardTarget("trunk", WAIST_JOINT_IN_TRUNK, "pelvis", "lumbar"),
     "torso": StandardTarget("imu", (0, 0, 0), "pelvis", "trunk"),
     "head": StandardTarget("head", (0, 0, 0), "torso", "neck"),
     **_sided(),
@@ -215,6 +224,29 @@ class MarkerSetOverride:
         kept = [replacing.pop(t.name, t) for t in base.targets if t.name not in self.removed]
         targets = _parent_first(kept + list(replacing.values()), self.name)
         return MarkerSet(self.name, self.description or base.description, tuple(targets))
+
+
+TORSO_LANDMARKS = ("neck_base", "chest")
+"""Where a skeleton's neck joint drives the robot (``with_torso_landmark``): ``neck_base``
+(default), the torso target on the neck base with the ``waist`` target fitting the pelvis's
+pitch; ``chest``, the torso target on the chest (``imu``) and no ``waist`` target, the mapping
+``planner.pipeline.ROBOT_RETARGET_OPTIONS`` keeps (retarget/README.md, "Waist pitch")."""
+
+
+def with_torso_landmark(markerset: MarkerSet, torso_landmark: str) -> MarkerSet:
+    """``markerset`` with a skeleton's torso target (on ``NECK_BASE_FRAME``) mapped as
+    ``torso_landmark`` names (``TORSO_LANDMARKS``); other marker sets are returned unchanged."""
+    if torso_landmark not in TORSO_LANDMARKS:
+        raise MarkerSetError(f"torso_landmark '{torso_landmark}': expected one of "
+                             f"{', '.join(TORSO_LANDMARKS)}")
+    on_neck_base = any(t.name == "torso" and t.frame == NECK_BASE_FRAME
+                       for t in markerset.targets)
+    if torso_landmark == "neck_base" or not on_neck_base:
+        return markerset
+    chest = STANDARD_TARGETS["torso"].frame
+    return replace(markerset, targets=tuple(
+        replace(t, frame=chest) if t.name == "torso" else t
+        for t in markerset.targets if t.name != "waist"))
 
 
 def make_target(name: str, landmarks: list[Landmark], weight: float = 1.0,

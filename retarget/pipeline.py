@@ -22,7 +22,7 @@ from hoap2_description.joints import LEG_JOINTS
 from hoap2_description.poses import home_pose
 from hoap2_description.trajectory import JointTrajectory
 from retarget.calibration import calibrate_feet as calibrate_feet_of
-from retarget.calibration import register_floor
+from retarget.calibration import calibrate_waist, register_floor
 from retarget.conventions import PLAUSIBLE_HEIGHT, body_extent
 from retarget.exceptions import (
     ImplausibleRetargetError,
@@ -32,7 +32,13 @@ from retarget.exceptions import (
 )
 from retarget.ik import IKOptions, MarkerIK
 from retarget.markers import MarkerTrajectory
-from retarget.markerset import TOPOLOGY, MarkerSet, MarkerSetOverride, load_markerset
+from retarget.markerset import (
+    TOPOLOGY,
+    MarkerSet,
+    MarkerSetOverride,
+    load_markerset,
+    with_torso_landmark,
+)
 from retarget.presets import PRESETS, detect_markerset, preset
 from retarget.quality import OVERRIDE, QualityReport, assess
 from retarget.reader import read_motion
@@ -151,6 +157,7 @@ def retarget_file(path: str | os.PathLike, markerset: MarkerSetChoice = None,
                   units: str | None = None, up: str | None = None, start: float | None = None,
                   end: float | None = None, rate: float | None = None, *,
                   calibrate_feet: bool = True, accept_implausible: bool = False,
+                  torso_landmark: str = "neck_base",
                   **ik_options) -> tuple[JointTrajectory, QualityReport]:
     """Retarget one C3D, TRC or BVH file to HOAP-2: (trajectory, quality report).
 
@@ -158,7 +165,7 @@ def retarget_file(path: str | os.PathLike, markerset: MarkerSetChoice = None,
     """
     run = retarget_motion(path, markerset, units, up, start, end, rate,
                           calibrate_feet=calibrate_feet, accept_implausible=accept_implausible,
-                          **ik_options)
+                          torso_landmark=torso_landmark, **ik_options)
     return run.trajectory, run.report
 
 
@@ -167,7 +174,7 @@ def retarget_motion(path: str | os.PathLike,
                     units: str | None = None, up: str | None = None, start: float | None = None,
                     end: float | None = None, rate: float | None = None, *,
                     calibrate_feet: bool = True, accept_implausible: bool = False,
-                    **ik_options) -> Retargeting:
+                    torso_landmark: str = "neck_base", **ik_options) -> Retargeting:
     """Retarget one C3D, TRC or BVH file to HOAP-2.
 
     markerset: a preset name (``retarget.presets.PRESETS``), ``"topology"`` (mapped by the
@@ -177,6 +184,8 @@ def retarget_motion(path: str | os.PathLike,
     heights and the floor height to the subject's stance phases first (``calibration``).
     accept_implausible: return a result the plausibility gate refuses (its verdict stays in the
     report and in the trajectory's metadata) instead of raising ``ImplausibleRetargetError``.
+    torso_landmark: a skeleton's trunk mapping, ``"neck_base"`` or ``"chest"``
+    (``retarget.markerset.TORSO_LANDMARKS``).
     ik_options: fields of ``IKOptions``.
     Raises a ``RetargetError`` subclass (message names the file and the problem) on bad input.
     """
@@ -184,6 +193,7 @@ def retarget_motion(path: str | os.PathLike,
     traj = read_motion(path, units=units, up=up, start=start, end=end, rate=rate)
     _check_body_size(traj)
     chosen, how = choose_markerset(traj, markerset)
+    chosen = with_torso_landmark(chosen, torso_landmark)
     mapping = chosen.mapping(traj)
     traj.issues.append(f"mapping: marker set {chosen.name}, {how}: " + "; ".join(
         f"{target} = {'+'.join(markers)}" for target, markers in mapping.items()))
@@ -205,6 +215,7 @@ def retarget_motion(path: str | os.PathLike,
         "frames_kept": list(seen),
     }
     run.trajectory.metadata["mapping"] = {"markerset": chosen.name, "chosen": how,
+                                          "torso_landmark": torso_landmark,
                                           "targets": mapping}
     run.trajectory.metadata["foot_calibration"] = foot_calibration
     return _gate(run, accept_implausible)
@@ -223,10 +234,12 @@ def _gate(run: Retargeting, accept_implausible: bool) -> Retargeting:
 
 def build_targets(traj: MarkerTrajectory, markerset: MarkerSet, calibrate_feet: bool = True,
                   thresholds: StanceThresholds | None = None) -> tuple[RobotTargets, dict]:
-    """Robot-scale targets of ``traj``: foot heights fitted, segments scaled, floor registered
-    (the last two only with ``calibrate_feet``); and the foot calibration's report."""
+    """Robot-scale targets of ``traj``: waist point fitted (``calibrate_waist``), foot heights
+    fitted, segments scaled, floor registered (the feet and floor only with
+    ``calibrate_feet``); and the calibrations' report (per foot target, and ``"waist"``)."""
+    markerset, waist = calibrate_waist(traj, markerset)
     if not calibrate_feet:
-        return RobotTargets.from_markers(traj, markerset), {}
+        return RobotTargets.from_markers(traj, markerset), {"waist": waist}
     markerset, report = calibrate_feet_of(traj, markerset, thresholds)
     targets, _ = register_floor(RobotTargets.from_markers(traj, markerset), thresholds)
-    return targets, report
+    return targets, {**report, "waist": waist}

@@ -13,14 +13,28 @@
   LeftFoot, Spine, Neck, Head, LeftShoulder, LeftElbow, LeftWrist ...).
 - ``iclone_cc``: iClone Character Creator ``CC_Base_*`` rigs (the CMU iClone conversions).
 
-A clip whose names match no preset is mapped by its structure (``retarget.topology``).
+Skeleton presets (``skeleton_markerset``) put the torso target, driven by the neck joint, on the
+robot's neck base (``NECK_BASE_FRAME``), and drive the ``waist`` target (the robot's waist joint,
+on the trunk) by the lowest spine joint: matched so, the waist pitch follows the subject's trunk
+flexion instead of resting on its limit (HOAP-2's waist only bends forward; see
+docs/experiments/2026-12-17-skeleton-mapping-and-waist.md). A clip whose names match no preset
+is mapped by its structure (``retarget.topology``).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from retarget.exceptions import MissingMarkersError
 from retarget.markers import MarkerTrajectory
-from retarget.markerset import HipCentre, Landmark, MarkerMean, MarkerSet, make_target
+from retarget.markerset import (
+    NECK_BASE_FRAME,
+    HipCentre,
+    Landmark,
+    MarkerMean,
+    MarkerSet,
+    make_target,
+)
 
 SIDES = (("left", "L"), ("right", "R"))
 
@@ -29,10 +43,8 @@ def _mean(*markers: str) -> MarkerMean:
     return MarkerMean(markers)
 
 
-def build_markerset(name: str, description: str, landmarks: dict[str, list[Landmark]],
-                    weights: dict[str, float] | None = None) -> MarkerSet:
-    """A marker set of standard targets: ``landmarks`` maps each target to its landmarks (tried
-    in order), ``weights`` some targets to their weight (default 1)."""
+def _build(name: str, description: str, landmarks: dict[str, list[Landmark]],
+           weights: dict[str, float] | None = None) -> MarkerSet:
     weights = weights or {}
     return MarkerSet(name, description, tuple(
         make_target(target, options, weights.get(target, 1.0))
@@ -61,7 +73,7 @@ def vicon_pig() -> MarkerSet:
             f"{side}_elbow": [_mean(f"{s}HUO"), _mean(f"{s}ELB")],
             f"{side}_wrist": [_mean(f"{s}RAO"), _mean(f"{s}WRA", f"{s}WRB")],
         }
-    return build_markerset("vicon_pig", "Vicon Plug-in Gait full body", landmarks)
+    return _build("vicon_pig", "Vicon Plug-in Gait full body", landmarks)
 
 
 def opensim_gait() -> MarkerSet:
@@ -79,34 +91,45 @@ def opensim_gait() -> MarkerSet:
             f"{side}_toe": [_mean(f"{s}MT1", f"{s}MT2")],
             f"{side}_heel": [_mean(f"{s}CAL")],
         }
-    return build_markerset("opensim_gait",
-                           "OpenSim gait markers (walking2) with virtual joint centres", landmarks)
+    return _build("opensim_gait", "OpenSim gait markers (walking2) with virtual joint centres",
+                  landmarks)
 
 
 LIMB_LANDMARKS = ("hip", "knee", "ankle", "toe", "shoulder", "elbow", "wrist")
+SKELETON_TRUNK = ("pelvis", "waist", "torso", "head")
+
+
+def skeleton_markerset(name: str, description: str, joints: dict[str, list[Landmark]]
+                       ) -> MarkerSet:
+    """A marker set over a skeleton's joint positions: ``joints`` maps each standard target to
+    its landmarks (tried in order); the torso landmark is the neck joint, so its robot point is
+    the neck base (module docstring)."""
+    markerset = _build(name, description, joints)
+    return replace(markerset, targets=tuple(
+        replace(t, frame=NECK_BASE_FRAME) if t.name == "torso" else t
+        for t in markerset.targets))
 
 
 def _named_skeleton(name: str, description: str, trunk: dict[str, list[str]],
                     limb: dict[str, list[str]], side_name: dict[str, str]) -> MarkerSet:
-    """A marker set over a skeleton's joints, from name patterns: ``trunk`` maps pelvis, torso
-    and head to joint names tried in order; ``limb`` maps each of ``LIMB_LANDMARKS`` to patterns
-    with ``{s}`` for the side's spelling in ``side_name``. A pelvis entry of two names is their
-    mean."""
+    """``skeleton_markerset`` from name patterns: ``trunk`` maps pelvis/waist/torso/head to joint
+    names tried in order; ``limb`` maps each of ``LIMB_LANDMARKS`` to patterns with ``{s}`` for
+    the side's spelling in ``side_name``. A pelvis entry of two names is their mean."""
     joints: dict[str, list[Landmark]] = {
         "pelvis": [_mean(*n.split("+")) for n in trunk["pelvis"]],
-        **{target: [_mean(n) for n in trunk[target]] for target in ("torso", "head")},
+        **{target: [_mean(n) for n in trunk[target]] for target in SKELETON_TRUNK[1:]},
         **{f"{side}_{landmark}": [_mean(p.format(s=side_name[side])) for p in limb[landmark]]
            for side in ("left", "right") for landmark in LIMB_LANDMARKS},
     }
-    return build_markerset(name, description, joints)
+    return skeleton_markerset(name, description, joints)
 
 
 def cmu_bvh() -> MarkerSet:
     return _named_skeleton(
         "cmu_bvh", "segment-named skeleton: CMU BVH conversions, Mixamo (Hips, LeftUpLeg, "
         "LeftLeg, ...)",
-        {"pelvis": ["LeftUpLeg+RightUpLeg", "Hips"], "torso": ["Neck", "Spine1"],
-         "head": ["Head"]},
+        {"pelvis": ["LeftUpLeg+RightUpLeg", "Hips"], "waist": ["LowerBack", "Spine"],
+         "torso": ["Neck"], "head": ["Head"]},
         {"hip": ["{s}UpLeg"], "knee": ["{s}Leg"], "ankle": ["{s}Foot"], "toe": ["{s}ToeBase"],
          "shoulder": ["{s}Arm"], "elbow": ["{s}ForeArm"], "wrist": ["{s}Hand"]},
         {"left": "Left", "right": "Right"})
@@ -115,7 +138,8 @@ def cmu_bvh() -> MarkerSet:
 def joint_named() -> MarkerSet:
     return _named_skeleton(
         "joint_named", "joint-named skeleton (Hips, LeftHip, LeftKnee, LeftAnkle, ...)",
-        {"pelvis": ["LeftHip+RightHip", "Hips"], "torso": ["Neck"], "head": ["Head"]},
+        {"pelvis": ["LeftHip+RightHip", "Hips"], "waist": ["Spine"], "torso": ["Neck"],
+         "head": ["Head"]},
         {"hip": ["{s}Hip"], "knee": ["{s}Knee"], "ankle": ["{s}Ankle"],
          "toe": ["{s}Toe", "{s}Foot"], "shoulder": ["{s}Shoulder"], "elbow": ["{s}Elbow"],
          "wrist": ["{s}Wrist"]},
@@ -126,8 +150,8 @@ def iclone_cc() -> MarkerSet:
     base = "CC_Base_"
     return _named_skeleton(
         "iclone_cc", "iClone Character Creator CC_Base_* skeleton",
-        {"pelvis": [f"{base}L_Thigh+{base}R_Thigh"], "torso": [f"{base}NeckTwist01"],
-         "head": [f"{base}Head"]},
+        {"pelvis": [f"{base}L_Thigh+{base}R_Thigh"], "waist": [f"{base}Waist"],
+         "torso": [f"{base}NeckTwist01"], "head": [f"{base}Head"]},
         {"hip": [base + "{s}_Thigh"], "knee": [base + "{s}_Calf"], "ankle": [base + "{s}_Foot"],
          "toe": [base + "{s}_ToeBase"], "shoulder": [base + "{s}_Upperarm"],
          "elbow": [base + "{s}_Forearm"], "wrist": [base + "{s}_Hand"]},

@@ -9,9 +9,10 @@ with z up and the subject facing +x (the readers' up-axis and heading rules):
   height away along the tree); the joint where their chains meet is the pelvis;
 - each leg is the chain from the pelvis to a foot; its two longest consecutive bones are the
   thigh and the shank (hip, knee, ankle), and the next joint beyond the ankle is the toe;
-- the spine is the chain from the pelvis up to the highest leaf: its joint nearest the
-  shoulders' height is the neck (the torso target), and the first joint above the neck by
-  ``HEAD_SHARE`` of the way to the top is the head;
+- the spine is the chain from the pelvis up to the highest leaf: its first joint more than
+  ``WAIST_HEIGHT_SHARE`` of the body's height above the hips is the waist (lumbar joint), the
+  joint nearest the shoulders' height is the neck (the torso target), and the first joint
+  above the neck by ``HEAD_SHARE`` of the way to the top is the head;
 - the arms are the two longest chains (at least ``ARM_MIN_SHARE`` of the height, ending above
   ``ARM_MIN_HEIGHT_SHARE`` of it) that leave the spine between the pelvis and the top;
   shoulder, elbow and wrist are found like hip, knee and ankle;
@@ -31,9 +32,10 @@ from scipy.sparse.csgraph import minimum_spanning_tree
 from retarget.exceptions import MissingMarkersError
 from retarget.markers import MarkerTrajectory
 from retarget.markerset import TOPOLOGY, MarkerMean, MarkerSet
-from retarget.presets import build_markerset
+from retarget.presets import skeleton_markerset
 
 FOOT_SEPARATION_SHARE = 0.5  # of the body's height: tree distance between the two feet, at least
+WAIST_HEIGHT_SHARE = 0.05  # of the height above the hips: the first spine joint that high
 HEAD_SHARE = 0.35  # of the way from the neck to the top of the spine chain
 NECK_SHARE = 0.87  # of the spine's height: where the neck sits when there are no arms
 ARM_MIN_SHARE = 0.25  # of the height: shorter side chains (eyes, jaw, breasts) are not arms
@@ -52,9 +54,9 @@ class SkeletonMapping:
     tree: str
 
     def markerset(self) -> MarkerSet:
-        return build_markerset(TOPOLOGY, f"mapped by structure ({self.tree})",
-                               {target: [MarkerMean(names)]
-                                for target, names in self.joints.items()})
+        return skeleton_markerset(TOPOLOGY, f"mapped by structure ({self.tree})",
+                                  {target: [MarkerMean(names)]
+                                   for target, names in self.joints.items()})
 
 
 def map_skeleton(traj: MarkerTrajectory) -> SkeletonMapping:
@@ -160,6 +162,11 @@ class _Skeleton:
         hips_height = float(np.mean([self.height_of[left["hip"]], self.height_of[right["hip"]]]))
         arms = self._arms(spine)
         neck = self._neck(spine, arms, hips_height)
+        waist = next((n for n in spine[1:spine.index(neck)]
+                      if self.height_of[n] - hips_height
+                      > WAIST_HEIGHT_SHARE * self.body_height), None)
+        if waist is not None:
+            joints["waist"] = (names[waist],)
         joints["torso"] = (names[neck],)
         above = spine[spine.index(neck) + 1:]
         if above:

@@ -1,11 +1,14 @@
-"""retarget.calibration: foot targets follow the subject's own flat-foot geometry."""
+"""retarget.calibration: foot targets follow the subject's own flat-foot geometry, the waist
+target its pelvis's tilt."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from retarget.calibration import calibrate_feet
+from retarget.calibration import calibrate_feet, calibrate_waist
+from retarget.conventions import yaw
+from retarget.markers import MarkerTrajectory
 from retarget.presets import preset
 from retarget.reader import read_motion
 from retarget.scaling import RobotTargets
@@ -43,3 +46,16 @@ def test_calibration_lowers_the_stance_foot_error(mocap):
                                       - targets.rest_positions[k, 2])))
 
     assert toe_height_spread(after) < 0.5 * toe_height_spread(before)
+
+
+def test_waist_point_takes_the_pelvis_tilt_in_the_pelvis_frame(mocap):
+    traj = read_motion(mocap / "cmu_07_01_walk_iclone.bvh")
+    markerset, report = calibrate_waist(traj, preset("iclone_cc"))
+    waist = next(t for t in markerset.targets if t.name == "waist")
+    tilt = np.radians(report["pelvis_tilt_deg"])
+    assert 5.0 < report["pelvis_tilt_deg"] < 25.0  # the lumbar joint sits ahead of the hips
+    assert np.isclose(np.arctan2(waist.offset[0], waist.offset[2]), tilt)
+    turned = MarkerTrajectory(traj.names, traj.positions @ yaw(1.0).T, traj.rate, traj.valid)
+    _, report_turned = calibrate_waist(turned, preset("iclone_cc"))
+    assert report_turned["pelvis_tilt_deg"] == pytest.approx(report["pelvis_tilt_deg"], abs=1e-6)
+    assert calibrate_waist(traj, preset("vicon_pig")) == (preset("vicon_pig"), {})

@@ -3,7 +3,14 @@ import pytest
 
 from retarget.exceptions import MarkerSetError, MissingMarkersError
 from retarget.markers import MarkerTrajectory
-from retarget.markerset import HipCentre, MarkerMean, MarkerSetOverride, load_markerset
+from retarget.markerset import (
+    STANDARD_TARGETS,
+    HipCentre,
+    MarkerMean,
+    MarkerSetOverride,
+    load_markerset,
+    with_torso_landmark,
+)
 from retarget.presets import preset
 from retarget.reader import read_motion
 
@@ -107,3 +114,17 @@ def test_bad_override_names_the_file_and_key(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(MarkerSetError, match=message):
         load_markerset(path, ("iclone_cc", "topology"))
+
+
+def test_chest_torso_landmark_puts_a_skeletons_torso_back_on_the_chest():
+    skeleton = preset("iclone_cc")
+    chest = with_torso_landmark(skeleton, "chest")
+    torso = next(t for t in chest.targets if t.name == "torso")
+    assert torso.frame == STANDARD_TARGETS["torso"].frame
+    assert "waist" in [t.name for t in skeleton.targets]
+    assert "waist" not in [t.name for t in chest.targets]
+    assert with_torso_landmark(skeleton, "neck_base") == skeleton
+    assert with_torso_landmark(preset("vicon_pig"), "chest") == preset("vicon_pig")
+    with pytest.raises(MarkerSetError, match="torso_landmark 'hips': expected one of "
+                                             "neck_base, chest"):
+        with_torso_landmark(skeleton, "hips")

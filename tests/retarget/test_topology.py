@@ -78,6 +78,7 @@ def test_structure_finds_the_presets_leg_joints(mocap, tmp_path):
         assert iclone[f"{side}_shoulder"] == [f"CC_Base_{s}_Upperarm"]
         assert iclone[f"{side}_wrist"] == [f"CC_Base_{s}_Hand"]
     assert iclone["torso"] == ["CC_Base_NeckTwist01"] and iclone["head"] == ["CC_Base_Head"]
+    assert iclone["waist"] == ["CC_Base_Waist"]
 
 
 def test_joint_centres_without_a_hierarchy_are_mapped_by_rigid_distances(mocap):
