@@ -43,8 +43,10 @@ def _mean(*markers: str) -> MarkerMean:
     return MarkerMean(markers)
 
 
-def _build(name: str, description: str, landmarks: dict[str, list[Landmark]],
-           weights: dict[str, float] | None = None) -> MarkerSet:
+def build_markerset(name: str, description: str, landmarks: dict[str, list[Landmark]],
+                    weights: dict[str, float] | None = None) -> MarkerSet:
+    """A marker set of standard targets: ``landmarks`` maps each target to its landmarks (tried
+    in order), ``weights`` some targets to their weight (default 1)."""
     weights = weights or {}
     return MarkerSet(name, description, tuple(
         make_target(target, options, weights.get(target, 1.0))
@@ -73,7 +75,7 @@ def vicon_pig() -> MarkerSet:
             f"{side}_elbow": [_mean(f"{s}HUO"), _mean(f"{s}ELB")],
             f"{side}_wrist": [_mean(f"{s}RAO"), _mean(f"{s}WRA", f"{s}WRB")],
         }
-    return _build("vicon_pig", "Vicon Plug-in Gait full body", landmarks)
+    return build_markerset("vicon_pig", "Vicon Plug-in Gait full body", landmarks)
 
 
 def opensim_gait() -> MarkerSet:
@@ -91,8 +93,8 @@ def opensim_gait() -> MarkerSet:
             f"{side}_toe": [_mean(f"{s}MT1", f"{s}MT2")],
             f"{side}_heel": [_mean(f"{s}CAL")],
         }
-    return _build("opensim_gait", "OpenSim gait markers (walking2) with virtual joint centres",
-                  landmarks)
+    return build_markerset("opensim_gait",
+                           "OpenSim gait markers (walking2) with virtual joint centres", landmarks)
 
 
 LIMB_LANDMARKS = ("hip", "knee", "ankle", "toe", "shoulder", "elbow", "wrist")
@@ -104,7 +106,7 @@ def skeleton_markerset(name: str, description: str, joints: dict[str, list[Landm
     """A marker set over a skeleton's joint positions: ``joints`` maps each standard target to
     its landmarks (tried in order); the torso landmark is the neck joint, so its robot point is
     the neck base (module docstring)."""
-    markerset = _build(name, description, joints)
+    markerset = build_markerset(name, description, joints)
     return replace(markerset, targets=tuple(
         replace(t, frame=NECK_BASE_FRAME) if t.name == "torso" else t
         for t in markerset.targets))
