@@ -1,0 +1,236 @@
+"""``PhysicsPredictor``: ``--predictor physics``, a whole-cycle predictor (``CyclePredictor``)
+that rolls the HOAP-2's own physics forward, with a learned residual on top.
+
+- **The model** is the predictor's own nominal MuJoCo HOAP-2 (``planner.physics_model``,
+  coarse by default), its friction, servo gains, masses and delay identified from the robot's
+  logged runs (``planner.identification``).
+- **A prediction** continues a recorded run: the context (the ``Episode`` so far) is found in
+  the logs the predictor was fitted on; the state at its end is estimated from what the robot
+  reported (``PhysicsModel.estimate_state``); each candidate cycle ([φ, r, h…] per command) is
+  decoded into joint targets as the runner decodes a run (``runner_decoder``: the subspace's
+  postures, home for the other joints, and the balance filter where it is on), delayed, turned
+  into the servos' control and rolled forward, all candidates in one ``mujoco.rollout``.
+- **The residual**: the model's error on the gyro (measured − predicted, over each recorded
+  cycle, predicted from the cycle's start) is learned by a step ``Predictor`` (TD-RBF or NARX)
+  with the executed coordinates as its actions; a prediction adds its closed-loop rollout from
+  the context's own errors. ``residual=None``: the physics alone.
+
+Not a step ``Predictor``: the thesis's greedy search asks for one-step predictions of K
+candidate phases from a history of readings, and this model's state is the robot's, not the
+readings. ``LearningConfig`` therefore accepts ``predictor="physics"`` only with the
+whole-cycle search. ``one_step`` predicts each recorded row from the state estimated one row
+before, for the one-step figures of ``bench/predictor.py``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.sensors import SensorLog
+from planner.episode import SENSOR_COLUMNS, Episode
+from planner.exceptions import InvalidEpisodeError, NotFittedError, ShapeError
+from planner.identification import Identification, IdentificationOptions, Identifier
+from planner.physics_model import PhysicsModel
+from planner.predictor import Predictor
+from planner.runner import Runner
+from sim.model import ServoGains
+
+Decoder = Callable[[np.ndarray], np.ndarray]
+"""(L, n) cycle coordinates → (L, 25) joint targets, rad, canonical order, as commanded."""
+
+GYRO_COLUMNS = 3
+
+
+def runner_decoder(runner: Runner, subspace: ActionSubspace) -> Decoder:
+    """Decode a cycle as ``runner`` runs it in ``subspace``: a run of the cycle repeated three
+    times (after the hold and the blend), of which the middle cycle's commanded targets are
+    the cycle's (so that a balance filter, which looks ahead and behind, sees it between
+    copies of itself, as in the repeated cycles of an episode)."""
+    names = tuple(subspace.model.joint_names)
+
+    def decode(coords: np.ndarray) -> np.ndarray:
+        coords = np.asarray(coords, dtype=float)
+        targets = runner.joint_targets(names, subspace.to_joints(coords),
+                                       runner.cycle_contacts(coords), n_cycles=3)
+        start = targets.cycle_start + targets.cycle_length
+        return targets.targets[start:start + targets.cycle_length]
+
+    return decode
+
+
+class PhysicsPredictor:
+    """The physics predictor (module docstring).
+
+    model: its ``PhysicsModel`` (default: the coarse one with the nominal gains).
+    residual: the step ``Predictor`` of the gyro error (unfitted), or None.
+    identification: ``IdentificationOptions``; identify: whether ``fit`` identifies the
+    model's parameters (off: the nominal ones, or those set on ``model``).
+    """
+
+    kind = "physics"
+
+    def __init__(self, model: PhysicsModel | None = None, residual: Predictor | None = None,
+                 identification: IdentificationOptions | None = None,
+                 identify: bool = True) -> None:
+        self.model = model or PhysicsModel()
+        self.residual = residual
+        self.identification_options = identification or IdentificationOptions()
+        self.identify = identify
+        self.identification: Identification | None = None
+        self.decode: Decoder | None = None
+        self.logs: list[tuple[SensorLog, np.ndarray]] = []
+        self.fit_info: dict[str, Any] = {}
+
+    @classmethod
+    def for_gains(cls, kp: float, kv: float, command_period: float = 0.01, *,
+                  coarse: bool = True, residual: Predictor | None = None,
+                  **options: Any) -> PhysicsPredictor:
+        return cls(PhysicsModel(ServoGains(kp=kp, kv=kv), command_period, coarse),
+                   residual, **options)
+
+    @property
+    def order(self) -> int:
+        """The context rows a prediction needs: the residual's order (1 without one)."""
+        return 1 if self.residual is None else self.residual.order
+
+    @property
+    def is_fitted(self) -> bool:
+        return self.decode is not None and bool(self.logs)
+
+    # ---------------------------------------------------------------- fitting
+    def fit(self, runs: Sequence[tuple[SensorLog, np.ndarray]], decode: Decoder,
+            sensors: Sequence[str] = ("gyro",)) -> PhysicsPredictor:
+        """Fit on recorded runs: each (log, coords), ``coords`` (len(log), n) the coordinates
+        of every logged command (the blend's rows are not used), ``log.metadata`` with the
+        run's ``cycle_start`` and ``cycle_length``. Identifies the parameters (``identify``),
+        then fits the residual on every recorded cycle. ``decode``: how cycles become
+        targets (``runner_decoder``)."""
+        if not runs:
+            raise InvalidEpisodeError("no runs to fit the physics predictor on")
+        for k, (log, coords) in enumerate(runs):
+            if "cycle_start" not in log.metadata or "cycle_length" not in log.metadata:
+                raise InvalidEpisodeError(f"run {k}'s log has no cycle_start / cycle_length "
+                                          "metadata (the runner's)")
+            if np.shape(coords) != (len(log), np.shape(coords)[-1]):
+                raise ShapeError(f"run {k}'s coords have shape {np.shape(coords)}, expected "
+                                 f"({len(log)}, n)")
+        self.logs = [(log, np.asarray(coords, dtype=float)) for log, coords in runs]
+        self.decode = decode
+        self.sensors = tuple(sensors)
+        started = time.perf_counter()
+        if self.identify:
+            self.identification = Identifier(self.model, self.identification_options).identify(
+                [log for log, _ in self.logs])
+        identified = time.perf_counter() - started
+        if self.residual is not None:
+            self.residual.fit(self._error_episodes())
+        self.fit_info = {"identification_s": identified,
+                         "residual_s": time.perf_counter() - started - identified,
+                         "parameters": self.model.parameters.to_dict(),
+                         "runs": len(self.logs)}
+        return self
+
+    def _error_episodes(self) -> list[Episode]:
+        """The model's gyro error over each recorded cycle, predicted from the cycle's start,
+        paired with the executed coordinates (``Episode``'s alignment)."""
+        episodes = []
+        for log, coords in self.logs:
+            start, length = int(log.metadata["cycle_start"]), int(log.metadata["cycle_length"])
+            for begin in range(start, len(log) - length + 1, length):
+                commands = log.q_cmd[begin:begin + length]
+                gyro, _ = self.model.replay(log, begin - 1, commands)
+                error = log.gyro[begin:begin + length] - gyro[0]
+                episodes.append(Episode(error[:-1], coords[begin + 1:begin + length],
+                                        SENSOR_COLUMNS["gyro"]))
+        return episodes
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": self.kind, "coarse": self.model.coarse,
+                "physics_dt": self.model.physics_dt,
+                "parameters": self.model.parameters.to_dict(),
+                "identification": None if self.identification is None
+                else self.identification.to_dict(),
+                "residual": None if self.residual is None else self.residual.describe(),
+                "fit": dict(self.fit_info)}
+
+    # ---------------------------------------------------------------- prediction
+    def locate(self, context: Episode) -> tuple[SensorLog, np.ndarray, int]:
+        """The fitted run whose readings end the context, and the row of its last state."""
+        self.require_fitted()
+        last = context.states[-1]
+        width = len(last)
+        for log, coords in self.logs:
+            readings = np.hstack([log.gyro, log.foot_forces])[:, :width]
+            rows = np.flatnonzero(np.all(readings == last, axis=1))
+            for row in rows[::-1]:
+                span = min(len(context), row + 1)
+                if np.array_equal(readings[row + 1 - span:row + 1], context.states[-span:]):
+                    return log, coords, int(row)
+        raise InvalidEpisodeError("the context is not the end of a run the physics predictor "
+                                  "was fitted on: fit it on the run's log first")
+
+    def predict_cycles(self, context: Episode, cycles: Sequence[np.ndarray]) -> list[np.ndarray]:
+        """``CyclePredictor``: K × (L_k, S) predicted readings after each command of each
+        candidate, in the columns of ``context.states`` (gyro rad/s, then foot forces N)."""
+        log, _, row = self.locate(context)
+        decoded = [self.decode(np.asarray(c, dtype=float)) for c in cycles]
+        return self.predict_targets(log, row, decoded, context, cycles)
+
+    def predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
+                        context: Episode | None = None,
+                        cycles: Sequence[np.ndarray] | None = None) -> list[np.ndarray]:
+        """The readings after each of K (L_k, 25) target sequences sent after ``log``'s row
+        ``row``; with a residual, ``context`` and the (L_k, n) ``cycles`` the targets decode
+        (the residual's actions)."""
+        if not targets:
+            return []
+        width = GYRO_COLUMNS if context is None else context.states.shape[1]
+        model = self.model
+        state = model.estimate_state(log, row)
+        initial = model.initial_state(state)
+        lengths = [len(t) for t in targets]
+        longest = max(lengths)
+        controls = np.zeros((len(targets), longest, targets[0].shape[1]))
+        for k, sequence in enumerate(targets):
+            ctrl, _ = model.setpoint_ramp(model.delayed(state.pending, sequence), state.act)
+            controls[k, :len(sequence)] = ctrl
+        gyro, feet = model.rollout(np.repeat(initial[None], len(targets), axis=0), controls)
+        predicted = np.concatenate([gyro, feet], axis=2)[..., :width]
+        out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
+        if self.residual is not None and context is not None and cycles is not None:
+            for k, cycle in enumerate(cycles):
+                out[k][:, :GYRO_COLUMNS] += self._residual_rollout(log, row, context, cycle)
+        return out
+
+    def _residual_rollout(self, log: SensorLog, row: int, context: Episode,
+                          cycle: np.ndarray) -> np.ndarray:
+        """(L, 3) the residual's closed-loop gyro error along ``cycle``, from the context's
+        own recent errors (the model's replay of the last ``order`` rows)."""
+        residual = self.residual
+        order = residual.order
+        start = max(row - order, 0)
+        gyro, _ = self.model.replay(log, start, log.q_cmd[start + 1:row + 1])
+        errors = log.gyro[start + 1:row + 1] - gyro[0]
+        errors = np.vstack([np.zeros((order - len(errors), GYRO_COLUMNS)), errors])
+        past = context.actions[len(context) - order:len(context) - 1]
+        if len(past) < order - 1:
+            past = np.vstack([np.repeat(cycle[:1], order - 1 - len(past), axis=0), past])
+        return residual.rollout(errors, past, cycle, warn=False).states
+
+    def one_step(self, log: SensorLog, rows: np.ndarray) -> np.ndarray:
+        """(R, 3) the gyro at each of ``rows`` predicted from the state estimated one row
+        before, with the command sent (the physics alone)."""
+        targets = [log.q_cmd[r:r + 1] for r in rows]
+        out = []
+        for r, t in zip(rows, targets, strict=True):
+            out.append(self.predict_targets(log, int(r) - 1, [t])[0][0])
+        return np.array(out)
+
+    def require_fitted(self) -> None:
+        if not self.is_fitted:
+            raise NotFittedError("the physics predictor is not fitted; call fit(runs, decode)")

@@ -1,0 +1,68 @@
+"""Identification recovers a known perturbation of the model from a log of the real runner."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from planner.config import LearningConfig
+from planner.identification import IdentificationOptions, Identifier, windows_of
+from planner.physics_model import PhysicsModel, PhysicsParameters
+from planner.pipeline import load_motion, prepare_motion
+from planner.runner import Runner, scale_coords
+from sim.gap import RobotGap
+from sim.robots import SimulatedRobots
+
+PERTURBED = {"friction_scale": 0.5, "stiffness_scale": 0.6, "delay_periods": 1}
+
+
+@pytest.fixture(scope="module")
+def perturbed_logs():
+    """Two runs of the reference gait (scales 0.8 and 0.6, no balance filter, 3 cycles) on a
+    robot that is the model with its friction, servo stiffness and delay changed."""
+    gap = dataclasses.replace(RobotGap.nominal(), **PERTURBED)
+    config = LearningConfig(balance=False, cycles_per_episode=3)
+    runner = Runner(config, 0.01, SimulatedRobots(gap, kp=config.kp, kv=config.kv,
+                                                  settle=config.settle))
+    trajectory, description = load_motion(None)
+    setup = prepare_motion(trajectory, 3, None, 0.01, description)
+    logs = []
+    for index, scale in enumerate((0.8, 0.6)):
+        targets = runner.coords_targets(setup.subspace.scaled(scale),
+                                        scale_coords(setup.initial_coords, scale))
+        logs.append(runner.run(targets, index=index).log)
+    return logs
+
+
+def test_identification_recovers_friction_stiffness_and_delay(perturbed_logs):
+    model = PhysicsModel(coarse=False)
+    result = Identifier(model, IdentificationOptions()).identify(
+        perturbed_logs)
+    fitted = result.parameters
+    assert fitted.delay_periods == PERTURBED["delay_periods"]
+    assert fitted.stiffness_scale == pytest.approx(PERTURBED["stiffness_scale"], abs=0.1)
+    assert fitted.friction == pytest.approx(PERTURBED["friction_scale"], abs=0.25)
+    assert result.cost < 0.8 * result.nominal_cost
+    assert model.parameters == fitted
+
+
+def test_windows_spread_over_the_cycles_and_bad_logs_are_refused(perturbed_logs):
+    options = IdentificationOptions(window=40, max_windows=5)
+    windows = windows_of(perturbed_logs, options)
+    assert len(windows) == 5
+    for log, start in windows:
+        assert log.metadata["cycle_start"] <= start <= len(log) - options.window - 1
+    from planner.exceptions import LearningError
+    with pytest.raises(LearningError, match="rows to identify"):
+        windows_of([perturbed_logs[0]], IdentificationOptions(window=10_000))
+
+
+def test_parameters_change_a_copy_of_the_model():
+    model = PhysicsModel()
+    changed = model.with_parameters(PhysicsParameters(friction=0.5, stiffness_scale=0.5,
+                                                      mass_scale=1.2))
+    assert np.allclose(changed.actuator_gainprm[:, 0], 150.0)
+    assert np.allclose(changed.body_mass, model.nominal.body_mass * 1.2)
+    assert np.allclose(model.nominal.actuator_gainprm[:, 0], 300.0)
