@@ -30,8 +30,12 @@ from planner.objective import (
 from planner.predictor import Predictor
 from planner.rbf import TimeDelayRBF
 
+if typing.TYPE_CHECKING:
+    from planner.physics_predictor import PhysicsPredictor
+
 Mode = Literal["phase", "full"]
-PredictorKind = Literal["rbf", "narx"]
+PredictorKind = Literal["rbf", "narx", "physics"]
+PhysicsResidual = Literal["none", "rbf", "narx"]
 PredictorInputs = Literal["points", "polar"]
 EpsilonPhaseRule = Literal["max", "median"]
 Optimiser = Literal["fast", "brute_force"]
@@ -195,6 +199,19 @@ class LearningConfig:
     cycle_rollout_cycles: int = field(default=2, metadata={"help": (
         "repetitions of a candidate cycle each model rollout predicts (--search cma); Γ is "
         "their mean, as a run's measured Γ is over its cycles.")})
+    physics_residual: PhysicsResidual = field(default="none", metadata={"help": (
+        'predictor "physics": the learned residual on the model\'s gyro error, "rbf" (TD-RBF) '
+        'or "narx" (both as predictor_options / predictor_inputs configure them); "none": the '
+        "physics alone.")})
+    physics_coarse: bool = field(default=True, metadata={"help": (
+        'predictor "physics": the fast model (5 ms timestep, pad contacts only, 20 solver '
+        "iterations, planner.physics_model) instead of the robot's own 1 ms one.")})
+    physics_runs: int = field(default=3, metadata={"help": (
+        'predictor "physics": the latest episode runs identification and the residual learn '
+        "from.")})
+    identification_options: dict[str, Any] = field(default_factory=dict, metadata={"help": (
+        'predictor "physics": IdentificationOptions fields (planner.identification: window, '
+        "max_windows, delays, samples, rounds, shrink, force_scale, seed).")})
 
     def __post_init__(self) -> None:
         for name, allowed in self.choices().items():
@@ -246,6 +263,20 @@ class LearningConfig:
             raise LearningError(f"LearningConfig.balance_options has unknown settings "
                                 f"{unknown}; expected some of {sorted(known)}")
         BalanceOptions(**self.balance_options)  # validates the values now, not at a run
+        if self.predictor == "physics" and self.search != "cma":
+            raise LearningError('LearningConfig.predictor "physics" predicts whole cycles: it '
+                                'needs search "cma" (--search cma); the greedy search asks a '
+                                "step Predictor")
+        if not (isinstance(self.physics_runs, int) and self.physics_runs >= 1):
+            raise LearningError(f"LearningConfig.physics_runs is {self.physics_runs!r}, "
+                                "expected an int >= 1")
+        from planner.identification import IdentificationOptions
+
+        known = {f.name for f in dataclasses.fields(IdentificationOptions)}
+        unknown = sorted(set(self.identification_options) - known)
+        if unknown:
+            raise LearningError(f"LearningConfig.identification_options has unknown settings "
+                                f"{unknown}; expected some of {sorted(known)}")
         if self.robot != "sim":
             from sim.exceptions import SimulationParameterError
             from sim.robots import parse_robot_spec
@@ -317,12 +348,27 @@ class LearningConfig:
         """The run's ``BalanceFilter`` if ``balance``, else None."""
         return BalanceFilter(BalanceOptions(**self.balance_options)) if self.balance else None
 
-    def make_predictor(self) -> Predictor:
+    def make_predictor(self, command_period: float = 0.01) -> Predictor | PhysicsPredictor:
+        """The unfitted predictor: a step ``Predictor`` (TD-RBF, NARX), or, for "physics", a
+        ``PhysicsPredictor`` for this robot's gains, commanded every ``command_period`` s."""
+        if self.predictor == "physics":
+            from planner.identification import IdentificationOptions
+            from planner.physics_predictor import PhysicsPredictor
+
+            residual = (None if self.physics_residual == "none"
+                        else self._step_predictor(self.physics_residual))
+            return PhysicsPredictor.for_gains(
+                self.kp, self.kv, command_period, coarse=self.physics_coarse,
+                residual=residual,
+                identification=IdentificationOptions(**self.identification_options))
+        return self._step_predictor(self.predictor)
+
+    def _step_predictor(self, kind: str) -> Predictor:
         # the coordinates are [φ, r, h…] (eigenpose.cylindrical), so r is column 1
         chosen = {"seed": self.seed,
                   "radius_column": 1 if self.predictor_inputs == "points" else None,
                   **self.predictor_options}
-        if self.predictor == "narx":
+        if kind == "narx":
             return NARX(**{"action_columns": (0,), **chosen})
         return TimeDelayRBF(**chosen)
 

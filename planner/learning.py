@@ -73,6 +73,7 @@ from planner.cycle_search import CycleSearch
 from planner.episode import Episode
 from planner.exceptions import LearningError, PredictionDivergedError, TempoError
 from planner.generator import MotionGenerator
+from planner.physics_predictor import PhysicsPredictor, runner_decoder
 from planner.plan import Plan
 from planner.predictor import Predictor
 from planner.report import BASELINE_KIND, CYCLE_RUNS, budget, gamma
@@ -464,7 +465,9 @@ class LearningLoop:
         scale, episodes = state.schedule[state.stage]
         min_phase_step, epsilon_phase, max_steps = self._phase_step_box(scale)
         started = time.perf_counter()
-        predictor = config.make_predictor().fit(self.episodes)
+        predictor = (self._fit_physics(sensor_log, episode, summary)
+                     if config.predictor == "physics"
+                     else config.make_predictor().fit(self.episodes))
         summary["fit_s"] = time.perf_counter() - started
         summary["training_rows"] = predictor.fit_info.get("n_rows")
         with warnings.catch_warnings(record=True) as caught:
@@ -508,6 +511,21 @@ class LearningLoop:
         self.predictor = predictor
         self.subspace, self.current_coords = subspace, next_coords
         self._commit(summary, sensor_log, coords, predictor, plan, executed, explored)
+
+    def _fit_physics(self, sensor_log: SensorLog, episode: Episode | None,
+                     summary: dict[str, Any]) -> PhysicsPredictor:
+        """``predictor`` "physics": identified and fitted on the latest ``physics_runs``
+        episode runs (this one included), decoding cycles as the runner runs them in the
+        current subspace; its identification's wall time is the summary's
+        ``identification_s``."""
+        runs = [(self.store.log(k), self.store.episode(k, self.order, self.config.sensors))
+                for k, r in enumerate(self.state.runs) if r["kind"] == "episode"]
+        runs = [run for run in [*runs, (sensor_log, episode)] if run[1] is not None]
+        predictor = self.config.make_predictor(self.command_period).fit(
+            runs[-self.config.physics_runs:], runner_decoder(self.runner, self.subspace))
+        summary["identification_s"] = predictor.fit_info["identification_s"]
+        summary["identified"] = predictor.model.parameters.to_dict()
+        return predictor
 
     def _greedy_plan(self, predictor: Predictor, index: int, min_phase_step: float,
                      epsilon_phase: float, max_steps: int) -> Plan:
@@ -677,7 +695,8 @@ class LearningLoop:
         self.current_coords = self.store.next_coords(last)
         if self.store.has_plan(last):
             self.plan = self.store.plan(last)
-            self.predictor = self.store.predictor(last)
+            if self.config.predictor != "physics":  # refitted on the runs at the next episode
+                self.predictor = self.store.predictor(last)
         log.info("resumed from %s after %d runs", self.store.state_path, len(self.state.runs))
 
     def _expected_runs(self) -> int:

@@ -24,26 +24,33 @@ before, for the one-step figures of ``bench/predictor.py``.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eigenpose.subspace import ActionSubspace
+from hoap2_description.fileio import save_archive, software_versions
 from hoap2_description.sensors import SensorLog
+from hoap2_description.walk import slice_log
 from planner.episode import SENSOR_COLUMNS, Episode
-from planner.exceptions import InvalidEpisodeError, NotFittedError, ShapeError
+from planner.exceptions import InvalidEpisodeError, NotFittedError
 from planner.identification import Identification, IdentificationOptions, Identifier
 from planner.physics_model import PhysicsModel
 from planner.predictor import Predictor
-from planner.runner import Runner
 from sim.model import ServoGains
+
+if TYPE_CHECKING:
+    from planner.runner import Runner
 
 Decoder = Callable[[np.ndarray], np.ndarray]
 """(L, n) cycle coordinates → (L, 25) joint targets, rad, canonical order, as commanded."""
 
 GYRO_COLUMNS = 3
+KIND = "PhysicsPredictor"
 
 
 def runner_decoder(runner: Runner, subspace: ActionSubspace) -> Decoder:
@@ -103,25 +110,27 @@ class PhysicsPredictor:
         return self.decode is not None and bool(self.logs)
 
     # ---------------------------------------------------------------- fitting
-    def fit(self, runs: Sequence[tuple[SensorLog, np.ndarray]], decode: Decoder,
-            sensors: Sequence[str] = ("gyro",)) -> PhysicsPredictor:
-        """Fit on recorded runs: each (log, coords), ``coords`` (len(log), n) the coordinates
-        of every logged command (the blend's rows are not used), ``log.metadata`` with the
-        run's ``cycle_start`` and ``cycle_length``. Identifies the parameters (``identify``),
-        then fits the residual on every recorded cycle. ``decode``: how cycles become
-        targets (``runner_decoder``)."""
+    def fit(self, runs: Sequence[tuple[SensorLog, Episode]], decode: Decoder) -> PhysicsPredictor:
+        """Fit on recorded runs, each (log, episode): the log with the runner's ``cycle_start``
+        and ``cycle_length`` in its metadata, the episode its ``planner.runner.cycle_episode``
+        (``actions[t]``: the coordinates of row ``cycle_start + t + 1``), which ends where the
+        robot fell, as the rows used do. Identifies the parameters (``identify``), then fits
+        the residual on every recorded cycle. ``decode``: how cycles become targets
+        (``runner_decoder``)."""
         if not runs:
             raise InvalidEpisodeError("no runs to fit the physics predictor on")
-        for k, (log, coords) in enumerate(runs):
+        kept = []
+        for k, (log, episode) in enumerate(runs):
             if "cycle_start" not in log.metadata or "cycle_length" not in log.metadata:
                 raise InvalidEpisodeError(f"run {k}'s log has no cycle_start / cycle_length "
                                           "metadata (the runner's)")
-            if np.shape(coords) != (len(log), np.shape(coords)[-1]):
-                raise ShapeError(f"run {k}'s coords have shape {np.shape(coords)}, expected "
-                                 f"({len(log)}, n)")
-        self.logs = [(log, np.asarray(coords, dtype=float)) for log, coords in runs]
+            stop = int(log.metadata["cycle_start"]) + len(episode) + 1
+            if stop > len(log):
+                raise InvalidEpisodeError(f"run {k}'s episode has {len(episode)} rows, more "
+                                          f"than its log's cycle part")
+            kept.append((slice_log(log, 0, stop), episode))
+        self.logs = kept
         self.decode = decode
-        self.sensors = tuple(sensors)
         started = time.perf_counter()
         if self.identify:
             self.identification = Identifier(self.model, self.identification_options).identify(
@@ -139,15 +148,22 @@ class PhysicsPredictor:
         """The model's gyro error over each recorded cycle, predicted from the cycle's start,
         paired with the executed coordinates (``Episode``'s alignment)."""
         episodes = []
-        for log, coords in self.logs:
+        for log, episode in self.logs:
             start, length = int(log.metadata["cycle_start"]), int(log.metadata["cycle_length"])
             for begin in range(start, len(log) - length + 1, length):
-                commands = log.q_cmd[begin:begin + length]
-                gyro, _ = self.model.replay(log, begin - 1, commands)
+                gyro, _ = self.model.replay(log, begin - 1, log.q_cmd[begin:begin + length])
                 error = log.gyro[begin:begin + length] - gyro[0]
-                episodes.append(Episode(error[:-1], coords[begin + 1:begin + length],
-                                        SENSOR_COLUMNS["gyro"]))
+                actions = episode.actions[begin - start:begin - start + length - 1]
+                episodes.append(Episode(error[:len(actions)], actions, SENSOR_COLUMNS["gyro"]))
+        if not episodes:
+            raise InvalidEpisodeError("no run recorded a whole cycle to fit the residual on")
         return episodes
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """The identified model and the fit's summary (kind "PhysicsPredictor"); the residual
+        and the runs are not kept: the learning loop fits them again."""
+        return save_archive(path, KIND, {}, {**self.describe(),
+                                             "software_versions": software_versions()})
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "coarse": self.model.coarse,
@@ -159,18 +175,18 @@ class PhysicsPredictor:
                 "fit": dict(self.fit_info)}
 
     # ---------------------------------------------------------------- prediction
-    def locate(self, context: Episode) -> tuple[SensorLog, np.ndarray, int]:
+    def locate(self, context: Episode) -> tuple[SensorLog, Episode, int]:
         """The fitted run whose readings end the context, and the row of its last state."""
         self.require_fitted()
         last = context.states[-1]
         width = len(last)
-        for log, coords in self.logs:
+        for log, episode in self.logs:
             readings = np.hstack([log.gyro, log.foot_forces])[:, :width]
             rows = np.flatnonzero(np.all(readings == last, axis=1))
             for row in rows[::-1]:
                 span = min(len(context), row + 1)
                 if np.array_equal(readings[row + 1 - span:row + 1], context.states[-span:]):
-                    return log, coords, int(row)
+                    return log, episode, int(row)
         raise InvalidEpisodeError("the context is not the end of a run the physics predictor "
                                   "was fitted on: fit it on the run's log first")
 
