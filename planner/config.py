@@ -59,7 +59,9 @@ class LearningConfig:
         "the thesis's 3-D optimisation for 3-D eigenposes.")})
     predictor: PredictorKind = field(default="rbf", metadata={"help": (
         '"rbf": the time-delay RBF network (Ch. 4); "narx": the NARX network (Ch. 6), which '
-        "sees φ only (eq 6.11).")})
+        'sees φ only (eq 6.11); "physics": the HOAP-2\'s own MuJoCo model, its parameters '
+        "identified from the runs, with a learned residual (planner.physics_predictor); it "
+        'predicts whole cycles only, so it needs search "cma".')})
     predictor_options: dict[str, Any] = field(default_factory=dict, metadata={"help": (
         "keyword arguments of the predictor's class.")})
     predictor_inputs: PredictorInputs = field(default="points", metadata={"help": (

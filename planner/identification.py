@@ -4,8 +4,9 @@ robot's logged runs.
 Each log is cut into short windows (``IdentificationOptions.window`` commands) from its cycle
 part; each window is replayed on the model from the state estimated at its start
 (``PhysicsModel.estimate_state``: the robot's report alone) with the commands that were sent,
-and compared with what the robot reported: the gyro (rad/s) and the two soles' force totals
-(scaled by ``force_scale`` N per rad/s). Short windows keep the replay from drifting apart from
+and compared with what the robot reported: the gyro (rad/s), the two soles' force totals
+(scaled by ``force_scale`` N per rad/s) and the encoders (``encoder_scale`` rad per rad/s: they
+are exact on the HOAP-2 and show the servos' stiffness and the delay most directly). Short windows keep the replay from drifting apart from
 the robot for reasons no parameter explains (a walk is unstable open loop); the state estimate
 restarts each.
 
@@ -46,7 +47,7 @@ class IdentificationOptions:
     samples: parameter sets per round (a scrambled Sobol sample, seeded by ``seed`` and
     the delay).  rounds: rounds per delay, each sampling a box around the best eighth of the
     last.  shrink: the box's least half-width, a share of the bounds.  force_scale: N of sole
-    force weighted as 1 rad/s of gyro."""
+    force, encoder_scale: rad of joint angle, each weighted as 1 rad/s of gyro."""
 
     window: int = 40
     max_windows: int = 12
@@ -55,6 +56,7 @@ class IdentificationOptions:
     rounds: int = 3
     shrink: float = 0.05
     force_scale: float = 20.0
+    encoder_scale: float = 0.05
     seed: int = 0
 
     def to_dict(self) -> dict:
@@ -123,18 +125,20 @@ class Identifier:
                 controls.append(ctrl)
                 models.append(mj_model)
         gyro, feet = model.rollout(np.array(states), np.array(controls), models)
+        encoders = model.last_encoders
         for log, start in windows:
             rows = slice(start + 1, start + 1 + width)
-            measured.append((log.gyro[rows], log.foot_force_totals[rows]))
+            measured.append((log.gyro[rows], log.foot_force_totals[rows], log.q[rows]))
         count = len(windows)
         out = []
         for p in range(len(candidates)):
             parts = []
-            for w, (gyro_log, feet_log) in enumerate(measured):
+            for w, (gyro_log, feet_log, q_log) in enumerate(measured):
                 k = p * count + w
                 totals = feet[k].reshape(width, 2, 4).sum(axis=2)
                 parts += [(gyro[k] - gyro_log).ravel(),
-                          ((totals - feet_log) / options.force_scale).ravel()]
+                          ((totals - feet_log) / options.force_scale).ravel(),
+                          ((encoders[k] - q_log) / options.encoder_scale).ravel()]
             out.append(np.concatenate(parts))
         return np.array(out)
 

@@ -47,6 +47,7 @@ from sim.model import (
     FRICTION,
     GYRO_SENSOR,
     IMU_FRAME,
+    JOINT_SENSOR_PREFIX,
     PAD_RADIUS,
     ServoGains,
     build_spec,
@@ -156,10 +157,14 @@ class PhysicsModel:
             [self.nominal.geom("floor").id] + [self.nominal.geom(pad_name(s)).id
                                               for s in FOOT_SENSOR_NAMES])
         self._gyro = self._sensor_slice(GYRO_SENSOR)
+        self._encoders = np.array([self._sensor_slice(JOINT_SENSOR_PREFIX + n).start
+                                   for n in JOINT_NAMES])
+        self.last_encoders = np.zeros((0, 0, len(JOINT_NAMES)))
         self._feet = np.concatenate([np.arange(*self._sensor_slice(s).indices(10**6)[:2])
                                      for s in FOOT_SENSOR_NAMES])
         self._joint_qpos = np.array([self.nominal.joint(n).qposadr[0] for n in JOINT_NAMES])
-        self._joint_dofs = np.array([self.nominal.joint(n).dofadr[0] for n in JOINT_NAMES])
+        # (25,) the joints' indices in qvel, canonical order
+        self.joint_dofs = np.array([self.nominal.joint(n).dofadr[0] for n in JOINT_NAMES])
         self._trunk = self.nominal.body(ROOT_LINK).id
         self._imu = self.nominal.site(IMU_FRAME).id
         self._pads = np.array([self.nominal.geom(pad_name(s)).id for s in FOOT_SENSOR_NAMES])
@@ -240,7 +245,7 @@ class PhysicsModel:
         data.qpos[3:7] = trunk.as_quat(scalar_first=True)
         data.qpos[2] = height
         data.qvel[:] = 0.0
-        data.qvel[self._joint_dofs] = dq
+        data.qvel[self.joint_dofs] = dq
         # the gyro is the torso's rate; the trunk's is that less the joints between them
         data.qvel[3:6] = imu_in_trunk @ log.gyro[row]
         mujoco.mj_forward(model, data)
@@ -304,6 +309,7 @@ class PhysicsModel:
             chosen, self._rollout_data, np.asarray(initial_states), per_step,
             control_spec=CTRL, initial_warmstart=np.zeros((count, self.nominal.nv)))
         frames = sensordata[:, n - 1::n]
+        self.last_encoders = frames[..., self._encoders]
         return frames[..., self._gyro], frames[..., self._feet]
 
     def replay(self, log: SensorLog, start: int, commands: np.ndarray,

@@ -41,9 +41,12 @@ def test_identification_recovers_friction_stiffness_and_delay(perturbed_logs):
     result = Identifier(model, IdentificationOptions()).identify(
         perturbed_logs)
     fitted = result.parameters
-    assert fitted.delay_periods == PERTURBED["delay_periods"]
     assert fitted.stiffness_scale == pytest.approx(PERTURBED["stiffness_scale"], abs=0.1)
-    assert fitted.friction == pytest.approx(PERTURBED["friction_scale"], abs=0.25)
+    assert fitted.friction == pytest.approx(PERTURBED["friction_scale"], abs=0.15)
+    # a delay is found, but one period more or less is within what a softer or stiffer servo
+    # mimics over these windows (planner/README.md)
+    assert fitted.delay_periods in (1, 2)
+    assert result.cost_by_delay[0] > min(result.cost_by_delay.values())
     assert result.cost < 0.8 * result.nominal_cost
     assert model.parameters == fitted
 

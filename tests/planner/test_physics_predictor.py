@@ -1,0 +1,161 @@
+"""The physics predictor on runs of the real runner: its state estimate against the simulator's
+truth, its whole-cycle predictions against what the robot reported (and a wrong model's), the
+coarse model against the fine one."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hoap2_description.walk import slice_log
+from planner.config import LearningConfig
+from planner.exceptions import InvalidEpisodeError, LearningError, NotFittedError
+from planner.physics_model import PhysicsModel, PhysicsParameters
+from planner.physics_predictor import PhysicsPredictor, runner_decoder
+from planner.pipeline import load_motion, prepare_motion
+from planner.runner import Runner, cycle_episode, scale_coords
+
+CYCLES = 4
+
+
+def record(robot: str, scales: tuple[float, ...]) -> SimpleNamespace:
+    """Runs of the reference gait at ``scales`` (no balance filter, ``CYCLES`` cycles) on
+    ``robot``, with their episodes, the ground truth and the decoder of the last scale."""
+    config = LearningConfig(robot=robot, balance=False, cycles_per_episode=CYCLES)
+    runner = Runner(config, 0.01)
+    trajectory, description = load_motion(None)
+    setup = prepare_motion(trajectory, 3, None, 0.01, description)
+    runs = []
+    for index, scale in enumerate(scales):
+        subspace = setup.subspace.scaled(scale)
+        coords = scale_coords(setup.initial_coords, scale)
+        targets = runner.coords_targets(subspace, coords)
+        run = runner.run(targets, index=index)
+        episode = cycle_episode(run.log, np.tile(coords, (CYCLES, 1)), targets.cycle_start, 2)
+        runs.append(SimpleNamespace(log=run.log, episode=episode, coords=coords,
+                                    truth=run.truth, subspace=subspace,
+                                    dq=runner.robot_factory.last_robot.ground_truth().dq))
+    return SimpleNamespace(runs=runs, runner=runner)
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return record("sim", (0.6, 0.8))
+
+
+@pytest.fixture(scope="module")
+def gap_run():
+    return record("sim-gap:1", (0.6,)).runs[0]
+
+
+def test_state_estimate_from_a_gap_log_matches_the_simulators_truth(gap_run):
+    """The gap robot reports no trunk pose: tilt, height and rates come from its sensors."""
+    log, truth = gap_run.log, gap_run.truth
+    assert np.isnan(log.base_pose).all()
+    model = PhysicsModel()
+    tilt, height, rates = [], [], []
+    for row in range(60, len(log) - 1, 9):
+        state = model.estimate_state(log, row)
+        true = Rotation.from_quat(truth.base_pose[row, 3:])
+        level = Rotation.from_euler("z", -true.as_euler("ZYX")[0]) * true
+        estimated = Rotation.from_quat(state.qpos[3:7], scalar_first=True)
+        tilt.append(np.degrees((estimated.inv() * level).magnitude()))
+        height.append(abs(state.qpos[2] - truth.base_pose[row, 2]))
+        rates.append(np.abs(state.qvel[model.joint_dofs] - gap_run.dq[row]).max())
+    assert np.mean(tilt) < 1.5 and np.max(tilt) < 5.0
+    assert np.mean(height) < 0.003
+    assert np.median(rates) < 0.1  # rad/s; the joints' peak rates are ~0.7
+
+
+def closed_loop_errors(predictor: PhysicsPredictor, run, cycles: int = CYCLES):
+    """(cycles, 3) RMS gyro error of each recorded cycle predicted from its start (through
+    ``predict_cycles`` from the episode so far), and (cycles, 3) the gyro's own RMS."""
+    start, length = run.log.metadata["cycle_start"], run.log.metadata["cycle_length"]
+    errors, signals = [], []
+    for cycle in range(1, cycles):
+        context_rows = cycle * length  # the context ends one row before the cycle's start
+        context = type(run.episode)(run.episode.states[:context_rows],
+                                    run.episode.actions[:context_rows],
+                                    run.episode.state_names)
+        predicted = predictor.predict_cycles(context, [run.coords])[0]
+        begin = start + context_rows
+        measured = run.log.gyro[begin:begin + length]
+        errors.append(np.sqrt(np.mean((predicted - measured) ** 2, axis=0)))
+        signals.append(np.sqrt(np.mean(measured**2, axis=0)))
+    return np.array(errors), np.array(signals)
+
+
+def fitted(runs, runner, parameters: PhysicsParameters | None = None) -> PhysicsPredictor:
+    predictor = PhysicsPredictor(PhysicsModel(parameters=parameters), identify=False)
+    return predictor.fit([(r.log, r.episode) for r in runs],
+                         runner_decoder(runner, runs[-1].subspace))
+
+
+def test_predict_cycles_predicts_the_recorded_gyro_and_a_wrong_model_does_not(nominal):
+    run = nominal.runs[1]
+    right = closed_loop_errors(fitted(nominal.runs, nominal.runner), run)
+    wrong = closed_loop_errors(fitted(nominal.runs, nominal.runner, PhysicsParameters(
+        friction=0.4, stiffness_scale=0.4, damping_scale=0.4, delay_periods=2)), run)
+    bound = 0.5 * right[1].mean(axis=0)
+    assert np.all(right[0].mean(axis=0) < bound)
+    assert np.any(wrong[0].mean(axis=0) > bound)
+    assert wrong[0].mean() > 1.5 * right[0].mean()
+
+
+def test_decoder_gives_the_runners_targets(nominal):
+    run = nominal.runs[1]
+    decoded = runner_decoder(nominal.runner, run.subspace)(run.coords)
+    start = run.log.metadata["cycle_start"]
+    assert np.allclose(decoded, run.log.q_cmd[start:start + len(run.coords)])
+
+
+def test_coarse_model_agrees_with_the_fine_one(nominal):
+    run = nominal.runs[0]
+    log, start = run.log, run.log.metadata["cycle_start"]
+    length = run.log.metadata["cycle_length"]
+    coarse, fine = PhysicsModel(coarse=True), PhysicsModel(coarse=False)
+    assert coarse.physics_dt == 0.005 and fine.physics_dt == 0.001
+    differences, signals = [], []
+    for begin in range(start, len(log) - length + 1, length):
+        commands = log.q_cmd[begin:begin + length]
+        difference = coarse.replay(log, begin - 1, commands)[0] - fine.replay(
+            log, begin - 1, commands)[0]
+        differences.append(np.sqrt(np.mean(difference[0] ** 2, axis=0)))
+        signals.append(np.sqrt(np.mean(log.gyro[begin:begin + length] ** 2, axis=0)))
+    assert np.all(np.mean(differences, axis=0) < 0.35 * np.mean(signals, axis=0))
+
+
+def test_residual_is_fitted_on_the_models_errors(nominal):
+    from planner.rbf import TimeDelayRBF
+
+    predictor = PhysicsPredictor(PhysicsModel(), TimeDelayRBF(2, radius_column=1),
+                                 identify=False)
+    predictor.fit([(r.log, r.episode) for r in nominal.runs],
+                  runner_decoder(nominal.runner, nominal.runs[-1].subspace))
+    assert predictor.residual.is_fitted and predictor.order == 2
+    errors, signals = closed_loop_errors(predictor, nominal.runs[1], cycles=2)
+    assert np.all(np.isfinite(errors)) and np.all(errors < signals)
+
+
+def test_unknown_contexts_and_bad_settings_are_refused(nominal, tmp_path):
+    predictor = PhysicsPredictor(identify=False)
+    with pytest.raises(NotFittedError):
+        predictor.predict_cycles(nominal.runs[0].episode, [nominal.runs[0].coords])
+    fitted_one = fitted(nominal.runs[:1], nominal.runner)
+    with pytest.raises(InvalidEpisodeError, match="not the end of a run"):
+        fitted_one.predict_cycles(nominal.runs[1].episode, [nominal.runs[1].coords])
+    stripped = slice_log(nominal.runs[0].log, 0, len(nominal.runs[0].log))
+    stripped.metadata = {}
+    with pytest.raises(InvalidEpisodeError, match="cycle_start"):
+        PhysicsPredictor(identify=False).fit([(stripped, nominal.runs[0].episode)],
+                                             lambda c: c)
+    with pytest.raises(LearningError, match='needs search "cma"'):
+        LearningConfig(predictor="physics")
+    with pytest.raises(LearningError, match="identification_options"):
+        LearningConfig(predictor="physics", search="cma", identification_options={"x": 1})
+    assert isinstance(LearningConfig(predictor="physics", search="cma").make_predictor(),
+                      PhysicsPredictor)
+    assert fitted_one.save(tmp_path / "p.npz").exists()
