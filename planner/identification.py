@@ -5,10 +5,11 @@ Each log is cut into short windows (``IdentificationOptions.window`` commands) f
 part; each window is replayed on the model from the state estimated at its start
 (``PhysicsModel.estimate_state``: the robot's report alone) with the commands that were sent,
 and compared with what the robot reported: the gyro (rad/s), the two soles' force totals
-(scaled by ``force_scale`` N per rad/s) and the encoders (``encoder_scale`` rad per rad/s: they
-are exact on the HOAP-2 and show the servos' stiffness and the delay most directly). Short windows keep the replay from drifting apart from
-the robot for reasons no parameter explains (a walk is unstable open loop); the state estimate
-restarts each.
+(scaled by ``force_scale`` N per rad/s) and the encoders (``encoder_scale`` rad per rad/s:
+they are exact on the HOAP-2 and show the servos' stiffness and the delay most directly; with
+the gyro and the forces alone the delay was not found). Short windows keep the replay from
+drifting apart from the robot for reasons no parameter explains (a walk is unstable open
+loop); the state estimate restarts each.
 
 The continuous parameters (friction, servo stiffness and damping factors, mass factor) are
 searched within ``BOUNDS`` for each command delay of ``delays`` (a small discrete search; the
