@@ -358,14 +358,16 @@ class LearningConfig:
             from planner.physics_predictor import PhysicsPredictor
 
             residual = (None if self.physics_residual == "none"
-                        else self._step_predictor(self.physics_residual))
+                        else self.step_predictor(self.physics_residual))
             return PhysicsPredictor.for_gains(
                 self.kp, self.kv, command_period, coarse=self.physics_coarse,
                 residual=residual,
                 identification=IdentificationOptions(**self.identification_options))
-        return self._step_predictor(self.predictor)
+        return self.step_predictor(self.predictor)
 
-    def _step_predictor(self, kind: str) -> Predictor:
+    def step_predictor(self, kind: str) -> Predictor:
+        """The unfitted step ``Predictor`` of ``kind`` ("rbf" or "narx") with this config's
+        inputs and options."""
         # the coordinates are [φ, r, h…] (eigenpose.cylindrical), so r is column 1
         chosen = {"seed": self.seed,
                   "radius_column": 1 if self.predictor_inputs == "points" else None,

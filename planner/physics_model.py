@@ -57,6 +57,9 @@ from sim.model import (
 COARSE_PHYSICS_DT = 0.005
 """s: the coarse model's timestep (the robot's is 0.001 s); ``bench/predictor.py`` measures its
 gyro against the fine model's over a recorded run."""
+READING_LAG = 0.001
+"""s: ``sim.Simulation``'s readings are its sensors at the start of the period's last 1 ms
+physics step; the model reads its own at the step start nearest that instant."""
 COARSE_SOLVER_ITERATIONS = 20
 """Constraint-solver iterations of the coarse model (MuJoCo's default 100): contacts on eight
 pads converge in a few with the warm start."""
@@ -142,6 +145,9 @@ class PhysicsModel:
         self.physics_dt = float(physics_dt)
         self.steps_per_command = round(steps)
         self.coarse = coarse
+        # the physics step whose start a period's reading is taken at: the robot reads its
+        # sensors one of its own steps (1 ms) before the period's end
+        self._reading_step = round((self.command_period - READING_LAG) / self.physics_dt)
         spec = build_spec(gains, physics_dt, FRICTION)
         if coarse:
             pads = {pad_name(s) for s in FOOT_SENSOR_NAMES}
@@ -296,19 +302,21 @@ class PhysicsModel:
                 models: list[mujoco.MjModel] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Roll K initial states ((K, nstate)) forward under (K, T, 25) per-period ctrl, on
         ``threads`` threads; ``models``: one per rollout (default: this model for all).
-        Returns the (K, T, 3) gyro rad/s and the (K, T, 8) foot forces N read at each period's
-        end (as ``sim.Simulation`` reads them: in the period's last physics step)."""
+        Returns the (K, T, 3) gyro rad/s and the (K, T, 8) foot forces N read in each period
+        where ``sim.Simulation`` reads them (``READING_LAG`` before its end, to the nearest
+        physics step); ``last_encoders``: the (K, T, 25) joint angles, rad, alike."""
         controls = np.asarray(controls, dtype=float)
         if controls.ndim != 3 or controls.shape[2] != len(JOINT_NAMES):
             raise ShapeError(f"controls has shape {controls.shape}, expected (K, T, 25)")
         n = self.steps_per_command
-        per_step = np.repeat(controls, n, axis=1)
+        # one more step, so that the last period's reading (at its end) is computed
+        per_step = np.concatenate([np.repeat(controls, n, axis=1), controls[:, -1:]], axis=1)
         count = len(initial_states)
         chosen = models if models is not None else [self.model] * count
         _, sensordata = mj_rollout.rollout(
             chosen, self._rollout_data, np.asarray(initial_states), per_step,
             control_spec=CTRL, initial_warmstart=np.zeros((count, self.nominal.nv)))
-        frames = sensordata[:, n - 1::n]
+        frames = sensordata[:, self._reading_step::n][:, :controls.shape[1]]
         self.last_encoders = frames[..., self._encoders]
         return frames[..., self._gyro], frames[..., self._feet]
 

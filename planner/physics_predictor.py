@@ -119,17 +119,9 @@ class PhysicsPredictor:
         (``runner_decoder``)."""
         if not runs:
             raise InvalidEpisodeError("no runs to fit the physics predictor on")
-        kept = []
+        self.logs = []
         for k, (log, episode) in enumerate(runs):
-            if "cycle_start" not in log.metadata or "cycle_length" not in log.metadata:
-                raise InvalidEpisodeError(f"run {k}'s log has no cycle_start / cycle_length "
-                                          "metadata (the runner's)")
-            stop = int(log.metadata["cycle_start"]) + len(episode) + 1
-            if stop > len(log):
-                raise InvalidEpisodeError(f"run {k}'s episode has {len(episode)} rows, more "
-                                          f"than its log's cycle part")
-            kept.append((slice_log(log, 0, stop), episode))
-        self.logs = kept
+            self.add_run(log, episode, k)
         self.decode = decode
         started = time.perf_counter()
         if self.identify:
@@ -143,6 +135,19 @@ class PhysicsPredictor:
                          "parameters": self.model.parameters.to_dict(),
                          "runs": len(self.logs)}
         return self
+
+    def add_run(self, log: SensorLog, episode: Episode, index: int | None = None) -> None:
+        """Keep a recorded run (as ``fit``'s) for the contexts of later predictions, without
+        refitting: its rows up to its episode's end."""
+        what = "the run" if index is None else f"run {index}"
+        if "cycle_start" not in log.metadata or "cycle_length" not in log.metadata:
+            raise InvalidEpisodeError(f"{what}'s log has no cycle_start / cycle_length "
+                                      "metadata (the runner's)")
+        stop = int(log.metadata["cycle_start"]) + len(episode) + 1
+        if stop > len(log):
+            raise InvalidEpisodeError(f"{what}'s episode has {len(episode)} rows, more than "
+                                      "its log's cycle part")
+        self.logs.append((slice_log(log, 0, stop), episode))
 
     def _error_episodes(self) -> list[Episode]:
         """The model's gyro error over each recorded cycle, predicted from the cycle's start,
