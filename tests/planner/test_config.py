@@ -28,7 +28,9 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
 
 NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
                   "search": "greedy", "cycle_population": 12, "cycle_generations": 20,
-                  "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2}
+                  "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2,
+                  "physics_residual": "none", "physics_coarse": True, "physics_runs": 3,
+                  "identification_options": {}}
 """Settings added since ``SAVED`` was written, at their defaults."""
 
 
@@ -61,7 +63,8 @@ def test_config_rejects_bad_settings_by_name():
 
 def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
     choices = LearningConfig.choices()
-    assert choices == {"mode": ("phase", "full"), "predictor": ("rbf", "narx"),
+    assert choices == {"mode": ("phase", "full"), "predictor": ("rbf", "narx", "physics"),
+                       "physics_residual": ("none", "rbf", "narx"),
                        "predictor_inputs": ("points", "polar"),
                        "epsilon_phase_rule": ("max", "median"),
                        "optimiser": ("fast", "brute_force"),
@@ -69,7 +72,9 @@ def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
                        "tempo": TEMPO_MODES, "search": ("greedy", "cma")}
     for name, allowed in choices.items():
         for value in allowed:
-            config = LearningConfig(**{name: value})
+            # the physics predictor predicts whole cycles: the whole-cycle search only
+            needs = {"search": "cma"} if value == "physics" else {}
+            config = LearningConfig(**{name: value, **needs})
             assert config.to_dict()[name] == value and type(config.to_dict()[name]) is str
         with pytest.raises(LearningError, match=f"{name} is 'nonsense', expected one of"):
             LearningConfig(**{name: "nonsense"})
