@@ -24,6 +24,7 @@ before, for the one-step figures of ``bench/predictor.py``.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -31,6 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import save_archive, software_versions
@@ -39,7 +41,7 @@ from hoap2_description.walk import slice_log
 from planner.episode import SENSOR_COLUMNS, Episode
 from planner.exceptions import InvalidEpisodeError, NotFittedError
 from planner.identification import Identification, IdentificationOptions, Identifier
-from planner.physics_model import PhysicsModel
+from planner.physics_model import EstimatedState, PhysicsModel
 from planner.predictor import Predictor
 from sim.model import ServoGains
 
@@ -50,6 +52,11 @@ Decoder = Callable[[np.ndarray], np.ndarray]
 """(L, n) cycle coordinates → (L, 25) joint targets, rad, canonical order, as commanded."""
 
 GYRO_COLUMNS = 3
+ENSEMBLE_TILT = np.radians(1.0)
+"""rad: the state estimate's typical tilt error (docs/experiments/2026-12-17-physics-predictor.md).
+A walk replayed open loop is sensitive to its start, and the mean of five rollouts from tilts
+that far apart predicts the gyro better than the one from the estimate alone (on sim-gap:0,
+closed-loop error / RMS y 0.69 → 0.63)."""
 KIND = "PhysicsPredictor"
 
 
@@ -77,14 +84,17 @@ class PhysicsPredictor:
     residual: the step ``Predictor`` of the gyro error (unfitted), or None.
     identification: ``IdentificationOptions``; identify: whether ``fit`` identifies the
     model's parameters (off: the nominal ones, or those set on ``model``).
+    ensemble_tilt: rad; a prediction is the mean of rollouts from the estimated state and from
+    it tilted by this angle four ways (``ENSEMBLE_TILT``); 0: the estimated state alone.
     """
 
     kind = "physics"
 
     def __init__(self, model: PhysicsModel | None = None, residual: Predictor | None = None,
                  identification: IdentificationOptions | None = None,
-                 identify: bool = True) -> None:
+                 identify: bool = True, ensemble_tilt: float = ENSEMBLE_TILT) -> None:
         self.model = model or PhysicsModel()
+        self.ensemble_tilt = float(ensemble_tilt)
         self.residual = residual
         self.identification_options = identification or IdentificationOptions()
         self.identify = identify
@@ -213,19 +223,37 @@ class PhysicsPredictor:
         width = GYRO_COLUMNS if context is None else context.states.shape[1]
         model = self.model
         state = model.estimate_state(log, row)
-        initial = model.initial_state(state)
+        starts = np.array([model.initial_state(s) for s in self._ensemble(state)])
         lengths = [len(t) for t in targets]
         longest = max(lengths)
         controls = np.zeros((len(targets), longest, targets[0].shape[1]))
         for k, sequence in enumerate(targets):
             ctrl, _ = model.setpoint_ramp(model.delayed(state.pending, sequence), state.act)
             controls[k, :len(sequence)] = ctrl
-        gyro, feet = model.rollout(np.repeat(initial[None], len(targets), axis=0), controls)
-        predicted = np.concatenate([gyro, feet], axis=2)[..., :width]
+        members = len(starts)
+        gyro, feet = model.rollout(np.tile(starts, (len(targets), 1)),
+                                   np.repeat(controls, members, axis=0))
+        # (K · members, T, ·) → the members' mean per candidate
+        readings = np.concatenate([gyro, feet], axis=2)
+        predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)[..., :width]
         out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
         if self.residual is not None and context is not None and cycles is not None:
             for k, cycle in enumerate(cycles):
                 out[k][:, :GYRO_COLUMNS] += self._residual_rollout(log, row, context, cycle)
+        return out
+
+    def _ensemble(self, state: EstimatedState) -> list[EstimatedState]:
+        """The estimated state and, with ``ensemble_tilt``, the same with the trunk tilted by
+        that angle forward, back, left and right: the estimate's typical tilt error."""
+        if self.ensemble_tilt <= 0:
+            return [state]
+        out = [state]
+        attitude = Rotation.from_quat(state.qpos[3:7], scalar_first=True)
+        for axis in np.vstack([np.eye(3)[:2], -np.eye(3)[:2]]):
+            qpos = state.qpos.copy()
+            qpos[3:7] = (Rotation.from_rotvec(axis * self.ensemble_tilt) * attitude).as_quat(
+                scalar_first=True)
+            out.append(dataclasses.replace(state, qpos=qpos))
         return out
 
     def _residual_rollout(self, log: SensorLog, row: int, context: Episode,
