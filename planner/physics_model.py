@@ -63,9 +63,11 @@ physics step; the model reads its own at the step start nearest that instant."""
 COARSE_SOLVER_ITERATIONS = 20
 """Constraint-solver iterations of the coarse model (MuJoCo's default 100): contacts on eight
 pads converge in a few with the warm start."""
-ATTITUDE_TIME_CONSTANT = 0.5
+ATTITUDE_TIME_CONSTANT = 2.0
 """s: the complementary filter trusts the integrated gyro over shorter times, the
-accelerometer's gravity direction over longer ones (walking accelerations average out)."""
+accelerometer's gravity direction over longer ones (walking accelerations average out); the
+loaded pads then correct the tilt. 2 s gave a trunk tilt error of 0.62° mean on sim-gap:0
+against 0.78° at 0.5 s (docs/experiments/2026-12-17-physics-predictor.md)."""
 PAD_LOAD = 0.5
 """N: a pad reading more is on the floor (an unloaded pad reads 0, noise being relative)."""
 ATTITUDE_PRIOR = np.radians(2.0)
