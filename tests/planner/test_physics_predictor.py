@@ -159,3 +159,23 @@ def test_unknown_contexts_and_bad_settings_are_refused(nominal, tmp_path):
     assert isinstance(LearningConfig(predictor="physics", search="cma").make_predictor(),
                       PhysicsPredictor)
     assert fitted_one.save(tmp_path / "p.npz").exists()
+
+
+def test_the_learning_loop_identifies_and_plans_with_the_physics_predictor(tmp_path):
+    from planner.pipeline import learn
+    from planner.report import budget
+
+    config = LearningConfig(
+        robot="sim-gap:0", predictor="physics", search="cma", balance=False, start_scale=0.6,
+        target_scale=0.6, episodes_per_scale=1, cycles_per_episode=3, cycle_population=4,
+        cycle_generations=2, identification_options={"samples": 4, "rounds": 1,
+                                                     "max_windows": 4, "delays": [1]})
+    result = learn(None, tmp_path, config, max_runs=2, plots=False, replay=False,
+                   progress=False)
+    episode, final = result.report["runs"]
+    assert episode["identification_s"] > 0
+    assert episode["identified"]["delay_periods"] == 1
+    assert episode["search"] == "cma" and episode["model_rollouts"] > 0
+    assert final["kind"] == "final" and not final["fell"]
+    assert budget(result.report["runs"])["wall_s"]["identification"] == pytest.approx(
+        episode["identification_s"])
