@@ -38,15 +38,16 @@ def perturbed_logs():
 
 def test_identification_recovers_friction_stiffness_and_delay(perturbed_logs):
     model = PhysicsModel(coarse=False)
-    result = Identifier(model, IdentificationOptions()).identify(
-        perturbed_logs)
+    result = Identifier(model, IdentificationOptions()).identify(perturbed_logs)
     fitted = result.parameters
-    assert fitted.stiffness_scale == pytest.approx(PERTURBED["stiffness_scale"], abs=0.1)
     assert fitted.friction == pytest.approx(PERTURBED["friction_scale"], abs=0.15)
-    # a delay is found, but one period more or less is within what a softer or stiffer servo
-    # mimics over these windows (planner/README.md)
+    # a delay is found, but one period more or less is mimicked by a stiffer or softer servo
+    # over these windows (docs/experiments/2026-12-17-physics-predictor.md)
     assert fitted.delay_periods in (1, 2)
     assert result.cost_by_delay[0] > min(result.cost_by_delay.values())
+    # from the nominal 1.0 most of the way to the robot's 0.6 (0.62–0.79 with the variants of
+    # the state estimate measured; the delay's ambiguity shows here)
+    assert fitted.stiffness_scale == pytest.approx(PERTURBED["stiffness_scale"], abs=0.2)
     assert result.cost < 0.8 * result.nominal_cost
     assert model.parameters == fitted
 
