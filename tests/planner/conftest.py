@@ -170,3 +170,39 @@ def make_sway_motion(amplitude: float = 1.0, period: float = 1.0, cycles: int = 
 def sway_motion():
     """``make_sway_motion``, the factory (tests choose the amplitude)."""
     return make_sway_motion
+
+
+REFERENCE_GAIT_CYCLES = 4
+
+
+def record_reference_gait(robot: str, scales: tuple[float, ...]) -> SimpleNamespace:
+    """Runs of the reference gait at ``scales`` (3 eigenposes, no balance filter,
+    ``REFERENCE_GAIT_CYCLES`` cycles) on ``robot`` with the real runner: per run its log,
+    ``cycle_episode`` (order 2), coords, subspace, the simulator's truth and (T, 25) joint
+    velocities; and the runner."""
+    from planner.config import LearningConfig
+    from planner.pipeline import load_motion, prepare_motion
+    from planner.runner import Runner, cycle_episode, scale_coords
+
+    config = LearningConfig(robot=robot, balance=False, cycles_per_episode=REFERENCE_GAIT_CYCLES)
+    runner = Runner(config, 0.01)
+    trajectory, description = load_motion(None)
+    setup = prepare_motion(trajectory, 3, None, 0.01, description)
+    runs = []
+    for index, scale in enumerate(scales):
+        subspace = setup.subspace.scaled(scale)
+        coords = scale_coords(setup.initial_coords, scale)
+        targets = runner.coords_targets(subspace, coords)
+        run = runner.run(targets, index=index)
+        episode = cycle_episode(run.log, np.tile(coords, (REFERENCE_GAIT_CYCLES, 1)),
+                                targets.cycle_start, 2)
+        runs.append(SimpleNamespace(log=run.log, episode=episode, coords=coords,
+                                    truth=run.truth, subspace=subspace,
+                                    dq=runner.robot_factory.last_robot.ground_truth().dq))
+    return SimpleNamespace(runs=runs, runner=runner)
+
+
+@pytest.fixture(scope="session")
+def reference_gait_runs():
+    """``record_reference_gait``, for the physics predictor's tests."""
+    return record_reference_gait

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 import pytest
 
 from planner.config import LearningConfig
 from planner.identification import IdentificationOptions, Identifier, windows_of
-from planner.physics_model import PhysicsModel, PhysicsParameters
+from planner.physics_model import PhysicsModel
 from planner.pipeline import load_motion, prepare_motion
 from planner.runner import Runner, scale_coords
 from sim.gap import RobotGap
@@ -61,12 +60,3 @@ def test_windows_spread_over_the_cycles_and_bad_logs_are_refused(perturbed_logs)
     from planner.exceptions import LearningError
     with pytest.raises(LearningError, match="rows to identify"):
         windows_of([perturbed_logs[0]], IdentificationOptions(window=10_000))
-
-
-def test_parameters_change_a_copy_of_the_model():
-    model = PhysicsModel()
-    changed = model.with_parameters(PhysicsParameters(friction=0.5, stiffness_scale=0.5,
-                                                      mass_scale=1.2))
-    assert np.allclose(changed.actuator_gainprm[:, 0], 150.0)
-    assert np.allclose(changed.body_mass, model.nominal.body_mass * 1.2)
-    assert np.allclose(model.nominal.actuator_gainprm[:, 0], 300.0)

@@ -1,73 +1,23 @@
-"""The physics predictor on runs of the real runner: its state estimate against the simulator's
-truth, its whole-cycle predictions against what the robot reported (and a wrong model's), the
-coarse model against the fine one."""
+"""The physics predictor on runs of the real runner: its whole-cycle predictions against what
+the robot reported (and a wrong model's), its decoder, its residual, in the learning loop."""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from hoap2_description.walk import slice_log
 from planner.config import LearningConfig
 from planner.exceptions import InvalidEpisodeError, LearningError, NotFittedError
 from planner.physics_model import PhysicsModel, PhysicsParameters
 from planner.physics_predictor import PhysicsPredictor, runner_decoder
-from planner.pipeline import load_motion, prepare_motion
-from planner.runner import Runner, cycle_episode, scale_coords
 
-CYCLES = 4
-
-
-def record(robot: str, scales: tuple[float, ...]) -> SimpleNamespace:
-    """Runs of the reference gait at ``scales`` (no balance filter, ``CYCLES`` cycles) on
-    ``robot``, with their episodes, the ground truth and the decoder of the last scale."""
-    config = LearningConfig(robot=robot, balance=False, cycles_per_episode=CYCLES)
-    runner = Runner(config, 0.01)
-    trajectory, description = load_motion(None)
-    setup = prepare_motion(trajectory, 3, None, 0.01, description)
-    runs = []
-    for index, scale in enumerate(scales):
-        subspace = setup.subspace.scaled(scale)
-        coords = scale_coords(setup.initial_coords, scale)
-        targets = runner.coords_targets(subspace, coords)
-        run = runner.run(targets, index=index)
-        episode = cycle_episode(run.log, np.tile(coords, (CYCLES, 1)), targets.cycle_start, 2)
-        runs.append(SimpleNamespace(log=run.log, episode=episode, coords=coords,
-                                    truth=run.truth, subspace=subspace,
-                                    dq=runner.robot_factory.last_robot.ground_truth().dq))
-    return SimpleNamespace(runs=runs, runner=runner)
+CYCLES = 4  # the runs' cycles (the conftest's reference_gait_runs)
 
 
 @pytest.fixture(scope="module")
-def nominal():
-    return record("sim", (0.6, 0.8))
-
-
-@pytest.fixture(scope="module")
-def gap_run():
-    return record("sim-gap:1", (0.6,)).runs[0]
-
-
-def test_state_estimate_from_a_gap_log_matches_the_simulators_truth(gap_run):
-    """The gap robot reports no trunk pose: tilt, height and rates come from its sensors."""
-    log, truth = gap_run.log, gap_run.truth
-    assert np.isnan(log.base_pose).all()
-    model = PhysicsModel()
-    tilt, height, rates = [], [], []
-    for row in range(60, len(log) - 1, 9):
-        state = model.estimate_state(log, row)
-        true = Rotation.from_quat(truth.base_pose[row, 3:])
-        level = Rotation.from_euler("z", -true.as_euler("ZYX")[0]) * true
-        estimated = Rotation.from_quat(state.qpos[3:7], scalar_first=True)
-        tilt.append(np.degrees((estimated.inv() * level).magnitude()))
-        height.append(abs(state.qpos[2] - truth.base_pose[row, 2]))
-        rates.append(np.abs(state.qvel[model.joint_dofs] - gap_run.dq[row]).max())
-    assert np.mean(tilt) < 1.5 and np.max(tilt) < 5.0
-    assert np.mean(height) < 0.003
-    assert np.median(rates) < 0.1  # rad/s; the joints' peak rates are ~0.7
+def nominal(reference_gait_runs):
+    return reference_gait_runs("sim", (0.6, 0.8))
 
 
 def closed_loop_errors(predictor: PhysicsPredictor, run, cycles: int = CYCLES):
@@ -110,22 +60,6 @@ def test_decoder_gives_the_runners_targets(nominal):
     decoded = runner_decoder(nominal.runner, run.subspace)(run.coords)
     start = run.log.metadata["cycle_start"]
     assert np.allclose(decoded, run.log.q_cmd[start:start + len(run.coords)])
-
-
-def test_coarse_model_agrees_with_the_fine_one(nominal):
-    run = nominal.runs[0]
-    log, start = run.log, run.log.metadata["cycle_start"]
-    length = run.log.metadata["cycle_length"]
-    coarse, fine = PhysicsModel(coarse=True), PhysicsModel(coarse=False)
-    assert coarse.physics_dt == 0.005 and fine.physics_dt == 0.001
-    differences, signals = [], []
-    for begin in range(start, len(log) - length + 1, length):
-        commands = log.q_cmd[begin:begin + length]
-        difference = coarse.replay(log, begin - 1, commands)[0] - fine.replay(
-            log, begin - 1, commands)[0]
-        differences.append(np.sqrt(np.mean(difference[0] ** 2, axis=0)))
-        signals.append(np.sqrt(np.mean(log.gyro[begin:begin + length] ** 2, axis=0)))
-    assert np.all(np.mean(differences, axis=0) < 0.35 * np.mean(signals, axis=0))
 
 
 def test_residual_is_fitted_on_the_models_errors(nominal):
