@@ -1,0 +1,285 @@
+"""``PhysicsPredictor``: ``--predictor physics``, a whole-cycle predictor (``CyclePredictor``)
+that rolls the HOAP-2's own physics forward, with a learned residual on top.
+
+- **The model** is the predictor's own nominal MuJoCo HOAP-2 (``planner.physics_model``,
+  coarse by default), its friction, servo gains, masses and delay identified from the robot's
+  logged runs (``planner.identification``).
+- **A prediction** continues a recorded run: the context (the ``Episode`` so far) is found in
+  the logs the predictor was fitted on; the state at its end is estimated from what the robot
+  reported (``PhysicsModel.estimate_state``); each candidate cycle ([φ, r, h…] per command) is
+  decoded into joint targets as the runner decodes a run (``runner_decoder``: the subspace's
+  postures, home for the other joints, and the balance filter where it is on), delayed, turned
+  into the servos' control and rolled forward, all candidates in one ``mujoco.rollout``.
+- **The residual**: the model's error on the gyro (measured − predicted, over each recorded
+  cycle, predicted from the cycle's start) is learned by a step ``Predictor`` (TD-RBF or NARX)
+  with the executed coordinates as its actions; a prediction adds its closed-loop rollout from
+  the context's own errors. ``residual=None``: the physics alone.
+
+Not a step ``Predictor``: the thesis's greedy search asks for one-step predictions of K
+candidate phases from a history of readings, and this model's state is the robot's, not the
+readings. ``LearningConfig`` therefore accepts ``predictor="physics"`` only with the
+whole-cycle search. ``one_step`` predicts each recorded row from the state estimated one row
+before, for the one-step figures of ``bench/predictor.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from eigenpose.subspace import ActionSubspace
+from hoap2_description.fileio import save_archive, software_versions
+from hoap2_description.sensors import SensorLog
+from hoap2_description.walk import slice_log
+from planner.episode import SENSOR_COLUMNS, Episode
+from planner.exceptions import InvalidEpisodeError, NotFittedError
+from planner.identification import Identification, IdentificationOptions, Identifier
+from planner.physics_model import EstimatedState, PhysicsModel
+from planner.predictor import Predictor
+from sim.model import ServoGains
+
+if TYPE_CHECKING:
+    from planner.runner import Runner
+
+Decoder = Callable[[np.ndarray], np.ndarray]
+"""(L, n) cycle coordinates → (L, 25) joint targets, rad, canonical order, as commanded."""
+
+GYRO_COLUMNS = 3
+ENSEMBLE_TILT = np.radians(1.0)
+"""rad: the state estimate's typical tilt error (docs/experiments/2026-12-17-physics-predictor.md).
+A walk replayed open loop is sensitive to its start, and the mean of five rollouts from tilts
+that far apart predicts the gyro better than the one from the estimate alone (on sim-gap:0,
+closed-loop error / RMS y 0.69 → 0.63)."""
+KIND = "PhysicsPredictor"
+
+
+def runner_decoder(runner: Runner, subspace: ActionSubspace) -> Decoder:
+    """Decode a cycle as ``runner`` runs it in ``subspace``: a run of the cycle repeated three
+    times (after the hold and the blend), of which the middle cycle's commanded targets are
+    the cycle's (so that a balance filter, which looks ahead and behind, sees it between
+    copies of itself, as in the repeated cycles of an episode)."""
+    names = tuple(subspace.model.joint_names)
+
+    def decode(coords: np.ndarray) -> np.ndarray:
+        coords = np.asarray(coords, dtype=float)
+        targets = runner.joint_targets(names, subspace.to_joints(coords),
+                                       runner.cycle_contacts(coords), n_cycles=3)
+        start = targets.cycle_start + targets.cycle_length
+        return targets.targets[start:start + targets.cycle_length]
+
+    return decode
+
+
+class PhysicsPredictor:
+    """The physics predictor (module docstring).
+
+    model: its ``PhysicsModel`` (default: the coarse one with the nominal gains).
+    residual: the step ``Predictor`` of the gyro error (unfitted), or None.
+    identification: ``IdentificationOptions``; identify: whether ``fit`` identifies the
+    model's parameters (off: the nominal ones, or those set on ``model``).
+    ensemble_tilt: rad; a prediction is the mean of rollouts from the estimated state and from
+    it tilted by this angle four ways (``ENSEMBLE_TILT``); 0: the estimated state alone.
+    """
+
+    kind = "physics"
+
+    def __init__(self, model: PhysicsModel | None = None, residual: Predictor | None = None,
+                 identification: IdentificationOptions | None = None,
+                 identify: bool = True, ensemble_tilt: float = ENSEMBLE_TILT) -> None:
+        self.model = model or PhysicsModel()
+        self.ensemble_tilt = float(ensemble_tilt)
+        self.residual = residual
+        self.identification_options = identification or IdentificationOptions()
+        self.identify = identify
+        self.identification: Identification | None = None
+        self.decode: Decoder | None = None
+        self.logs: list[tuple[SensorLog, np.ndarray]] = []
+        self.fit_info: dict[str, Any] = {}
+
+    @classmethod
+    def for_gains(cls, kp: float, kv: float, command_period: float = 0.01, *,
+                  coarse: bool = True, residual: Predictor | None = None,
+                  **options: Any) -> PhysicsPredictor:
+        return cls(PhysicsModel(ServoGains(kp=kp, kv=kv), command_period, coarse),
+                   residual, **options)
+
+    @property
+    def order(self) -> int:
+        """The context rows a prediction needs: the residual's order (1 without one)."""
+        return 1 if self.residual is None else self.residual.order
+
+    @property
+    def is_fitted(self) -> bool:
+        return self.decode is not None and bool(self.logs)
+
+    # ---------------------------------------------------------------- fitting
+    def fit(self, runs: Sequence[tuple[SensorLog, Episode]], decode: Decoder) -> PhysicsPredictor:
+        """Fit on recorded runs, each (log, episode): the log with the runner's ``cycle_start``
+        and ``cycle_length`` in its metadata, the episode its ``planner.runner.cycle_episode``
+        (``actions[t]``: the coordinates of row ``cycle_start + t + 1``), which ends where the
+        robot fell, as the rows used do. Identifies the parameters (``identify``), then fits
+        the residual on every recorded cycle. ``decode``: how cycles become targets
+        (``runner_decoder``)."""
+        if not runs:
+            raise InvalidEpisodeError("no runs to fit the physics predictor on")
+        self.logs = []
+        for k, (log, episode) in enumerate(runs):
+            self.add_run(log, episode, k)
+        self.decode = decode
+        started = time.perf_counter()
+        if self.identify:
+            self.identification = Identifier(self.model, self.identification_options).identify(
+                [log for log, _ in self.logs])
+        identified = time.perf_counter() - started
+        if self.residual is not None:
+            self.residual.fit(self._error_episodes())
+        self.fit_info = {"identification_s": identified,
+                         "residual_s": time.perf_counter() - started - identified,
+                         "parameters": self.model.parameters.to_dict(),
+                         "runs": len(self.logs)}
+        return self
+
+    def add_run(self, log: SensorLog, episode: Episode, index: int | None = None) -> None:
+        """Keep a recorded run (as ``fit``'s) for the contexts of later predictions, without
+        refitting: its rows up to its episode's end."""
+        what = "the run" if index is None else f"run {index}"
+        if "cycle_start" not in log.metadata or "cycle_length" not in log.metadata:
+            raise InvalidEpisodeError(f"{what}'s log has no cycle_start / cycle_length "
+                                      "metadata (the runner's)")
+        stop = int(log.metadata["cycle_start"]) + len(episode) + 1
+        if stop > len(log):
+            raise InvalidEpisodeError(f"{what}'s episode has {len(episode)} rows, more than "
+                                      "its log's cycle part")
+        self.logs.append((slice_log(log, 0, stop), episode))
+
+    def _error_episodes(self) -> list[Episode]:
+        """The model's gyro error over each recorded cycle, predicted from the cycle's start,
+        paired with the executed coordinates (``Episode``'s alignment)."""
+        episodes = []
+        for log, episode in self.logs:
+            start, length = int(log.metadata["cycle_start"]), int(log.metadata["cycle_length"])
+            for begin in range(start, len(log) - length + 1, length):
+                gyro, _ = self.model.replay(log, begin - 1, log.q_cmd[begin:begin + length])
+                error = log.gyro[begin:begin + length] - gyro[0]
+                actions = episode.actions[begin - start:begin - start + length - 1]
+                episodes.append(Episode(error[:len(actions)], actions, SENSOR_COLUMNS["gyro"]))
+        if not episodes:
+            raise InvalidEpisodeError("no run recorded a whole cycle to fit the residual on")
+        return episodes
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """The identified model and the fit's summary (kind "PhysicsPredictor"); the residual
+        and the runs are not kept: the learning loop fits them again."""
+        return save_archive(path, KIND, {}, {**self.describe(),
+                                             "software_versions": software_versions()})
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": self.kind, "coarse": self.model.coarse,
+                "physics_dt": self.model.physics_dt,
+                "parameters": self.model.parameters.to_dict(),
+                "identification": None if self.identification is None
+                else self.identification.to_dict(),
+                "residual": None if self.residual is None else self.residual.describe(),
+                "fit": dict(self.fit_info)}
+
+    # ---------------------------------------------------------------- prediction
+    def locate(self, context: Episode) -> tuple[SensorLog, Episode, int]:
+        """The fitted run whose readings end the context, and the row of its last state."""
+        self.require_fitted()
+        last = context.states[-1]
+        width = len(last)
+        for log, episode in self.logs:
+            readings = np.hstack([log.gyro, log.foot_forces])[:, :width]
+            rows = np.flatnonzero(np.all(readings == last, axis=1))
+            for row in rows[::-1]:
+                span = min(len(context), row + 1)
+                if np.array_equal(readings[row + 1 - span:row + 1], context.states[-span:]):
+                    return log, episode, int(row)
+        raise InvalidEpisodeError("the context is not the end of a run the physics predictor "
+                                  "was fitted on: fit it on the run's log first")
+
+    def predict_cycles(self, context: Episode, cycles: Sequence[np.ndarray]) -> list[np.ndarray]:
+        """``CyclePredictor``: K × (L_k, S) predicted readings after each command of each
+        candidate, in the columns of ``context.states`` (gyro rad/s, then foot forces N)."""
+        log, _, row = self.locate(context)
+        decoded = [self.decode(np.asarray(c, dtype=float)) for c in cycles]
+        return self.predict_targets(log, row, decoded, context, cycles)
+
+    def predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
+                        context: Episode | None = None,
+                        cycles: Sequence[np.ndarray] | None = None) -> list[np.ndarray]:
+        """The readings after each of K (L_k, 25) target sequences sent after ``log``'s row
+        ``row``; with a residual, ``context`` and the (L_k, n) ``cycles`` the targets decode
+        (the residual's actions)."""
+        if not targets:
+            return []
+        width = GYRO_COLUMNS if context is None else context.states.shape[1]
+        model = self.model
+        state = model.estimate_state(log, row)
+        starts = np.array([model.initial_state(s) for s in self._ensemble(state)])
+        lengths = [len(t) for t in targets]
+        longest = max(lengths)
+        controls = np.zeros((len(targets), longest, targets[0].shape[1]))
+        for k, sequence in enumerate(targets):
+            ctrl, _ = model.setpoint_ramp(model.delayed(state.pending, sequence), state.act)
+            controls[k, :len(sequence)] = ctrl
+        members = len(starts)
+        gyro, feet = model.rollout(np.tile(starts, (len(targets), 1)),
+                                   np.repeat(controls, members, axis=0))
+        # (K · members, T, ·) → the members' mean per candidate
+        readings = np.concatenate([gyro, feet], axis=2)
+        predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)[..., :width]
+        out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
+        if self.residual is not None and context is not None and cycles is not None:
+            for k, cycle in enumerate(cycles):
+                out[k][:, :GYRO_COLUMNS] += self._residual_rollout(log, row, context, cycle)
+        return out
+
+    def _ensemble(self, state: EstimatedState) -> list[EstimatedState]:
+        """The estimated state and, with ``ensemble_tilt``, the same with the trunk tilted by
+        that angle forward, back, left and right: the estimate's typical tilt error."""
+        if self.ensemble_tilt <= 0:
+            return [state]
+        out = [state]
+        attitude = Rotation.from_quat(state.qpos[3:7], scalar_first=True)
+        for axis in np.vstack([np.eye(3)[:2], -np.eye(3)[:2]]):
+            qpos = state.qpos.copy()
+            qpos[3:7] = (Rotation.from_rotvec(axis * self.ensemble_tilt) * attitude).as_quat(
+                scalar_first=True)
+            out.append(dataclasses.replace(state, qpos=qpos))
+        return out
+
+    def _residual_rollout(self, log: SensorLog, row: int, context: Episode,
+                          cycle: np.ndarray) -> np.ndarray:
+        """(L, 3) the residual's closed-loop gyro error along ``cycle``, from the context's
+        own recent errors (the model's replay of the last ``order`` rows)."""
+        residual = self.residual
+        order = residual.order
+        start = max(row - order, 0)
+        gyro, _ = self.model.replay(log, start, log.q_cmd[start + 1:row + 1])
+        errors = log.gyro[start + 1:row + 1] - gyro[0]
+        errors = np.vstack([np.zeros((order - len(errors), GYRO_COLUMNS)), errors])
+        past = context.actions[len(context) - order:len(context) - 1]
+        if len(past) < order - 1:
+            past = np.vstack([np.repeat(cycle[:1], order - 1 - len(past), axis=0), past])
+        return residual.rollout(errors, past, cycle, warn=False).states
+
+    def one_step(self, log: SensorLog, rows: np.ndarray) -> np.ndarray:
+        """(R, 3) the gyro at each of ``rows`` predicted from the state estimated one row
+        before, with the command sent (the physics alone)."""
+        targets = [log.q_cmd[r:r + 1] for r in rows]
+        out = []
+        for r, t in zip(rows, targets, strict=True):
+            out.append(self.predict_targets(log, int(r) - 1, [t])[0][0])
+        return np.array(out)
+
+    def require_fitted(self) -> None:
+        if not self.is_fitted:
+            raise NotFittedError("the physics predictor is not fitted; call fit(runs, decode)")

@@ -1,0 +1,115 @@
+"""The physics predictor on runs of the real runner: its whole-cycle predictions against what
+the robot reported (and a wrong model's), its decoder, its residual, in the learning loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hoap2_description.walk import slice_log
+from planner.config import LearningConfig
+from planner.exceptions import InvalidEpisodeError, LearningError, NotFittedError
+from planner.physics_model import PhysicsModel, PhysicsParameters
+from planner.physics_predictor import PhysicsPredictor, runner_decoder
+
+CYCLES = 4  # the runs' cycles (the conftest's reference_gait_runs)
+
+
+@pytest.fixture(scope="module")
+def nominal(reference_gait_runs):
+    return reference_gait_runs("sim", (0.6, 0.8))
+
+
+def closed_loop_errors(predictor: PhysicsPredictor, run, cycles: int = CYCLES):
+    """(cycles, 3) RMS gyro error of each recorded cycle predicted from its start (through
+    ``predict_cycles`` from the episode so far), and (cycles, 3) the gyro's own RMS."""
+    start, length = run.log.metadata["cycle_start"], run.log.metadata["cycle_length"]
+    errors, signals = [], []
+    for cycle in range(1, cycles):
+        context_rows = cycle * length  # the context ends one row before the cycle's start
+        context = type(run.episode)(run.episode.states[:context_rows],
+                                    run.episode.actions[:context_rows],
+                                    run.episode.state_names)
+        predicted = predictor.predict_cycles(context, [run.coords])[0]
+        begin = start + context_rows
+        measured = run.log.gyro[begin:begin + length]
+        errors.append(np.sqrt(np.mean((predicted - measured) ** 2, axis=0)))
+        signals.append(np.sqrt(np.mean(measured**2, axis=0)))
+    return np.array(errors), np.array(signals)
+
+
+def fitted(runs, runner, parameters: PhysicsParameters | None = None) -> PhysicsPredictor:
+    predictor = PhysicsPredictor(PhysicsModel(parameters=parameters), identify=False)
+    return predictor.fit([(r.log, r.episode) for r in runs],
+                         runner_decoder(runner, runs[-1].subspace))
+
+
+def test_predict_cycles_predicts_the_recorded_gyro_and_a_wrong_model_does_not(nominal):
+    run = nominal.runs[1]
+    right = closed_loop_errors(fitted(nominal.runs, nominal.runner), run)
+    wrong = closed_loop_errors(fitted(nominal.runs, nominal.runner, PhysicsParameters(
+        friction=0.4, stiffness_scale=0.4, damping_scale=0.4, delay_periods=2)), run)
+    bound = 0.5 * right[1].mean(axis=0)
+    assert np.all(right[0].mean(axis=0) < bound)
+    assert np.any(wrong[0].mean(axis=0) > bound)
+    assert wrong[0].mean() > 1.5 * right[0].mean()
+
+
+def test_decoder_gives_the_runners_targets(nominal):
+    run = nominal.runs[1]
+    decoded = runner_decoder(nominal.runner, run.subspace)(run.coords)
+    start = run.log.metadata["cycle_start"]
+    assert np.allclose(decoded, run.log.q_cmd[start:start + len(run.coords)])
+
+
+def test_residual_is_fitted_on_the_models_errors(nominal):
+    from planner.rbf import TimeDelayRBF
+
+    predictor = PhysicsPredictor(PhysicsModel(), TimeDelayRBF(2, radius_column=1),
+                                 identify=False)
+    predictor.fit([(r.log, r.episode) for r in nominal.runs],
+                  runner_decoder(nominal.runner, nominal.runs[-1].subspace))
+    assert predictor.residual.is_fitted and predictor.order == 2
+    errors, signals = closed_loop_errors(predictor, nominal.runs[1], cycles=2)
+    assert np.all(np.isfinite(errors)) and np.all(errors < signals)
+
+
+def test_unknown_contexts_and_bad_settings_are_refused(nominal, tmp_path):
+    predictor = PhysicsPredictor(identify=False)
+    with pytest.raises(NotFittedError):
+        predictor.predict_cycles(nominal.runs[0].episode, [nominal.runs[0].coords])
+    fitted_one = fitted(nominal.runs[:1], nominal.runner)
+    with pytest.raises(InvalidEpisodeError, match="not the end of a run"):
+        fitted_one.predict_cycles(nominal.runs[1].episode, [nominal.runs[1].coords])
+    stripped = slice_log(nominal.runs[0].log, 0, len(nominal.runs[0].log))
+    stripped.metadata = {}
+    with pytest.raises(InvalidEpisodeError, match="cycle_start"):
+        PhysicsPredictor(identify=False).fit([(stripped, nominal.runs[0].episode)],
+                                             lambda c: c)
+    with pytest.raises(LearningError, match='needs search "cma"'):
+        LearningConfig(predictor="physics")
+    with pytest.raises(LearningError, match="identification_options"):
+        LearningConfig(predictor="physics", search="cma", identification_options={"x": 1})
+    assert isinstance(LearningConfig(predictor="physics", search="cma").make_predictor(),
+                      PhysicsPredictor)
+    assert fitted_one.save(tmp_path / "p.npz").exists()
+
+
+def test_the_learning_loop_identifies_and_plans_with_the_physics_predictor(tmp_path):
+    from planner.pipeline import learn
+    from planner.report import budget
+
+    config = LearningConfig(
+        robot="sim-gap:0", predictor="physics", search="cma", balance=False, start_scale=0.6,
+        target_scale=0.6, episodes_per_scale=1, cycles_per_episode=3, cycle_population=4,
+        cycle_generations=2, identification_options={"samples": 4, "rounds": 1,
+                                                     "max_windows": 4, "delays": [1]})
+    result = learn(None, tmp_path, config, max_runs=2, plots=False, replay=False,
+                   progress=False)
+    episode, final = result.report["runs"]
+    assert episode["identification_s"] > 0
+    assert episode["identified"]["delay_periods"] == 1
+    assert episode["search"] == "cma" and episode["model_rollouts"] > 0
+    assert final["kind"] == "final" and not final["fell"]
+    assert budget(result.report["runs"])["wall_s"]["identification"] == pytest.approx(
+        episode["identification_s"])
