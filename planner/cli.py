@@ -171,7 +171,7 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
     from hoap2_description.exceptions import Hoap2Error
     from hoap2_description.exitcodes import ExitCode
     from planner.pipeline import REFERENCE_GAIT, learn
-    from planner.report import format_report, learned
+    from planner.report import exit_status, format_report
 
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="hoap2-learn: %(message)s")
@@ -190,10 +190,7 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
         print(format_report(result.report))
         for name, path in result.files.items():
             print(f"{name:<20}{path}")
-    final = learned(result.report)
-    if final is None or final["fell"]:
-        return ExitCode.FELL
-    return ExitCode.SUCCESS if final.get("stepping") else ExitCode.DID_NOT_STEP
+    return exit_status(result.report)
 
 
 if __name__ == "__main__":

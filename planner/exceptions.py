@@ -56,3 +56,8 @@ class BalanceError(PlannerError, ValueError):
 class TempoError(PlannerError, ValueError):
     """A cycle, tempo bound or re-timing that cannot be computed (bad shapes, an unknown tempo
     mode, a bound holding no whole command period, no feasible time parameterisation)."""
+
+
+class SweepSpecError(PlannerError, ValueError):
+    """A sweep spec (``hoap2-sweep SPEC.toml``) that cannot be read or run: the message names
+    the file, the key and what was expected."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from hoap2_description.exitcodes import ExitCode
 from hoap2_description.fileio import software_versions_line
 from hoap2_description.walk import STEPPING_LIFTED_SHARE, STEPPING_TOUCHDOWNS
 
@@ -61,6 +62,16 @@ def learned(report: dict[str, Any]) -> dict[str, Any] | None:
         return None
     index = report.get("learned_run")
     return final[-1] if index is None else runs[index]
+
+
+def exit_status(report: dict[str, Any]) -> ExitCode:
+    """``hoap2-learn``'s verdict on a report: SUCCESS when the learned run (``learned``)
+    stepped without falling, FELL when it fell (or there is none yet), DID_NOT_STEP when it
+    stood without stepping."""
+    final = learned(report)
+    if final is None or final["fell"]:
+        return ExitCode.FELL
+    return ExitCode.SUCCESS if final.get("stepping") else ExitCode.DID_NOT_STEP
 
 
 def gamma(run: dict[str, Any]) -> float:
