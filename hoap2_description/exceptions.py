@@ -23,3 +23,8 @@ class SensorLogError(Hoap2Error, ValueError):
 
 class InvalidLogError(Hoap2Error, ValueError):
     """A sensor log too short to measure a walk on."""
+
+
+class EngineError(Hoap2Error, ValueError):
+    """A batch engine that cannot be made or started: an unknown name, a bad worker count, a Ray
+    cluster that cannot be reached."""

@@ -1,0 +1,475 @@
+"""The batch engine: one way to run many independent tasks, in-process, in a process pool or on Ray.
+
+    with make_engine("ray", workers=2) as engine:
+        for result in engine.run(retarget_file, [(name, path), ...], timeout_s=600):
+            ...  # TaskResult, in completion order
+
+``retarget DIR`` and ``hoap2-sweep`` both run on it. Every engine gives the same results:
+
+- a task that returns is ``"ok"`` with its value; a task that raises, or whose worker process
+  dies, is ``"failed"`` with a one-line message; a task that runs past ``timeout_s`` is
+  ``"timeout"``: its worker is killed (``pool``, ``ray``) and the other tasks go on;
+- results arrive in completion order, and tasks are drawn from the iterable lazily, at most
+  ``2 × workers`` in flight, so a long task list never sits whole in the driver's memory;
+- Ctrl-C (and SIGTERM while an engine is open) stops every worker and raises
+  ``KeyboardInterrupt`` from ``run``; leaving the ``with`` block stops the workers (Ray: shut
+  down, no process left behind).
+
+``fn`` must be a module-level function (it is pickled by name) and its task payloads and return
+values picklable. ``threads_per_task`` caps each worker's BLAS and OpenMP threads
+(``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``, set in the worker's
+environment before it starts, for Ray through ``runtime_env`` env_vars) and publishes the cap as
+``HOAP2_TASK_THREADS``, which code that threads MuJoCo itself (``mujoco.rollout``'s ``nthread``)
+reads through ``task_threads()``. The ``serial`` engine runs in the driver's process and leaves
+its threads as they are.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import signal
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from multiprocessing.connection import wait as wait_for_ready
+from typing import Any, Literal
+
+from hoap2_description.exceptions import EngineError
+
+EngineName = Literal["serial", "pool", "ray"]
+ENGINE_NAMES: tuple[EngineName, ...] = ("serial", "pool", "ray")
+TaskStatus = Literal["ok", "failed", "timeout"]
+
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""The environment variables that cap the BLAS and OpenMP threads of a worker."""
+TASK_THREADS_VARIABLE = "HOAP2_TASK_THREADS"
+"""The per-task thread cap, for code that sets MuJoCo's thread count itself (``task_threads``)."""
+IN_FLIGHT_PER_WORKER = 2
+"""Tasks submitted per worker before the first result is taken: one running, one queued."""
+KILL_GRACE_S = 5.0
+"""How long a killed or stopped worker process is waited for before it is left to the OS."""
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    """One task's outcome, as the engine saw it."""
+
+    key: str
+    """The caller's key of the task."""
+    value: Any
+    """``fn``'s return value when ``status == "ok"``, else None."""
+    status: TaskStatus
+    message: str
+    """One line: the error, or the timeout; "" when ok."""
+    seconds: float
+    """The task's wall time, s (the worker's own measure when it returned)."""
+
+
+def task_threads() -> int:
+    """The threads one task may use (``HOAP2_TASK_THREADS``, set by the engine in its workers);
+    the machine's CPU count outside an engine's worker."""
+    text = os.environ.get(TASK_THREADS_VARIABLE, "")
+    return int(text) if text.isdigit() and int(text) > 0 else (os.cpu_count() or 1)
+
+
+def thread_environment(threads_per_task: int) -> dict[str, str]:
+    """The environment variables that cap a worker at ``threads_per_task`` threads."""
+    value = str(threads_per_task)
+    return {**dict.fromkeys(THREAD_VARIABLES, value), TASK_THREADS_VARIABLE: value}
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception as one line: its type and its message with the whitespace collapsed."""
+    message = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+
+
+def _timeout_message(timeout_s: float, seconds: float) -> str:
+    return f"ran {seconds:.1f} s, past the timeout of {timeout_s:g} s"
+
+
+class Engine(ABC):
+    """A context manager: ``__enter__`` starts the workers, ``__exit__`` stops them."""
+
+    name: EngineName
+    startup_s: float = 0.0
+    """Time taken to start the workers in ``__enter__``, s (Ray: ``ray.init``)."""
+
+    def __init__(self, workers: int, threads_per_task: int = 1):
+        self.workers = workers
+        self.threads_per_task = threads_per_task
+        self._previous_sigterm: Any = None
+
+    def __enter__(self) -> Engine:
+        self._stop_on_sigterm()
+        try:
+            started = time.perf_counter()
+            self._start()
+            self.startup_s = time.perf_counter() - started
+        except BaseException:
+            self._restore_sigterm()
+            raise
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        try:
+            self._stop()
+        finally:
+            self._restore_sigterm()
+
+    @abstractmethod
+    def _start(self) -> None: ...
+
+    @abstractmethod
+    def _stop(self) -> None: ...
+
+    @abstractmethod
+    def run(self, fn: Callable[[Any], Any], tasks: Iterable[tuple[str, Any]], *,
+            timeout_s: float | None = None) -> Iterator[TaskResult]:
+        """Run ``fn(payload)`` for each ``(key, payload)`` of ``tasks``; yield each task's
+        ``TaskResult`` as it completes. A task's failure never raises from here."""
+
+    def _stop_on_sigterm(self) -> None:
+        """While the engine is open, SIGTERM stops the batch as Ctrl-C does, so that
+        ``__exit__`` runs and stops the workers (Python's default would exit at once)."""
+        with contextlib.suppress(ValueError):  # not the main thread: leave signals alone
+            self._previous_sigterm = signal.signal(signal.SIGTERM, _raise_interrupt)
+
+    def _restore_sigterm(self) -> None:
+        if self._previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, self._previous_sigterm)
+            self._previous_sigterm = None
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+
+class SerialEngine(Engine):
+    """The tasks one after the other in the driver's process; a timeout is reported after the
+    task returns, not enforced."""
+
+    name: EngineName = "serial"
+
+    def _start(self) -> None:
+        pass
+
+    def _stop(self) -> None:
+        pass
+
+    def run(self, fn, tasks, *, timeout_s=None):
+        for key, payload in tasks:
+            started = time.perf_counter()
+            try:
+                value, status, message = fn(payload), "ok", ""
+            except Exception as exc:
+                value, status, message = None, "failed", one_line(exc)
+            seconds = time.perf_counter() - started
+            if timeout_s is not None and seconds > timeout_s:
+                value, status = None, "timeout"
+                message = _timeout_message(timeout_s, seconds) + " (serial: not enforced)"
+            yield TaskResult(key, value, status, message, seconds)
+
+
+def _pool_worker(connection) -> None:
+    """A pool worker's loop: receive ``(fn, payload)``, send back ``(status, value, message,
+    seconds)``; ``None`` or a closed pipe ends it. Ctrl-C is the driver's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        try:
+            message = connection.recv()
+        except EOFError:
+            return
+        if message is None:
+            return
+        fn, payload = message
+        started = time.perf_counter()
+        try:
+            reply = ("ok", fn(payload), "")
+        except Exception as exc:
+            reply = ("failed", None, one_line(exc))
+        seconds = time.perf_counter() - started
+        try:
+            connection.send((*reply, seconds))
+        except Exception as exc:  # a return value that cannot be pickled
+            connection.send(("failed", None, f"cannot return the result: {one_line(exc)}",
+                             seconds))
+
+
+@dataclass
+class _PoolWorker:
+    process: Any
+    connection: Any
+    key: str | None = None
+    started: float = 0.0
+
+
+class PoolEngine(Engine):
+    """A pool of worker processes that the driver can kill: one task at a time per worker, a
+    worker past its task's deadline is killed and replaced. Workers are spawned (not forked),
+    so a driver that runs Ray, or other threads, is safe to fork from."""
+
+    name: EngineName = "pool"
+
+    def __init__(self, workers: int, threads_per_task: int = 1):
+        super().__init__(workers, threads_per_task)
+        self._context = multiprocessing.get_context("spawn")
+        self._pool: list[_PoolWorker] = []
+
+    def _start(self) -> None:
+        self._pool = [self._spawn() for _ in range(self.workers)]
+
+    def _spawn(self) -> _PoolWorker:
+        driver_end, worker_end = self._context.Pipe()
+        process = self._context.Process(target=_pool_worker, args=(worker_end,), daemon=True,
+                                        name="hoap2-engine-pool")
+        with _environment(thread_environment(self.threads_per_task)):  # inherited at spawn
+            process.start()
+        worker_end.close()
+        return _PoolWorker(process, driver_end)
+
+    def _stop(self) -> None:
+        for worker in self._pool:
+            with contextlib.suppress(OSError):
+                worker.connection.send(None)
+        deadline = time.monotonic() + KILL_GRACE_S
+        for worker in self._pool:
+            worker.process.join(max(0.0, deadline - time.monotonic()))
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join(KILL_GRACE_S)
+            worker.connection.close()
+        self._pool = []
+
+    def _replace(self, worker: _PoolWorker) -> None:
+        """Kill ``worker`` (if it still runs) and put a fresh one in its place."""
+        worker.process.kill()
+        worker.process.join(KILL_GRACE_S)
+        worker.connection.close()
+        self._pool[self._pool.index(worker)] = self._spawn()
+
+    def run(self, fn, tasks, *, timeout_s=None):
+        pending = iter(tasks)
+        exhausted = False
+        busy: list[_PoolWorker] = []
+        try:
+            while True:
+                while not exhausted and len(busy) < len(self._pool):
+                    try:
+                        key, payload = next(pending)
+                    except StopIteration:
+                        exhausted = True
+                        break
+                    worker = next(w for w in self._pool if w not in busy)
+                    try:
+                        worker.connection.send((fn, payload))
+                    except Exception as exc:  # a payload or fn that cannot be pickled
+                        yield TaskResult(key, None, "failed",
+                                         f"cannot send the task: {one_line(exc)}", 0.0)
+                        continue
+                    worker.key, worker.started = key, time.perf_counter()
+                    busy.append(worker)
+                if not busy:
+                    return
+                wait_s = None
+                if timeout_s is not None:
+                    first_deadline = min(w.started for w in busy) + timeout_s
+                    wait_s = max(0.0, first_deadline - time.perf_counter())
+                ready = set(wait_for_ready(
+                    [w.connection for w in busy] + [w.process.sentinel for w in busy], wait_s))
+                now = time.perf_counter()
+                for worker in list(busy):
+                    result = self._result(worker, ready, now, timeout_s)
+                    if result is not None:
+                        busy.remove(worker)
+                        yield result
+        except BaseException:  # Ctrl-C, or the caller stopped iterating: abandon the tasks
+            for worker in busy:
+                self._replace(worker)
+            raise
+
+    def _result(self, worker: _PoolWorker, ready: set, now: float,
+                timeout_s: float | None) -> TaskResult | None:
+        """``worker``'s task's result if it has one (replacing a dead or late worker)."""
+        seconds = now - worker.started
+        if worker.connection in ready:
+            try:
+                status, value, message, seconds = worker.connection.recv()
+                return TaskResult(worker.key, value, status, message, seconds)
+            except (EOFError, OSError):  # it died while sending
+                pass
+        elif worker.process.sentinel not in ready:
+            if timeout_s is None or seconds < timeout_s:
+                return None
+            self._replace(worker)
+            return TaskResult(worker.key, None, "timeout", _timeout_message(timeout_s, seconds)
+                              + "; its worker was killed", seconds)
+        worker.process.join(KILL_GRACE_S)
+        message = f"its worker process died ({_exit_description(worker.process.exitcode)})"
+        self._replace(worker)
+        return TaskResult(worker.key, None, "failed", message, seconds)
+
+
+def _exit_description(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "exit status unknown"
+    if exitcode < 0:
+        return f"killed by {signal.Signals(-exitcode).name}"
+    return f"exit code {exitcode}"
+
+
+@contextlib.contextmanager
+def _environment(variables: dict[str, str]) -> Iterator[None]:
+    """``os.environ`` with ``variables`` set, for a child process to inherit; restored after."""
+    previous = {name: os.environ.get(name) for name in variables}
+    os.environ.update(variables)
+    try:
+        yield
+    finally:
+        for name, value in previous.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _ray_call(fn: Callable[[Any], Any], payload: Any) -> tuple[Any, float]:
+    """A task on a Ray worker: ``fn(payload)`` and its wall time, s."""
+    started = time.perf_counter()
+    value = fn(payload)
+    return value, time.perf_counter() - started
+
+
+class RayEngine(Engine):
+    """Tasks on Ray: by default an embedded local Ray of ``workers`` CPUs, started in-process;
+    with ``address``, the cluster there (``ray start --head`` / ``ray start --address``).
+
+    A task's deadline counts from when a CPU is free for it: the first ``workers`` tasks from
+    their submission, each later one from the result that freed its CPU (Ray runs tasks of the
+    same shape in the order they were submitted). A task past it is force-cancelled, which kills
+    its worker process; Ray starts another. Tasks are not retried: a worker that dies fails its
+    task."""
+
+    name: EngineName = "ray"
+
+    def __init__(self, workers: int, address: str | None = None, threads_per_task: int = 1):
+        super().__init__(workers, threads_per_task)
+        self.address = address
+        self._remote: Any = None
+        self._started_ray = False
+
+    def _start(self) -> None:
+        import ray
+
+        options: dict[str, Any] = {
+            "runtime_env": {"env_vars": thread_environment(self.threads_per_task)},
+            "logging_level": "warning", "log_to_driver": True, "configure_logging": True,
+        }
+        if self.address is None:
+            options.update(num_cpus=self.workers, include_dashboard=False)
+        else:
+            options["address"] = self.address
+        try:
+            ray.init(**options)
+        except (ConnectionError, ValueError, RuntimeError) as exc:
+            where = f"the Ray cluster at {self.address}" if self.address else "a local Ray"
+            raise EngineError(f"cannot start {where}: {one_line(exc)}") from exc
+        self._started_ray = True
+        self._remote = ray.remote(num_cpus=self.threads_per_task, max_retries=0)(_ray_call)
+
+    def _stop(self) -> None:
+        if self._started_ray:
+            import ray
+
+            ray.shutdown()
+            self._started_ray = False
+
+    def run(self, fn, tasks, *, timeout_s=None):
+        import ray
+
+        pending = iter(tasks)
+        exhausted = False
+        in_flight: dict[Any, list] = {}  # ref -> [key, deadline clock's start or None]
+        fn_ref = ray.put(fn)
+        try:
+            while True:
+                while not exhausted and len(in_flight) < IN_FLIGHT_PER_WORKER * self.workers:
+                    try:
+                        key, payload = next(pending)
+                    except StopIteration:
+                        exhausted = True
+                        break
+                    running = sum(start is not None for _, start in in_flight.values())
+                    clock = time.perf_counter() if running < self.workers else None
+                    in_flight[self._remote.remote(fn_ref, payload)] = [key, clock]
+                if not in_flight:
+                    return
+                wait_s = None
+                started = [start for _, start in in_flight.values() if start is not None]
+                if timeout_s is not None and started:
+                    wait_s = max(0.0, min(started) + timeout_s - time.perf_counter())
+                ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=wait_s)
+                for ref in ready:
+                    key, clock = in_flight.pop(ref)
+                    self._start_next_clock(in_flight)
+                    yield self._result(ray, ref, key, clock)
+                if timeout_s is None:
+                    continue
+                now = time.perf_counter()
+                for ref, (key, clock) in list(in_flight.items()):
+                    if clock is not None and now - clock >= timeout_s:
+                        ray.cancel(ref, force=True)
+                        del in_flight[ref]
+                        self._start_next_clock(in_flight)
+                        yield TaskResult(key, None, "timeout", _timeout_message(
+                            timeout_s, now - clock) + "; its worker was killed", now - clock)
+        except BaseException:  # Ctrl-C, or the caller stopped iterating: abandon the tasks
+            for ref in in_flight:
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
+            raise
+
+    @staticmethod
+    def _start_next_clock(in_flight: dict[Any, list]) -> None:
+        """A CPU was freed: the oldest queued task starts on it now."""
+        for entry in in_flight.values():
+            if entry[1] is None:
+                entry[1] = time.perf_counter()
+                return
+
+    @staticmethod
+    def _result(ray, ref, key: str, clock: float | None) -> TaskResult:
+        elapsed = time.perf_counter() - (clock or time.perf_counter())
+        try:
+            value, seconds = ray.get(ref)
+        except ray.exceptions.RayTaskError as exc:  # the task raised: report its own error
+            cause = exc.cause if isinstance(exc.cause, BaseException) else exc
+            return TaskResult(key, None, "failed", one_line(cause), elapsed)
+        except ray.exceptions.WorkerCrashedError:
+            return TaskResult(key, None, "failed", "its worker process died", elapsed)
+        except ray.exceptions.RayError as exc:
+            return TaskResult(key, None, "failed", one_line(exc), elapsed)
+        return TaskResult(key, value, "ok", "", seconds)
+
+
+def make_engine(name: EngineName, *, workers: int, address: str | None = None,
+                threads_per_task: int = 1) -> Engine:
+    """The engine ``name`` with ``workers`` parallel tasks (``serial`` runs one at a time);
+    ``address`` (Ray only) joins a Ray cluster; ``threads_per_task`` caps each task's threads."""
+    if name not in ENGINE_NAMES:
+        raise EngineError(f"engine '{name}': expected one of {', '.join(ENGINE_NAMES)}")
+    if not isinstance(workers, int) or workers < 1:
+        raise EngineError(f"workers {workers!r}: expected a whole number, 1 or more")
+    if not isinstance(threads_per_task, int) or threads_per_task < 1:
+        raise EngineError(f"threads_per_task {threads_per_task!r}: expected a whole number, "
+                          "1 or more")
+    if address is not None and name != "ray":
+        raise EngineError(f"address {address}: only the ray engine joins a cluster")
+    if name == "serial":
+        return SerialEngine(1, threads_per_task)
+    if name == "pool":
+        return PoolEngine(workers, threads_per_task)
+    return RayEngine(workers, address, threads_per_task)
