@@ -284,7 +284,7 @@ def _motion(read: _Reader, key: str, value: Any, base: Path) -> Motion:
                          "file (C3D/TRC/BVH) or a JointTrajectory .npz")
     source = read.typed(value["source"], f"{where}.source", str)
     if source != REFERENCE_GAIT:
-        file = (base / source).resolve()
+        file = Path(os.path.abspath(base / source))
         if not file.is_file():
             raise read.error(f"{where}.source", f"{file}: no such file; expected "
                              f"{REFERENCE_GAIT!r}, a mocap file or a JointTrajectory .npz")
