@@ -1,25 +1,31 @@
 """Benchmark of the learning loop against the thesis (Ch. 4, §5.2, Ch. 6, §7.7).
 
-    python bench/learning.py [--out DIR] [--cases 1,2,3,4,5]
+    python bench/learning.py [--out DIR] [--case NAME ...] [--seeds 0,1,2,3,4,5]
+                             [--engine serial|pool|ray] [--workers N]
 
-Cases (thesis figures printed beside ours):
-1. Reference gait, 3-D eigenposes, 1-D motion-phase optimisation, 3 episodes: vertical (yaw,
-   our z) gyro RMS of the learned motion below the unoptimised one's (thesis 0.4509 → 0.3221).
-2. Reference gait, 3-D optimisation (φ, r, h), 5 episodes, phase floor 0.25, phase-step change
-   ≤ 0.1 of the mean step: every axis ≥ 3× lower than the unoptimised motion at the same
-   scale, still walking forward and stepping (thesis ≈ 6–9×); seeds 1–5, and the same with
-   the thesis's polar predictor inputs.
-3. Human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at 0.8, as
-   retargeted and through the balance filter; then the thesis's schedule (start scale found
-   automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust region,
-   gyro and foot-pressure objective; every run balanced): ≥ 10 steps and ≥ 0.3 m without
-   falling at scale ≥ 0.8.
-4. Human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale 0.5, 5 episodes,
-   1-D optimisation, every run balanced with the mocap's own contacts (``SIDESTEP_LEARNING``):
-   ≥ 0.1 m sideways the human's way, no fall, max |yaw| < 15°, where the unoptimised motion
-   turns or falls (thesis Ch. 6).
-5. Planning time of one cycle on one core, fast optimisers and the thesis's brute force
-   (thesis: 1-D about 3 min, 3-D 20–30 min); wall time of case 3.
+Cases (``--case``, repeatable; default all; thesis figures printed beside ours). Each learns on
+the nominal robot (``sim``); its seed loop is a sweep spec (``planner.sweep``, written into
+the case's directory) of the same settings on the perturbed robots ``sim-gap:s`` with learning
+seed s, s in ``--seeds``, run on ``--engine``:
+1. ``reference-phase``: reference gait, 3-D eigenposes, 1-D motion-phase optimisation,
+   3 episodes: vertical (yaw, our z) gyro RMS of the learned motion below the unoptimised
+   one's (thesis 0.4509 → 0.3221).
+2. ``reference-full``: reference gait, 3-D optimisation (φ, r, h), 5 episodes, phase floor
+   0.25, phase-step change ≤ 0.1 of the mean step: every axis ≥ 3× lower than the unoptimised
+   motion at the same scale, still walking forward and stepping (thesis ≈ 6–9×); the seeds,
+   and the same with the thesis's polar predictor inputs.
+3. ``walk``: human walk (CMU 07_01, retargeted): the unoptimised motion at full scale and at
+   0.8, as retargeted and through the balance filter; then the thesis's schedule (start scale
+   found automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust
+   region, gyro and foot-pressure objective; every run balanced): ≥ 10 steps and ≥ 0.3 m
+   without falling at scale ≥ 0.8.
+4. ``sidestep``: human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale
+   0.5, 5 episodes, 1-D optimisation, every run balanced with the mocap's own contacts
+   (``SIDESTEP_LEARNING``): ≥ 0.1 m sideways the human's way, no fall, max |yaw| < 15°, where
+   the unoptimised motion turns or falls (thesis Ch. 6).
+5. ``timing``: planning time of one cycle on one core, fast optimisers and the thesis's
+   brute force (thesis: 1-D about 3 min, 3-D 20–30 min), on the runs of cases 1–2 (learned
+   first if absent); case 3 reports its wall time.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core, as the thesis's 
 
 import argparse
 import dataclasses
+import json
 import shutil
 import sys
 import time
@@ -44,10 +51,17 @@ from planner.checkpoint import CheckpointStore
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator, default_optimiser
-from planner.pipeline import MOCAP_LEARNING, learn_setup, load_motion, prepare_motion
+from planner.pipeline import (
+    MOCAP_LEARNING,
+    REFERENCE_GAIT,
+    learn_setup,
+    load_motion,
+    prepare_motion,
+)
 from planner.report import CYCLE_RUNS, format_report, format_table, learned
 from planner.runner import Runner, scale_coords
 from planner.search import BruteForce
+from planner.sweep import Motion, format_sweep, run_sweep, write_grid_spec
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
 WALK = DATA / "cmu_07_01_walk_iclone.bvh"
@@ -57,7 +71,14 @@ SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
 # (docs/experiments/2026-12-13-human-walk.md).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
 REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False)
+REFERENCE_MOTION = Motion("reference", REFERENCE_GAIT, 3)
+WALK_MOTION = Motion("walk", str(WALK), 3)
+SIDESTEP_MOTION = Motion("sidestep", str(SIDESTEP), 20, "spline")
+GAP_ROBOT = "sim-gap:{seed}"
+"""The seed sweeps' robot: seed s learns on ``sim-gap:s`` (issue 14, "What must be shown")."""
 rows: list[list[str]] = []
+seed_sweep = {"seeds": [0, 1, 2, 3, 4, 5], "engine": "serial", "workers": 1}
+"""The seed sweeps' seeds and engine (``main`` sets them from the command line)."""
 
 
 def record(case: str, measure: str, ours: str, thesis: str, passed: bool | None) -> None:
@@ -145,8 +166,11 @@ def case_reference(out: Path, config: LearningConfig, name: str):
     return setup, first, final
 
 
+CASE1 = LearningConfig(mode="phase", **REFERENCE)
+
+
 def case1(out: Path) -> None:
-    _, first, final = case_reference(out, LearningConfig(mode="phase", **REFERENCE), "1-phase")
+    _, first, final = case_reference(out, CASE1, "1-phase")
     ok = final["gyro_rms"][2] < first["gyro_rms"][2] and not final["fell"]
     record("1 ref gait 1-D", f"vertical (z) gyro RMS, scale {final['scale']:.2f}",
            f"{first['gyro_rms'][2]:.3f} → {final['gyro_rms'][2]:.3f}"
@@ -161,7 +185,8 @@ def case1(out: Path) -> None:
 # Case 2's phase floor lets a plan run 4× slower than the cycle (the default, 0.5, 2×): the
 # gyro is ≥ 3× lower on every axis only about 3× slower (the rows without learning below). The
 # bound on the phase step's change keeps the greedy plans from jerking between slow and fast.
-CASE2 = dict(min_phase_step_factor=0.25, episodes_per_scale=5, max_phase_change_factor=0.1)
+CASE2 = LearningConfig(mode="full", **{**REFERENCE, **dict(
+    min_phase_step_factor=0.25, episodes_per_scale=5, max_phase_change_factor=0.1)})
 
 
 def reduces_3x(first: dict, final: dict) -> bool:
@@ -180,7 +205,7 @@ def reduction(first: dict, run: dict) -> str:
 
 
 def case2(out: Path) -> None:
-    config = LearningConfig(mode="full", **{**REFERENCE, **CASE2})
+    config = CASE2
     setup, first, final = case_reference(out, config, "2-full")
     ok = reduces_3x(first, final)
     record("2 ref gait 3-D", f"gyro RMS x/y/z, scale {final['scale']:.2f}",
@@ -211,15 +236,15 @@ def case2(out: Path) -> None:
            f"{first['steps']} steps, {first['single_support']:.0%} on one sole", "-", None)
     record("2 ref gait 3-D", "reduction per axis (≥ 3×), forward, stepping",
            reduction(first, final), "6.2× / 9.0× / 7.1×", ok)
-    record("2 ref gait 3-D", "the same, seeds 1–5: seeds meeting the goal",
-           seeds_meeting(reduces_3x, "2-full", setup, config, (1, 2, 3, 4, 5), out), "-", None)
+    record("2 ref gait 3-D", f"the same, {seeds_text()}: seeds meeting the goal",
+           seeds_meeting(reduces_3x, "2-full", REFERENCE_MOTION, config, out), "-", None)
     # the thesis's inputs: (cos φ, sin φ, r) and per-coordinate steps instead of the points
     polar = dataclasses.replace(config, predictor_inputs="polar")
     _, polar_first, polar_final = run_case("2-full-polar", setup, polar, out)
-    polar_seeds = seeds_meeting(reduces_3x, "2-full-polar", setup, polar, (1, 2, 3, 4, 5), out)
+    polar_seeds = seeds_meeting(reduces_3x, "2-full-polar", REFERENCE_MOTION, polar, out)
     record("2 ref gait 3-D", "the same, predictor on polar (φ, r) inputs (the thesis's)",
-           f"{reduction(polar_first, polar_final)}; seeds 1–5 meeting the goal: {polar_seeds}",
-           "-", None)
+           f"{reduction(polar_first, polar_final)}; {seeds_text()} meeting the goal: "
+           f"{polar_seeds}", "-", None)
 
 
 def case3(out: Path) -> None:
@@ -269,20 +294,41 @@ def case3(out: Path) -> None:
                "walks at 0.8", ok)
         record("5 timing", f"wall time of case 3's learning run, {schedule}",
                f"{result.report['wall_time_s']:.0f} s ({len(runs)} runs)", "-", None)
-    record("3 human walk", "thesis's schedule with seeds 1, 2: seeds meeting the goal",
-           seeds_meeting(lambda _, run: walks(run), "3-walk", setup, thesis, (1, 2), out),
+    record("3 human walk", f"thesis's schedule, {seeds_text()}: seeds meeting the goal",
+           seeds_meeting(lambda _, run: walks(run), "3-walk", WALK_MOTION, thesis, out),
            "-", None)
-    record("5 timing", "wall time of case 3 in all (4 learning runs, 5 unoptimised)",
+    record("5 timing", "wall time of case 3 in all (2 learning runs, 5 unoptimised, the "
+           "seed sweep)",
            f"{time.perf_counter() - started:.0f} s", "-", None)
 
 
-def seeds_meeting(goal, name: str, setup, config: LearningConfig, seeds: tuple[int, ...],
-                  out: Path) -> str:
-    """Learns ``setup`` with each of ``seeds``; "k of n [seeds]" whose learned run meets
-    ``goal`` ((first run's summary, learned run's summary) → bool)."""
-    passed = [seed for seed in seeds if goal(*run_case(
-        f"{name}-seed{seed}", setup, dataclasses.replace(config, seed=seed), out)[1:])]
-    return f"{len(passed)} of {len(seeds)} {passed}"
+def seeds_text() -> str:
+    seeds = seed_sweep["seeds"]
+    return (f"seeds {seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1))
+            and len(seeds) > 1 else f"seeds {', '.join(map(str, seeds))}") + " on sim-gap"
+
+
+def seeds_meeting(goal, name: str, motion: Motion, config: LearningConfig, out: Path) -> str:
+    """Learns ``motion`` with ``config`` on ``sim-gap:s`` with seed s, for each seed of the
+    seed sweep: a sweep spec ``out/<name>-seeds.toml`` run into ``out/<name>-seeds``. Returns
+    "k of n [seeds]" whose learned run meets ``goal`` ((first run's summary, learned run's
+    summary) → bool); a cell that failed does not meet it."""
+    spec = write_grid_spec(out / f"{name}-seeds.toml", f"{name}-seeds", motion, config,
+                           seed_sweep["seeds"], [GAP_ROBOT], plots=False)
+    print(f"\n=== sweep {spec.path} ({len(spec.cells)} cells, {seed_sweep['engine']})",
+          flush=True)
+    outcome = run_sweep(spec, out / f"{name}-seeds", engine=seed_sweep["engine"],
+                        workers=seed_sweep["workers"])
+    print(format_sweep(outcome.rows), flush=True)
+    passed = []
+    for row, cell in zip(outcome.rows, spec.cells, strict=True):
+        if row["status"] != "ok":
+            continue
+        report = json.loads((outcome.files["json"].parent / row["report"]).read_text())
+        first = next(r for r in report["runs"] if r["kind"] in CYCLE_RUNS)
+        if goal(first, learned(report)):
+            passed.append(cell.seed)
+    return f"{len(passed)} of {len(spec.cells)} {passed}"
 
 
 def walks(run: dict) -> bool:
@@ -335,9 +381,9 @@ def case4(out: Path) -> None:
     _, _, by_heights = run_case("4-sidestep-heights", setup, heights, out)
     record("4 sidestep", "learned, contacts by heights (bench's earlier setting)",
            describe(by_heights), "-", None)
-    record("4 sidestep", "the same, seeds 1, 2, 3: seeds meeting the goal",
-           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep-heights", setup, heights,
-                         (1, 2, 3), out),
+    record("4 sidestep", f"the same, {seeds_text()}: seeds meeting the goal",
+           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep-heights", SIDESTEP_MOTION,
+                         heights, out),
            "-", None)
     _, first, final = run_case("4-sidestep", setup, config, out)
     record("4 sidestep", "unoptimised, balanced, the mocap's contacts (SIDESTEP_LEARNING)",
@@ -346,20 +392,25 @@ def case4(out: Path) -> None:
     ok = sidesteps(final) and not sidesteps(raw)
     record("4 sidestep", "learned, 5 episodes (≥ 0.1 m the human's way, max yaw < 15°)",
            describe(final), "no turn", ok)
-    record("4 sidestep", "the same, seeds 1–5: seeds meeting the goal",
-           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep", setup, config,
-                         (1, 2, 3, 4, 5), out),
+    record("4 sidestep", f"the same, {seeds_text()}: seeds meeting the goal",
+           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep", SIDESTEP_MOTION, config,
+                         out),
            "-", None)
 
 
 def case5(out: Path) -> None:
-    for name, mode, limit, thesis in (("1-phase", "phase", 1.0, "≈ 180 s"),
-                                      ("2-full", "full", 10.0, "1200–1800 s")):
-        store = CheckpointStore(out / name)
+    setup = None
+    for case, name, config, limit, thesis in (
+            ("reference-phase", "1-phase", CASE1, 1.0, "≈ 180 s"),
+            ("reference-full", "2-full", CASE2, 10.0, "1200–1800 s")):
+        mode = config.mode
+        store = CheckpointStore(out.parent / case / name)
+        if not store.runs():  # case 1 or 2 has not run: learn its run here
+            if setup is None:
+                trajectory, description = load_motion(None)
+                setup = prepare_motion(trajectory, 3, description=description)
+            run_case(name, setup, config, out.parent / case)
         runs = store.runs()
-        if not runs:
-            record("5 timing", f"{mode}: no run of case {name[0]}", "-", thesis, None)
-            continue
         times = [r["planning_s"] for r in runs if r.get("planning_s") is not None]
         record("5 timing", f"plan one cycle, {mode}, fast optimiser (max of {len(times)})",
                f"{max(times):.2f} s", thesis, max(times) <= limit)
@@ -384,23 +435,42 @@ def case5(out: Path) -> None:
                f"{fast:.4f} / {brute:.4f}", "-", None)
 
 
-CASES = {"1": case1, "2": case2, "3": case3, "4": case4, "5": case5}
+CASES = {"reference-phase": case1, "reference-full": case2, "walk": case3,
+         "sidestep": case4, "timing": case5}
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated integers") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError("expected at least one seed")
+    return seeds
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="/tmp/hoap2-bench-learning",
-                        help="output directory (emptied first)")
-    parser.add_argument("--cases", default="1,2,3,4,5")
+                        help="output directory; each case's OUT/NAME is emptied first")
+    parser.add_argument("--case", action="append", choices=tuple(CASES), dest="cases",
+                        help="a case to run (repeatable; default: every case, in order)")
+    parser.add_argument("--seeds", type=_seeds, default=seed_sweep["seeds"],
+                        help="the seed sweeps' seeds, each on sim-gap:SEED (default 0,…,5)")
+    parser.add_argument("--engine", choices=("serial", "pool", "ray"), default="serial",
+                        help="where the seed sweeps' cells run (default serial)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="cells at once with --engine pool or ray (default 2)")
     args = parser.parse_args()
+    seed_sweep.update(seeds=args.seeds, engine=args.engine, workers=args.workers)
     print(software_versions_line(), flush=True)
     out = Path(args.out)
-    shutil.rmtree(out, ignore_errors=True)
-    out.mkdir(parents=True)
     started = time.perf_counter()
-    for case in args.cases.split(","):
+    for case in args.cases or CASES:
+        shutil.rmtree(out / case, ignore_errors=True)
+        (out / case).mkdir(parents=True)
         try:
-            CASES[case](out)
+            CASES[case](out / case)
         except Exception as exc:  # a failing case is a result: report it, run the others
             traceback.print_exc()
             record(case, "error", f"{type(exc).__name__}: {exc}"[:90], "-", False)

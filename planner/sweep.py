@@ -25,6 +25,7 @@ the cells whose ``cell.json`` holds the same job, finished. The aggregate is ``s
 from __future__ import annotations
 
 import csv
+import dataclasses
 import html
 import io
 import itertools
@@ -275,6 +276,51 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
                      read.typed(head.get("replay", False), "sweep.replay", bool))
 
 
+def write_grid_spec(path: str | os.PathLike, name: str, motion: Motion,
+                    config: LearningConfig, seeds: list[int], robots: list[str], *,
+                    plots: bool = True, replay: bool = False) -> SweepSpec:
+    """Write a spec to ``path`` whose grid learns ``motion`` with ``config`` (its seed and
+    robot aside) on every robot × seed (a robot may hold ``{seed}``), and load it back: each
+    cell's config is ``config`` with the cell's seed and robot (``SweepSpecError`` if the spec
+    cannot say so: a None setting where the motion's defaults have a value)."""
+    settings = {k: v for k, v in config.to_dict().items() if k not in AXIS_SETTINGS
+                and v is not None}
+    table = {"source": motion.source, "dims": motion.dims,
+             **({} if motion.embedding is None else {"embedding": motion.embedding}),
+             **({"retarget": motion.retarget} if motion.retarget else {})}
+    lines = ["[sweep]", f"name = {_toml(name)}", f"plots = {_toml(plots)}",
+             f"replay = {_toml(replay)}", "", f"[motions.{motion.name}]",
+             *(f"{key} = {_toml(value)}" for key, value in table.items()), "",
+             f"[motions.{motion.name}.settings]",
+             *(f"{key} = {_toml(value)}" for key, value in {**motion.settings,
+                                                            **settings}.items()), "",
+             "[grid]", f"seeds = {_toml(list(seeds))}", f"robots = {_toml(list(robots))}", ""]
+    atomic_write_bytes(path, "\n".join(lines).encode())
+    spec = load_spec(path)
+    for cell in spec.cells:
+        expected = dataclasses.replace(config, seed=cell.seed, robot=cell.robot)
+        if cell.config != expected:
+            raise SweepSpecError(f"{path}: cell {cell.id}: its settings cannot be written as "
+                                 f"a spec (a None setting the motion's defaults set?)")
+    return spec
+
+
+def _toml(value: Any) -> str:
+    """``value`` (a bool, number, string, list or table of them) as a TOML value."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value) if math.isfinite(value) else ("nan" if value != value else
+                                                          "inf" if value > 0 else "-inf")
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(map(_toml, value)) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{json.dumps(k)} = {_toml(v)}" for k, v in value.items()) + "}"
+    raise SweepSpecError(f"{value!r}: cannot be written as a TOML value")
+
+
 def _motion(read: _Reader, key: str, value: Any, base: Path) -> Motion:
     where = f"motions.{key}"
     read.name(key, where)
@@ -406,11 +452,13 @@ def cell_row(cell: Cell, status: str, report: dict[str, Any] | None = None,
 @dataclass
 class SweepOutcome:
     """What ``run_sweep`` did: one row per cell (``cell_row``, the spec's order), the cells it
-    skipped as finished, and the aggregate's files."""
+    skipped as finished, the aggregate's files and the engine's start-up time."""
 
     rows: list[dict[str, Any]]
     skipped: list[str]
     files: dict[str, Path]
+    startup_s: float = 0.0
+    """s the engine took to start its workers (Ray: ``ray.init``); 0 when nothing ran."""
 
     @property
     def errored(self) -> list[str]:
@@ -441,16 +489,18 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, engine: EngineName
     files = write_aggregate(out, spec, list(rows.values()), meta)
     tasks = [(cell.id, CellTask(cell, str(out / "cells" / cell.id), spec.plots, spec.replay,
                                 restart)) for cell in spec.cells if cell.id not in skipped]
+    startup_s = 0.0
     if tasks:
         with make_engine(engine, workers=workers, address=address,
                          threads_per_task=1) as runner:
+            startup_s = runner.startup_s
             for result in runner.run(run_cell, tasks, timeout_s=timeout_s):
                 cell = cells[result.key]
                 rows[cell.id] = _record(out / "cells" / cell.id, cell, result)
                 files = write_aggregate(out, spec, list(rows.values()), meta)
                 if on_result is not None:
                     on_result(rows[cell.id])
-    return SweepOutcome(list(rows.values()), skipped, files)
+    return SweepOutcome(list(rows.values()), skipped, files, startup_s)
 
 
 def _finished(directory: Path, cell: Cell) -> dict[str, Any] | None:
