@@ -29,12 +29,16 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import select
 import signal
+import subprocess
+import sys
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import wait as wait_for_ready
+from pathlib import Path
 from typing import Any, Literal
 
 from hoap2_description.exceptions import EngineError
@@ -51,6 +55,8 @@ IN_FLIGHT_PER_WORKER = 2
 """Tasks submitted per worker before the first result is taken: one running, one queued."""
 KILL_GRACE_S = 5.0
 """How long a killed or stopped worker process is waited for before it is left to the OS."""
+REAPER_POLL_S = 0.5
+"""How often the Ray engine's reaper records the processes the driver has started."""
 
 
 @dataclass(frozen=True)
@@ -104,14 +110,10 @@ class Engine(ABC):
         self._previous_sigterm: Any = None
 
     def __enter__(self) -> Engine:
-        self._stop_on_sigterm()
-        try:
-            started = time.perf_counter()
-            self._start()
-            self.startup_s = time.perf_counter() - started
-        except BaseException:
-            self._restore_sigterm()
-            raise
+        started = time.perf_counter()
+        self._start()
+        self.startup_s = time.perf_counter() - started
+        self._stop_on_sigterm()  # after the start: ray.init installs a SIGTERM handler of its own
         return self
 
     def __exit__(self, *exc_info) -> None:
@@ -347,6 +349,10 @@ class RayEngine(Engine):
     """Tasks on Ray: by default an embedded local Ray of ``workers`` CPUs, started in-process;
     with ``address``, the cluster there (``ray start --head`` / ``ray start --address``).
 
+    An embedded Ray runs beside a reaper process, which records every process the driver starts
+    and, when the driver ends (however: even SIGKILL, which Ray's own agents outlive), kills those
+    still running (Linux: it reads ``/proc``).
+
     A task's deadline counts from when a CPU is free for it: the first ``workers`` tasks from
     their submission, each later one from the result that freed its CPU (Ray runs tasks of the
     same shape in the order they were submitted). A task past it is force-cancelled, which kills
@@ -360,6 +366,7 @@ class RayEngine(Engine):
         self.address = address
         self._remote: Any = None
         self._started_ray = False
+        self._reaper: subprocess.Popen | None = None
 
     def _start(self) -> None:
         import ray
@@ -370,22 +377,37 @@ class RayEngine(Engine):
         }
         if self.address is None:
             options.update(num_cpus=self.workers, include_dashboard=False)
+            self._reaper = _start_reaper()
         else:
             options["address"] = self.address
         try:
             ray.init(**options)
         except (ConnectionError, ValueError, RuntimeError) as exc:
+            self._stop_reaper()
             where = f"the Ray cluster at {self.address}" if self.address else "a local Ray"
             raise EngineError(f"cannot start {where}: {one_line(exc)}") from exc
         self._started_ray = True
         self._remote = ray.remote(num_cpus=self.threads_per_task, max_retries=0)(_ray_call)
 
     def _stop(self) -> None:
-        if self._started_ray:
-            import ray
+        try:
+            if self._started_ray:
+                import ray
 
-            ray.shutdown()
-            self._started_ray = False
+                ray.shutdown()
+                self._started_ray = False
+        finally:
+            self._stop_reaper()
+
+    def _stop_reaper(self) -> None:
+        """Close the reaper's pipe: it kills what Ray left running, and exits."""
+        if self._reaper is not None:
+            self._reaper.stdin.close()
+            try:
+                self._reaper.wait(KILL_GRACE_S + REAPER_POLL_S)
+            except subprocess.TimeoutExpired:
+                self._reaper.kill()
+            self._reaper = None
 
     def run(self, fn, tasks, *, timeout_s=None):
         import ray
@@ -453,6 +475,72 @@ class RayEngine(Engine):
         except ray.exceptions.RayError as exc:
             return TaskResult(key, None, "failed", one_line(exc), elapsed)
         return TaskResult(key, value, "ok", "", seconds)
+
+
+def _start_reaper() -> subprocess.Popen:
+    """A process that reaps this driver's Ray processes when its stdin closes (``reap``)."""
+    package_root = str(Path(__file__).resolve().parents[1])
+    code = (f"import sys; sys.path.insert(0, {package_root!r}); "
+            f"from hoap2_description.engine import reap; reap({os.getpid()})")
+    reaper = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, start_new_session=True)
+    reaper.stdout.readline()  # its first record is taken: what runs now is not Ray's
+    return reaper
+
+
+def reap(driver_pid: int) -> None:
+    """The reaper's loop: every ``REAPER_POLL_S``, record the processes descending from
+    ``driver_pid`` that were not there at the start; once stdin closes (the driver stopped
+    its engine, or died), terminate those still running, then kill them after a grace period.
+    A process is recognised by its pid and its start time, so a reused pid is never killed."""
+    before = _descendants(driver_pid)
+    print("ready", flush=True)
+    seen: dict[int, int] = {}
+    while True:
+        seen.update((pid, start) for pid, start in _descendants(driver_pid).items()
+                    if pid != os.getpid() and before.get(pid) != start)
+        if select.select([sys.stdin], [], [], REAPER_POLL_S)[0] and not sys.stdin.readline():
+            break
+    for signum in (signal.SIGTERM, signal.SIGKILL):
+        alive = {pid: start for pid, start in seen.items() if _start_time(pid) == start}
+        for pid in alive:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signum)
+        deadline = time.monotonic() + KILL_GRACE_S / 2
+        while alive and time.monotonic() < deadline:
+            time.sleep(0.1)
+            alive = {pid: start for pid, start in alive.items() if _start_time(pid) == start}
+        seen = alive
+
+
+def _start_time(pid: int) -> int | None:
+    """The start time of process ``pid`` (clock ticks since boot; None if it is gone)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return int(stat.rsplit(")", 1)[1].split()[19])
+
+
+def _descendants(root: int) -> dict[int, int]:
+    """Every process below ``root`` in the process tree: pid -> start time (empty without
+    ``/proc``)."""
+    children: dict[int, list[int]] = {}
+    starts: dict[int, int] = {}
+    for entry in Path("/proc").glob("[0-9]*"):
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        pid = int(entry.name)
+        children.setdefault(int(fields[1]), []).append(pid)
+        starts[pid] = int(fields[19])
+    found, stack = {}, list(children.get(root, []))
+    while stack:
+        pid = stack.pop()
+        found[pid] = starts[pid]
+        stack.extend(children.get(pid, []))
+    return found
 
 
 def make_engine(name: EngineName, *, workers: int, address: str | None = None,
