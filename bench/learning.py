@@ -9,7 +9,7 @@ the case's directory) of the same settings on the perturbed robots ``sim-gap:s``
 seed s, s in ``--seeds``, run on ``--engine``:
 1. ``reference-phase``: reference gait, 3-D eigenposes, 1-D motion-phase optimisation,
    3 episodes: vertical (yaw, our z) gyro RMS of the learned motion below the unoptimised
-   one's (thesis 0.4509 → 0.3221).
+   one's (thesis 0.4509 → 0.3221); the seeds.
 2. ``reference-full``: reference gait, 3-D optimisation (φ, r, h), 5 episodes, phase floor
    0.25, phase-step change ≤ 0.1 of the mean step: every axis ≥ 3× lower than the unoptimised
    motion at the same scale, still walking forward and stepping (thesis ≈ 6–9×); the seeds,
@@ -169,9 +169,15 @@ def case_reference(out: Path, config: LearningConfig, name: str):
 CASE1 = LearningConfig(mode="phase", **REFERENCE)
 
 
+def calmer_yaw(first: dict, final: dict) -> bool:
+    """Case 1's goal: the learned run's vertical gyro RMS below the unoptimised run's, no
+    fall."""
+    return final["gyro_rms"][2] < first["gyro_rms"][2] and not final["fell"]
+
+
 def case1(out: Path) -> None:
     _, first, final = case_reference(out, CASE1, "1-phase")
-    ok = final["gyro_rms"][2] < first["gyro_rms"][2] and not final["fell"]
+    ok = calmer_yaw(first, final)
     record("1 ref gait 1-D", f"vertical (z) gyro RMS, scale {final['scale']:.2f}",
            f"{first['gyro_rms'][2]:.3f} → {final['gyro_rms'][2]:.3f}"
            + (" FELL" if final["fell"] else ""), "0.4509 → 0.3221", ok)
@@ -180,6 +186,8 @@ def case1(out: Path) -> None:
     record("1 ref gait 1-D", "distance / steps / yaw, learned",
            f"{final['distance']:.3f} m / {final['steps']} / {final['yaw_drift_deg']:+.0f}°",
            "faster gait", None)
+    record("1 ref gait 1-D", f"the same, {seeds_text()}: seeds meeting the goal",
+           seeds_meeting(calmer_yaw, "1-phase", REFERENCE_MOTION, CASE1, out), "-", None)
 
 
 # Case 2's phase floor lets a plan run 4× slower than the cycle (the default, 0.5, 2×): the
@@ -305,7 +313,8 @@ def case3(out: Path) -> None:
 def seeds_text() -> str:
     seeds = seed_sweep["seeds"]
     return (f"seeds {seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1))
-            and len(seeds) > 1 else f"seeds {', '.join(map(str, seeds))}") + " on sim-gap"
+            and len(seeds) > 1 else f"seed{'s' * (len(seeds) > 1)} "
+            f"{', '.join(map(str, seeds))}") + " on sim-gap"
 
 
 def seeds_meeting(goal, name: str, motion: Motion, config: LearningConfig, out: Path) -> str:

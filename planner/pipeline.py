@@ -278,9 +278,11 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
           plots: bool = True, replay: bool = True, progress: bool = True,
           max_runs: int | None = None, restart: bool = False,
           on_start: Callable[[], object] | None = None,
-          retarget_options: dict | None = None) -> LearningResult:
+          retarget_options: dict | None = None,
+          motion: tuple[JointTrajectory, dict] | None = None) -> LearningResult:
     """Run the whole job on ``source`` (see ``load_motion``, with ``retarget_options`` for a
-    mocap file) into ``out_dir``, resuming from
+    mocap file; or on ``motion``, what ``load_motion`` returned, already loaded) into
+    ``out_dir``, resuming from
     its checkpoint if there is one (of the same job: ``CheckpointStore.load_state``), or,
     with ``restart``, removing it and its outputs first. ``out_dir`` is checked first
     (``check_output_directory``). ``max_runs`` stops early (the outputs then show the
@@ -289,7 +291,7 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
     ``LearningResult``."""
     started = time.perf_counter()
     check_output_directory(out_dir)
-    trajectory, description = load_motion(source, retarget_options)
+    trajectory, description = motion or load_motion(source, retarget_options)
     setup = prepare_motion(trajectory, dim, method, command_period, description)
     return learn_setup(setup, out_dir, config, robot_factory=robot_factory, plots=plots,
                        replay=replay, progress=progress, max_runs=max_runs, started=started,

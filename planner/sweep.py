@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import html
 import io
 import itertools
@@ -44,10 +45,11 @@ from typing import Any
 from hoap2_description.engine import EngineName, TaskResult, make_engine
 from hoap2_description.exitcodes import ExitCode
 from hoap2_description.fileio import atomic_write_bytes, software_versions
+from hoap2_description.trajectory import JointTrajectory
 from planner.checkpoint import check_output_directory
 from planner.config import LearningConfig
 from planner.exceptions import LearningError, SweepSpecError
-from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap
+from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, load_motion
 from planner.report import BASELINES, baseline_verdicts, format_table, gamma, learned
 
 DEFAULT_VARIANT = "default"
@@ -125,13 +127,24 @@ class SweepSpec:
 
 @dataclass(frozen=True)
 class CellTask:
-    """What a worker needs to run a cell (``run_cell``): the cell and its directory."""
+    """What a worker needs to run a cell (``run_cell``): the cell and its directory; for the
+    reference gait, the motion itself (``reference_gait``)."""
 
     cell: Cell
     out_dir: str
     plots: bool
     replay: bool
     restart: bool = False
+    motion: tuple[JointTrajectory, dict] | None = None
+
+
+@functools.cache
+def reference_gait() -> tuple[JointTrajectory, dict]:
+    """``load_motion(REFERENCE_GAIT)``, generated once per process for every reference cell:
+    placo's walk generator differs in the 13th digit from one call to the next within a
+    process, and the checkpoint's motion hash is exact, so a cell generating its own gait in a
+    reused worker could not resume, and its figures would hang on which worker ran it."""
+    return load_motion(None)
 
 
 class _Reader:
@@ -414,7 +427,7 @@ def run_cell(task: CellTask) -> dict[str, Any]:
     result = learn(None if cell.motion.source == REFERENCE_GAIT else cell.motion.source,
                    task.out_dir, cell.config, dim=cell.motion.dims, method=cell.motion.embedding,
                    plots=task.plots, replay=task.replay, progress=False, restart=task.restart,
-                   retarget_options=cell.motion.retarget or None)
+                   retarget_options=cell.motion.retarget or None, motion=task.motion)
     return {"report": result.report, "exit_status": int(exit_status(result.report))}
 
 
@@ -488,7 +501,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, engine: EngineName
     meta = {"engine": engine, "workers": workers, "address": address, "timeout_s": timeout_s}
     files = write_aggregate(out, spec, list(rows.values()), meta)
     tasks = [(cell.id, CellTask(cell, str(out / "cells" / cell.id), spec.plots, spec.replay,
-                                restart)) for cell in spec.cells if cell.id not in skipped]
+                                restart, reference_gait() if cell.motion.source == REFERENCE_GAIT
+                                else None))
+             for cell in spec.cells if cell.id not in skipped]
     startup_s = 0.0
     if tasks:
         with make_engine(engine, workers=workers, address=address,
