@@ -229,3 +229,9 @@ def test_a_killed_sweep_resumes_without_rerunning_its_finished_cells(tmp_path):
     resumed = json.loads((second / "report.json").read_text())
     assert resumed["invocations"] == 2 and resumed["finished"]
     assert [r["status"] for r in outcome.rows] == ["ok", "ok"]
+
+
+@pytest.mark.parametrize("name, cells", [("quick.toml", 4), ("seeds.toml", 14)])
+def test_the_example_specs_parse(name, cells):
+    spec = load_spec(REPO / "examples" / "sweeps" / name)
+    assert len(spec.cells) == cells
