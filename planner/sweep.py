@@ -46,7 +46,7 @@ from hoap2_description.engine import EngineName, TaskResult, make_engine
 from hoap2_description.exitcodes import ExitCode
 from hoap2_description.fileio import atomic_write_bytes, software_versions
 from hoap2_description.trajectory import JointTrajectory
-from planner.checkpoint import check_output_directory
+from planner.checkpoint import check_output_directory, digest
 from planner.config import LearningConfig
 from planner.exceptions import LearningError, SweepSpecError
 from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, load_motion
@@ -65,7 +65,6 @@ RETARGET_ARGUMENTS = ("markerset", "units", "up", "start", "end", "rate", "calib
 """``retarget.retarget_file``'s arguments beside the ``IKOptions`` fields."""
 CELL_FILE = "cell.json"
 """What the driver writes into a cell's directory when the cell ends."""
-AGGREGATE_FILES = ("sweep.csv", "sweep.json", "sweep.html")
 COLUMNS = ("cell", "motion", "variant", "robot", "seed", "status", "exit_status", "success",
            "scale", "gyro_x", "gyro_y", "gyro_z", "gamma",
            *(f"gamma_ratio_{b}" for b in BASELINES), "baselines_beaten", "distance_m", "steps",
@@ -79,7 +78,7 @@ class Motion:
     file or a ``JointTrajectory`` .npz); ``dims``, ``embedding``: ``hoap2-learn``'s
     ``--dims`` and ``--embedding`` (None: the default for ``dims``); ``retarget``: options of
     ``retarget.retarget_file`` for a mocap file; ``settings``: ``LearningConfig`` settings of
-    its cells."""
+    its cells; ``sha256``: the file's content hash (None for the reference gait)."""
 
     name: str
     source: str
@@ -87,6 +86,7 @@ class Motion:
     embedding: str | None = None
     retarget: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
+    sha256: str | None = None
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,8 @@ class Cell:
 
     def job(self) -> dict[str, Any]:
         """What the cell learns, as JSON: a finished cell with the same job is not rerun."""
-        return {"source": self.motion.source, "dims": self.motion.dims,
+        return {"source": self.motion.source, "sha256": self.motion.sha256,
+                "dims": self.motion.dims,
                 "embedding": self.motion.embedding, "retarget": self.motion.retarget,
                 "config": self.config.to_dict()}
 
@@ -342,12 +343,13 @@ def _motion(read: _Reader, key: str, value: Any, base: Path) -> Motion:
         raise read.error(f"{where}.source", f"missing: expected {REFERENCE_GAIT!r}, a mocap "
                          "file (C3D/TRC/BVH) or a JointTrajectory .npz")
     source = read.typed(value["source"], f"{where}.source", str)
+    sha256 = None
     if source != REFERENCE_GAIT:
         file = Path(os.path.abspath(base / source))
         if not file.is_file():
             raise read.error(f"{where}.source", f"{file}: no such file; expected "
                              f"{REFERENCE_GAIT!r}, a mocap file or a JointTrajectory .npz")
-        source = str(file)
+        source, sha256 = str(file), digest(file.read_bytes())
     dims = read.typed(value.get("dims", 3), f"{where}.dims", int)
     if not 1 <= dims <= 25:
         raise read.error(f"{where}.dims", f"is {dims}, expected 1 … 25 eigenpose components")
@@ -359,7 +361,7 @@ def _motion(read: _Reader, key: str, value: Any, base: Path) -> Motion:
     if retarget and not is_mocap(source):
         raise read.error(f"{where}.retarget", "given for a motion that is not a mocap file")
     return Motion(key, source, dims, embedding, dict(retarget),
-                  read.settings(value.get("settings", {}), f"{where}.settings"))
+                  read.settings(value.get("settings", {}), f"{where}.settings"), sha256)
 
 
 def _retarget_options() -> tuple[str, ...]:
