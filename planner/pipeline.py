@@ -280,15 +280,14 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
           on_start: Callable[[], object] | None = None,
           retarget_options: dict | None = None,
           motion: tuple[JointTrajectory, dict] | None = None) -> LearningResult:
-    """Run the whole job on ``source`` (see ``load_motion``, with ``retarget_options`` for a
-    mocap file; or on ``motion``, what ``load_motion`` returned, already loaded) into
-    ``out_dir``, resuming from
+    """Run the whole job on ``source`` (see ``load_motion``) into ``out_dir``, resuming from
     its checkpoint if there is one (of the same job: ``CheckpointStore.load_state``), or,
     with ``restart``, removing it and its outputs first. ``out_dir`` is checked first
     (``check_output_directory``). ``max_runs`` stops early (the outputs then show the
     progress so far). ``on_start()`` is called when the learning loop starts, after the
     motion is loaded and prepared (``hoap2-learn``'s start-up ends there). Returns a
-    ``LearningResult``."""
+    ``LearningResult``. ``retarget_options``: ``load_motion``'s, for a mocap file;
+    ``motion``: what ``load_motion`` returned, learned instead of loading ``source``."""
     started = time.perf_counter()
     check_output_directory(out_dir)
     trajectory, description = motion or load_motion(source, retarget_options)

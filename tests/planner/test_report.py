@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import pytest
 
+from hoap2_description.exitcodes import ExitCode
 from hoap2_description.fileio import software_versions_line
 from planner.report import (
     baseline_verdicts,
     comparison,
+    exit_status,
     format_report,
     format_table,
     format_verdicts,
@@ -54,6 +56,16 @@ def test_report_has_one_row_per_run_and_the_comparison():
 def test_no_comparison_before_the_final_run():
     assert comparison({**REPORT, "runs": REPORT["runs"][:3]}) is None
     assert "learned" not in format_report({**REPORT, "runs": REPORT["runs"][:3]})
+
+
+def test_the_exit_status_is_that_of_the_learned_run():
+    assert exit_status(REPORT) == ExitCode.SUCCESS
+    final = REPORT["runs"][3]
+    assert exit_status({**REPORT, "runs": [*REPORT["runs"][:3], {**final, "stepping": False}]}
+                       ) == ExitCode.DID_NOT_STEP
+    assert exit_status({**REPORT, "runs": [*REPORT["runs"][:3], {**final, "fell": True}]}
+                       ) == ExitCode.FELL
+    assert exit_status({**REPORT, "runs": REPORT["runs"][:3]}) == ExitCode.FELL  # none yet
 
 
 def test_report_ends_with_the_versions_the_runs_were_made_with():
