@@ -146,6 +146,17 @@ def test_the_cli_refuses_a_bad_spec_with_exit_1_and_writes_nothing(tmp_path, cap
     assert not (tmp_path / "out").exists()
 
 
+def test_the_cli_refuses_an_out_that_is_a_file_and_bad_usage(tmp_path, capsys):
+    spec = write(tmp_path / "ok.toml", MOTION + "[grid]\n")
+    (tmp_path / "file").write_text("")
+    assert main([str(spec), "--out", str(tmp_path / "file")]) == ExitCode.ERROR
+    assert "is a file" in capsys.readouterr().err
+    for argv in (["--workers", "0"], ["--engine", "pool", "--address", "h:1"]):
+        with pytest.raises(SystemExit) as exit_:
+            main([str(spec), *argv])
+        assert exit_.value.code == ExitCode.USAGE
+
+
 def test_a_sweep_on_ray_writes_each_cell_and_the_aggregate(tmp_path, capsys):
     """Two reference-gait cells (the nominal robot and a perturbed one tied to the seed) and
     one whose motion cannot be read, on a local Ray with 2 CPUs."""
