@@ -19,14 +19,14 @@ the cell's own; then its seed and robot. A robot may name the cell's seed as ``{
 Each cell learns in ``OUT/cells/<id>`` (``planner.pipeline.learn``), so that it resumes from
 its own checkpoint; the driver writes ``cell.json`` there when the cell ends, and a rerun skips
 the cells whose ``cell.json`` holds the same job, finished. The aggregate is ``sweep.csv``,
-``sweep.json`` and ``sweep.html`` in OUT, rewritten after every cell.
+``sweep.json`` and ``sweep.html`` in OUT, rewritten after every cell. The reference gait is
+generated once, into ``OUT/reference-gait.npz`` (``reference_gait``).
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
-import functools
 import html
 import io
 import itertools
@@ -49,7 +49,13 @@ from hoap2_description.trajectory import JointTrajectory
 from planner.checkpoint import check_output_directory, digest
 from planner.config import LearningConfig
 from planner.exceptions import LearningError, SweepSpecError
-from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, is_mocap, load_motion
+from planner.pipeline import (
+    MOCAP_LEARNING,
+    REFERENCE_GAIT,
+    is_mocap,
+    load_motion,
+    trajectory_digest,
+)
 from planner.report import BASELINES, baseline_verdicts, format_table, gamma, learned
 
 DEFAULT_VARIANT = "default"
@@ -65,6 +71,8 @@ RETARGET_ARGUMENTS = ("markerset", "units", "up", "start", "end", "rate", "calib
 """``retarget.retarget_file``'s arguments beside the ``IKOptions`` fields."""
 CELL_FILE = "cell.json"
 """What the driver writes into a cell's directory when the cell ends."""
+REFERENCE_GAIT_FILE = "reference-gait.npz"
+"""In OUT: the reference gait every reference cell of the sweep learns (``reference_gait``)."""
 COLUMNS = ("cell", "motion", "variant", "robot", "seed", "status", "exit_status", "success",
            "scale", "gyro_x", "gyro_y", "gyro_z", "gamma",
            *(f"gamma_ratio_{b}" for b in BASELINES), "baselines_beaten", "distance_m", "steps",
@@ -129,7 +137,7 @@ class SweepSpec:
 @dataclass(frozen=True)
 class CellTask:
     """What a worker needs to run a cell (``run_cell``): the cell and its directory; for the
-    reference gait, the motion itself (``reference_gait``)."""
+    reference gait, the motion itself (``reference_gait``), as ``load_motion`` returns it."""
 
     cell: Cell
     out_dir: str
@@ -139,13 +147,20 @@ class CellTask:
     motion: tuple[JointTrajectory, dict] | None = None
 
 
-@functools.cache
-def reference_gait() -> tuple[JointTrajectory, dict]:
-    """``load_motion(REFERENCE_GAIT)``, generated once per process for every reference cell:
-    placo's walk generator differs in the 13th digit from one call to the next within a
-    process, and the checkpoint's motion hash is exact, so a cell generating its own gait in a
-    reused worker could not resume, and its figures would hang on which worker ran it."""
-    return load_motion(None)
+def reference_gait(out_dir: Path) -> tuple[JointTrajectory, dict]:
+    """The reference gait of a sweep's cells, as ``load_motion(REFERENCE_GAIT)`` returns it:
+    generated once into ``out_dir/REFERENCE_GAIT_FILE`` and read from there by every run of
+    the sweep. placo's walk generator differs in the 13th digit from one call to the next,
+    and the checkpoint's motion hash is exact: a cell that generated its own gait could not
+    resume in another process, and its figures would hang on which worker ran it
+    (docs/experiments/2026-12-17-sweeps.md)."""
+    path = out_dir / REFERENCE_GAIT_FILE
+    if not path.exists():
+        load_motion(None)[0].save(path)
+    trajectory = JointTrajectory.load(path)
+    return trajectory, {"kind": REFERENCE_GAIT,
+                        "parameters": trajectory.metadata.get("parameters"),
+                        "sha256": trajectory_digest(trajectory)}
 
 
 class _Reader:
@@ -502,10 +517,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, engine: EngineName
             skipped.append(cell.id)
     meta = {"engine": engine, "workers": workers, "address": address, "timeout_s": timeout_s}
     files = write_aggregate(out, spec, list(rows.values()), meta)
+    todo = [cell for cell in spec.cells if cell.id not in skipped]
+    gait = (reference_gait(out) if any(c.motion.source == REFERENCE_GAIT for c in todo)
+            else None)
     tasks = [(cell.id, CellTask(cell, str(out / "cells" / cell.id), spec.plots, spec.replay,
-                                restart, reference_gait() if cell.motion.source == REFERENCE_GAIT
-                                else None))
-             for cell in spec.cells if cell.id not in skipped]
+                                restart, gait if cell.motion.source == REFERENCE_GAIT else None))
+             for cell in todo]
     startup_s = 0.0
     if tasks:
         with make_engine(engine, workers=workers, address=address,
@@ -622,7 +639,8 @@ def _html(out: Path, spec: SweepSpec, rows: list[dict[str, Any]]) -> str:
             f"<title>sweep {html.escape(spec.name)}</title><style>"
             "body{font-family:sans-serif}table{border-collapse:collapse}"
             "td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
-            "tr.ok{background:#e8f6e8}tr.failed{background:#f8e0e0}</style></head><body>"
+            "tr.ok{background:#e8f6e8}tr.no{background:#fdf3d8}tr.failed{background:#f8e0e0}"
+            "</style></head><body>"
             f"<h1>sweep {html.escape(spec.name)}</h1><p>spec {html.escape(str(spec.path))}, "
             f"{len(rows)} cells; status ok (exit status of hoap2-learn: 0 stepped, 4 fell, "
             "5 did not step), failed, timeout or pending; Γ ratios: the learned run's Γ over "

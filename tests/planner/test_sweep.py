@@ -17,8 +17,8 @@ import pytest
 from hoap2_description.exitcodes import ExitCode
 from planner.config import LearningConfig
 from planner.exceptions import SweepSpecError
-from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT
-from planner.sweep import COLUMNS, load_spec, run_sweep
+from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, load_motion
+from planner.sweep import COLUMNS, REFERENCE_GAIT_FILE, load_spec, run_sweep
 from planner.sweep_cli import main
 
 REPO = Path(__file__).resolve().parents[2]
@@ -233,7 +233,11 @@ def test_a_killed_sweep_resumes_without_rerunning_its_finished_cells(tmp_path):
         driver.communicate()
     finished = (first / "cell.json").read_bytes()
     assert not (second / "cell.json").exists()
+    # a gait generated here first: placo's next one differs in its last digits, and the
+    # resumed cell must learn the sweep's own (OUT/reference-gait.npz) to match its checkpoint
+    load_motion(None)
     outcome = run_sweep(load_spec(spec), out)
+    assert (out / REFERENCE_GAIT_FILE).is_file()
     assert outcome.skipped == [first.name] and not outcome.errored
     assert (first / "cell.json").read_bytes() == finished  # not rerun
     assert json.loads((first / "report.json").read_text())["invocations"] == 1
