@@ -34,7 +34,7 @@ from pathlib import Path
 from hoap2_description.exitcodes import ExitCode
 from hoap2_description.fileio import software_versions_line
 from planner.report import format_table
-from planner.sweep import CELL_FILE, format_sweep, load_spec, run_sweep
+from planner.sweep import CELL_FILE, REFERENCE_GAIT_FILE, format_sweep, load_spec, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,8 +65,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"the sweep's motions, of {', '.join(MOTIONS)} (default both)")
 
 
-def timed(spec, out: Path, engine: str, workers: int) -> tuple[float, object]:
+def timed(spec, out: Path, engine: str, workers: int,
+          gait: Path | None = None) -> tuple[float, object]:
+    """The sweep into a fresh ``out`` on ``engine``: (wall time s, ``SweepOutcome``); ``gait``:
+    a sweep's reference-gait file to learn, so that both engines learn the same gait."""
     shutil.rmtree(out, ignore_errors=True)
+    if gait is not None and gait.exists():
+        out.mkdir(parents=True)
+        shutil.copyfile(gait, out / REFERENCE_GAIT_FILE)
     started = time.perf_counter()
     outcome = run_sweep(spec, out, engine=engine, workers=workers)
     return time.perf_counter() - started, outcome
@@ -122,7 +128,8 @@ def run(args: argparse.Namespace, out: Path) -> list[list[str]]:
           flush=True)
     serial_s, serial = timed(spec, out / "serial", "serial", 1)
     print(format_sweep(serial.rows), flush=True)
-    ray_s, on_ray = timed(spec, out / "ray", "ray", RAY_WORKERS)
+    ray_s, on_ray = timed(spec, out / "ray", "ray", RAY_WORKERS,
+                          out / "serial" / REFERENCE_GAIT_FILE)
     print(format_sweep(on_ray.rows), flush=True)
     speed_up = serial_s / ray_s
     alike = all(a[k] == b[k] for a, b in zip(serial.rows, on_ray.rows, strict=True)
