@@ -27,6 +27,7 @@ its threads as they are.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import multiprocessing
 import os
 import select
@@ -180,6 +181,7 @@ def _pool_worker(connection) -> None:
     """A pool worker's loop: receive ``(fn, payload)``, send back ``(status, value, message,
     seconds)``; ``None`` or a closed pipe ends it. Ctrl-C is the driver's to handle."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
     while True:
         try:
             message = connection.recv()
@@ -201,6 +203,20 @@ def _pool_worker(connection) -> None:
                              seconds))
 
 
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """Linux: be killed when the thread that started this process ends, so that a worker
+    running (or hanging in) a task never outlives a driver killed by SIGKILL."""
+    if not sys.platform.startswith("linux"):
+        return
+    parent = os.getppid()
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the driver died before the request took effect
+        os._exit(1)
+
+
 @dataclass
 class _PoolWorker:
     process: Any
@@ -212,7 +228,9 @@ class _PoolWorker:
 class PoolEngine(Engine):
     """A pool of worker processes that the driver can kill: one task at a time per worker, a
     worker past its task's deadline is killed and replaced. Workers are spawned (not forked),
-    so a driver that runs Ray, or other threads, is safe to fork from."""
+    so a driver that runs Ray, or other threads, is safe to fork from. On Linux a worker is
+    killed when the thread that opened the engine ends (``PR_SET_PDEATHSIG``): open and use
+    an engine from one thread."""
 
     name: EngineName = "pool"
 
@@ -379,6 +397,7 @@ class RayEngine(Engine):
             options.update(num_cpus=self.workers, include_dashboard=False)
             self._reaper = _start_reaper()
         else:
+            _check_reachable(self.address)
             options["address"] = self.address
         try:
             ray.init(**options)
@@ -475,6 +494,27 @@ class RayEngine(Engine):
         except ray.exceptions.RayError as exc:
             return TaskResult(key, None, "failed", one_line(exc), elapsed)
         return TaskResult(key, value, "ok", "", seconds)
+
+
+CONNECT_TIMEOUT_S = 5.0
+"""How long a cluster's address is tried before it is reported unreachable (``ray.init``
+itself retries for minutes)."""
+
+
+def _check_reachable(address: str) -> None:
+    """``EngineError`` unless something listens at ``address`` (HOST:PORT; other forms, such
+    as ``auto`` or ``ray://...``, are left to Ray)."""
+    import socket
+
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit() or "/" in address:
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise EngineError(f"cannot start the Ray cluster at {address}: nothing answers there "
+                          f"({exc.strerror or type(exc).__name__}); start its head with "
+                          "'ray start --head', or check the address") from None
 
 
 def _start_reaper() -> subprocess.Popen:

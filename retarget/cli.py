@@ -2,11 +2,14 @@
 
     retarget INPUT [-o OUT] [--format npz|csv|motionlib] [--markerset NAME|FILE] [--units U]
              [--up AXIS] [--start S] [--end S] [--rate HZ] [--csv] [--accept-implausible]
-             [--workers N] [--force] [--view] [--html FILE]
+             [--workers N] [--engine pool|ray|serial] [--address ADDR] [--timeout S]
+             [--force] [--view] [--html FILE]
 
-INPUT is a C3D, TRC or BVH file, or a directory: then every motion file in it is retargeted in
-a process pool with a progress bar and a summary table; one bad file does not stop the others,
-and outputs already present are kept (rerun resumes; ``--force`` redoes them). Every output is
+INPUT is a C3D, TRC or BVH file, or a directory: then every motion file in it is one task of a
+batch (``retarget.batch``) on a process pool or on Ray, with a progress bar, a manifest
+(``OUT/manifest.jsonl``) and a summary table; a file that fails, crashes its worker or runs
+past ``--timeout`` does not stop the others, and a rerun skips the files the manifest has done
+with the same content and settings (``--force`` redoes them). Every output is
 written atomically, so a failed or interrupted run leaves nothing half-written. Bad input gives
 one line naming the file and the problem, and a non-zero exit code. A result the plausibility
 gate refuses (``retarget.quality.plausibility``) is not written, its report is printed, and the
@@ -20,18 +23,19 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
+
+from retarget.outputs import FORMAT_SUFFIXES, output_problem, write_output
 
 # Everything heavier (NumPy, the solver's libraries, the process pool, the viewer) is imported
 # where it is used, so that ``retarget --help`` starts in a fraction of a second.
 
 MOTION_SUFFIXES = (".c3d", ".trc", ".bvh")
-FORMAT_SUFFIXES = {"npz": ".npz", "csv": ".csv", "motionlib": ".motionlib.npz"}
-"""--format -> the default output's suffix (the output must end in the last part of it)."""
 EXIT_FAILED = 1
 EXIT_IMPLAUSIBLE = 3
 EXIT_INTERRUPTED = 130
+BATCH_ENGINES = ("pool", "ray", "serial")
+DEFAULT_TIMEOUT_S = 600.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -61,9 +65,20 @@ def build_parser() -> argparse.ArgumentParser:
                         help="write results the plausibility gate refuses (exit 3 otherwise), "
                              "with the verdict in their report")
     parser.add_argument("--workers", type=_process_count, default=min(4, os.cpu_count() or 1),
-                        help="processes for a directory input (default: %(default)s)")
+                        help="directory input: files retargeted at once, on either engine "
+                             "(default: %(default)s)")
+    parser.add_argument("--engine", choices=BATCH_ENGINES, default="pool",
+                        help="directory input: pool (processes on this machine), ray (an "
+                             "embedded local Ray, or the cluster at --address) or serial (one "
+                             "file after the other, in this process) (default: %(default)s)")
+    parser.add_argument("--address", help="--engine ray: join the Ray cluster at ADDR "
+                                          "(HOST:6379, or 'auto')")
+    parser.add_argument("--timeout", type=_seconds, default=DEFAULT_TIMEOUT_S,
+                        help="directory input: a file still running after S seconds is "
+                             "stopped and failed (default: %(default)g; serial: reported, "
+                             "not enforced)")
     parser.add_argument("--force", action="store_true",
-                        help="directory input: redo files whose output exists")
+                        help="directory input: redo the files the manifest has done")
     parser.add_argument("--view", action="store_true",
                         help="play the result in a meshcat viewer (file input)")
     parser.add_argument("--html", type=Path,
@@ -81,90 +96,14 @@ def _process_count(text: str) -> int:
     return count
 
 
-@dataclass
-class Outcome:
-    """One file's result for the summary. error: '' on success. refused: the gate's message
-    when the result was implausible and not written. plausible: the verdict of a written
-    result."""
-
-    source: Path
-    output: Path | None
-    error: str = ""
-    refused: str = ""
-    plausible: bool = True
-    frames: int = 0
-    lower_body_rms_mm: float = float("nan")
-    lower_body_max_mm: float = float("nan")
-    sliding_mm_s: float = float("nan")
-    penetration_mm: float = float("nan")
-    skipped: bool = False
-
-
-def retarget_one(source: Path, output: Path, options: dict, write_csv: bool,
-                 keep_run: bool = False, output_format: str = "npz"):
-    """Retarget ``source`` into ``output`` (``output_format``, a key of ``FORMAT_SUFFIXES``);
-    returns (Outcome, with ``keep_run`` the run, or the report the gate refused; else None).
-    Never raises for bad input: the error is the Outcome's one-line message."""
-    from hoap2_description.exceptions import Hoap2Error
-    from retarget.exceptions import ImplausibleRetargetError
-    from retarget.pipeline import retarget_motion
-
+def _seconds(text: str) -> float:
     try:
-        run = retarget_motion(source, **options)
-    except ImplausibleRetargetError as exc:
-        return (_outcome(source, None, exc.report, refused=_one_line(source, exc)),
-                exc.report if keep_run else None)
-    except (Hoap2Error, OSError, ValueError, RuntimeError) as exc:  # RuntimeError: placo QP
-        return Outcome(source, None, _one_line(source, exc)), None
-    try:
-        write_output(run.trajectory, output, output_format, write_csv)
-    except OSError as exc:  # the real output's name, not the temporary file's
-        problem = output_problem(output) or exc.strerror or type(exc).__name__
-        return Outcome(source, None, f"{source}: cannot write {output}: {problem}"), None
-    except Hoap2Error as exc:
-        return Outcome(source, None, _one_line(source, exc)), None
-    return _outcome(source, output, run.report), (run if keep_run else None)
-
-
-def _outcome(source: Path, output: Path | None, report, refused: str = "") -> Outcome:
-    return Outcome(source, output, "", refused, report.verdict.plausible, report.frames,
-                   report.lower_body_rms_mm, report.lower_body_max_mm, report.max_sliding_mm_s,
-                   report.floor_penetration_mm)
-
-
-def write_output(trajectory, output: Path, output_format: str, write_csv: bool) -> None:
-    """Write ``trajectory`` to ``output`` in ``output_format`` (a key of ``FORMAT_SUFFIXES``),
-    and with ``write_csv`` also as the CSV beside it."""
-    if output_format == "motionlib":
-        from hoap2_description.motionlib import MotionLibrary
-
-        MotionLibrary.from_trajectory(trajectory).save(output)
-    elif output_format == "csv":
-        trajectory.to_csv(output)
-    else:
-        trajectory.save(output)
-    if write_csv and output.suffix != ".csv":
-        trajectory.to_csv(output.with_suffix(".csv"))
-
-
-def _one_line(source: Path, exc: BaseException) -> str:
-    message = " ".join(str(exc).split()) or type(exc).__name__
-    return message if str(source) in message else f"{source}: {message}"
-
-
-def output_problem(path: Path) -> str:
-    """Why ``path`` cannot be written ('' when nothing is known against it): a regular file in
-    the way of its folder, or a folder without write permission."""
-    folder = path.parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    if not folder.is_dir():
-        return f"{folder} is a file, not a directory"
-    if path.is_dir():
-        return f"{path} is a directory"
-    if not os.access(folder, os.W_OK | os.X_OK):
-        return f"permission denied: cannot create files in {folder}"
-    return ""
+        seconds = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number of seconds") from None
+    if not seconds > 0:
+        raise argparse.ArgumentTypeError(f"{text} s; expected more than 0")
+    return seconds
 
 
 def _option_problem(args: argparse.Namespace) -> str:
@@ -196,6 +135,11 @@ def _file_options(args: argparse.Namespace) -> dict:
 
 
 def run_file(args: argparse.Namespace) -> int:
+    from hoap2_description.exceptions import Hoap2Error
+    from retarget.batch import source_line
+    from retarget.exceptions import ImplausibleRetargetError
+    from retarget.pipeline import retarget_motion
+
     suffix = FORMAT_SUFFIXES[args.format]
     output = args.output or Path.cwd() / f"{args.input.stem}{suffix}"
     extension = "." + suffix.rsplit(".", 1)[1]
@@ -207,20 +151,30 @@ def run_file(args: argparse.Namespace) -> int:
     if problem:
         print(f"retarget: error: {output}: cannot write it: {problem}", file=sys.stderr)
         return EXIT_FAILED
-    outcome, run = retarget_one(args.input, output, _file_options(args), args.csv,
-                                keep_run=True, output_format=args.format)
-    if outcome.error:
-        print(f"retarget: error: {outcome.error}", file=sys.stderr)
-        return EXIT_FAILED
-    if outcome.refused:
-        refused_report = run
-        print(refused_report.table())  # what the gate saw
-        print(f"retarget: error: {outcome.refused}", file=sys.stderr)
+    source = str(args.input)
+    try:
+        run = retarget_motion(args.input, **_file_options(args))
+    except ImplausibleRetargetError as exc:
+        print(exc.report.table())  # what the gate saw
+        print(f"retarget: error: {source_line(source, exc)}", file=sys.stderr)
         return EXIT_IMPLAUSIBLE
+    except (Hoap2Error, OSError, ValueError, RuntimeError) as exc:  # RuntimeError: placo QP
+        print(f"retarget: error: {source_line(source, exc)}", file=sys.stderr)
+        return EXIT_FAILED
+    try:
+        write_output(run.trajectory, output, args.format, args.csv)
+    except OSError as exc:  # the real output's name, not the temporary file's
+        problem = output_problem(output) or exc.strerror or type(exc).__name__
+        print(f"retarget: error: {source}: cannot write {output}: {problem}", file=sys.stderr)
+        return EXIT_FAILED
+    except Hoap2Error as exc:
+        print(f"retarget: error: {source_line(source, exc)}", file=sys.stderr)
+        return EXIT_FAILED
     print(run.report.table())
     csv = output.with_suffix(".csv")
     print(f"wrote {output}" + (f" and {csv}" if args.csv and csv != output else "")
-          + ("" if outcome.plausible else " (implausible, kept by --accept-implausible)"))
+          + ("" if run.report.verdict.plausible
+             else " (implausible, kept by --accept-implausible)"))
     if args.html or args.view:
         from hoap2_description.viewer import Viewer
 
@@ -252,12 +206,11 @@ def show_run(viewer, run) -> None:
 
 
 def run_directory(args: argparse.Namespace) -> int:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from hoap2_description.engine import make_engine
+    from hoap2_description.exceptions import EngineError
+    from retarget.batch import exit_status, motion_files, plan_batch, run_batch, summary_table
 
-    from tqdm import tqdm
-
-    sources = sorted(p for p in args.input.iterdir()
-                     if p.is_file() and p.suffix.lower() in MOTION_SUFFIXES)
+    sources = motion_files(args.input)
     if not sources:
         print(f"retarget: error: {args.input}: no {', '.join(MOTION_SUFFIXES)} files in it",
               file=sys.stderr)
@@ -267,59 +220,32 @@ def run_directory(args: argparse.Namespace) -> int:
     if problem:
         print(f"retarget: error: {folder}: cannot write into it: {problem}", file=sys.stderr)
         return EXIT_FAILED
-    folder.mkdir(parents=True, exist_ok=True)
-    outcomes, pending = [], []
-    for source in sources:
-        output = folder / f"{source.stem}{FORMAT_SUFFIXES[args.format]}"
-        if output.exists() and not args.force:
-            outcomes.append(Outcome(source, output, skipped=True))
-        else:
-            pending.append((source, output))
-    options = _file_options(args)
+    plan = plan_batch(sources, folder, _file_options(args), output_format=args.format,
+                      write_csv=args.csv, force=args.force)
+    records = plan.resumed
     try:
-        with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
-            futures = {pool.submit(retarget_one, source, output, options, args.csv,
-                                   output_format=args.format): source
-                       for source, output in pending}
-            for future in tqdm(as_completed(futures), total=len(futures), unit="file",
-                               desc="retarget", file=sys.stderr):
-                outcomes.append(_collect(future, futures[future]))
+        if plan.pending:
+            with make_engine(args.engine, workers=args.workers, address=args.address) as engine:
+                records = run_batch(plan, engine, timeout_s=args.timeout)
+    except EngineError as exc:
+        print(f"retarget: error: --engine {args.engine}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
-        print("retarget: interrupted; finished files are kept, rerun to resume",
-              file=sys.stderr)
+        print(f"retarget: interrupted; the files finished are in {folder}/manifest.jsonl, "
+              "rerun to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
-    print(summary_table(outcomes))
-    failed = [o for o in outcomes if o.error]
-    refused = [o for o in outcomes if o.refused]
-    for outcome in failed + refused:
-        print(f"retarget: error: {outcome.error or outcome.refused}", file=sys.stderr)
-    return EXIT_FAILED if failed else EXIT_IMPLAUSIBLE if refused else 0
-
-
-def _collect(future, source: Path) -> Outcome:
-    try:
-        return future.result()[0]
-    except Exception as exc:  # a crash in a worker must not stop the other files
-        return Outcome(source, None, _one_line(source, exc))
-
-
-def summary_table(outcomes: Sequence[Outcome]) -> str:
-    lines = [f"{'file':<36}{'frames':>7}{'RMS mm':>8}{'max mm':>8}{'slide':>7}{'floor':>7}"
-             "  status",
-             f"{'':<36}{'':>7}{'(lower body, human)':>16}{'mm/s':>7}{'mm':>7}"]
-    for o in sorted(outcomes, key=lambda o: o.source.name):
-        status = ("FAILED" if o.error else "kept (exists)" if o.skipped
-                  else "IMPLAUSIBLE, not written" if o.refused
-                  else f"-> {o.output.name}" + ("" if o.plausible else " (implausible, kept)"))
-        numbers = ("" if o.error or o.skipped else
-                   f"{o.frames:7d}{o.lower_body_rms_mm:8.1f}{o.lower_body_max_mm:8.1f}"
-                   f"{o.sliding_mm_s:7.1f}{o.penetration_mm:7.2f}")
-        lines.append(f"{o.source.name:<36}{numbers:<37}  {status}")
-    return "\n".join(lines)
+    print(summary_table(records))
+    for record in records:
+        if record.status == "failed" or record.refused:
+            print(f"retarget: error: {record.message}", file=sys.stderr)
+    return exit_status(records)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.address is not None and args.engine != "ray":
+        parser.error("--address joins a Ray cluster: it needs --engine ray")
     problem = _option_problem(args)
     if problem:
         print(f"retarget: error: {problem}", file=sys.stderr)
@@ -332,6 +258,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("retarget: error: --view and --html take a single file", file=sys.stderr)
             return EXIT_FAILED
         return run_directory(args)
+    if args.address is not None or args.engine != "pool":
+        print("retarget: error: --engine and --address take a directory INPUT",
+              file=sys.stderr)
+        return EXIT_FAILED
     try:
         return run_file(args)
     except KeyboardInterrupt:

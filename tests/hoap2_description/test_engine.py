@@ -149,6 +149,14 @@ def test_bad_settings_are_named(name, options, field):
     assert set(ENGINE_NAMES) == {"serial", "pool", "ray"}
 
 
+def test_a_cluster_that_does_not_answer_is_named_at_once():
+    started = time.perf_counter()
+    with pytest.raises(EngineError, match=r"cannot start the Ray cluster at 127\.0\.0\.1:1: "
+                                          r"nothing answers there"):
+        make_engine("ray", workers=2, address="127.0.0.1:1").__enter__()
+    assert time.perf_counter() - started < 10.0
+
+
 DRIVER = textwrap.dedent("""
     import math, sys, time
     from hoap2_description.engine import make_engine

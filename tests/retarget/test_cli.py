@@ -3,6 +3,7 @@ implausible results are refused with rc 3 unless accepted; the three output form
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -13,6 +14,7 @@ import pytest
 
 from hoap2_description import JointTrajectory
 from hoap2_description.motionlib import MotionLibrary
+from retarget.batch import HANG_VARIABLE
 from retarget.cli import EXIT_IMPLAUSIBLE, main
 
 TRC = "opensim_walking2_markers.trc"
@@ -91,12 +93,13 @@ def test_directory_with_a_pool_survives_bad_files_and_resumes(mocap, tmp_path):
                "--workers", "2"]
     first = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert first.returncode == 1
-    assert sorted(p.name for p in out.iterdir()) == ["opensim_walking2_markers.npz", "walk.npz"]
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.jsonl",
+                                                     "opensim_walking2_markers.npz", "walk.npz"]
     assert "broken.c3d" in first.stderr and "retarget" in first.stderr  # tqdm bar + error
     assert "FAILED" in first.stdout and "walk.bvh" in first.stdout  # the summary table
     before = (out / "walk.npz").stat().st_mtime_ns
     second = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    assert second.returncode == 1 and "kept (exists)" in second.stdout
+    assert second.returncode == 1 and second.stdout.count("(done before)") == 2
     assert (out / "walk.npz").stat().st_mtime_ns == before
     assert np.isfinite(JointTrajectory.load(out / "walk.npz").q).all()
 
@@ -247,7 +250,7 @@ def test_a_batch_counts_implausible_apart_from_failed(mocap, upside_down_c3d, tm
                "--workers", "2"]
     refused = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert refused.returncode == 3, refused.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["opensim_walking2_markers.npz"]
+    assert sorted(p.name for p in out.glob("*.npz")) == ["opensim_walking2_markers.npz"]
     assert "IMPLAUSIBLE, not written" in refused.stdout and "upside_down.c3d" in refused.stderr
     (folder / "broken.c3d").write_text("not a c3d")
     failed = subprocess.run(command, capture_output=True, text=True, timeout=300)
@@ -258,8 +261,50 @@ def test_a_batch_counts_implausible_apart_from_failed(mocap, upside_down_c3d, tm
                               text=True, timeout=300)
     assert accepted.returncode == 0, accepted.stderr
     assert "upside_down.npz (implausible, kept)" in accepted.stdout
-    assert sorted(p.name for p in out.iterdir()) == ["opensim_walking2_markers.npz",
-                                                     "upside_down.npz"]
+    assert sorted(p.name for p in out.glob("*.npz")) == ["opensim_walking2_markers.npz",
+                                                         "upside_down.npz"]
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--engine", "dask"], "argument --engine: invalid choice: 'dask'"),
+    (["--address", "10.0.0.1:6379"], "--address joins a Ray cluster: it needs --engine ray"),
+    (["--timeout", "0"], "argument --timeout: 0 s; expected more than 0"),
+    (["--timeout", "soon"], "argument --timeout: 'soon' is not a number of seconds"),
+])
+def test_bad_batch_flags_are_usage_errors(mocap, tmp_path, capsys, flags, message):
+    with pytest.raises(SystemExit) as exit_info:
+        main([str(mocap), "-o", str(tmp_path / "out"), *flags])
+    assert exit_info.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_engine_flags_take_a_directory(mocap, tmp_path, capsys):
+    assert main([str(mocap / TRC), "-o", str(tmp_path / "a.npz"), "--engine", "ray"]) == 1
+    assert "--engine and --address take a directory INPUT" in capsys.readouterr().err
+    assert not (tmp_path / "a.npz").exists()
+
+
+def test_a_ray_cluster_that_cannot_be_reached_is_named(mocap, tmp_path, capsys):
+    rc = main([str(mocap), "-o", str(tmp_path / "out"), "--engine", "ray",
+               "--address", "127.0.0.1:1"])
+    assert rc == 1
+    error = capsys.readouterr().err
+    assert "--engine ray: cannot start the Ray cluster at 127.0.0.1:1: nothing answers" in error
+
+
+def test_timeout_fails_a_hanging_file_and_the_others_finish(mocap, tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    shutil.copy(mocap / TRC, folder / TRC)
+    shutil.copy(mocap / TRC, folder / "hangs.trc")
+    out = tmp_path / "out"
+    env = {**os.environ, HANG_VARIABLE: "hangs.trc"}
+    result = subprocess.run([sys.executable, "-m", "retarget.cli", str(folder), "-o", str(out),
+                             "--workers", "2", "--timeout", "20"], env=env,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 1
+    assert f"{folder / 'hangs.trc'}: ran " in result.stderr and "timeout of 20 s" in result.stderr
+    assert sorted(p.name for p in out.glob("*.npz")) == ["opensim_walking2_markers.npz"]
 
 
 def test_help_loads_none_of_the_heavy_libraries():
