@@ -1,13 +1,13 @@
 """The learning-sweep half of ``bench/batch.py`` (issue 16, "What must be shown"):
 
-    python bench/batch.py --part sweep [--out DIR] [--seeds 0,…,5] [--motions reference,walk]
+    python bench/batch.py --part sweep [--sweep-out DIR] [--seeds 0,…,5] [--motions reference,walk]
     python bench/_sweep_bench.py [the same options]
 
 - **Speed.** A 12-cell sweep, the reference gait and CMU 07_01 each × seeds 0–5 (seed s on the
   robot ``sim-gap:s``), ``hoap2-learn``'s default settings, run serially (the peer, in this
-  process) and on an embedded local Ray with 2 workers, each into its own OUT: Ray must finish
-  ≥ 1.7× faster than serial on 2 cores, its whole wall time (``ray.init`` included; also
-  reported apart).
+  process) and on an embedded local Ray with ``--workers`` (2), each into its own OUT: Ray
+  must finish ≥ 1.7× faster than serial on 2 cores, its whole wall time (``ray.init``
+  included; also reported apart). Both learn the same reference-gait file.
 - **Resume.** Reference-gait seeds 0 and 1 as ``hoap2-sweep`` on Ray with one worker, killed
   (SIGTERM) once the first cell has finished and the second has committed a run, then run
   again: the finished cell is skipped, untouched, and the other resumes from its checkpoint.
@@ -41,7 +41,6 @@ ROOT = Path(__file__).resolve().parents[1]
 WALK = ROOT / ".." / "shared" / "data" / "mocap" / "cmu_07_01_walk_iclone.bvh"
 MOTIONS = {"reference": '"reference-gait"', "walk": f'"{os.path.abspath(WALK)}"'}
 TARGET_SPEED_UP = 1.7
-RAY_WORKERS = 2
 COMPARED = ("status", "exit_status", "scale", "gyro_x", "gyro_y", "gyro_z", "gamma",
             "distance_m", "steps", "episodes")
 """The figures both engines must give each cell alike."""
@@ -59,6 +58,9 @@ def spec_text(motions: list[str], seeds: list[int]) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The sweep part's options (``bench/batch.py`` adds them to its own)."""
+    parser.add_argument("--sweep-out", default="/tmp/hoap2-bench-sweep",
+                        help="the sweep part's output directory (default %(default)s)")
     parser.add_argument("--seeds", default="0,1,2,3,4,5",
                         help="the sweep's seeds (default 0,…,5: 12 cells)")
     parser.add_argument("--motions", default="reference,walk",
@@ -112,8 +114,18 @@ def resume(spec_path: Path, out: Path) -> tuple[str, bool]:
             f"{second.name} resumed over {resumed} invocations"), passed
 
 
+def bench_sweep(args: argparse.Namespace) -> bool:
+    """The sweep part (``bench/batch.py --part sweep``): prints its table; True when every
+    target is met."""
+    rows = run(args, Path(args.sweep_out))
+    print("\n" + format_table(rows, ("measure", "ours", "peer", "verdict"), align="<"),
+          flush=True)
+    return all(row[3] != "FAIL" for row in rows)
+
+
 def run(args: argparse.Namespace, out: Path) -> list[list[str]]:
-    """The sweep part: its rows (measure, figure, peer, verdict)."""
+    """The sweep part's rows (measure, figure, peer, verdict), on ``args.workers`` Ray
+    workers."""
     seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     motions = [m for m in args.motions.split(",") if m.strip()]
     unknown = sorted(set(motions) - set(MOTIONS))
@@ -128,7 +140,7 @@ def run(args: argparse.Namespace, out: Path) -> list[list[str]]:
           flush=True)
     serial_s, serial = timed(spec, out / "serial", "serial", 1)
     print(format_sweep(serial.rows), flush=True)
-    ray_s, on_ray = timed(spec, out / "ray", "ray", RAY_WORKERS,
+    ray_s, on_ray = timed(spec, out / "ray", "ray", args.workers,
                           out / "serial" / REFERENCE_GAIT_FILE)
     print(format_sweep(on_ray.rows), flush=True)
     speed_up = serial_s / ray_s
@@ -137,7 +149,7 @@ def run(args: argparse.Namespace, out: Path) -> list[list[str]]:
     rows = [
         ["sweep wall time, serial (peer)", f"{serial_s:.0f} s ({serial_s / cells:.1f} s/cell)",
          "-", "-"],
-        [f"sweep wall time, Ray, {RAY_WORKERS} workers",
+        [f"sweep wall time, Ray, {args.workers} workers",
          f"{ray_s:.0f} s, of which ray.init {on_ray.startup_s:.1f} s", "-", "-"],
         ["Ray speed-up over serial (≥ 1.7×)", f"{speed_up:.2f}×", f"serial {serial_s:.0f} s",
          "PASS" if speed_up >= TARGET_SPEED_UP else "FAIL"],
@@ -155,13 +167,11 @@ def run(args: argparse.Namespace, out: Path) -> list[list[str]]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--out", default="/tmp/hoap2-bench-sweep", help="output directory")
+    parser.add_argument("--workers", type=int, default=2, help="Ray workers (default 2)")
     add_arguments(parser)
     args = parser.parse_args(argv)
     print(software_versions_line(), flush=True)
-    rows = run(args, Path(args.out))
-    print("\n" + format_table(rows, ("measure", "ours", "peer", "verdict"), align="<"))
-    return 0
+    return 0 if bench_sweep(args) else 1
 
 
 if __name__ == "__main__":

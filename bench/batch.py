@@ -20,10 +20,13 @@ Part ``retarget``:
   growth ≤ ``TARGET_RSS_GROWTH``. To bound the run time both batches replicate the smallest
   recording (the OpenSim TRC, 41 frames), so they differ only in their number of clips.
 
+Part ``sweep``: the learning sweep, ``bench/_sweep_bench.py`` (its docstring says what it
+measures; ``--sweep-out``, ``--seeds``, ``--motions``).
+
 The peer is the serial loop (throughput) and the process pool (overhead). The load average is
 printed: the machine is shared, so figures taken under load are slower than an idle machine's.
 
-    python bench/batch.py [--part retarget|all] [--clips 42] [--many 400] [--workers 2]
+    python bench/batch.py [--part retarget|sweep|all] [--clips 42] [--many 400] [--workers 2]
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _sweep_bench import add_arguments, bench_sweep
 
 from hoap2_description.engine import make_engine
 from hoap2_description.fileio import software_versions_line
@@ -190,7 +195,7 @@ def bench_retarget(args: argparse.Namespace) -> bool:
     return all(met.values())
 
 
-PARTS = {"retarget": bench_retarget}
+PARTS = {"retarget": bench_retarget, "sweep": bench_sweep}
 
 
 def main() -> int:
@@ -201,6 +206,7 @@ def main() -> int:
     parser.add_argument("--many", type=int, default=400,
                         help="clips in the large memory batch (default %(default)s)")
     parser.add_argument("--workers", type=int, default=2)
+    add_arguments(parser)
     args = parser.parse_args()
     print(software_versions_line(), flush=True)
     parts = PARTS if args.part == "all" else {args.part: PARTS[args.part]}
