@@ -215,7 +215,15 @@ def _wait_for(predicate, process: subprocess.Popen, timeout_s: float = 240.0) ->
 
 
 def test_a_killed_sweep_resumes_without_rerunning_its_finished_cells(tmp_path):
-    spec = write(tmp_path / "sweep.toml", SHORT + MOTION + "[grid]\nseeds = [0, 1]\n")
+    # the second cell learns 6 episodes: it is still learning when the driver is killed
+    spec = write(tmp_path / "sweep.toml", SHORT + MOTION + """
+[[cells]]
+motion = "ref"
+[[cells]]
+motion = "ref"
+seed = 1
+settings = { episodes_per_scale = 6 }
+""")
     out = tmp_path / "out"
     first, second = (out / "cells" / f"ref_default_sim_seed{s}" for s in (0, 1))
     driver = subprocess.Popen(
