@@ -33,6 +33,7 @@ from pathlib import Path
 
 from hoap2_description.exitcodes import ExitCode
 from hoap2_description.fileio import software_versions_line
+from planner.checkpoint import STATE_FILE
 from planner.report import format_table
 from planner.sweep import CELL_FILE, REFERENCE_GAIT_FILE, format_sweep, load_spec, run_sweep
 
@@ -91,7 +92,8 @@ def resume(spec_path: Path, out: Path) -> tuple[str, bool]:
                               stderr=subprocess.DEVNULL,
                               env={**os.environ, "PYTHONPATH": str(ROOT)})
     try:
-        while not ((first / CELL_FILE).exists() and any((second / "runs").glob("*"))):
+        # the second cell's first run committed to its checkpoint
+        while not ((first / CELL_FILE).exists() and (second / STATE_FILE).exists()):
             if driver.poll() is not None:
                 return f"the sweep ended (exit {driver.returncode}) before it was killed", False
             time.sleep(0.2)

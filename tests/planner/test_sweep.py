@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from hoap2_description.exitcodes import ExitCode
+from planner.checkpoint import STATE_FILE
 from planner.config import LearningConfig
 from planner.exceptions import SweepSpecError
 from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, load_motion
@@ -232,8 +233,8 @@ settings = { episodes_per_scale = 6 }
         stderr=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONPATH": str(REPO)})
     try:  # the first cell finished, the second's first run committed to its checkpoint
-        _wait_for(lambda: (first / "cell.json").exists()
-                  and any((second / "runs").glob("*")), driver)
+        _wait_for(lambda: (first / "cell.json").exists() and (second / STATE_FILE).exists(),
+                  driver)
         driver.send_signal(signal.SIGTERM)
         assert driver.wait(60) == ExitCode.INTERRUPTED
     finally:
