@@ -179,8 +179,13 @@ class SerialEngine(Engine):
 
 def _pool_worker(connection) -> None:
     """A pool worker's loop: receive ``(fn, payload)``, send back ``(status, value, message,
-    seconds)``; ``None`` or a closed pipe ends it. Ctrl-C is the driver's to handle."""
+    seconds)``; ``None`` or a closed pipe ends it. Ctrl-C is the driver's to handle.
+
+    Each worker leads its own session, as Ray's workers do: Linux's autogroup scheduler gives
+    every session an equal share of the CPUs, so workers left in the driver's session would
+    share one session's share on a loaded machine instead of one each."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.setsid()
     _die_with_parent()
     while True:
         try:
@@ -217,7 +222,7 @@ def _die_with_parent() -> None:
         os._exit(1)
 
 
-@dataclass
+@dataclass(eq=False)  # a worker is itself: compared by identity
 class _PoolWorker:
     process: Any
     connection: Any
