@@ -221,7 +221,6 @@ class Manifest:
     def append(self, record: ManifestRecord) -> None:
         self._stream.write(record.to_json() + "\n")
         self._stream.flush()
-        os.fsync(self._stream.fileno())
 
 
 @dataclass(frozen=True)
