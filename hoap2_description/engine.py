@@ -369,8 +369,9 @@ def _ray_call(fn: Callable[[Any], Any], payload: Any) -> tuple[Any, float]:
 
 
 class RayEngine(Engine):
-    """Tasks on Ray: by default an embedded local Ray of ``workers`` CPUs, started in-process;
-    with ``address``, the cluster there (``ray start --head`` / ``ray start --address``).
+    """Tasks on Ray: by default an embedded local Ray of ``workers × threads_per_task`` CPUs,
+    started in-process; with ``address``, the cluster there (``ray start --head`` / ``ray start
+    --address``). Each task reserves ``threads_per_task`` CPUs.
 
     An embedded Ray runs beside a reaper process, which records every process the driver starts
     and, when the driver ends (however: even SIGKILL, which Ray's own agents outlive), kills those
@@ -399,7 +400,9 @@ class RayEngine(Engine):
             "logging_level": "warning", "log_to_driver": True, "configure_logging": True,
         }
         if self.address is None:
-            options.update(num_cpus=self.workers, include_dashboard=False)
+            # A task reserves its threads as CPUs, so that ``workers`` tasks run at once.
+            options.update(num_cpus=self.workers * self.threads_per_task,
+                           include_dashboard=False)
             self._reaper = _start_reaper()
         else:
             _check_reachable(self.address)
