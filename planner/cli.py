@@ -199,7 +199,7 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
     from hoap2_description.exitcodes import ExitCode
     from planner.exceptions import JobStopped
     from planner.pipeline import REFERENCE_GAIT, learn
-    from planner.report import format_report, learned
+    from planner.report import exit_status, format_report
     from planner.runner import BridgeOptions, bridge_spec_as_one
 
     args = _parser().parse_args(bridge_spec_as_one(sys.argv[1:] if argv is None else argv))
@@ -223,10 +223,7 @@ def _learn(argv: Sequence[str] | None, end_start_up) -> int:
         print(format_report(result.report))
         for name, path in result.files.items():
             print(f"{name:<20}{path}")
-    final = learned(result.report)
-    if final is None or final["fell"]:
-        return ExitCode.FELL
-    return ExitCode.SUCCESS if final.get("stepping") else ExitCode.DID_NOT_STEP
+    return exit_status(result.report)
 
 
 if __name__ == "__main__":

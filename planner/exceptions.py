@@ -61,3 +61,8 @@ class TempoError(PlannerError, ValueError):
 class JobStopped(PlannerError):
     """The operator stopped a learning job between runs (on a robot behind a bridge); its
     checkpoint is kept and the same command resumes it."""
+
+
+class SweepSpecError(PlannerError, ValueError):
+    """A sweep spec (``hoap2-sweep SPEC.toml``) that cannot be read or run: the message names
+    the file, the key and what was expected."""

@@ -284,18 +284,20 @@ def learn(source: str | os.PathLike | None = None, out_dir: str | os.PathLike = 
           plots: bool = True, replay: bool = True, progress: bool = True,
           max_runs: int | None = None, restart: bool = False,
           on_start: Callable[[], object] | None = None,
-          bridge: BridgeOptions | None = None) -> LearningResult:
+          bridge: BridgeOptions | None = None, retarget_options: dict | None = None,
+          motion: tuple[JointTrajectory, dict] | None = None) -> LearningResult:
     """Run the whole job on ``source`` (see ``load_motion``) into ``out_dir``, resuming from
     its checkpoint if there is one (of the same job: ``CheckpointStore.load_state``), or,
     with ``restart``, removing it and its outputs first. ``out_dir`` is checked first
     (``check_output_directory``). ``max_runs`` stops early (the outputs then show the
     progress so far). ``on_start()`` is called when the learning loop starts, after the
     motion is loaded and prepared (``hoap2-learn``'s start-up ends there). ``bridge``: how a
-    ``bridge HOST:PORT`` robot is driven (``planner.runner.robot_factory_of``). Returns a
-    ``LearningResult``."""
+    ``bridge HOST:PORT`` robot is driven (``planner.runner.robot_factory_of``).
+    ``retarget_options``: ``load_motion``'s, for a mocap file; ``motion``: what ``load_motion``
+    returned, learned instead of loading ``source``. Returns a ``LearningResult``."""
     started = time.perf_counter()
     check_output_directory(out_dir)
-    trajectory, description = load_motion(source)
+    trajectory, description = motion or load_motion(source, retarget_options)
     setup = prepare_motion(trajectory, dim, method, command_period, description)
     return learn_setup(setup, out_dir, config, robot_factory=robot_factory, plots=plots,
                        replay=replay, progress=progress, max_runs=max_runs, started=started,
