@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from hoap2_description.engine import Engine, TaskResult
-from hoap2_description.fileio import atomic_write_bytes
+from hoap2_description.fileio import atomic_write_bytes, software_versions
 from retarget.outputs import FORMAT_SUFFIXES, output_problem, write_output
 
 MANIFEST_NAME = "manifest.jsonl"
@@ -97,13 +97,14 @@ class FileTask:
 @dataclass(frozen=True)
 class FileResult:
     """A worker's answer: status, one-line message, the outputs' bytes by file name (empty when
-    nothing is to be written), the report's figures and frames."""
+    nothing is to be written), the report's figures, frames and the versions that made it."""
 
     status: FileStatus
     message: str
     outputs: dict[str, bytes]
     quality: dict[str, Any]
     frames: int
+    versions: dict[str, str]
 
 
 def retarget_task(task: FileTask) -> FileResult:
@@ -118,9 +119,11 @@ def retarget_task(task: FileTask) -> FileResult:
         run = retarget_motion(task.source, **task.options)
     except ImplausibleRetargetError as exc:
         return FileResult("implausible", source_line(task.source, exc), {},
-                          quality_figures(exc.report), exc.report.frames)
+                          quality_figures(exc.report), exc.report.frames,
+                          exc.report.software_versions)
     except (Hoap2Error, OSError, ValueError, RuntimeError) as exc:  # RuntimeError: placo QP
-        return FileResult("failed", source_line(task.source, exc), {}, {}, 0)
+        return FileResult("failed", source_line(task.source, exc), {}, {}, 0,
+                          software_versions())
     with tempfile.TemporaryDirectory(prefix="retarget-") as folder:
         write_output(run.trajectory, Path(folder) / task.output_name, task.output_format,
                      task.write_csv)
@@ -129,15 +132,13 @@ def retarget_task(task: FileTask) -> FileResult:
     return FileResult("ok" if plausible else "implausible", "" if plausible else
                       f"{task.source}: {run.report.verdict.summary()} (kept by "
                       "--accept-implausible)", outputs, quality_figures(run.report),
-                      run.report.frames)
+                      run.report.frames, run.report.software_versions)
 
 
 def quality_figures(report) -> dict[str, Any]:
-    """``QUALITY_FIGURES`` of a ``QualityReport`` (NaN as None), the gate's reasons and the
-    versions that made it."""
+    """``QUALITY_FIGURES`` of a ``QualityReport`` (NaN as None) and the gate's reasons."""
     figures = {name: _finite_or_none(getattr(report, name)) for name in QUALITY_FIGURES}
     figures["reasons"] = list(report.verdict.reasons) if report.verdict else []
-    figures["versions"] = dict(report.software_versions)
     return figures
 
 
@@ -307,8 +308,7 @@ def _record(item: PendingFile, result: TaskResult, plan: BatchPlan, engine: str
         return record
     answer: FileResult = result.value
     record.status, record.message, record.frames = answer.status, answer.message, answer.frames
-    record.versions = answer.quality.pop("versions", {})
-    record.quality = answer.quality
+    record.versions, record.quality = answer.versions, answer.quality
     try:
         for name, data in answer.outputs.items():
             atomic_write_bytes(folder / name, data)
