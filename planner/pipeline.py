@@ -107,7 +107,8 @@ def load_motion(source: str | os.PathLike | None = None, retarget_options: dict 
     walking part); a ``.npz`` → a saved ``JointTrajectory``; anything else → a mocap file
     retargeted by ``retarget.retarget_file`` with ``ROBOT_RETARGET_OPTIONS`` updated by
     ``retarget_options``. Returns it and a description, whose "sha256" is the motion's content
-    hash: of the file for mocap, of the trajectory's arrays (``trajectory_digest``) otherwise."""
+    hash: of the file for mocap, of the trajectory's arrays (``trajectory_digest``) for a
+    ``.npz``, of the gait's parameters for the reference gait."""
     if source is None or str(source) == REFERENCE_GAIT:
         from planner.reference_gait import generate_reference_gait
 
@@ -115,8 +116,11 @@ def load_motion(source: str | os.PathLike | None = None, retarget_options: dict 
         start = round(gait.metadata["walk_start_time"] * gait.rate)
         stop = round(gait.metadata["walk_end_time"] * gait.rate)
         walk = gait.slice(start, stop)
-        return walk, {"kind": REFERENCE_GAIT, "parameters": gait.metadata["parameters"],
-                      "sha256": trajectory_digest(walk)}
+        # Its identity is its parameters: placo's solve repeats only to ~1e-12 rad between
+        # calls, so the arrays' hash would refuse a resume of the same job.
+        parameters = gait.metadata["parameters"]
+        return walk, {"kind": REFERENCE_GAIT, "parameters": parameters,
+                      "sha256": digest(json.dumps(parameters, sort_keys=True, default=str))}
     path = Path(source)
     if not path.is_file():
         raise LearningError(f"{path}: no such motion file (expected a mocap file or a "

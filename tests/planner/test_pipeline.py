@@ -58,6 +58,13 @@ def test_load_motion_reads_a_saved_trajectory_and_names_a_missing_file(sway_moti
         load_motion(tmp_path)
 
 
+def test_the_reference_gaits_identity_is_its_parameters_so_a_job_resumes_in_one_process():
+    """placo's gait repeats only to ~1e-12 rad between calls in one process; the checkpoint's
+    motion hash must not see that, or the same job is refused as another's."""
+    hashes = {load_motion(None)[1]["sha256"] for _ in range(3)}
+    assert len(hashes) == 1
+
+
 def test_learn_writes_plan_report_plots_and_replay(sway_motion, tmp_path):
     path = sway_motion(0.5).save(tmp_path / "sway.npz")
     result = learn(path, tmp_path / "out", SHORT, progress=False)
