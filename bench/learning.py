@@ -471,8 +471,8 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2,
                         help="cells at once with --engine pool or ray (default 2)")
     args = parser.parse_args()
-    seed_sweep.update(seeds=args.seeds, engine=args.engine, workers=args.workers)
     print(software_versions_line(), flush=True)
+    seed_sweep.update(seeds=args.seeds, engine=args.engine, workers=args.workers)
     out = Path(args.out)
     started = time.perf_counter()
     for case in args.cases or CASES:
