@@ -69,7 +69,8 @@ def periodic_profile(values: np.ndarray, period: float) -> Callable[[np.ndarray]
 @dataclass(frozen=True, eq=False)
 class CycleParameterisation:
     """base: (L0, n) coordinates [φ rad, r, h…] of the base cycle, one per command period, φ
-    advancing once around (strictly increasing unwrapped).
+    advancing once around (unwrapped, the last row less than 2π past the first; it may step
+    back at some rows, as a mocap cycle's does).
     fewest / nominal / most: command periods of the cycle at x[0] = −1 / 0 / 1
     (1 ≤ fewest ≤ nominal ≤ most; fewest ≥ 4).
     rate_knots: knots of the phase-rate profile (≥ 3, or 0 for an even tempo).
@@ -93,9 +94,12 @@ class CycleParameterisation:
             raise SearchSpaceError(f"the base cycle has shape {base.shape}, expected finite "
                                    "(L0 ≥ 4, n ≥ 2) coordinates [φ, r, h…]")
         phase = np.unwrap(base[:, 0])
-        if np.any(np.diff(phase) <= 0) or phase[-1] - phase[0] >= TWO_PI:
-            raise SearchSpaceError("the base cycle's phase does not advance strictly, once "
-                                   "around, from row to row")
+        # a mocap cycle's phase steps back by a few mrad at some rows (CMU 07_01): the path is
+        # followed in the base's time s, so only the cycle's whole advance has to be once around
+        if not 0 < phase[-1] - phase[0] < TWO_PI:
+            raise SearchSpaceError("the base cycle's phase does not advance once around: "
+                                   f"its rows advance {phase[-1] - phase[0]:.3f} rad from the "
+                                   "first to the last, expected between 0 and 2π")
         if not 4 <= self.fewest <= self.nominal <= self.most:
             raise SearchSpaceError(f"durations fewest {self.fewest}, nominal {self.nominal}, "
                                    f"most {self.most}: expected 4 ≤ fewest ≤ nominal ≤ most "

@@ -76,12 +76,24 @@ def test_offset_profiles_add_to_r_and_h_by_phase(base):
     assert cycle.describe(far)["vector"][1] == 1.0
 
 
+def test_a_phase_that_steps_back_at_some_rows_is_followed_row_for_row(base):
+    """A mocap cycle's phase steps back a few mrad at some rows (CMU 07_01): the search still
+    starts from that cycle, and re-times it as the baselines do."""
+    stepping_back = base.copy()
+    stepping_back[10:12, 0] = stepping_back[9, 0] - np.array([0.005, 0.01])
+    cycle = CycleParameterisation(stepping_back, 40, 60, 90, rate_knots=4)
+    np.testing.assert_allclose(cycle.coords(cycle.zero()), stepping_back, atol=1e-12)
+    longer = CycleParameterisation(stepping_back, 40, 75, 90, rate_knots=4)
+    np.testing.assert_allclose(longer.coords(longer.zero()), retime_coords(stepping_back, 75),
+                               atol=1e-12)
+
+
 def test_impossible_parameterisations_are_refused(base):
     with pytest.raises(SearchSpaceError, match="fewest 70, nominal 60"):
         CycleParameterisation(base, 70, 60, 90)
     with pytest.raises(SearchSpaceError, match="rate_knots is 2"):
         CycleParameterisation(base, 40, 60, 90, rate_knots=2)
-    with pytest.raises(SearchSpaceError, match="does not advance strictly"):
+    with pytest.raises(SearchSpaceError, match="does not advance once around"):
         CycleParameterisation(base[::-1], 40, 60, 90)
     cycle = CycleParameterisation(base, 40, 60, 90)
     with pytest.raises(SearchSpaceError, match=r"expected finite \(5,\)"):
