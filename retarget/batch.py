@@ -271,11 +271,15 @@ def plan_batch(sources: Sequence[Path], folder: Path, options: Mapping[str, Any]
 
 def run_batch(plan: BatchPlan, engine: Engine, *, timeout_s: float | None = None,
               progress: bool = True) -> list[ManifestRecord]:
-    """Retarget ``plan``'s pending files on ``engine`` (entered by the caller), each file's
-    line appended to the manifest as its result arrives; returns every file's record (the
-    resumed ones too), sorted by name. ``progress``: a tqdm bar on stderr."""
+    """Retarget ``plan``'s pending files on ``engine`` (entered by the caller), the largest
+    first, each file's line appended to the manifest as its result arrives; returns every
+    file's record (the resumed ones too), sorted by name. ``progress``: a tqdm bar on
+    stderr."""
     plan.folder.mkdir(parents=True, exist_ok=True)
-    by_key = {str(p.source): p for p in plan.pending}
+    # The largest files first (a file's size stands in for its solve time), so that the batch
+    # does not end with one worker busy on a long file and the others idle.
+    largest_first = sorted(plan.pending, key=lambda p: p.source.stat().st_size, reverse=True)
+    by_key = {str(p.source): p for p in largest_first}
     tasks = ((key, FileTask(key, p.output.name, plan.options, plan.output_format,
                             plan.write_csv)) for key, p in by_key.items())
     records = list(plan.resumed)

@@ -184,3 +184,11 @@ def test_a_killed_driver_resumes_with_only_the_rest(mocap, tmp_path, engine):
     assert names[:len(first)] == first
     assert rerun.stdout.count("(done before)") == len(first)
     assert sorted(p.name for p in out.glob("*.npz")) == [f"clip{i}.npz" for i in range(6)]
+
+
+def test_the_largest_files_go_first_so_the_batch_does_not_end_on_a_long_one(inputs, tmp_path):
+    out = tmp_path / "out"
+    with make_engine("serial", workers=1) as serial:
+        _batch(inputs, out, serial)
+    sizes = [(inputs / line["name"]).stat().st_size for line in _lines(out)]
+    assert sizes == sorted(sizes, reverse=True) and sizes[0] > sizes[-1]
