@@ -497,7 +497,9 @@ class LearningLoop:
         predictor = (self._fit_physics(sensor_log, episode, summary)
                      if config.predictor == "physics"
                      else config.make_predictor().fit(self.episodes))
-        summary["fit_s"] = time.perf_counter() - started
+        # Identification is a budget part of its own: the fit is the rest.
+        summary["fit_s"] = (time.perf_counter() - started
+                            - summary.get("identification_s", 0.0))
         summary["training_rows"] = predictor.fit_info.get("n_rows")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

@@ -113,3 +113,5 @@ def test_the_learning_loop_identifies_and_plans_with_the_physics_predictor(tmp_p
     assert final["kind"] == "final" and not final["fell"]
     assert budget(result.report["runs"])["wall_s"]["identification"] == pytest.approx(
         episode["identification_s"])
+    # the fit's time is apart from the identification's, so the budget's parts add up
+    assert 0 <= episode["fit_s"] < episode["identification_s"]
