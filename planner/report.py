@@ -76,13 +76,10 @@ def learned(report: dict[str, Any]) -> dict[str, Any] | None:
 
 
 def exit_status(report: dict[str, Any]) -> ExitCode:
-    """``hoap2-learn``'s verdict on a report: SUCCESS when the learned run (``learned``)
+    """``hoap2-learn``'s verdict on a report, its ``outcome``: SUCCESS when the learned run
     stepped without falling, FELL when it fell (or there is none yet), DID_NOT_STEP when it
     stood without stepping."""
-    final = learned(report)
-    if final is None or final["fell"]:
-        return ExitCode.FELL
-    return ExitCode.SUCCESS if final.get("stepping") else ExitCode.DID_NOT_STEP
+    return OUTCOME_EXIT_STATUS[outcome(report)]
 
 
 def gamma(run: dict[str, Any]) -> float:
@@ -149,6 +146,11 @@ def outcome(report: dict[str, Any]) -> str:
     if last["fell"]:
         return "fell"
     return "success" if last.get("stepping") else "did not step"
+
+
+OUTCOME_EXIT_STATUS = {"success": ExitCode.SUCCESS, "fell": ExitCode.FELL,
+                       "unfinished": ExitCode.FELL, "did not step": ExitCode.DID_NOT_STEP}
+"""``outcome`` → the exit status of ``hoap2-learn`` (``exit_status``)."""
 
 
 def budget(runs: list[dict[str, Any]], wall_time_s: float | None = None) -> dict[str, Any]:
