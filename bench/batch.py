@@ -7,9 +7,9 @@ Part ``retarget``:
   (≥ 40 clips) and retarget as one batch (``retarget.batch``) by each engine: serial (the
   in-process loop), pool and Ray (local, ``--workers`` 2). Timed from the first task to the
   last result, outputs written and manifest lines appended included. Reported apart: the
-  engine's start-up (``ray.init``, the pool's spawn) and the warm-up, one task per worker that
-  imports the solver's libraries (2-3 s a process; the serial loop pays it once, in the
-  driver). Target: Ray ≥ ``TARGET_SPEEDUP`` × serial.
+  engine's start-up (``ray.init``, the pool's spawn) and its warm-up, which imports the
+  solver's libraries in each worker (2-3 s a process; the serial engine's in the driver).
+  Target: Ray ≥ ``TARGET_SPEEDUP`` × serial.
 - **Overhead per task.** Ray's extra time per clip against the pool on the same batch, and the
   round trip of a no-op task (``math.sqrt``) on each engine, ``NOOP_TASKS`` of them.
 - **Resume.** ``retarget DIR --engine ray`` as a subprocess, killed (SIGKILL) once the manifest
@@ -72,8 +72,8 @@ def replicate(folder: Path, names: list[str], clips: int) -> Path:
     return folder
 
 
-def warm_up(_: object) -> None:
-    """A worker's first task: import the solver's libraries."""
+def warm_up() -> None:
+    """Each worker's warm-up: import the solver's libraries."""
     import retarget.pipeline  # noqa: F401
 
 
@@ -81,15 +81,12 @@ def timed_batch(engine_name: str, clips: Path, out: Path, workers: int) -> dict:
     """One batch on ``engine_name``: start-up s, warm-up s, batch s (first task to last
     result), clips, statuses, no-op ms."""
     plan = plan_batch(motion_files(clips), out, OPTIONS)
-    with make_engine(engine_name, workers=workers) as engine:
-        started = time.perf_counter()
-        warm = list(engine.run(warm_up, [(str(i), None) for i in range(engine.workers)]))
-        assert all(r.status == "ok" for r in warm), warm
-        warm_s = time.perf_counter() - started
+    with make_engine(engine_name, workers=workers, warm_up=warm_up) as engine:
+        warm_s = engine.warm_up_s
         started = time.perf_counter()
         records = run_batch(plan, engine, timeout_s=TASK_TIMEOUT_S, progress=False)
         seconds = time.perf_counter() - started
-        startup = engine.startup_s
+        startup = engine.startup_s - engine.warm_up_s
         noop = noop_round_trip(engine)
     statuses = {s: sum(r.status == s for r in records) for s in ("ok", "implausible", "failed")}
     return {"startup_s": startup, "warm_s": warm_s, "batch_s": seconds, "clips": len(records),

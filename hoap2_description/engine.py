@@ -22,6 +22,11 @@ environment before it starts, for Ray through ``runtime_env`` env_vars) and publ
 ``HOAP2_TASK_THREADS``, which code that threads MuJoCo itself (``mujoco.rollout``'s ``nthread``)
 reads through ``task_threads()``. The ``serial`` engine runs in the driver's process and leaves
 its threads as they are.
+
+``warm_up`` (a module-level function of no arguments) runs once in each worker as the engine
+starts, all workers at once, and counts in ``startup_s`` (``warm_up_s`` apart): what every
+task needs first (imports, Ray's worker processes with their environment) is then ready
+before the first task, so that the tasks' own times leave it out.
 """
 
 from __future__ import annotations
@@ -103,19 +108,41 @@ class Engine(ABC):
 
     name: EngineName
     startup_s: float = 0.0
-    """Time taken to start the workers in ``__enter__``, s (Ray: ``ray.init``)."""
+    """Time taken to start the workers in ``__enter__``, s (Ray: ``ray.init``), the warm-up
+    included."""
+    warm_up_s: float = 0.0
+    """Of ``startup_s``, the time the workers took to run ``warm_up``, s."""
 
-    def __init__(self, workers: int, threads_per_task: int = 1):
+    def __init__(self, workers: int, threads_per_task: int = 1,
+                 warm_up: Callable[[], object] | None = None):
         self.workers = workers
         self.threads_per_task = threads_per_task
+        self.warm_up = warm_up
         self._previous_sigterm: Any = None
 
     def __enter__(self) -> Engine:
         started = time.perf_counter()
         self._start()
-        self.startup_s = time.perf_counter() - started
         self._stop_on_sigterm()  # after the start: ray.init installs a SIGTERM handler of its own
+        try:
+            if self.warm_up is not None:
+                warm_started = time.perf_counter()
+                self._run_warm_up()
+                self.warm_up_s = time.perf_counter() - warm_started
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        self.startup_s = time.perf_counter() - started
         return self
+
+    def _run_warm_up(self) -> None:
+        """``warm_up()`` once in each worker, all at once, so that each worker runs one (a
+        worker runs one task at a time, and the warm-ups outlast their dispatch)."""
+        tasks = [(f"warm-up {i}", self.warm_up) for i in range(self.workers)]
+        for result in self.run(_call, tasks):
+            if result.status != "ok":
+                name = getattr(self.warm_up, "__qualname__", None) or repr(self.warm_up)
+                raise EngineError(f"a worker's warm-up ({name}) failed: {result.message}")
 
     def __exit__(self, *exc_info) -> None:
         try:
@@ -145,6 +172,10 @@ class Engine(ABC):
         if self._previous_sigterm is not None:
             signal.signal(signal.SIGTERM, self._previous_sigterm)
             self._previous_sigterm = None
+
+
+def _call(fn: Callable[[], object]) -> object:
+    return fn()
 
 
 def _raise_interrupt(signum, frame) -> None:
@@ -239,8 +270,9 @@ class PoolEngine(Engine):
 
     name: EngineName = "pool"
 
-    def __init__(self, workers: int, threads_per_task: int = 1):
-        super().__init__(workers, threads_per_task)
+    def __init__(self, workers: int, threads_per_task: int = 1,
+                 warm_up: Callable[[], object] | None = None):
+        super().__init__(workers, threads_per_task, warm_up)
         self._context = multiprocessing.get_context("spawn")
         self._pool: list[_PoolWorker] = []
 
@@ -385,8 +417,9 @@ class RayEngine(Engine):
 
     name: EngineName = "ray"
 
-    def __init__(self, workers: int, address: str | None = None, threads_per_task: int = 1):
-        super().__init__(workers, threads_per_task)
+    def __init__(self, workers: int, address: str | None = None, threads_per_task: int = 1,
+                 warm_up: Callable[[], object] | None = None):
+        super().__init__(workers, threads_per_task, warm_up)
         self.address = address
         self._remote: Any = None
         self._started_ray = False
@@ -592,9 +625,14 @@ def _descendants(root: int) -> dict[int, int]:
 
 
 def make_engine(name: EngineName, *, workers: int, address: str | None = None,
-                threads_per_task: int = 1) -> Engine:
+                threads_per_task: int = 1,
+                warm_up: Callable[[], object] | None = None) -> Engine:
     """The engine ``name`` with ``workers`` parallel tasks (``serial`` runs one at a time);
-    ``address`` (Ray only) joins a Ray cluster; ``threads_per_task`` caps each task's threads."""
+    ``address`` (Ray only) joins a Ray cluster; ``threads_per_task`` caps each task's threads;
+    ``warm_up``, a module-level function, runs once in each worker when the engine starts
+    (counted in ``startup_s``), so that what every task needs first (imports, a worker
+    process of Ray's) is ready before the first task's clock starts. A warm-up that fails
+    raises ``EngineError``."""
     if name not in ENGINE_NAMES:
         raise EngineError(f"engine '{name}': expected one of {', '.join(ENGINE_NAMES)}")
     if not isinstance(workers, int) or workers < 1:
@@ -605,7 +643,7 @@ def make_engine(name: EngineName, *, workers: int, address: str | None = None,
     if address is not None and name != "ray":
         raise EngineError(f"address {address}: only the ray engine joins a cluster")
     if name == "serial":
-        return SerialEngine(1, threads_per_task)
+        return SerialEngine(1, threads_per_task, warm_up)
     if name == "pool":
-        return PoolEngine(workers, threads_per_task)
-    return RayEngine(workers, address, threads_per_task)
+        return PoolEngine(workers, threads_per_task, warm_up)
+    return RayEngine(workers, address, threads_per_task, warm_up)

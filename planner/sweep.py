@@ -28,6 +28,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import html
+import importlib
 import io
 import itertools
 import json
@@ -433,6 +434,29 @@ def _known(read: _Reader, key: str, names: list[str], defined: Mapping[str, Any]
                              f"{', '.join(defined)}")
 
 
+LEARNING_MODULES = ("retarget.pipeline", "planner.plots", "planner.html_report",
+                    "hoap2_description.viewer")
+"""What ``learn`` imports on first use, beside what this module imports."""
+
+
+def import_learning() -> None:
+    """A sweep worker's warm-up: import what a cell's ``learn`` runs on beside the planner
+    (the retargeting, the plots, the report page, the replay's viewer), once per worker when
+    the engine starts, so that the first cell on each worker does not pay for it."""
+    for module in LEARNING_MODULES:
+        importlib.import_module(module)
+
+
+def expected_cost(cell: Cell) -> float:
+    """How long ``cell`` is expected to take, in arbitrary units, for ordering only: a cell
+    learning a recorded motion (retargeted, learned from a lower scale, often with blend
+    repeats) takes about twice as long as a reference-gait cell, and a longer recording
+    longer."""
+    if cell.motion.source == REFERENCE_GAIT:
+        return 0.0
+    return float(Path(cell.motion.source).stat().st_size)
+
+
 def run_cell(task: CellTask) -> dict[str, Any]:
     """A cell's learning job (a worker's task): ``planner.pipeline.learn`` into its directory,
     resuming its checkpoint. Returns the report and ``hoap2-learn``'s exit status; raises what
@@ -482,13 +506,17 @@ def cell_row(cell: Cell, status: str, report: dict[str, Any] | None = None,
 @dataclass
 class SweepOutcome:
     """What ``run_sweep`` did: one row per cell (``cell_row``, the spec's order), the cells it
-    skipped as finished, the aggregate's files and the engine's start-up time."""
+    skipped as finished, the aggregate's files and the engine's start-up time (the workers'
+    warm-up included)."""
 
     rows: list[dict[str, Any]]
     skipped: list[str]
     files: dict[str, Path]
     startup_s: float = 0.0
-    """s the engine took to start its workers (Ray: ``ray.init``); 0 when nothing ran."""
+    """s the engine took to start its workers (Ray: ``ray.init``) and warm them up
+    (``import_learning``); 0 when nothing ran."""
+    warm_up_s: float = 0.0
+    """Of ``startup_s``, the warm-up, s."""
 
     @property
     def errored(self) -> list[str]:
@@ -501,7 +529,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, engine: EngineName
               restart: bool = False,
               on_result: Callable[[dict[str, Any]], object] | None = None) -> SweepOutcome:
     """Run ``spec``'s cells into ``out_dir`` on the engine (``make_engine``, one thread per
-    cell), skipping the finished ones (unless ``restart``: every cell starts over); the
+    cell, warmed up by ``import_learning``), the longest expected first (``expected_cost``),
+    skipping the finished ones (unless ``restart``: every cell starts over); the
     aggregate is rewritten after every cell, and ``on_result(row)`` is called with each new
     row. A failing cell is a row, never an exception; Ctrl-C stops (KeyboardInterrupt) with
     the cells done written, to resume."""
@@ -517,24 +546,27 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, engine: EngineName
             skipped.append(cell.id)
     meta = {"engine": engine, "workers": workers, "address": address, "timeout_s": timeout_s}
     files = write_aggregate(out, spec, list(rows.values()), meta)
-    todo = [cell for cell in spec.cells if cell.id not in skipped]
+    # The longest cells first, so that the sweep does not end with one worker on a long cell
+    # and the others idle (sorted() is stable: the spec's order among equals).
+    todo = sorted((cell for cell in spec.cells if cell.id not in skipped),
+                  key=expected_cost, reverse=True)
     gait = (reference_gait(out) if any(c.motion.source == REFERENCE_GAIT for c in todo)
             else None)
     tasks = [(cell.id, CellTask(cell, str(out / "cells" / cell.id), spec.plots, spec.replay,
                                 restart, gait if cell.motion.source == REFERENCE_GAIT else None))
              for cell in todo]
-    startup_s = 0.0
+    startup_s = warm_up_s = 0.0
     if tasks:
-        with make_engine(engine, workers=workers, address=address,
-                         threads_per_task=1) as runner:
-            startup_s = runner.startup_s
+        with make_engine(engine, workers=workers, address=address, threads_per_task=1,
+                         warm_up=import_learning) as runner:
+            startup_s, warm_up_s = runner.startup_s, runner.warm_up_s
             for result in runner.run(run_cell, tasks, timeout_s=timeout_s):
                 cell = cells[result.key]
                 rows[cell.id] = _record(out / "cells" / cell.id, cell, result)
                 files = write_aggregate(out, spec, list(rows.values()), meta)
                 if on_result is not None:
                     on_result(rows[cell.id])
-    return SweepOutcome(list(rows.values()), skipped, files, startup_s)
+    return SweepOutcome(list(rows.values()), skipped, files, startup_s, warm_up_s)
 
 
 def _finished(directory: Path, cell: Cell) -> dict[str, Any] | None:

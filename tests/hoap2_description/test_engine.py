@@ -5,6 +5,7 @@ environment."""
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import signal
@@ -135,6 +136,26 @@ def test_task_threads_reads_the_cap(monkeypatch):
 
 def test_ray_startup_is_reported_apart(ray_engine):
     assert ray_engine.name == "ray" and ray_engine.startup_s > 0.1
+
+
+def test_the_warm_up_runs_in_every_worker_at_once_within_the_startup():
+    nap_s = 1.0
+    with make_engine("pool", workers=2, warm_up=functools.partial(time.sleep, nap_s)) as pool:
+        assert nap_s <= pool.warm_up_s < 1.8 * nap_s  # both workers napped side by side
+        assert pool.startup_s >= pool.warm_up_s
+        (result,) = pool.run(math.sqrt, [("nine", 9.0)])
+        assert result.value == 3.0
+    with make_engine("serial", workers=1, warm_up=functools.partial(time.sleep, nap_s)) as one:
+        assert nap_s <= one.warm_up_s < 1.8 * nap_s
+
+
+def test_a_failing_warm_up_is_named_and_stops_the_workers():
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
+    with pytest.raises(EngineError, match=r"warm-up .*sqrt.*ValueError: math domain error"):
+        with make_engine("pool", workers=2, warm_up=functools.partial(math.sqrt, -1.0)):
+            pass
+    left = [p for p in psutil.Process().children(recursive=True) if p.pid not in before]
+    assert not [p for p in left if p.status() != psutil.STATUS_ZOMBIE]
 
 
 @pytest.mark.parametrize(("name", "options", "field"), [

@@ -19,7 +19,7 @@ from planner.checkpoint import STATE_FILE
 from planner.config import LearningConfig
 from planner.exceptions import SweepSpecError
 from planner.pipeline import MOCAP_LEARNING, REFERENCE_GAIT, load_motion
-from planner.sweep import COLUMNS, REFERENCE_GAIT_FILE, load_spec, run_sweep
+from planner.sweep import COLUMNS, REFERENCE_GAIT_FILE, expected_cost, load_spec, run_sweep
 from planner.sweep_cli import main
 
 REPO = Path(__file__).resolve().parents[2]
@@ -102,6 +102,22 @@ motion = "walk"
 
 
 MOTION = f'[motions.ref]\nsource = "{REFERENCE_GAIT}"\n'
+
+
+def test_recorded_motions_are_expected_to_take_longest_the_longer_file_first(tmp_path):
+    sidestep = WALK.parent / "cmu_06_09_sideways_iclone.bvh"
+    spec = load_spec(write(tmp_path / "cost.toml", MOTION + f"""
+[motions.walk]
+source = "{WALK}"
+[motions.sidestep]
+source = "{sidestep}"
+[grid]
+motions = ["ref", "walk", "sidestep"]
+"""))
+    by_cost = sorted(spec.cells, key=expected_cost, reverse=True)
+    longer = max((WALK, sidestep), key=lambda p: p.stat().st_size)
+    assert [c.motion.name for c in by_cost][2] == "ref"
+    assert by_cost[0].motion.source == str(longer.resolve())
 
 
 @pytest.mark.parametrize("text, key, expected", [
