@@ -172,9 +172,24 @@ def software_versions_line(versions: Mapping[str, str] | None = None) -> str:
 
 def _installed_version(dist: str) -> str:
     try:
-        return importlib_metadata.version(dist)
+        found = importlib_metadata.distribution(dist)
     except importlib_metadata.PackageNotFoundError:
         return "not installed"
+    return _metadata_version(found)
+
+
+def _metadata_version(distribution: importlib_metadata.Distribution) -> str:
+    """The ``Version`` header of a distribution's metadata. ``Distribution.version`` parses the
+    whole file as an e-mail message, README included (MuJoCo's is 230 kB): 40 ms of a one-file
+    ``retarget``; the headers end at the first blank line."""
+    text = distribution.read_text("METADATA") or distribution.read_text("PKG-INFO") or ""
+    for line in text.splitlines():
+        if not line.strip():
+            break
+        name, colon, value = line.partition(":")
+        if colon and name.strip().lower() == "version":
+            return value.strip()
+    return distribution.version
 
 
 def _git_commit(root: Path) -> str | None:

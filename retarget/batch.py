@@ -38,6 +38,7 @@ from typing import Any, Literal
 
 from hoap2_description.engine import Engine, TaskResult
 from hoap2_description.fileio import atomic_write_bytes, software_versions
+from retarget.exceptions import source_line
 from retarget.outputs import FORMAT_SUFFIXES, output_problem, write_output
 
 MANIFEST_NAME = "manifest.jsonl"
@@ -144,12 +145,6 @@ def quality_figures(report) -> dict[str, Any]:
 
 def _finite_or_none(value):
     return value if not isinstance(value, float) or math.isfinite(value) else None
-
-
-def source_line(source: str, exc: BaseException) -> str:
-    """An error as one line that names ``source``."""
-    message = " ".join(str(exc).split()) or type(exc).__name__
-    return message if source in message else f"{source}: {message}"
 
 
 @dataclass

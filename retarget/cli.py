@@ -136,8 +136,7 @@ def _file_options(args: argparse.Namespace) -> dict:
 
 def run_file(args: argparse.Namespace) -> int:
     from hoap2_description.exceptions import Hoap2Error
-    from retarget.batch import source_line
-    from retarget.exceptions import ImplausibleRetargetError
+    from retarget.exceptions import ImplausibleRetargetError, source_line
     from retarget.pipeline import retarget_motion
 
     suffix = FORMAT_SUFFIXES[args.format]

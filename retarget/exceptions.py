@@ -41,3 +41,9 @@ class ImplausibleRetargetError(RetargetError):
 
     def __reduce__(self):
         return type(self), (str(self), self.report)
+
+
+def source_line(source: str, exc: BaseException) -> str:
+    """An error as one line that names ``source``."""
+    message = " ".join(str(exc).split()) or type(exc).__name__
+    return message if source in message else f"{source}: {message}"

@@ -44,7 +44,6 @@ from retarget.quality import OVERRIDE, QualityReport, assess
 from retarget.reader import read_motion
 from retarget.scaling import RobotTargets
 from retarget.stance import StanceThresholds
-from retarget.topology import map_skeleton
 
 
 def _check_body_size(traj: MarkerTrajectory) -> None:
@@ -103,6 +102,9 @@ def choose_markerset(traj: MarkerTrajectory, markerset: MarkerSetChoice
 
 
 def _by_structure(traj: MarkerTrajectory) -> tuple[MarkerSet, str]:
+    # SciPy's sparse graphs (0.3-0.4 s to import) serve only this mapping, not a preset's.
+    from retarget.topology import map_skeleton
+
     mapping = map_skeleton(traj)
     return mapping.markerset(), f"mapped by structure ({mapping.tree})"
 
