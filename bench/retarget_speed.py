@@ -20,8 +20,11 @@ ours >= ``TARGET_FPS`` frames/s on every CMU BVH file (the slowest: every frame 
 ours >= ``TARGET_MINK_RATIO`` x mink on each CMU file and over all files (on the OpenSim files
 most frames have no marker, and our fixed per-clip costs weigh more there); and the start-up
 (wall clock, median of ``STARTUP_RUNS``) of ``retarget --help`` and of one CMU file end to end,
-against ``TARGET_HELP_S`` and ``TARGET_FILE_S``.
-Run: ``python bench/retarget_speed.py`` (add ``--core N`` to pick the core).
+against ``TARGET_HELP_S`` and ``TARGET_FILE_S``, and where the file's time goes (median of
+``PHASE_RUNS`` runs of ``bench/_retarget_phases.py``: interpreter, imports, read, scale, solve,
+report, write, other).
+Run: ``python bench/retarget_speed.py`` (add ``--core N`` to pick the core; ``--startup`` for
+the start-up alone).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
+import json
 import statistics
 import subprocess
 import sys
@@ -61,6 +65,8 @@ TARGET_FILE_S = 1.0
 STARTUP_RUNS = 5
 SOLVE_RUNS = 3  # each solve is timed this many times and the least CPU time kept (as timeit does)
 STARTUP_FILE = "cmu_07_01_walk_iclone.bvh"
+PHASE_RUNS = 3
+PHASES = Path(__file__).resolve().parent / "_retarget_phases.py"
 
 
 def targets_of(path: Path) -> RobotTargets:
@@ -148,6 +154,20 @@ def wall_seconds(command: list[str]) -> float:
     return statistics.median(times)
 
 
+def startup_split(source: Path, output: Path) -> dict[str, float]:
+    """Wall seconds of each stage of ``retarget source -o output`` (``_retarget_phases.py``;
+    ``interpreter``: the process's start-up before its first line), median of ``PHASE_RUNS``."""
+    runs = []
+    for _ in range(PHASE_RUNS):
+        started = time.perf_counter()
+        printed = subprocess.run([sys.executable, str(PHASES), str(source), str(output)],
+                                 check=True, capture_output=True, text=True).stdout
+        wall = time.perf_counter() - started
+        stages = json.loads(printed)
+        runs.append({"interpreter": wall - stages.pop("process"), **stages, "total": wall})
+    return {stage: statistics.median(run[stage] for run in runs) for stage in runs[0]}
+
+
 def verdict(met: bool) -> str:
     return "met" if met else "MISSED"
 
@@ -159,11 +179,20 @@ def load_average() -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--core", type=int, default=0, help="CPU core to pin to")
+    parser.add_argument("--startup", action="store_true",
+                        help="only the start-up: the two commands and the file's stages")
     args = parser.parse_args()
     print(software_versions_line(), flush=True)
-    os.sched_setaffinity(0, {args.core})
+    if not args.startup:
+        solver_speed(args.core)
+    startup()
+
+
+def solver_speed(core: int) -> None:
+    """Ours, ours plain and mink on every recording, pinned to ``core``; the two verdicts."""
+    os.sched_setaffinity(0, {core})
     files = sorted(p for p in MOCAP.iterdir() if p.suffix in (".c3d", ".trc", ".bvh"))
-    print(f"one core (#{args.core}), CPU time of the solve; {load_average()}")
+    print(f"one core (#{core}), CPU time of the solve; {load_average()}")
     print(f"peer: mink {MINK_STEPS} daqp steps/frame on the same targets; {GMR_REPORTED}")
     print("ours: full retargeting (stance locks, floor, limits); plain: ours on mink's problem "
           "(marker tasks + limits only). RMS: lower-body markers, human scale, mm")
@@ -208,18 +237,24 @@ def main() -> None:
     print(f"target: ours >= {TARGET_MINK_RATIO:g}x mink on each CMU file and overall: lowest "
           f"{ratios[lowest]:.1f}x ({lowest}): {verdict(ratios[lowest] >= TARGET_MINK_RATIO)}")
 
-    # Start-up: wall clock of fresh processes, as a user sees it (not pinned).
+
+def startup() -> None:
+    """The two commands' wall clock in fresh processes, as a user sees it (not pinned), their
+    verdicts, and the file's stages."""
     os.sched_setaffinity(0, set(range(os.cpu_count() or 1)))
     command = [sys.executable, "-m", "retarget.cli"]
     help_s = wall_seconds([*command, "--help"])
     with tempfile.TemporaryDirectory() as folder:
-        file_s = wall_seconds([*command, str(MOCAP / STARTUP_FILE), "-o",
-                               str(Path(folder) / "out.npz")])
+        output = Path(folder) / "out.npz"
+        file_s = wall_seconds([*command, str(MOCAP / STARTUP_FILE), "-o", str(output)])
+        split = startup_split(MOCAP / STARTUP_FILE, output)
     print(f"target: retarget --help <= {TARGET_HELP_S:g} s: {help_s:.2f} s: "
           f"{verdict(help_s <= TARGET_HELP_S)}")
     print(f"target: retarget {STARTUP_FILE} end to end <= {TARGET_FILE_S:g} s: {file_s:.2f} s: "
           f"{verdict(file_s <= TARGET_FILE_S)}")
     print(f"(median of {STARTUP_RUNS} runs each, wall clock; {load_average()})")
+    print(f"{STARTUP_FILE}, where the time goes (wall s, median of {PHASE_RUNS} runs): "
+          + ", ".join(f"{stage} {seconds:.3f}" for stage, seconds in split.items()))
 
 
 if __name__ == "__main__":

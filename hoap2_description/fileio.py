@@ -184,11 +184,11 @@ def _metadata_version(distribution: importlib_metadata.Distribution) -> str:
     ``retarget``; the headers end at the first blank line."""
     text = distribution.read_text("METADATA") or distribution.read_text("PKG-INFO") or ""
     for line in text.splitlines():
-        if not line.strip():
+        if not line:
             break
         name, colon, value = line.partition(":")
-        if colon and name.strip().lower() == "version":
-            return value.strip()
+        if colon and name.lower() == "version":
+            return value.lstrip(" \t")  # as the e-mail parser reads a header's value
     return distribution.version
 
 

@@ -219,6 +219,7 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
                for k, name in enumerate(target_names)]
     overall = _rms_max_mm(residuals_human)
     lower = _rms_max_mm(residuals_human[:, np.asarray(lower_body, dtype=bool)])
+    jerk_rms, jerk_max = _jerk(q[:, moving], rate)
     report = QualityReport(
         source=source, frames=len(q), rate=float(rate), markers=markers,
         overall_rms_mm=overall[0], overall_max_mm=overall[1],
@@ -230,7 +231,7 @@ def assess(solution: IKSolution, residuals_human: np.ndarray, lower_body: np.nda
         stance_sliding_mm_s={side: _sliding(solution.sole_positions[:, s], stance[:, s], rate)
                              for s, side in enumerate(SIDES)},
         floor_penetration_mm=float(max(0.0, -np.min(solution.corner_heights)) * 1e3),
-        jerk_rms=_jerk(q[:, moving], rate)[0], jerk_max=_jerk(q[:, moving], rate)[1],
+        jerk_rms=jerk_rms, jerk_max=jerk_max,
         swing_knee_deg={side: _swing_peaks(q[:, JOINT_NAMES.index(KNEES[side])], stance[:, s])
                         for s, side in enumerate(SIDES)},
         mean_iterations=float(np.mean(solution.iterations[~held])) if (~held).any() else 0.0,

@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 from pathlib import Path
 
-from retarget.bvh import read_bvh
-from retarget.c3d import read_c3d
 from retarget.exceptions import MocapFormatError
 from retarget.markers import MarkerTrajectory
-from retarget.trc import read_trc
 
-READERS = {".c3d": read_c3d, ".trc": read_trc, ".bvh": read_bvh}
-_SIGNATURES = ((b"HIERARCHY", read_bvh), (b"PathFileType", read_trc))
+FORMATS = {".c3d": "c3d", ".trc": "trc", ".bvh": "bvh"}
+"""Extension -> the module ``retarget.<name>`` whose ``read_<name>`` reads it. A run reads one
+format: the other readers are not imported."""
+_SIGNATURES = ((b"HIERARCHY", ".bvh"), (b"PathFileType", ".trc"))
 
 
 def read_motion(path: str | os.PathLike, units: str | None = None, up: str | None = None,
@@ -26,13 +26,15 @@ def read_motion(path: str | os.PathLike, units: str | None = None, up: str | Non
     unknown extension is recognised by content.
     """
     path = Path(path)
-    reader = READERS.get(path.suffix.lower())
-    if reader is None:
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
         with open(path, "rb") as handle:
             head = handle.read(64).lstrip()
-        reader = next((r for sig, r in _SIGNATURES if head.startswith(sig)), None)
-        if reader is None and len(head) > 1 and head[1] == 0x50:
-            reader = read_c3d
-    if reader is None:
+        suffix = next((s for signature, s in _SIGNATURES if head.startswith(signature)), None)
+        if suffix is None and len(head) > 1 and head[1] == 0x50:
+            suffix = ".c3d"
+    if suffix is None:
         raise MocapFormatError(f"{path}: unknown motion format (expected .c3d, .trc or .bvh)")
+    name = FORMATS[suffix]
+    reader = getattr(importlib.import_module(f"retarget.{name}"), f"read_{name}")
     return reader(path, units=units, up=up, start=start, end=end, rate=rate)

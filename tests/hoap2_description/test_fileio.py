@@ -3,6 +3,7 @@ import platform
 import stat
 import subprocess
 import zipfile
+from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from hoap2_description.fileio import (
     FORMAT_VERSION,
     RESULT_PACKAGES,
     _git_commit,
+    _metadata_version,
     atomic_write_bytes,
     load_archive,
     require,
@@ -156,6 +158,15 @@ def test_software_versions_name_the_packages_that_shape_results():
     json.dumps(versions)
     versions["numpy"] = "changed"
     assert software_versions()["numpy"] == np.__version__  # each call gets its own copy
+
+
+def test_versions_read_from_the_headers_match_importlib_metadata(tmp_path):
+    for distribution in importlib_metadata.distributions():
+        assert _metadata_version(distribution) == distribution.version
+    (tmp_path / "METADATA").write_text("Metadata-Version: 2.1\nName: thing\nversion: 1.2.3\n\n"
+                                       "Version: 9.9 (the README, not a header)\n")
+    distribution = importlib_metadata.PathDistribution(tmp_path)
+    assert _metadata_version(distribution) == distribution.version == "1.2.3"
 
 
 def test_software_versions_name_the_commit_of_this_checkout():

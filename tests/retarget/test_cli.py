@@ -307,6 +307,23 @@ def test_timeout_fails_a_hanging_file_and_the_others_finish(mocap, tmp_path):
     assert sorted(p.name for p in out.glob("*.npz")) == ["opensim_walking2_markers.npz"]
 
 
+def test_one_file_loads_only_what_its_run_needs(mocap, tmp_path):
+    output = tmp_path / "walk.npz"
+    script = ("import contextlib, io, sys\nfrom retarget.cli import main\n"
+              "with contextlib.redirect_stdout(io.StringIO()):\n"
+              f"    status = main([{str(mocap / 'cmu_07_01_walk_iclone.bvh')!r}, '-o', "
+              f"{str(output)!r}])\n"
+              "print(status, ' '.join(sorted(sys.modules)))")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                            check=True)
+    status, *loaded = result.stdout.split()
+    assert status == "0" and output.is_file()
+    unused = {"scipy", "retarget.batch", "retarget.topology", "retarget.c3d", "retarget.trc",
+              "hoap2_description.engine", "multiprocessing", "tqdm", "ray", "meshcat"}
+    assert {"placo", "retarget.bvh"} <= set(loaded) and not set(loaded) & unused, \
+        sorted(set(loaded) & unused)
+
+
 def test_help_loads_none_of_the_heavy_libraries():
     script = ("import sys\nfrom retarget.cli import main\ntry:\n    main(['--help'])\n"
               "except SystemExit:\n    pass\n"

@@ -1,3 +1,6 @@
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -31,6 +34,19 @@ def test_content_sniffing_for_an_unknown_extension(mocap, tmp_path):
     copy = tmp_path / "walk.data"
     copy.write_bytes((mocap / "opensim_walking2_markers.trc").read_bytes())
     assert read_motion(copy).rate == 25.0
+    bvh = tmp_path / "walk.motion"
+    bvh.write_bytes((mocap / "cmu_07_01_walk_iclone.bvh").read_bytes())
+    assert read_motion(bvh).rate == 60.0
+
+
+def test_a_file_imports_its_own_reader_only(mocap):
+    script = ("import sys\nfrom retarget.reader import read_motion\n"
+              f"read_motion({str(mocap / 'cmu_07_01_walk_iclone.bvh')!r})\n"
+              "print(' '.join(m for m in sys.modules if m.startswith('retarget.')))")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                            check=True)
+    loaded = set(result.stdout.split())
+    assert "retarget.bvh" in loaded and not loaded & {"retarget.c3d", "retarget.trc"}
 
 
 def test_time_window_and_rate_override(mocap):
