@@ -173,14 +173,15 @@ class LearningConfig:
         'a "best" candidate must also take at least this fraction of the touch-downs of the '
         "first episode (the unoptimised motion): a plan that calms the gyro by sliding its "
         "soles instead of stepping has given up the motion. 0: any run.")})
-    tempo: TempoMode = field(default="free", metadata={"help": (
+    tempo: TempoMode = field(default="natural", metadata={"help": (
         "the bound on a plan's cycle duration (planner.tempo.TempoBound) at each scale: "
-        '"natural", ±10 % of the larger of the source cycle\'s duration and the feasible one '
-        "(TOPP-RA's shortest within the URDF speed limits and acceleration_limit, of the "
-        'commanded cycle at that scale); "source" / "feasible", ±10 % of that one alone; '
-        '"free" (the thesis): unbounded. A bound sets every plan step\'s phase advance '
-        "within [2π / most, 2π / fewest] commands (TempoBound.phase_step_bounds) and bounds "
-        "the baselines' even re-timings.")})
+        '"natural" (the default), ±10 % of the larger of the source cycle\'s duration and the '
+        "feasible one (TOPP-RA's shortest within the URDF speed limits and acceleration_limit, "
+        'of the commanded cycle at that scale), so that learning cannot gain by slowing down; '
+        '"source" / "feasible", ±10 % of that one alone; "free" (the thesis, --method thesis): '
+        "unbounded. A bound sets every plan step's phase advance within [2π / most, 2π / "
+        "fewest] commands (TempoBound.phase_step_bounds) and bounds the baselines' even "
+        "re-timings.")})
     acceleration_limit: float = field(default=50.0, metadata={"help": (
         "rad/s², every joint's acceleration bound of the feasible duration (the URDF has "
         "none; planner.tempo.DEFAULT_ACCELERATION_LIMIT).")})

@@ -262,10 +262,12 @@ def test_method_thesis_is_the_defaults_of_2026_12_17_under_the_flags(motion):
     def config(*argv):
         return config_from_args(_parser().parse_args([*motion, *argv]))
 
-    # today the preset is the defaults, so cases 1–2 repeat to the digit under it
-    assert config("--method", "thesis") == config()
-    assert LearningConfig(**METHODS["thesis"]) == LearningConfig()
-    assert config().search == "greedy" and config().tempo == "free"
+    # the preset is the defaults but for the tempo, which the thesis left free: under it
+    # cases 1–2 repeat to the digit the figures of before the natural tempo
+    assert config("--method", "thesis") == dataclasses.replace(config(), tempo="free")
+    assert LearningConfig(**METHODS["thesis"]) == LearningConfig(tempo="free")
+    assert config().search == "greedy" and config().tempo == "natural"
+    assert config("--method", "thesis", "--tempo", "natural") == config()
     # the motion's own settings, then the flags given, go over the preset
     told = config("--method", "thesis", "--balance", "off", "--search", "cma", "--seed", "3")
     assert not told.balance and told.search == "cma" and told.seed == 3

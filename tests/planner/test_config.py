@@ -26,7 +26,7 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
  "balance": true, "balance_options": {"min_clearance": 0.01}, "contacts": "motion",
  "learned_plan": "last", "min_step_fraction": 0.5}""")
 
-NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
+NEWER_DEFAULTS = {"robot": "sim", "tempo": "natural", "acceleration_limit": 50.0,
                   "search": "greedy", "cycle_population": 12, "cycle_generations": 20,
                   "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2,
                   "physics_residual": "none", "physics_coarse": True, "physics_runs": 3,
@@ -129,9 +129,9 @@ def test_the_pressure_term_adds_the_foot_forces_to_the_state_and_the_objective()
     assert config.make_objective()(states)[1] > 1.0
 
 
-def test_tempo_is_free_by_default_and_the_acceleration_limit_a_positive_recorded_setting():
+def test_tempo_is_natural_by_default_and_the_acceleration_limit_a_positive_recorded_setting():
     config = LearningConfig()
-    assert config.tempo == "free"  # the thesis's behaviour until the default is re-measured
+    assert config.tempo == "natural"
     assert config.acceleration_limit == DEFAULT_ACCELERATION_LIMIT
     assert LearningConfig(tempo="natural", acceleration_limit=20.0).to_dict()[
         "acceleration_limit"] == 20.0

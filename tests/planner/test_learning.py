@@ -287,7 +287,7 @@ def test_a_fall_in_the_blend_at_the_start_scale_past_the_limit_stops_the_job(swa
 
 
 def test_baselines_run_after_the_final_run_at_its_scale_and_resume_midway(gentle, tmp_path):
-    whole = _loop(gentle, tmp_path / "whole")
+    whole = _loop(gentle, tmp_path / "whole", tempo="free")
     runs = whole.run(progress=False).runs
     kinds = [r["kind"] for r in runs]
     final = kinds.index("final")
@@ -313,10 +313,10 @@ def test_baselines_run_after_the_final_run_at_its_scale_and_resume_midway(gentle
     assert sorted(tried) == durations  # each duration run once
     assert runs[section["best_even"]]["cycle_steps"] == min(tried, key=tried.get)
     # resumed between two baseline runs: the same runs as the uninterrupted job
-    parts = _loop(gentle, tmp_path / "parts")
+    parts = _loop(gentle, tmp_path / "parts", tempo="free")
     parts.run(progress=False, max_runs=final + 3)
     assert parts.state.finished and not parts.complete
-    resumed = _loop(gentle, tmp_path / "parts")
+    resumed = _loop(gentle, tmp_path / "parts", tempo="free")
     assert (json.dumps(_without_timings(resumed.run(progress=False).runs))
             == json.dumps(_without_timings(runs)))
     assert resumed.report()["baselines"] == section
