@@ -6,7 +6,9 @@
 Cases (``--case``, repeatable; default all; thesis figures printed beside ours). Each learns on
 the nominal robot (``sim``); its seed loop is a sweep spec (``planner.sweep``, written into
 the case's directory) of the same settings on the perturbed robots ``sim-gap:s`` with learning
-seed s, s in ``--seeds``, run on ``--engine``:
+seed s, s in ``--seeds``, run on ``--engine``; a goal over seeds holds on ≥ 5 of 6 of them
+(``SEEDS_TO_MEET``). Cases 1–3 and case 4's run at 0.5 reproduce the thesis, with its free
+tempo (``THESIS_TEMPO``); the goals of issue 14 run at ``hoap2-learn``'s defaults:
 1. ``reference-phase``: reference gait, 3-D eigenposes, 1-D motion-phase optimisation,
    3 episodes: vertical (yaw, our z) gyro RMS of the learned motion below the unoptimised
    one's (thesis 0.4509 → 0.3221); the seeds.
@@ -19,13 +21,19 @@ seed s, s in ``--seeds``, run on ``--engine``:
    found automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust
    region, gyro and foot-pressure objective; every run balanced): ≥ 10 steps and ≥ 0.3 m
    without falling at scale ≥ 0.8.
-4. ``sidestep``: human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, scale
-   0.5, 5 episodes, 1-D optimisation, every run balanced with the mocap's own contacts
-   (``SIDESTEP_LEARNING``): ≥ 0.1 m sideways the human's way, no fall, max |yaw| < 15°, where
-   the unoptimised motion turns or falls (thesis Ch. 6).
+4. ``sidestep``: human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, 1-D
+   optimisation, every run balanced with the mocap's own contacts (``SIDESTEP_LEARNING``).
+   The thesis's (Ch. 6; scale 0.5, 5 episodes, free tempo): ≥ 0.1 m sideways the human's way,
+   no fall, max |yaw| < 15°, where the unoptimised motion turns or falls. Issue 14's, at the
+   defaults with target scale 0.8 (``SIDESTEP_GOAL``): scale ≥ 0.8, ≥ 0.2 m sideways the
+   human's way, max |yaw| < 15°, Γ below the unoptimised balanced run (the report's
+   "unoptimised" baseline), no fall; on the nominal robot and on ≥ 5 of 6 seeds.
 5. ``timing``: planning time of one cycle on one core, fast optimisers and the thesis's
    brute force (thesis: 1-D about 3 min, 3-D 20–30 min), on the runs of cases 1–2 (learned
    first if absent); case 3 reports its wall time.
+6. ``walk-07-02``: human walk CMU 07_02 (not tuned on), 3-D eigenposes, ``hoap2-learn``'s
+   defaults for a mocap file (``WALK_DEFAULTS``, the settings of 07_01): no fall at scale
+   ≥ 0.8, ≥ 0.3 m, stepping; on the nominal robot and on ≥ 5 of 6 seeds.
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core, as the thesis's 
 import argparse
 import dataclasses
 import json
+import math
 import shutil
 import sys
 import time
@@ -51,6 +60,7 @@ from planner.checkpoint import CheckpointStore
 from planner.config import LearningConfig
 from planner.exceptions import LearningError
 from planner.generator import MotionGenerator, default_optimiser
+from planner.methods import METHODS
 from planner.pipeline import (
     MOCAP_LEARNING,
     REFERENCE_GAIT,
@@ -58,27 +68,41 @@ from planner.pipeline import (
     load_motion,
     prepare_motion,
 )
-from planner.report import CYCLE_RUNS, format_report, format_table, learned
+from planner.report import (
+    CYCLE_RUNS,
+    baseline_verdicts,
+    format_report,
+    format_table,
+    format_verdicts,
+    learned,
+)
 from planner.runner import Runner, scale_coords
 from planner.search import BruteForce
 from planner.sweep import Motion, format_sweep, run_sweep, write_grid_spec
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
 WALK = DATA / "cmu_07_01_walk_iclone.bvh"
+WALK_07_02 = DATA / "cmu_07_02_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
+THESIS_TEMPO = {"tempo": METHODS["thesis"]["tempo"]}
+"""The thesis's unbounded ("free") tempo, which the cases that reproduce the thesis keep."""
 # The first plan is made from one episode: without a trust region it leaves the predictor's
 # training range (most of its steps) and the next run can fall
 # (docs/experiments/2026-12-13-human-walk.md).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
-REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False)
+REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False,
+                 **THESIS_TEMPO)
 REFERENCE_MOTION = Motion("reference", REFERENCE_GAIT, 3)
 WALK_MOTION = Motion("walk", str(WALK), 3)
 SIDESTEP_MOTION = Motion("sidestep", str(SIDESTEP), 20, "spline")
+WALK_07_02_MOTION = Motion("walk-07-02", str(WALK_07_02), 3)
 GAP_ROBOT = "sim-gap:{seed}"
 """The seed sweeps' robot: seed s learns on ``sim-gap:s`` (issue 14, "What must be shown")."""
 rows: list[list[str]] = []
 seed_sweep = {"seeds": [0, 1, 2, 3, 4, 5], "engine": "serial", "workers": 1}
 """The seed sweeps' seeds and engine (``main`` sets them from the command line)."""
+SEEDS_TO_MEET = 5 / 6
+"""The share of the seeds on which a goal over seeds must hold (issue 14: ≥ 5 of 6)."""
 
 
 def record(case: str, measure: str, ours: str, thesis: str, passed: bool | None) -> None:
@@ -267,7 +291,7 @@ def case3(out: Path) -> None:
     thesis = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
                             episodes_per_scale=5, final_episodes=10, balance=True,
-                            **MOCAP_LEARNING)
+                            **MOCAP_LEARNING, **THESIS_TEMPO)
     at_target = dataclasses.replace(thesis, start_scale=0.8, episodes_per_scale=10)
     raw = dataclasses.replace(thesis, balance=False)
     for scale in (1.0, 0.8):
@@ -317,11 +341,12 @@ def seeds_text() -> str:
             f"{', '.join(map(str, seeds))}") + " on sim-gap"
 
 
-def seeds_meeting(goal, name: str, motion: Motion, config: LearningConfig, out: Path) -> str:
+def seed_misses(misses, name: str, motion: Motion, config: LearningConfig,
+                out: Path) -> dict[int, list[str]]:
     """Learns ``motion`` with ``config`` on ``sim-gap:s`` with seed s, for each seed of the
     seed sweep: a sweep spec ``out/<name>-seeds.toml`` run into ``out/<name>-seeds``. Returns
-    "k of n [seeds]" whose learned run meets ``goal`` ((first run's summary, learned run's
-    summary) → bool); a cell that failed does not meet it."""
+    seed → what its job missed of the goal, ``misses(report)`` (empty: met); a cell that
+    failed misses it by its status."""
     spec = write_grid_spec(out / f"{name}-seeds.toml", f"{name}-seeds", motion, config,
                            seed_sweep["seeds"], [GAP_ROBOT], plots=False)
     print(f"\n=== sweep {spec.path} ({len(spec.cells)} cells, {seed_sweep['engine']})",
@@ -329,15 +354,53 @@ def seeds_meeting(goal, name: str, motion: Motion, config: LearningConfig, out: 
     outcome = run_sweep(spec, out / f"{name}-seeds", engine=seed_sweep["engine"],
                         workers=seed_sweep["workers"])
     print(format_sweep(outcome.rows), flush=True)
-    passed = []
+    found = {}
     for row, cell in zip(outcome.rows, spec.cells, strict=True):
-        if row["status"] != "ok":
-            continue
-        report = json.loads((outcome.files["json"].parent / row["report"]).read_text())
-        first = next(r for r in report["runs"] if r["kind"] in CYCLE_RUNS)
-        if goal(first, learned(report)):
-            passed.append(cell.seed)
-    return f"{len(passed)} of {len(spec.cells)} {passed}"
+        found[cell.seed] = ([f"cell {row['status']}"] if row["status"] != "ok" else misses(
+            json.loads((outcome.files["json"].parent / row["report"]).read_text())))
+    return found
+
+
+def first_run(report: dict) -> dict:
+    """The report's first cycle run: the unoptimised motion at the start scale."""
+    return next(r for r in report["runs"] if r["kind"] in CYCLE_RUNS)
+
+
+def seeds_meeting(goal, name: str, motion: Motion, config: LearningConfig, out: Path) -> str:
+    """``seed_misses`` of ``goal`` ((first run's summary, learned run's summary) → bool) as
+    "k of n [seeds meeting it]"."""
+    found = seed_misses(
+        lambda report: [] if goal(first_run(report), learned(report)) else ["missed"],
+        name, motion, config, out)
+    passed = [seed for seed, missed in found.items() if not missed]
+    return f"{len(passed)} of {len(found)} {passed}"
+
+
+def record_seeds(case: str, misses, name: str, motion: Motion, config: LearningConfig,
+                 out: Path) -> None:
+    """The verdict row of a goal over seeds: ``seed_misses`` met on ≥ ``SEEDS_TO_MEET`` of the
+    seeds, with what each other seed missed."""
+    found = seed_misses(misses, name, motion, config, out)
+    passed = [seed for seed, missed in found.items() if not missed]
+    needed = math.ceil(SEEDS_TO_MEET * len(found) - 1e-9)
+    record(case, f"{seeds_text()}: seeds meeting the goal (≥ {needed} of {len(found)})",
+           f"{len(passed)} of {len(found)} {passed}" + "".join(
+               f"; {seed}: {', '.join(missed)}" for seed, missed in found.items() if missed),
+           "-", len(passed) >= needed)
+
+
+def goal_row(case: str, measure: str, report: dict, missed: list[str]) -> None:
+    """The verdict row of a goal on the nominal robot: the learned run, what it missed."""
+    record(case, measure, describe_learned(learned(report))
+           + (f"; missed: {', '.join(missed)}" if missed else ""), "-", not missed)
+
+
+def describe_learned(run: dict) -> str:
+    return (f"run {run['run']} ({run['kind']}) at {run['scale']:.2f}: "
+            + (f"FELL at {run['fall_time']:.1f} s, " if run["fell"] else "no fall, ")
+            + f"{run['distance']:+.3f} m forward, {run['lateral_drift']:+.3f} m sideways, "
+            f"{run['steps']} steps" + ("" if run.get("stepping") else " (not stepping)")
+            + f", max yaw {run['max_yaw_deg']:.0f}°, {run['cycle_steps']} cmds")
 
 
 def walks(run: dict) -> bool:
@@ -358,6 +421,15 @@ def describe_walk(run: dict) -> str:
 # human's way.
 SIDESTEP_LEARNING = dict(contacts="motion", balance_options={"min_clearance": 0.01},
                          max_phase_change_factor=0.05)
+SIDESTEP_GOAL = LearningConfig(mode="phase", predictor="narx", target_scale=0.8,
+                               **MOCAP_LEARNING, **SIDESTEP_LEARNING)
+"""Issue 14's sidestep: ``hoap2-learn``'s defaults (the natural tempo, the probes and the scale
+ladder up to the target, 3 episodes a scale) with the thesis's NARX and the sidestep's
+stance, up to scale 0.8."""
+SIDESTEP_MIN_SIDEWAYS = 0.2
+"""m the learned sidestep must travel the human's way (issue 14)."""
+MAX_YAW_DEG = 15.0
+"""° of |yaw| a sidestep may turn at most (thesis Ch. 6, issue 14)."""
 
 
 def case4(out: Path) -> None:
@@ -365,7 +437,7 @@ def case4(out: Path) -> None:
     setup = prepare_motion(trajectory, 20, "spline", description=description)
     config = LearningConfig(mode="phase", predictor="narx", start_scale=0.5, target_scale=0.5,
                             scale_ladder=(), episodes_per_scale=5, balance=True,
-                            **MOCAP_LEARNING, **SIDESTEP_LEARNING)
+                            **MOCAP_LEARNING, **SIDESTEP_LEARNING, **THESIS_TEMPO)
     heights = dataclasses.replace(config, contacts="heights", balance_options={},
                                   max_phase_change_factor=None)
     raw = unoptimised(setup, 0.5, dataclasses.replace(heights, balance=False))
@@ -380,7 +452,19 @@ def case4(out: Path) -> None:
 
     def sidesteps(run):
         return (not run["fell"] and np.sign(travel) * run["lateral_drift"] >= 0.1
-                and run["max_yaw_deg"] < 15)
+                and run["max_yaw_deg"] < MAX_YAW_DEG)
+
+    def misses(report):
+        """What the learned run misses of issue 14's sidestep goal."""
+        run = learned(report)
+        unoptimised = next(v for v in baseline_verdicts(report)
+                           if v["baseline"] == "unoptimised")
+        return [miss for miss, met in (
+            ("fell", not run["fell"]), (f"scale {run['scale']:.2f}", run["scale"] >= 0.8 - 1e-9),
+            (f"{run['lateral_drift']:+.3f} m sideways",
+             np.sign(travel) * run["lateral_drift"] >= SIDESTEP_MIN_SIDEWAYS),
+            (f"max yaw {run['max_yaw_deg']:.0f}°", run["max_yaw_deg"] < MAX_YAW_DEG),
+            ("Γ not below the unoptimised run's", unoptimised["beaten"])) if not met]
 
     record("4 sidestep", "human (retargeted trunk), 2.5 s", f"sideways {travel:+.3f} m", "-",
            None)
@@ -405,6 +489,52 @@ def case4(out: Path) -> None:
            seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep", SIDESTEP_MOTION, config,
                          out),
            "-", None)
+    # issue 14's goal, at the defaults up to scale 0.8
+    goal = "4 sidestep, issue 14"
+    result, first, _ = run_case("4-sidestep-goal", setup, SIDESTEP_GOAL, out)
+    record(goal, "unoptimised, balanced, the mocap's contacts, at the start scale",
+           describe(first), "-", None)
+    record(goal, "baselines", format_verdicts(result.report) or "none", "-", None)
+    goal_row(goal, f"learned, sim (scale ≥ 0.8, ≥ {SIDESTEP_MIN_SIDEWAYS} m the human's way, "
+             f"max yaw < {MAX_YAW_DEG:.0f}°, Γ below the unoptimised run, no fall)",
+             result.report, misses(result.report))
+    record_seeds(goal, misses, "4-sidestep-goal", SIDESTEP_MOTION, SIDESTEP_GOAL, out)
+
+
+WALK_DEFAULTS = LearningConfig(**MOCAP_LEARNING)
+"""``hoap2-learn FILE``'s settings for a mocap file (the defaults and ``MOCAP_LEARNING``): the
+human walks' one set of settings (issue 14), those of CMU 07_01, not tuned on 07_02."""
+UNSEEN_WALK_SCALE, UNSEEN_WALK_DISTANCE = 0.8, 0.3
+"""The least scale and the metres forward of the learned 07_02 walk (issue 14)."""
+
+
+def unseen_walk_misses(report: dict) -> list[str]:
+    """What the learned run misses of issue 14's 07_02 goal: no fall at scale ≥ 0.8,
+    ≥ 0.3 m, stepping."""
+    run = learned(report)
+    return [miss for miss, met in (
+        ("fell", not run["fell"]),
+        (f"scale {run['scale']:.2f}", run["scale"] >= UNSEEN_WALK_SCALE - 1e-9),
+        (f"{run['distance']:+.3f} m", run["distance"] >= UNSEEN_WALK_DISTANCE),
+        ("not stepping", bool(run.get("stepping")))) if not met]
+
+
+def case6(out: Path) -> None:
+    trajectory, description = load_motion(WALK_07_02)
+    setup = prepare_motion(trajectory, 3, description=description)
+    case = "6 walk 07_02"
+    for scale in (1.0, UNSEEN_WALK_SCALE):
+        record(case, f"unoptimised at scale {scale:.1f}, balance filter",
+               describe_walk(unoptimised(setup, scale, WALK_DEFAULTS)), "-", None)
+    result, first, _ = run_case("6-walk-07-02", setup, WALK_DEFAULTS, out)
+    record(case, f"first episode, scale {first['scale']:.2f}", describe_walk(first), "-",
+           None)
+    record(case, "baselines", format_verdicts(result.report) or "none", "-", None)
+    goal_row(case, f"learned, sim (no fall at scale ≥ {UNSEEN_WALK_SCALE}, "
+             f"≥ {UNSEEN_WALK_DISTANCE} m, stepping)", result.report,
+             unseen_walk_misses(result.report))
+    record_seeds(case, unseen_walk_misses, "6-walk-07-02", WALK_07_02_MOTION, WALK_DEFAULTS,
+                 out)
 
 
 def case5(out: Path) -> None:
@@ -445,7 +575,7 @@ def case5(out: Path) -> None:
 
 
 CASES = {"reference-phase": case1, "reference-full": case2, "walk": case3,
-         "sidestep": case4, "timing": case5}
+         "sidestep": case4, "timing": case5, "walk-07-02": case6}
 
 
 def _seeds(text: str) -> list[int]:
