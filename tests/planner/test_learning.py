@@ -341,7 +341,7 @@ def test_a_bounded_tempo_keeps_every_plan_within_the_bound(gentle, tmp_path, tem
     assert fewest <= min(durations) and max(durations) <= most
     # free (the thesis): the same job's plans leave the source's bound
     if tempo == "source":
-        free = _loop(gentle, tmp_path / "free")
+        free = _loop(gentle, tmp_path / "free", tempo="free")
         free.run(progress=False)
         assert max(free.store.plan(k).n_steps for k in (0, 1)) > most
 
