@@ -460,7 +460,8 @@ def case4(out: Path) -> None:
         unoptimised = next(v for v in baseline_verdicts(report)
                            if v["baseline"] == "unoptimised")
         return [miss for miss, met in (
-            ("fell", not run["fell"]), (f"scale {run['scale']:.2f}", run["scale"] >= 0.8 - 1e-9),
+            ("fell", not run["fell"]),
+            (f"scale {run['scale']:.2f}", run["scale"] >= SIDESTEP_GOAL.target_scale - 1e-9),
             (f"{run['lateral_drift']:+.3f} m sideways",
              np.sign(travel) * run["lateral_drift"] >= SIDESTEP_MIN_SIDEWAYS),
             (f"max yaw {run['max_yaw_deg']:.0f}°", run["max_yaw_deg"] < MAX_YAW_DEG),
