@@ -433,9 +433,12 @@ class RayEngine(Engine):
             "logging_level": "warning", "log_to_driver": True, "configure_logging": True,
         }
         if self.address is None:
-            # A task reserves its threads as CPUs, so that ``workers`` tasks run at once.
+            # A task reserves its threads as CPUs, so that ``workers`` tasks run at once. Ray
+            # nices its workers (15) by default: they would then yield their cores to every
+            # other process (the driver, Ray's own daemons, anything else running), whereas
+            # the batch is the job; Ray's job manager runs its drivers' workers at 0 too.
             options.update(num_cpus=self.workers * self.threads_per_task,
-                           include_dashboard=False)
+                           include_dashboard=False, _system_config={"worker_niceness": 0})
             self._reaper = _start_reaper()
         else:
             _check_reachable(self.address)

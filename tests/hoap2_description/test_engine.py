@@ -134,6 +134,11 @@ def test_task_threads_reads_the_cap(monkeypatch):
     assert task_threads() == (os.cpu_count() or 1)
 
 
+def test_embedded_ray_workers_are_not_niced(ray_engine):
+    (result,) = ray_engine.run(os.nice, [("niceness", 0)])
+    assert result.value == os.nice(0)
+
+
 def test_ray_startup_is_reported_apart(ray_engine):
     assert ray_engine.name == "ray" and ray_engine.startup_s > 0.1
 
