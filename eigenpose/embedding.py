@@ -8,7 +8,11 @@ closed) cycle bridges the gap smoothly:
   spaced centres c_k, plus a constant, with linear output weights fitted by ridge-regularised
   least squares. It smooths: it passes near, not through, its training points.
 - ``PeriodicSpline`` (the thesis's 20-D choice): scipy's periodic cubic spline through the
-  points sorted by φ (points at the same φ are averaged). It interpolates them exactly.
+  points sorted by φ. It interpolates them exactly, but for points nearer in φ than
+  ``MIN_KNOT_SPACING`` of the mean spacing, which are one knot at their mean: a recorded cycle's
+  phase is not quite monotone (the phase of a pose that hardly moves jitters back and forth),
+  and a spline through two different poses 0.001 rad apart swings far outside the motion
+  between its knots, which any re-timing of the cycle then commands.
 """
 
 from __future__ import annotations
@@ -23,8 +27,9 @@ from eigenpose.arrays import frames_matrix
 from eigenpose.exceptions import InsufficientDataError
 
 TWO_PI = 2 * np.pi
-# Phases closer than this (rad) are one knot of the spline.
-SAME_PHASE = 1e-9
+MIN_KNOT_SPACING = 0.25
+"""Points of a spline nearer in phase than this fraction of the mean spacing (2π / points) are
+one knot, at their mean phase and mean value."""
 
 
 def _phase_values(phi, values) -> tuple[np.ndarray, np.ndarray]:
@@ -89,12 +94,14 @@ class PeriodicSpline:
         phi, values = _phase_values(phi, values)
         order = np.argsort(phi, kind="stable")
         phi, values = phi[order], values[order]
-        knot = np.concatenate([[0], np.cumsum(np.diff(phi) > SAME_PHASE)])
+        near = MIN_KNOT_SPACING * TWO_PI / len(phi)
+        knot = np.concatenate([[0], np.cumsum(np.diff(phi) >= near)])
+        if phi[0] + TWO_PI - phi[-1] < near:  # the last knot wraps onto the first (phase < 0)
+            phi = np.where(knot == knot[-1], phi - TWO_PI, phi)
+            knot = np.where(knot == knot[-1], 0, knot)
         counts = np.bincount(knot)
         phi = np.bincount(knot, phi) / counts
         values = np.stack([np.bincount(knot, v) / counts for v in values.T], axis=1)
-        if phi[-1] - phi[0] > TWO_PI - SAME_PHASE:  # the last point is the first one again
-            phi, values = phi[:-1], values[:-1]
         if len(phi) < 3:
             raise InsufficientDataError(
                 f"{len(phi)} distinct phases given, the spline needs at least 3")
