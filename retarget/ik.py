@@ -1,4 +1,4 @@
-"""Marker inverse kinematics on placo: robot-scale target points → HOAP-2 joint angles, per frame.
+"""Marker inverse kinematics: robot-scale target points → HOAP-2 joint angles, frame by frame.
 
 Each target is a point fixed on a robot link (a frame name and an offset in that frame); the
 solver moves the floating base and the free joints so that the points follow their targets in
@@ -10,20 +10,18 @@ the weighted least-squares sense, one frame at a time, warm-started from the pre
 - a weak joint-space task pulls toward the previous frames moved on at constant speed
   (regularisation: it damps jitter without making smooth motion lag);
 - a foot in stance (detected from the data, see ``stance``) is locked where it touched down and
-  settled flat onto the floor; a sole corner that would go below the floor is pushed back onto
-  it (an active set of z-only tasks, re-solved until no corner is below); soles are kept level
-  across, which the centre-line foot targets leave free;
+  settled flat onto the floor; a sole corner that goes below the floor is pushed back onto it
+  (a soft task on its height for the rest of the frame, re-solved until no new corner is below);
+  soles are kept level across, which the centre-line foot targets leave free;
 - the waist, neck and grippers stay at home unless a target lies beyond them.
 
 Targets are solved at robot scale, weighted so that the human-scale error is what is minimised;
 what cannot be followed is left as a residual, reported per target and frame (see ``quality``).
+Each Gauss–Newton step (kinematics, Jacobian and a daqp QP) is one compiled call (``ik_step``).
 """
 
 from __future__ import annotations
 
-import functools
-import math
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -31,25 +29,17 @@ from pathlib import Path
 import numpy as np
 
 from hoap2_description.configuration import LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
-from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.joints import JOINT_NAMES, LEG_JOINTS, WALKING_JOINTS
 from hoap2_description.models import URDF_PATH
-from hoap2_description.poses import SIDES, SOLE_FRAMES
+from hoap2_description.poses import SIDES
 from hoap2_description.support import com_path, support_path
 from retarget.exceptions import RetargetError
+from retarget.ik_step import IKStep
 from retarget.stance import StanceThresholds, detect_stance
 
 YAW_JOINTS = tuple(f"{side}_{joint}" for side in SIDES for joint in ("hip_yaw", "arm_yaw"))
 """The joints ``IKOptions.yaw_weight`` holds toward home."""
 ANKLE_ROLL_JOINTS = {side: f"{side}_ankle_roll" for side in SIDES}
-_TARGET_LINK = "retarget_target_{}"
-_CORNER_LINK = "retarget_{}_sole_corner_{}"
-SOLE_CORNERS = np.array([[sx * SOLE_SIZE[0] / 2, sy * SOLE_SIZE[1] / 2, 0.0]
-                         for sx in (1, -1) for sy in (1, -1)])
-"""(4, 3) sole corners in the sole frame, m."""
-_SOLE_HALF = (SOLE_SIZE[0] / 2, SOLE_SIZE[1] / 2)
-_CORNERS_LIST = SOLE_CORNERS.tolist()
-_ORIGIN = np.zeros(3)
 
 
 @dataclass(frozen=True)
@@ -63,7 +53,7 @@ class IKOptions:
     posture_weight: weight of the pull toward the previous frames' joint angles, extrapolated
         at constant speed (per rad², against 1 per m² of robot-scale target error times the
         target's weight).
-    damping: placo regularisation of each step.
+    damping: weight (per rad², m²) of each step's size (regularisation of the QP steps).
     velocity_limits: enforce the joints' speed limits (joints.py) between frames.
     upper_body_weight: factor on the weights of targets above the pelvis (arms, torso, head):
         their human and robot proportions differ most, and they should not drag the legs.
@@ -78,9 +68,10 @@ class IKOptions:
         targets. The leg and arm targets hardly constrain the rotation about the limb's own
         axis, so without it the yaw joints absorb marker error and swing far wider than a
         human's hip rotation (about ±8°).
-    stance_weight, floor_weight: weights of the stance-foot lock and of the floor tasks. At
-        1000 the skeleton presets' waist target (which pulls the trunk) let the locked foot
-        slide up to 4.9 mm/s; 3000 holds it under 1.7 mm/s for +0.05 mm of lower-body RMS
+    stance_weight, floor_weight: weights of the stance-foot lock (per m², rad²) and of a sole
+        corner's height while it is pushed back onto the floor (per m²). At 1000 the skeleton
+        presets' waist target (which pulls the trunk) let the locked foot slide up to 4.9 mm/s;
+        3000 holds it under 1.7 mm/s for +0.05 mm of lower-body RMS
         (docs/experiments/2026-12-17-waist-pitch-2.md).
     balance_weight: weight (per m²) of keeping the robot's centre of mass over its support
         (``hoap2_description.support``); 0 (default) follows the human's pelvis instead. The
@@ -166,26 +157,6 @@ class IKSolution:
     held: np.ndarray
 
 
-def urdf_with_points(urdf_text: str, points: dict[str, tuple[str, np.ndarray]]) -> str:
-    """URDF text with one massless link per named point, fixed to its parent link at an offset.
-
-    points: link name -> (parent link name, (3,) offset in the parent frame, m). A parent that is
-    not a link of the URDF raises ``RetargetError`` naming it.
-    """
-    robot = ET.fromstring(urdf_text)
-    links = {link.get("name") for link in robot.iter("link")}
-    for name, (parent, offset) in points.items():
-        if parent not in links:
-            raise RetargetError(f"target frame '{parent}' is not a link of the robot; "
-                                f"expected one of {', '.join(sorted(links))}")
-        ET.SubElement(robot, "link", name=name)
-        joint = ET.SubElement(robot, "joint", name=f"{name}_joint", type="fixed")
-        ET.SubElement(joint, "parent", link=parent)
-        ET.SubElement(joint, "child", link=name)
-        ET.SubElement(joint, "origin", xyz=" ".join(f"{v:.9g}" for v in offset), rpy="0 0 0")
-    return ET.tostring(robot, encoding="unicode")
-
-
 class MarkerIK:
     """Per-frame marker IK for HOAP-2.
 
@@ -200,7 +171,7 @@ class MarkerIK:
     def __init__(self, frames: Sequence[str], offsets: np.ndarray, weights: np.ndarray,
                  options: IKOptions | None = None, urdf_path: Path = URDF_PATH,
                  error_scale: np.ndarray | None = None):
-        import placo
+        import pinocchio
 
         self.frames = tuple(frames)
         self.offsets = np.asarray(offsets, dtype=float).reshape(len(self.frames), 3)
@@ -209,45 +180,50 @@ class MarkerIK:
             scale = np.nan_to_num(np.asarray(error_scale, dtype=float), nan=1.0)
             self.weights = self.weights * (scale / np.median(scale)) ** 2
         self.options = options = options or IKOptions()
-        points = {_TARGET_LINK.format(k): (frame, offset)
-                  for k, (frame, offset) in enumerate(zip(self.frames, self.offsets, strict=True))}
-        for side in SIDES:
-            for c, corner in enumerate(SOLE_CORNERS):
-                points[_CORNER_LINK.format(side, c)] = (SOLE_FRAMES[side], corner)
-        self._urdf_text = urdf_with_points(Path(urdf_path).read_text(), points)
-        self.robot = placo.RobotWrapper(str(urdf_path), placo.Flags.ignore_collisions,
-                                        self._urdf_text)
+        urdf_text = Path(urdf_path).read_text()
+        self.model = model = pinocchio.buildModelFromXML(urdf_text,
+                                                         pinocchio.JointModelFreeFlyer())
+        """The robot's Pinocchio model (free-flyer base); states are its (nq,) configurations."""
+        links = sorted(f.name for f in model.frames if f.type == pinocchio.FrameType.BODY)
+        for frame in self.frames:
+            if frame not in links:
+                raise RetargetError(f"target frame '{frame}' is not a link of the robot; "
+                                    f"expected one of {', '.join(links)}")
         self.joint_names = JOINT_NAMES
-        self._q_index = np.array([self.robot.get_joint_offset(n) for n in self.joint_names])
-        self._lower, self._upper, self._speed = LOWER_LIMITS, UPPER_LIMITS, VELOCITY_LIMITS
+        self._q_index = np.array([model.joints[model.getJointId(n)].idx_q
+                                  for n in self.joint_names])
         self.free_joints = options.free_joints or self._default_free_joints()
         unknown = sorted(set(self.free_joints) - set(self.joint_names))
         if unknown:
             raise RetargetError(f"free_joints has unknown joint(s) {', '.join(unknown)}")
-        self._free = np.array([n in self.free_joints for n in self.joint_names])
-        self._free_names = [n for n in self.joint_names if n in self.free_joints]
-        self._free_q_index = self._q_index[self._free]
-        self._free_lower, self._free_upper = self._lower[self._free], self._upper[self._free]
-        model = self.robot.model
-        self._model_lower, self._model_upper = (model.lowerPositionLimit.copy(),
-                                                model.upperPositionLimit.copy())
-        self._model_lower[self._q_index] = self._lower
-        self._model_upper[self._q_index] = self._upper
-        self._reach = np.full(model.nq, np.inf)  # (nq,) rad/s a joint may move: free joints only
-        self._reach[self._free_q_index] = self._speed[self._free]
+        free = np.array([n in self.free_joints for n in self.joint_names])
+        self._free_q_index = self._q_index[free]
+        self._free_speed = VELOCITY_LIMITS[free]
         legs = set(LEG_JOINTS)
         self.lower_body = np.array([self.joints_above(k) <= legs for k in range(len(self.frames))])
         """(K,) bool: targets on the pelvis or the legs."""
         self.weights = np.where(self.lower_body, self.weights,
                                 self.weights * options.upper_body_weight)
         self.foot_targets = {side: self._targets_beyond(ANKLE_ROLL_JOINTS[side]) for side in SIDES}
-        self._build_solver()
+        free_names = [n for n in self.joint_names if n in self.free_joints]
+        self._steps = IKStep(model, self.frames, free_names, urdf_text)
+        parameters = self._steps.parameters
+        parameters.target_offsets[:] = self.offsets
+        parameters.limits_lower[:] = LOWER_LIMITS[free]
+        parameters.limits_upper[:] = UPPER_LIMITS[free]
+        parameters.floor_weight[0] = options.floor_weight
+        parameters.posture_weight[0] = options.posture_weight
+        parameters.yaw_weights[:] = [options.yaw_weight if n in YAW_JOINTS else 0.0
+                                     for n in free_names]
+        parameters.level_weight[0] = options.level_weight
+        parameters.pitch_level_weight[0] = options.pitch_level_weight
+        parameters.damping[0] = options.damping
 
     # -- set-up ---------------------------------------------------------------------------------
 
     def _joints_above(self, link: str) -> set[str]:
         """Names of the actuated joints between the root and ``link``."""
-        model = self.robot.model
+        model = self.model
         joint_id = model.frames[model.getFrameId(link)].parentJoint
         names = set()
         while joint_id > 1:  # 0 is the universe, 1 the floating base
@@ -257,7 +233,7 @@ class MarkerIK:
 
     def joints_above(self, target: int) -> set[str]:
         """Names of the actuated joints that move target number ``target``."""
-        return self._joints_above(_TARGET_LINK.format(target))
+        return self._joints_above(self.frames[target])
 
     def _default_free_joints(self) -> tuple[str, ...]:
         driven = set(WALKING_JOINTS)
@@ -270,48 +246,6 @@ class MarkerIK:
         """Indices of the targets on links that ``joint`` moves."""
         return np.array([k for k in range(len(self.frames))
                          if joint in self.joints_above(k)], dtype=int)
-
-    def _build_solver(self) -> None:
-        import placo
-
-        solver = placo.KinematicsSolver(self.robot)
-        solver.enable_joint_limits(True)
-        # Speed limits are applied as per-frame position bounds (see ``_bound_joint_speeds``),
-        # which hold over all the QP steps of a frame, not per step as placo's would.
-        solver.enable_velocity_limits(False)
-        for name, free in zip(self.joint_names, self._free, strict=True):
-            if not free:
-                solver.mask_dof(name)
-        # Tasks that come and go (missing targets, stance locks, floor contacts) are added and
-        # removed rather than weighted 0: placo builds every task's Jacobian at each step.
-        # A removed task is freed by placo, so it is never reused.
-        self.target_tasks: list = [None] * len(self.frames)
-        self.stance_tasks: dict = dict.fromkeys(SIDES)
-        self.floor_tasks: dict = {}
-        self._floor_task_names = {(side, c): (_CORNER_LINK.format(side, c), f"{side}_floor_{c}")
-                                  for side in SIDES for c in range(len(SOLE_CORNERS))}
-        self.level_tasks = {}
-        for side in SIDES:
-            task = solver.add_orientation_task(SOLE_FRAMES[side], np.eye(3))
-            task.mask.set_axises("x", "local")  # roll only: pitch and yaw follow the targets
-            task.configure(f"{side}_level", "soft", self.options.level_weight)
-            self.level_tasks[side] = task
-        self.pitch_level_tasks = {}
-        if self.options.pitch_level_weight > 0:
-            for side in SIDES:
-                task = solver.add_orientation_task(SOLE_FRAMES[side], np.eye(3))
-                task.mask.set_axises("y", "local")
-                task.configure(f"{side}_pitch_level", "soft", self.options.pitch_level_weight)
-                self.pitch_level_tasks[side] = task
-        self.yaw_task = None
-        if self.options.yaw_weight > 0:
-            self.yaw_task = solver.add_joints_task()
-            self.yaw_task.configure("yaw", "soft", self.options.yaw_weight)
-        self.balance_task = None
-        self.posture_task = solver.add_joints_task()
-        self.posture_task.configure("posture", "soft", self.options.posture_weight)
-        solver.add_regularization_task(self.options.damping)
-        self.solver = solver
 
     # -- solving --------------------------------------------------------------------------------
 
@@ -336,7 +270,7 @@ class MarkerIK:
 
     def _solve(self, positions: np.ndarray, valid: np.ndarray, rate: float, home: np.ndarray,
                support: np.ndarray | None = None) -> IKSolution:
-        """``solve``, with the CoM task aimed at the (T, 2) ``support`` path, m, if given."""
+        """``solve``, with the centre of mass aimed at the (T, 2) ``support`` path, m, if given."""
         positions = np.asarray(positions, dtype=float)
         valid = np.asarray(valid, dtype=bool) & np.all(np.isfinite(positions), axis=-1)
         n_frames, n_targets = valid.shape
@@ -351,271 +285,149 @@ class MarkerIK:
             detect_stance(positions[:, self.foot_targets[side]],
                           valid[:, self.foot_targets[side]], rate, self.options.stance_thresholds)
             for side in SIDES], axis=1)
-        states = np.empty((n_frames, self.robot.model.nq))
+        followed = np.where(valid[..., None], positions, 0.0)  # (T, K, 3) m, 0 where missing
+        frame_weights = np.where(used, self.weights, 0.0)  # (T, K)
+        steps, parameters = self._steps, self._steps.parameters
+        states = np.empty((n_frames, self.model.nq))
+        points = np.empty((n_frames, n_targets, 3))
+        soles = np.empty((n_frames, 2, 12))
+        corners = np.empty((n_frames, 2, 4))
         iterations = np.zeros(n_frames, dtype=int)
         first = int(np.argmax(~held))
         settle_frames = round(self.options.stance_settle * rate)
+        locks: list[_FootLock | None] = [None, None]
         self._start(positions[first], used[first], home)
-        if support is not None:
-            com_targets = np.column_stack([support, np.zeros(n_frames)])
-            self.balance_task = self.solver.add_com_task(np.zeros(3))
-            self.balance_task.mask.set_axises("xy")
-            self.balance_task.configure("balance", "soft", self.options.balance_weight)
-        try:
-            for t in range(first, n_frames):
-                if not held[t]:
-                    self._set_targets(positions[t], used[t])
-                    if support is not None:
-                        self.balance_task.target_world = com_targets[t]
-                    if t > first:
-                        self._regularise(states[max(first, t - 2):t])
-                        self._bound_joint_speeds(states[t - 1], 1.0 / rate)
-                    budget = (self.options.max_iterations if t > first
-                              else self.options.first_frame_iterations)
-                    iterations[t] = self._solve_frame(stance[t], budget, settle_frames)
-                states[t] = self.robot.state.q
-        finally:
-            self._reset_tasks()
-        states[:first] = states[first]  # frames before the first valid one take its pose
-        points, soles, corners = self._measure(states)
+        parameters.balance_weight[0] = self.options.balance_weight if support is not None else 0.0
+        parameters.reach[:] = self._free_speed / rate if self.options.velocity_limits else np.inf
+        free = self._free_q_index
+        for t in range(first, n_frames):
+            if not held[t]:
+                parameters.target_positions[:] = followed[t]
+                parameters.target_weights[:] = frame_weights[t]
+                if support is not None:
+                    parameters.com_target[:] = support[t]
+                if t > first:  # the posture target and the speed bounds follow the last frames
+                    parameters.history[0] = min(2, t - first)
+                    parameters.previous[:] = states[t - 1, free]
+                    if t - 2 >= first:
+                        parameters.before[:] = states[t - 2, free]
+                budget = (self.options.max_iterations if t > first
+                          else self.options.first_frame_iterations)
+                iterations[t] = self._solve_frame(stance[t], budget, settle_frames, locks)
+            states[t], points[t], soles[t], corners[t] = (steps.q, steps.points, steps.soles,
+                                                          steps.corners)
+        for measured in (states, points, soles, corners):
+            measured[:first] = measured[first]
         residuals = np.where(valid, np.linalg.norm(points - positions, axis=-1), np.nan)
         return IKSolution(self.joint_names, states[:, self._q_index], states[:, :7].copy(),
-                          residuals, points, stance, soles, corners, iterations,
-                          tuple(self.free_joints), held)
-
-    def _measure(self, states: np.ndarray):
-        """Target points (T, K, 3), sole positions (T, 2, 3) and corner heights (T, 2, 4)."""
-        import pinocchio
-
-        model, data = self._pinocchio
-        target_ids = [model.getFrameId(_TARGET_LINK.format(k)) for k in range(len(self.frames))]
-        sole_ids = [model.getFrameId(SOLE_FRAMES[side]) for side in SIDES]
-        points = np.empty((len(states), len(self.frames), 3))
-        soles = np.empty((len(states), 2, 3))
-        sole_z_rows = np.empty((len(states), 2, 3))  # third row of each sole's rotation
-        place = pinocchio.updateFramePlacement  # only the frames measured, not all of them
-        for t, q in enumerate(states):
-            pinocchio.forwardKinematics(model, data, q)
-            points[t] = [place(model, data, i).translation for i in target_ids]
-            for s, i in enumerate(sole_ids):
-                pose = place(model, data, i)
-                soles[t, s] = pose.translation
-                sole_z_rows[t, s] = pose.rotation[2]
-        corners = sole_z_rows @ SOLE_CORNERS.T + soles[..., 2:]
-        return points, soles, corners
+                          residuals, points, stance, soles[..., :3].copy(), corners,
+                          iterations, tuple(self.free_joints), held)
 
     def _com_heights(self, solution: IKSolution) -> np.ndarray:
         """(T,) height of the robot's centre of mass above the floor in a solution, m."""
         import pinocchio
 
-        model, data = self._pinocchio
-        q = np.zeros((len(solution.q), model.nq))
+        data = self.model.createData()
+        q = np.zeros((len(solution.q), self.model.nq))
         q[:, :7] = solution.base_pose
         q[:, self._q_index] = solution.q
-        return np.array([pinocchio.centerOfMass(model, data, state)[2] for state in q])
-
-    @functools.cached_property
-    def _pinocchio(self):
-        import pinocchio
-
-        model = pinocchio.buildModelFromXML(self._urdf_text, pinocchio.JointModelFreeFlyer())
-        return model, model.createData()
+        return np.array([pinocchio.centerOfMass(self.model, data, state)[2] for state in q])
 
     def _start(self, targets: np.ndarray, valid: np.ndarray, home: np.ndarray) -> None:
-        """Home pose, turned about z and moved so that its target points best fit ``targets``."""
-        robot = self.robot
-        robot.reset()
-        self._restore_joint_limits()
-        state_q = robot.state.q
-        state_q[self._q_index] = home
-        robot.state.q = state_q
-        robot.update_kinematics()
-        model_points = np.array([self._position(_TARGET_LINK.format(k))
-                                 for k in np.flatnonzero(valid)])
-        yaw, shift = _yaw_fit(model_points, targets[valid])
-        state_q[:3] = shift
-        state_q[3:7] = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
-        robot.state.q = state_q
-        robot.update_kinematics()
-        self.posture_task.set_joints(dict(zip(self.joint_names, home, strict=True)))
-        if self.yaw_task is not None:
-            self.yaw_task.set_joints({name: float(angle) for name, angle, free
-                                      in zip(self.joint_names, home, self._free, strict=True)
-                                      if free and name in YAW_JOINTS})
+        """Home pose, turned about z and moved so that its target points best fit ``targets``;
+        the posture and yaw targets at home."""
+        import pinocchio
 
-    def _position(self, frame: str) -> np.ndarray:
-        return self.robot.get_T_world_frame(frame)[:3, 3]
+        steps, parameters = self._steps, self._steps.parameters
+        state = pinocchio.neutral(self.model)
+        state[self._q_index] = home
+        steps.q[:] = state
+        home_free = state[self._free_q_index]
+        parameters.posture[:] = home_free
+        parameters.yaw_home[:] = home_free
+        parameters.history[0] = 0  # the first frame: posture at home, bounds at the limits
+        parameters.stance_weights[:] = 0.0
+        steps.measure()
+        yaw, shift = _yaw_fit(steps.points[valid], targets[valid])
+        state[:3] = shift
+        state[3:7] = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
+        steps.q[:] = state
 
-    def _set_targets(self, targets: np.ndarray, valid: np.ndarray) -> None:
-        """Point the target tasks at this frame's targets; drop the missing ones."""
-        for k, (task, seen) in enumerate(zip(self.target_tasks, valid.tolist(), strict=True)):
-            if seen:
-                if task is None:
-                    task = self.solver.add_position_task(_TARGET_LINK.format(k), targets[k])
-                    task.configure(f"target_{k}", "soft", float(self.weights[k]))
-                    self.target_tasks[k] = task
-                else:
-                    task.target_world = targets[k]
-            elif task is not None:
-                self.solver.remove_task(task)
-                self.target_tasks[k] = None
-
-    def _regularise(self, previous_states: np.ndarray) -> None:
-        """Pull toward the previous frame moved on at its own speed (a constant-velocity guess):
-        this damps jitter (accelerations) without making smooth motion lag, as a pull toward
-        the previous frame itself would. previous_states: (1 or 2, nq), oldest first."""
-        recent = previous_states[:, self._free_q_index]
-        guess = recent[-1] if len(recent) == 1 else 2.0 * recent[-1] - recent[-2]
-        guess = np.clip(guess, self._free_lower, self._free_upper)
-        # Masked joints do not move, so only the free joints' targets matter.
-        self.posture_task.set_joints(dict(zip(self._free_names, guess.tolist(), strict=True)))
-
-    def _bound_joint_speeds(self, previous_state: np.ndarray, period: float) -> None:
-        """Position bounds for this frame: the joint limits, narrowed to one period of speed.
-
-        Written into the model's (nq,) limit vectors, which placo reads, in one assignment each
-        rather than one ``set_joint_limits`` call per joint; masked joints (infinite reach) and
-        the floating base's entries (unused) keep their limits."""
-        if not self.options.velocity_limits:
-            return
-        reach = self._reach * period
-        model = self.robot.model
-        model.lowerPositionLimit = np.maximum(
-            self._model_lower, np.minimum(previous_state, self._model_upper) - reach)
-        model.upperPositionLimit = np.minimum(
-            self._model_upper, np.maximum(previous_state, self._model_lower) + reach)
-
-    def _restore_joint_limits(self) -> None:
-        model = self.robot.model
-        model.lowerPositionLimit, model.upperPositionLimit = self._model_lower, self._model_upper
-
-    def _reset_tasks(self) -> None:
-        """Remove every per-frame task, so that the next clip starts clean."""
-        for k, task in enumerate(self.target_tasks):
-            if task is not None:
-                self.solver.remove_task(task)
-                self.target_tasks[k] = None
-        for side in SIDES:
-            self._release_foot(side)
-        self._clear_floor()
-        if self.balance_task is not None:
-            self.solver.remove_task(self.balance_task)
-            self.balance_task = None
-        self._restore_joint_limits()
-
-    def _solve_frame(self, stance: np.ndarray, max_steps: int, settle_frames: int) -> int:
-        """QP steps until converged (or out of budget); returns how many were taken."""
-        stance = stance.tolist()
-        for side, in_stance in zip(SIDES, stance, strict=True):
+    def _solve_frame(self, stance: np.ndarray, max_steps: int, settle_frames: int,
+                     locks: list) -> int:
+        """QP steps until converged (or out of budget); returns how many were taken. A foot that
+        touches down is locked where the steps put it, then the frame gets another budget."""
+        steps, parameters = self._steps, self._steps.parameters
+        touching_down = []
+        for s, in_stance in enumerate(stance.tolist()):
             if not in_stance:
-                self._release_foot(side)
-        self._settle_feet(settle_frames)
-        self._level_feet()
-        touching_down = [side for side, in_stance in zip(SIDES, stance, strict=True)
-                         if in_stance and self.stance_tasks[side] is None]
-        self._clear_floor()
-        budget, steps = max_steps, 0
-        # The kinematics are up to date here: ``_start`` and every step end by updating them.
+                locks[s] = None
+                parameters.stance_weights[s] = 0.0
+            elif locks[s] is None:
+                touching_down.append(s)
+        self._settle_feet(locks, settle_frames)
+        floor = parameters.floor_weights
+        floor[:] = 0.0
+        budget, taken = max_steps, 0
+        tolerance = self.options.tolerance
         while True:
-            step = self.solver.solve(True)
-            steps += 1
-            self.robot.update_kinematics()
-            pushed = self._push_corners_up()
-            converged = abs(step).max() < self.options.tolerance
-            if touching_down and (converged or steps >= budget):
-                for side in touching_down:
-                    self._lock_foot(side)
+            steps()
+            taken += 1
+            converged, pushed = steps.status[0] < tolerance, bool(steps.status[1])
+            if pushed:  # a corner went below the floor: its height is weighed from now on
+                floor[:] = steps.floor_weights
+            if touching_down and (converged or taken >= budget):
+                for s in touching_down:
+                    locks[s] = self._lock_foot(s)
                 touching_down = []
-                budget = steps + max_steps
+                budget = taken + max_steps
             elif pushed:
                 continue  # a new floor task needs at least one more step
-            elif converged or steps >= budget:
-                return steps
+            elif converged or taken >= budget:
+                return taken
 
-    def _level_feet(self) -> None:
-        """Aim each level task at its sole's present heading and pitch with zero roll."""
-        for side, task in self.level_tasks.items():
-            fx, fy, fz = self.robot.get_T_world_frame(SOLE_FRAMES[side])[:3, 0].tolist()
-            # across = z × forward, normalised: horizontal; up = forward × across.
-            norm = max(math.hypot(fx, fy), 1e-9)
-            ax, ay = -fy / norm, fx / norm
-            task.R_world_frame = np.array([[fx, ax, -fz * ay],
-                                           [fy, ay, fz * ax],
-                                           [fz, 0.0, fx * ay - fy * ax]])
-            if side in self.pitch_level_tasks:
-                self.pitch_level_tasks[side].R_world_frame = np.array(
-                    [[ay, ax, 0.0], [-ax, ay, 0.0], [0.0, 0.0, 1.0]])  # heading only
-
-    def _push_corners_up(self) -> bool:
-        """Add a floor task for every sole corner below the floor; True if any was added."""
-        pushed = False
-        for side in SIDES:
-            tilt_x, tilt_y, _, height = self.robot.get_T_world_frame(SOLE_FRAMES[side])[2].tolist()
-            if height - abs(tilt_x) * _SOLE_HALF[0] - abs(tilt_y) * _SOLE_HALF[1] >= 0.0:
-                continue  # the lowest corner is on or above the floor
-            for c, (corner_x, corner_y, _) in enumerate(_CORNERS_LIST):
-                if (corner_x * tilt_x + corner_y * tilt_y + height < 0.0
-                        and (side, c) not in self.floor_tasks):
-                    frame, name = self._floor_task_names[side, c]
-                    task = self.solver.add_position_task(frame, _ORIGIN)
-                    task.mask.set_axises("z")
-                    task.configure(name, "soft", self.options.floor_weight)
-                    self.floor_tasks[side, c] = task
-                    pushed = True
-        return pushed
-
-    def _clear_floor(self) -> None:
-        for task in self.floor_tasks.values():
-            self.solver.remove_task(task)
-        self.floor_tasks = {}
-
-    def _lock_foot(self, side: str) -> None:
+    def _lock_foot(self, side: int) -> _FootLock:
         """Hold the sole where it landed, then settle it flat onto the floor (same x, y, yaw).
 
         Settling over ``stance_settle`` seconds rather than at once keeps the joints within
         their speed limits; a sudden flat lock would make the unlimited floating base jump.
         """
-        landed = self.robot.get_T_world_frame(SOLE_FRAMES[side])
+        sole = self._steps.soles[side]
+        landed = np.eye(4)
+        landed[:3, 3], landed[:3, :3] = sole[:3], sole[3:].reshape(3, 3)
         yaw = np.arctan2(landed[1, 0], landed[0, 0])
         flat = np.eye(4)
         flat[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
         flat[:2, 3] = landed[:2, 3]
-        task = self.solver.add_frame_task(SOLE_FRAMES[side], landed)
-        weight = self.options.stance_weight
-        task.configure(f"{side}_stance", "soft", weight, weight)
-        self.stance_tasks[side] = _FootLock(task, landed, flat)
+        parameters = self._steps.parameters
+        parameters.stance_weights[side] = self.options.stance_weight
+        parameters.stance_positions[side] = landed[:3, 3]
+        parameters.stance_rotations[side] = landed[:3, :3]
+        return _FootLock(landed, flat)
 
-    def _settle_feet(self, settle_frames: int) -> None:
+    def _settle_feet(self, locks: list, settle_frames: int) -> None:
         """Move each locked foot's target one frame further from its landing pose to flat."""
         import pinocchio
 
-        for lock in self.stance_tasks.values():
+        parameters = self._steps.parameters
+        for side, lock in enumerate(locks):
             if lock is None:
                 continue
             lock.frames += 1
             if lock.frames > max(1, settle_frames):
                 continue  # settled: the target is already the flat pose
             share = min(1.0, lock.frames / max(1, settle_frames))
-            target = lock.flat.copy()
             turn = pinocchio.log3(lock.flat[:3, :3].T @ lock.landed[:3, :3])
-            target[:3, :3] = lock.flat[:3, :3] @ pinocchio.exp3((1.0 - share) * turn)
-            target[2, 3] = (1.0 - share) * lock.landed[2, 3]
-            lock.task.T_world_frame = target
-
-    def _release_foot(self, side: str) -> None:
-        lock = self.stance_tasks[side]
-        if lock is not None:
-            self.solver.remove_task(lock.task.position())
-            self.solver.remove_task(lock.task.orientation())
-            self.stance_tasks[side] = None
-
+            parameters.stance_rotations[side] = (lock.flat[:3, :3]
+                                                 @ pinocchio.exp3((1.0 - share) * turn))
+            parameters.stance_positions[side] = [*lock.flat[:2, 3],
+                                                 (1.0 - share) * lock.landed[2, 3]]
 
 @dataclass
 class _FootLock:
-    """A stance lock: its frame task, the sole pose at landing and the flat pose it settles to
-    (both (4, 4) in the world), and the frames since landing."""
+    """A stance lock: the sole pose at landing and the flat pose it settles to (both (4, 4) in
+    the world), and the frames since landing."""
 
-    task: object
     landed: np.ndarray
     flat: np.ndarray
     frames: int = 0

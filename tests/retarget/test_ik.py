@@ -17,7 +17,7 @@ from hoap2_description import (
 )
 from hoap2_description.poses import base_pose_on_floor
 from retarget.exceptions import RetargetError
-from retarget.ik import IKOptions, MarkerIK, urdf_with_points
+from retarget.ik import IKOptions, MarkerIK
 
 FRAMES = ("trunk", "left_thigh", "left_shank", "left_foot_link", "left_foot", "left_foot",
           "right_thigh", "right_shank", "right_foot_link", "right_foot", "right_foot", "imu",
@@ -92,13 +92,17 @@ def test_joint_speed_limits_hold_between_frames():
     assert np.max(np.abs(np.diff(without.q, axis=0))) > np.max(VELOCITY_LIMITS) / RATE
 
 
-def test_speed_bounds_are_lifted_after_a_clip():
-    q, base = _swinging_legs(20)
-    ik = MarkerIK(FRAMES, OFFSETS, np.ones(len(FRAMES)), IKOptions(**NO_STANCE))
-    ik.solve(_points(q, base), np.ones((20, len(FRAMES)), bool), RATE, home_pose())
-    index = [ik.robot.get_joint_offset(name) for name in JOINT_NAMES]
-    assert np.array_equal(ik.robot.model.lowerPositionLimit[index], LOWER_LIMITS)
-    assert np.array_equal(ik.robot.model.upperPositionLimit[index], UPPER_LIMITS)
+def test_a_clip_starts_clean_after_another():
+    """Speed bounds, stance locks, floor weights and the posture target of one clip do not
+    carry over to the next."""
+    q, base = _swinging_legs(40)
+    points = _points(q, base)
+    valid = np.ones(points.shape[:2], bool)
+    ik = MarkerIK(FRAMES, OFFSETS, np.ones(len(FRAMES)))
+    first = ik.solve(points, valid, RATE, home_pose())
+    ik.solve(points[::-1] + np.array([0.05, 0.0, -0.02]), valid, RATE, home_pose())
+    again = ik.solve(points, valid, RATE, home_pose())
+    assert np.array_equal(again.q, first.q) and np.array_equal(again.base_pose, first.base_pose)
 
 
 def test_feet_never_go_below_the_floor():
@@ -153,8 +157,7 @@ def test_waist_neck_and_grippers_stay_home_unless_driven():
 
 def test_unknown_frames_and_options_are_named():
     with pytest.raises(RetargetError, match="'left_wing' is not a link"):
-        urdf_with_points("<robot name='r'><link name='a'/></robot>",
-                         {"p": ("left_wing", np.zeros(3))})
+        MarkerIK(("trunk", "left_wing"), np.zeros((2, 3)), np.ones(2))
     with pytest.raises(RetargetError, match=r"unknown IK option.*max_iteratons"):
         IKOptions.from_kwargs(max_iteratons=3)
 
