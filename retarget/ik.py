@@ -22,6 +22,7 @@ Each Gauss–Newton step (kinematics, Jacobian and a daqp QP) is one compiled ca
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -352,6 +353,7 @@ class MarkerIK:
         state[:3] = shift
         state[3:7] = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
         steps.q[:] = state
+        steps.measure()  # the soles, for the first frame's level targets
 
     def _solve_frame(self, stance: np.ndarray, max_steps: int, settle_frames: int,
                      locks: list) -> int:
@@ -366,6 +368,7 @@ class MarkerIK:
             elif locks[s] is None:
                 touching_down.append(s)
         self._settle_feet(locks, settle_frames)
+        self._level_feet()
         floor = parameters.floor_weights
         floor[:] = 0.0
         budget, taken = max_steps, 0
@@ -385,6 +388,20 @@ class MarkerIK:
                 continue  # a new floor task needs at least one more step
             elif converged or taken >= budget:
                 return taken
+
+    def _level_feet(self) -> None:
+        """Aim each sole's level target at its present heading and pitch with zero roll, and
+        its pitch level target at its heading alone (the soles where the last step left them)."""
+        parameters = self._steps.parameters
+        for s in range(2):
+            fx, fy, fz = self._steps.soles[s, 3::3].tolist()  # the sole's forward axis
+            # across = z × forward, normalised: horizontal; up = forward × across.
+            norm = max(math.hypot(fx, fy), 1e-9)
+            ax, ay = -fy / norm, fx / norm
+            parameters.level_rotations[s] = [[fx, ax, -fz * ay], [fy, ay, fz * ax],
+                                             [fz, 0.0, fx * ay - fy * ax]]
+            parameters.pitch_level_rotations[s] = [[ay, ax, 0.0], [-ax, ay, 0.0],
+                                                   [0.0, 0.0, 1.0]]
 
     def _lock_foot(self, side: int) -> _FootLock:
         """Hold the sole where it landed, then settle it flat onto the floor (same x, y, yaw).

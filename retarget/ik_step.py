@@ -13,10 +13,13 @@ a dense QP solved by daqp (casadi's ``conic`` plugin):
 (posture: on the first frame a given one, then the previous frames moved on at constant speed;
 lower, upper: the limits narrowed to one frame's reach from the previous frame)
 
-with the rows: each target point's 3 coordinates, each sole's roll and pitch, each locked
-stance foot's position and orientation, the sole corners' heights and the centre of mass's
-x, y, each times the square root of its weight. Weights, targets and bounds are parameters, so
-one compiled function serves every option and clip of a target layout. The step's C code is
+with the rows: each target point's 3 coordinates, each locked stance foot's position, the sole
+corners' heights and the centre of mass's x, y (their Jacobians by automatic differentiation),
+and the orientation rows of each sole: its level targets (roll; pitch) and its stance lock, an
+error log3(R_target Rᵀ) and the sole's angular velocity Jacobian (as placo's orientation tasks:
+the level rows along one axis of the target frame), each times the square root of its weight.
+Weights, targets and bounds are parameters, so one compiled function serves every option and
+clip of a target layout. The step's C code is
 compiled with the system's C compiler against the daqp library casadi ships, cached under the
 user's cache directory (``cache_dir``) keyed by a hash of the model, the layout, casadi's
 version and this module's source, and called through ctypes without copies; without a
@@ -64,7 +67,8 @@ class StepParameters:
     history (how many of previous, before, the angles (F,) rad one and two frames back, are
     set: 0 on the first frame), posture (F,) rad the posture target on the first frame (after
     it: the previous frames moved on at constant speed) and posture_weight, yaw_home (F,) rad
-    and yaw_weights (F,); level_weight, pitch_level_weight, stance_weights (2,),
+    and yaw_weights (F,); level_weight, pitch_level_weight and their target rotations
+    level_rotations, pitch_level_rotations (2, 3, 3) (left, right sole), stance_weights (2,),
     stance_positions (2, 3) m, stance_rotations (2, 3, 3), floor_weights (2, 4) (per sole
     corner: weight of its height, 0 for none yet) and floor_weight (the weight a corner below
     the floor gets), com_target (2,) m, balance_weight, damping.
@@ -77,6 +81,7 @@ class StepParameters:
             "limits_upper": (n_free,), "reach": (n_free,), "history": (), "previous": (n_free,),
             "before": (n_free,), "posture": (n_free,), "posture_weight": (), "yaw_home": (n_free,),
             "yaw_weights": (n_free,), "level_weight": (), "pitch_level_weight": (),
+            "level_rotations": (2, 3, 3), "pitch_level_rotations": (2, 3, 3),
             "stance_weights": (2,), "stance_positions": (2, 3), "stance_rotations": (2, 3, 3),
             "floor_weights": (2, 4), "floor_weight": (), "com_target": (2,),
             "balance_weight": (), "damping": (),
@@ -212,21 +217,27 @@ class IKStep:
             point = position + rotation @ ca.vertcat(*par["target_offsets"][k])
             rows.append(ca.sqrt(par["target_weights"][k])
                         * (point - ca.vertcat(*par["target_positions"][k])))
+        # Orientation rows: the error is the rotation from the sole to its target,
+        # log3(R_target Rᵀ), and its Jacobian the sole's angular velocity Jacobian, both in the
+        # world for the lock, both along one axis of the target frame for the level tasks.
+        turned = []  # (weighted error (m,), weighted Jacobian (m, nv)) pairs
         for s, side in enumerate(SIDES):
             rotation, position = frame_pose(rotations, positions, SOLE_FRAMES[side])
-            rows.append(ca.sqrt(par["level_weight"]) * ca.atan2(rotation[2, 1], rotation[2, 2]))
-            rows.append(ca.sqrt(par["pitch_level_weight"]) * ca.atan2(
-                -rotation[2, 0], ca.sqrt(rotation[2, 1] ** 2 + rotation[2, 2] ** 2)))
+            at_rest = ca.substitute(rotation, dv, ca.DM.zeros(nv))
+            change = ca.substitute(ca.jacobian(ca.vec(rotation), dv), dv, ca.DM.zeros(nv))
+            local = ca.horzcat(*[_vee(at_rest.T @ ca.reshape(change[:, i], 3, 3))
+                                 for i in range(nv)])  # (3, nv) local angular Jacobian
+            world = at_rest @ local  # (3, nv) world angular Jacobian
+            for weight, target, axis in (
+                    (par["level_weight"], _matrix(par["level_rotations"][s]), 0),
+                    (par["pitch_level_weight"], _matrix(par["pitch_level_rotations"][s]), 1)):
+                error = target.T @ _log3(target @ at_rest.T)
+                turned.append((ca.sqrt(weight) * error[axis],
+                               ca.sqrt(weight) * (target.T @ world)[axis, :]))
             locked = ca.sqrt(par["stance_weights"][s])
-            target = ca.SX(3, 3)
-            for a in range(3):
-                for b in range(3):
-                    target[a, b] = par["stance_rotations"][s][a][b]
             rows.append(locked * (position - ca.vertcat(*par["stance_positions"][s])))
-            turn = target.T @ rotation
-            rows.append(locked * 0.5 * ca.vertcat(turn[2, 1] - turn[1, 2],
-                                                  turn[0, 2] - turn[2, 0],
-                                                  turn[1, 0] - turn[0, 1]))
+            turned.append((locked * _log3(_matrix(par["stance_rotations"][s]) @ at_rest.T),
+                           locked * world))
             for c, corner in enumerate(SOLE_CORNERS):
                 height = (position + rotation @ ca.DM(corner))[2]
                 rows.append(ca.sqrt(par["floor_weights"][s][c]) * height)
@@ -238,8 +249,11 @@ class IKStep:
                     * (com[0:2] - ca.vertcat(*par["com_target"])))
         residual = ca.vertcat(*rows)
         zero = ca.DM.zeros(nv)
-        jacobian = ca.substitute(ca.jacobian(residual, dv), dv, zero)
-        residual = ca.substitute(residual, dv, zero)
+        jacobian = ca.vertcat(ca.substitute(ca.jacobian(residual, dv), dv, zero),
+                              *[jacobian_rows for _, jacobian_rows in turned])
+        # An error toward the target is a negative residual: J dv = error.
+        residual = ca.vertcat(ca.substitute(residual, dv, zero),
+                              *[-error for error, _ in turned])
 
         free_angles = ca.vertcat(*[q[i] for i in free_q])
         limits = ca.vertcat(*par["limits_lower"]), ca.vertcat(*par["limits_upper"])
@@ -315,7 +329,8 @@ class IKStep:
         state = ca.MX.sym("q", self.nq)
         parameters = ca.MX.sym("p", self.parameters.size)
         h, g, lbx, ubx = linearise(state, parameters)
-        move = qp(h=h, g=g, lbx=lbx, ubx=ubx)["x"]
+        # daqp meets the bounds to its tolerance (~1e-6); projecting onto them keeps them hard.
+        move = ca.fmin(ca.fmax(qp(h=h, g=g, lbx=lbx, ubx=ubx)["x"], lbx), ubx)
         stepped = integrate(state, move)
         points, soles, corners, pushed, floor = measure(stepped, parameters)
         step = ca.Function(FUNCTION_NAME, [state, parameters],
@@ -415,6 +430,31 @@ def _axis_rotation(axis: int, angle):
     i, j = [(1, 2), (2, 0), (0, 1)][axis]
     rotation[i, i], rotation[i, j], rotation[j, i], rotation[j, j] = c, -s, s, c
     return rotation
+
+
+def _matrix(rows):
+    """A 3 × 3 SX matrix from nested lists of entries."""
+    import casadi as ca
+
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+def _vee(m):
+    """The vector of the skew-symmetric part of a 3 × 3 matrix (of an angular velocity's)."""
+    import casadi as ca
+
+    return ca.vertcat(m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]) / 2
+
+
+def _log3(rotation):
+    """The rotation vector of a rotation matrix (as pinocchio.log3, away from a half turn)."""
+    import casadi as ca
+
+    cosine = ca.fmin(1.0, ca.fmax(-1.0, (rotation[0, 0] + rotation[1, 1] + rotation[2, 2] - 1) / 2))
+    angle = ca.acos(cosine)
+    small = angle < 1e-4
+    ratio = ca.if_else(small, 1 + angle**2 / 6, angle / ca.sin(ca.if_else(small, 1.0, angle)))
+    return ratio * _vee(rotation)
 
 
 def _skew(v):

@@ -61,14 +61,18 @@ def _parameters(step: IKStep, model, q: np.ndarray) -> None:
     p.stance_weights[:] = [3.0, 0.0]
     p.stance_positions[:] = step.soles[:, :3] + 0.004
     p.stance_rotations[:] = pin.rpy.rpyToMatrix(0.02, 0.03, 0.25)
+    for s in range(2):
+        rotation = step.soles[s, 3:].reshape(3, 3)
+        p.level_rotations[s] = pin.rpy.rpyToMatrix(0.0, 0.1, 0.2 + s) @ rotation
+        p.pitch_level_rotations[s] = pin.rpy.rpyToMatrix(0.05, 0.0, 0.3) @ rotation
     p.floor_weights[:] = [[1.0, 0.0, 2.0, 0.0], [0.0, 0.5, 0.0, 0.0]]
     p.com_target[:] = [0.01, -0.02]
     p.balance_weight[0] = 0.7
     p.damping[0] = 1e-3
 
 
-def _residuals(model, data, q: np.ndarray, step: IKStep) -> np.ndarray:
-    """The weighted residual rows of the step's least squares, with Pinocchio."""
+def _position_rows(model, data, q: np.ndarray, step: IKStep) -> np.ndarray:
+    """The weighted residual rows of the step's least squares but the orientation ones."""
     p = step.parameters
     pin.framesForwardKinematics(model, data, q)
     rows = []
@@ -77,20 +81,34 @@ def _residuals(model, data, q: np.ndarray, step: IKStep) -> np.ndarray:
         rows.extend(np.sqrt(p.target_weights[k]) * (point - p.target_positions[k]))
     for s, side in enumerate(SIDES):
         pose = data.oMf[model.getFrameId(SOLE_FRAMES[side])]
-        rotation, position = pose.rotation, pose.translation
-        rows.append(np.sqrt(p.level_weight[0]) * np.arctan2(rotation[2, 1], rotation[2, 2]))
-        rows.append(np.sqrt(p.pitch_level_weight[0]) * np.arctan2(
-            -rotation[2, 0], np.hypot(rotation[2, 1], rotation[2, 2])))
-        locked = np.sqrt(p.stance_weights[s])
-        rows.extend(locked * (position - p.stance_positions[s]))
-        turn = p.stance_rotations[s].T @ rotation
-        rows.extend(locked * 0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0],
-                                             turn[1, 0] - turn[0, 1]]))
+        rows.extend(np.sqrt(p.stance_weights[s]) * (pose.translation - p.stance_positions[s]))
         for c, corner in enumerate(SOLE_CORNERS):
-            rows.append(np.sqrt(p.floor_weights[s, c]) * (position + rotation @ corner)[2])
+            rows.append(np.sqrt(p.floor_weights[s, c]) * pose.act(corner)[2])
     com = pin.centerOfMass(model, data, q)
     rows.extend(np.sqrt(p.balance_weight[0]) * (com[:2] - p.com_target))
     return np.array(rows)
+
+
+def _sole_rotations(model, data, q: np.ndarray) -> list[np.ndarray]:
+    pin.framesForwardKinematics(model, data, q)
+    return [data.oMf[model.getFrameId(SOLE_FRAMES[side])].rotation.copy() for side in SIDES]
+
+
+def _orientation_rows(step: IKStep, rotations, angular) -> tuple[np.ndarray, np.ndarray]:
+    """Residual (errors toward the targets, negated) and Jacobian rows of the level and lock
+    tasks, from the soles' rotations and (3, n) world angular Jacobians."""
+    p = step.parameters
+    values, rows = [], []
+    for s in range(2):
+        for weight, target, axis in ((p.level_weight[0], p.level_rotations[s], 0),
+                                     (p.pitch_level_weight[0], p.pitch_level_rotations[s], 1)):
+            error = target.T @ pin.log3(target @ rotations[s].T)
+            values.append(-np.sqrt(weight) * error[axis])
+            rows.append(np.sqrt(weight) * (target.T @ angular[s])[axis])
+        locked = np.sqrt(p.stance_weights[s])
+        values.extend(-locked * pin.log3(p.stance_rotations[s] @ rotations[s].T))
+        rows.extend(locked * angular[s])
+    return np.array(values), np.array(rows)
 
 
 def test_measured_points_soles_and_corners_match_pinocchio(model, step):
@@ -112,21 +130,29 @@ def test_measured_points_soles_and_corners_match_pinocchio(model, step):
 
 
 def test_step_is_the_gauss_newton_step_of_finite_difference_jacobians(model, step):
-    """The compiled Jacobian (through the step it takes) against central differences."""
+    """The compiled Jacobians (through the step they make) against central differences: of the
+    residuals, and of the soles' rotations (angular velocity) for the orientation rows."""
     data = model.createData()
     q = _pose(model)
     _parameters(step, model, q)
     v_index = [0, 1, 2, 3, 4, 5] + [model.joints[model.getJointId(n)].idx_v for n in FREE]
     q_index = [model.joints[model.getJointId(n)].idx_q for n in FREE]
-    residual = _residuals(model, data, q, step)
-    jacobian = np.empty((len(residual), len(v_index)))
     epsilon = 1e-6
+    positions = np.empty((len(_position_rows(model, data, q, step)), len(v_index)))
+    angular = np.empty((2, 3, len(v_index)))
     for column, v in enumerate(v_index):
         tangent = np.zeros(model.nv)
         tangent[v] = epsilon
-        jacobian[:, column] = (_residuals(model, data, pin.integrate(model, q, tangent), step)
-                               - _residuals(model, data, pin.integrate(model, q, -tangent),
-                                            step)) / (2 * epsilon)
+        ahead, behind = pin.integrate(model, q, tangent), pin.integrate(model, q, -tangent)
+        positions[:, column] = (_position_rows(model, data, ahead, step)
+                                - _position_rows(model, data, behind, step)) / (2 * epsilon)
+        for s, (after, before) in enumerate(zip(_sole_rotations(model, data, ahead),
+                                                _sole_rotations(model, data, behind),
+                                                strict=True)):
+            angular[s, :, column] = pin.log3(after @ before.T) / (2 * epsilon)
+    turned, turned_rows = _orientation_rows(step, _sole_rotations(model, data, q), angular)
+    residual = np.r_[_position_rows(model, data, q, step), turned]
+    jacobian = np.vstack([positions, turned_rows])
     p = step.parameters
     free = q[q_index]
     posture = np.clip(2 * p.previous - p.before, p.limits_lower, p.limits_upper)
