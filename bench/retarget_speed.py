@@ -1,5 +1,5 @@
-"""Retargeting speed on one core: our placo marker IK against mink on the same per-frame targets,
-and the ``retarget`` command's start-up.
+"""Retargeting speed on one core: our marker IK against mink on the same per-frame targets, and
+the ``retarget`` command's start-up.
 
 For every recording in ../shared/data/mocap the targets are built once (reader, marker set,
 foot calibration, segment scaling, floor registration, as ``retarget_file`` does); then both
@@ -7,8 +7,10 @@ solvers run on them, pinned to one core, timed as CPU time (``time.process_time`
 work on the machine does not count (it still slows the core's caches: the load average is
 printed):
 
-- ours: ``retarget.ik.MarkerIK`` (placo QP; joint and speed limits, stance-foot locks, floor,
-  regularisation; warm-started, at most ``max_iterations`` QP steps a frame);
+- ours: ``retarget.ik.MarkerIK`` (each Gauss–Newton step one compiled call: kinematics,
+  Jacobian and a daqp QP, ``retarget.ik_step``; joint and speed limits, stance-foot locks,
+  floor, regularisation; warm-started, at most ``max_iterations`` QP steps a frame; the step is
+  compiled, or found in the cache, before the timing);
 - mink (the IK under GMR, which reports 35-70 frames/s for its whole pipeline): one position
   ``FrameTask`` per target site, a damping task, configuration and velocity limits, ``daqp``,
   warm-started from the previous frame, ``MINK_STEPS`` steps of dt = 1/``MINK_STEPS`` of a

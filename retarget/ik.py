@@ -22,7 +22,6 @@ Each Gauss–Newton step (kinematics, Jacobian and a daqp QP) is one compiled ca
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -300,7 +299,6 @@ class MarkerIK:
         self._start(positions[first], used[first], home)
         parameters.balance_weight[0] = self.options.balance_weight if support is not None else 0.0
         parameters.reach[:] = self._free_speed / rate if self.options.velocity_limits else np.inf
-        free = self._free_q_index
         for t in range(first, n_frames):
             if not held[t]:
                 parameters.target_positions[:] = followed[t]
@@ -309,9 +307,9 @@ class MarkerIK:
                     parameters.com_target[:] = support[t]
                 if t > first:  # the posture target and the speed bounds follow the last frames
                     parameters.history[0] = min(2, t - first)
-                    parameters.previous[:] = states[t - 1, free]
+                    parameters.previous[:] = states[t - 1]
                     if t - 2 >= first:
-                        parameters.before[:] = states[t - 2, free]
+                        parameters.before[:] = states[t - 2]
                 budget = (self.options.max_iterations if t > first
                           else self.options.first_frame_iterations)
                 iterations[t] = self._solve_frame(stance[t], budget, settle_frames, locks)
@@ -368,7 +366,8 @@ class MarkerIK:
             elif locks[s] is None:
                 touching_down.append(s)
         self._settle_feet(locks, settle_frames)
-        self._level_feet()
+        # The level targets: the soles' headings (and pitch) where the last step left them.
+        parameters.level_forward[:] = steps.soles[:, 3::3]
         floor = parameters.floor_weights
         floor[:] = 0.0
         budget, taken = max_steps, 0
@@ -388,20 +387,6 @@ class MarkerIK:
                 continue  # a new floor task needs at least one more step
             elif converged or taken >= budget:
                 return taken
-
-    def _level_feet(self) -> None:
-        """Aim each sole's level target at its present heading and pitch with zero roll, and
-        its pitch level target at its heading alone (the soles where the last step left them)."""
-        parameters = self._steps.parameters
-        for s in range(2):
-            fx, fy, fz = self._steps.soles[s, 3::3].tolist()  # the sole's forward axis
-            # across = z × forward, normalised: horizontal; up = forward × across.
-            norm = max(math.hypot(fx, fy), 1e-9)
-            ax, ay = -fy / norm, fx / norm
-            parameters.level_rotations[s] = [[fx, ax, -fz * ay], [fy, ay, fz * ax],
-                                             [fz, 0.0, fx * ay - fy * ax]]
-            parameters.pitch_level_rotations[s] = [[ay, ax, 0.0], [-ax, ay, 0.0],
-                                                   [0.0, 0.0, 1.0]]
 
     def _lock_foot(self, side: int) -> _FootLock:
         """Hold the sole where it landed, then settle it flat onto the floor (same x, y, yaw).

@@ -2,7 +2,7 @@
 
 ``IKStep(model, target_frames, free_joints, urdf_text)`` builds, from a Pinocchio model of the
 robot (a floating base and revolute joints), the forward kinematics of the target points, the
-soles, their corners and the centre of mass as a casadi SX graph, its Jacobian in the tangent
+soles, their corners and the centre of mass as a casadi SX graph, their Jacobians in the tangent
 space (the base's 6 local velocities, then the free joints) and one damped Gauss–Newton step,
 a dense QP solved by daqp (casadi's ``conic`` plugin):
 
@@ -14,10 +14,11 @@ a dense QP solved by daqp (casadi's ``conic`` plugin):
 lower, upper: the limits narrowed to one frame's reach from the previous frame)
 
 with the rows: each target point's 3 coordinates, each locked stance foot's position, the sole
-corners' heights and the centre of mass's x, y (their Jacobians by automatic differentiation),
-and the orientation rows of each sole: its level targets (roll; pitch) and its stance lock, an
-error log3(R_target Rᵀ) and the sole's angular velocity Jacobian (as placo's orientation tasks:
-the level rows along one axis of the target frame), each times the square root of its weight.
+corners' heights and the centre of mass's x, y (with their geometric Jacobians: the base's
+twist, each joint's axis × lever), and the orientation rows of each sole, its level targets
+(roll; pitch) and its stance lock: an error log3(R_target Rᵀ) and the sole's angular velocity
+Jacobian (as placo's orientation tasks; the level rows along one axis of the target frame),
+each row times the square root of its weight.
 Weights, targets and bounds are parameters, so one compiled function serves every option and
 clip of a target layout. The step's C code is
 compiled with the system's C compiler against the daqp library casadi ships, cached under the
@@ -64,24 +65,25 @@ class StepParameters:
     target_positions (K, 3) m, target_offsets (K, 3) m (each point in its link frame),
     target_weights (K,) (0: not followed this frame); for the F free joints: limits_lower,
     limits_upper (F,) rad, reach (F,) rad a joint may move in one frame (inf: no speed limit),
-    history (how many of previous, before, the angles (F,) rad one and two frames back, are
-    set: 0 on the first frame), posture (F,) rad the posture target on the first frame (after
+    history (how many of previous, before, the (nq,) configurations one and two frames back,
+    are set: 0 on the first frame), posture (F,) rad the posture target on the first frame (after
     it: the previous frames moved on at constant speed) and posture_weight, yaw_home (F,) rad
-    and yaw_weights (F,); level_weight, pitch_level_weight and their target rotations
-    level_rotations, pitch_level_rotations (2, 3, 3) (left, right sole), stance_weights (2,),
+    and yaw_weights (F,); level_weight, pitch_level_weight and level_forward (2, 3) each sole's
+    forward axis at the frame's start (the level targets keep its heading, and for the roll its
+    pitch), stance_weights (2,),
     stance_positions (2, 3) m, stance_rotations (2, 3, 3), floor_weights (2, 4) (per sole
     corner: weight of its height, 0 for none yet) and floor_weight (the weight a corner below
     the floor gets), com_target (2,) m, balance_weight, damping.
     """
 
-    def __init__(self, n_targets: int, n_free: int):
+    def __init__(self, n_targets: int, n_free: int, nq: int):
         shapes = {
             "target_positions": (n_targets, 3), "target_offsets": (n_targets, 3),
             "target_weights": (n_targets,), "limits_lower": (n_free,),
-            "limits_upper": (n_free,), "reach": (n_free,), "history": (), "previous": (n_free,),
-            "before": (n_free,), "posture": (n_free,), "posture_weight": (), "yaw_home": (n_free,),
+            "limits_upper": (n_free,), "reach": (n_free,), "history": (), "previous": (nq,),
+            "before": (nq,), "posture": (n_free,), "posture_weight": (), "yaw_home": (n_free,),
             "yaw_weights": (n_free,), "level_weight": (), "pitch_level_weight": (),
-            "level_rotations": (2, 3, 3), "pitch_level_rotations": (2, 3, 3),
+            "level_forward": (2, 3),
             "stance_weights": (2,), "stance_positions": (2, 3), "stance_rotations": (2, 3, 3),
             "floor_weights": (2, 4), "floor_weight": (), "com_target": (2,),
             "balance_weight": (), "damping": (),
@@ -127,7 +129,8 @@ class IKStep:
         self.nq = model.nq
         self.target_frames = tuple(target_frames)
         self.free_joints = tuple(free_joints)
-        self.parameters = StepParameters(len(self.target_frames), len(self.free_joints))
+        self.parameters = StepParameters(len(self.target_frames), len(self.free_joints),
+                                         model.nq)
         self.q = np.zeros(self.nq)
         """(nq,) the configuration the step starts from and ends at (updated in place)."""
         self.status = np.zeros(2)
@@ -170,7 +173,6 @@ class IKStep:
         nv = 6 + n_free
         q = ca.SX.sym("q", self.nq)
         p = ca.SX.sym("p", self.parameters.size)
-        dv = ca.SX.sym("dv", nv)
         par = self.parameters.symbolic(p)
         free_q = [model.joints[model.getJointId(name)].idx_q for name in self.free_joints]
 
@@ -201,63 +203,91 @@ class IKStep:
                 ca.horzcat(2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
             return rotation, config[0:3]
 
-        # The configuration moved by dv, to first order in the base's rotation: the Jacobian at
-        # dv = 0 is the exact one (R (I + [ω]×) and R exp([ω]×) agree to first order).
         base_rotation, base_position = base_of(q)
-        moved = ca.SX(q)
-        for i, index in enumerate(free_q):
-            moved[index] = q[index] + dv[6 + i]
-        rotations, positions = kinematics(
-            moved, base_rotation @ (ca.SX.eye(3) + _skew(dv[3:6])),
-            base_position + base_rotation @ dv[0:3])
+        rotations, positions = kinematics(q, base_rotation, base_position)
+        column = {model.getJointId(name): 6 + i for i, name in enumerate(self.free_joints)}
+        axes = {j: rotations[j][:, _AXES[model.joints[j].shortname()]] for j in column}
 
-        rows = []
+        def chain(j):
+            """The free joints between the root and joint j (ids)."""
+            ids = []
+            while j > 1:
+                if j in column:
+                    ids.append(j)
+                j = model.parents[j]
+            return ids
+
+        def point_jacobian(point, j):
+            """(3, nv) d point / d (base twist, free joints) of a point moved by joint j: the
+            base's local linear and angular velocity, then each joint's axis × lever."""
+            jacobian = ca.SX(3, nv)
+            jacobian[:, 0:3] = base_rotation
+            jacobian[:, 3:6] = -_skew(point - base_position) @ base_rotation
+            for i in chain(j):
+                jacobian[:, column[i]] = ca.cross(axes[i], point - positions[i])
+            return jacobian
+
+        def angular_jacobian(j):
+            """(3, nv) world angular velocity of joint j's frame per (base twist, free joints)."""
+            jacobian = ca.SX(3, nv)
+            jacobian[:, 3:6] = base_rotation
+            for i in chain(j):
+                jacobian[:, column[i]] = axes[i]
+            return jacobian
+
+        values, jacobians = [], []  # weighted residual rows and their Jacobians
+
+        def add(weight, residual, jacobian):
+            values.append(ca.sqrt(weight) * residual)
+            jacobians.append(ca.sqrt(weight) * jacobian)
+
         for k, name in enumerate(self.target_frames):
             rotation, position = frame_pose(rotations, positions, name)
             point = position + rotation @ ca.vertcat(*par["target_offsets"][k])
-            rows.append(ca.sqrt(par["target_weights"][k])
-                        * (point - ca.vertcat(*par["target_positions"][k])))
+            add(par["target_weights"][k], point - ca.vertcat(*par["target_positions"][k]),
+                point_jacobian(point, model.frames[model.getFrameId(name)].parentJoint))
         # Orientation rows: the error is the rotation from the sole to its target,
         # log3(R_target Rᵀ), and its Jacobian the sole's angular velocity Jacobian, both in the
-        # world for the lock, both along one axis of the target frame for the level tasks.
-        turned = []  # (weighted error (m,), weighted Jacobian (m, nv)) pairs
+        # world for the lock, both along one axis of the target frame for the level tasks. An
+        # error toward the target is a negative residual (J dv = error).
         for s, side in enumerate(SIDES):
             rotation, position = frame_pose(rotations, positions, SOLE_FRAMES[side])
-            at_rest = ca.substitute(rotation, dv, ca.DM.zeros(nv))
-            change = ca.substitute(ca.jacobian(ca.vec(rotation), dv), dv, ca.DM.zeros(nv))
-            local = ca.horzcat(*[_vee(at_rest.T @ ca.reshape(change[:, i], 3, 3))
-                                 for i in range(nv)])  # (3, nv) local angular Jacobian
-            world = at_rest @ local  # (3, nv) world angular Jacobian
-            for weight, target, axis in (
-                    (par["level_weight"], _matrix(par["level_rotations"][s]), 0),
-                    (par["pitch_level_weight"], _matrix(par["pitch_level_rotations"][s]), 1)):
-                error = target.T @ _log3(target @ at_rest.T)
-                turned.append((ca.sqrt(weight) * error[axis],
-                               ca.sqrt(weight) * (target.T @ world)[axis, :]))
-            locked = ca.sqrt(par["stance_weights"][s])
-            rows.append(locked * (position - ca.vertcat(*par["stance_positions"][s])))
-            turned.append((locked * _log3(_matrix(par["stance_rotations"][s]) @ at_rest.T),
-                           locked * world))
+            joint = model.frames[model.getFrameId(SOLE_FRAMES[side])].parentJoint
+            angular = angular_jacobian(joint)
+            level, pitch_level = _level_targets(*par["level_forward"][s])
+            for weight, target, axis in ((par["level_weight"], level, 0),
+                                         (par["pitch_level_weight"], pitch_level, 1)):
+                error = target.T @ _log3(target @ rotation.T)
+                add(weight, -error[axis], (target.T @ angular)[axis, :])
+            locked = par["stance_weights"][s]
+            add(locked, position - ca.vertcat(*par["stance_positions"][s]),
+                point_jacobian(position, joint))
+            add(locked, -_log3(_matrix(par["stance_rotations"][s]) @ rotation.T), angular)
             for c, corner in enumerate(SOLE_CORNERS):
-                height = (position + rotation @ ca.DM(corner))[2]
-                rows.append(ca.sqrt(par["floor_weights"][s][c]) * height)
-        mass = sum(model.inertias[j].mass for j in range(1, model.njoints))
-        com = sum(model.inertias[j].mass
-                  * (positions[j] + rotations[j] @ ca.DM(model.inertias[j].lever))
-                  for j in range(1, model.njoints)) / mass
-        rows.append(ca.sqrt(par["balance_weight"])
-                    * (com[0:2] - ca.vertcat(*par["com_target"])))
-        residual = ca.vertcat(*rows)
-        zero = ca.DM.zeros(nv)
-        jacobian = ca.vertcat(ca.substitute(ca.jacobian(residual, dv), dv, zero),
-                              *[jacobian_rows for _, jacobian_rows in turned])
-        # An error toward the target is a negative residual: J dv = error.
-        residual = ca.vertcat(ca.substitute(residual, dv, zero),
-                              *[-error for error, _ in turned])
+                point = position + rotation @ ca.DM(corner)
+                add(par["floor_weights"][s][c], point[2], point_jacobian(point, joint)[2, :])
+        # The centre of mass moves with a joint as the mass beyond it does.
+        masses = [model.inertias[j].mass for j in range(model.njoints)]
+        centres = [None] + [positions[j] + rotations[j] @ ca.DM(model.inertias[j].lever)
+                            for j in range(1, model.njoints)]
+        total = sum(masses[1:])
+        com = sum(masses[j] * centres[j] for j in range(1, model.njoints)) / total
+        com_jacobian = ca.SX(3, nv)
+        com_jacobian[:, 0:3] = base_rotation
+        com_jacobian[:, 3:6] = -_skew(com - base_position) @ base_rotation
+        for i in column:
+            beyond = [j for j in range(1, model.njoints) if i in chain(j)]
+            mass = sum(masses[j] for j in beyond)
+            moment = sum(masses[j] * centres[j] for j in beyond)
+            com_jacobian[:, column[i]] = ca.cross(axes[i], moment - mass * positions[i]) / total
+        add(par["balance_weight"], com[0:2] - ca.vertcat(*par["com_target"]),
+            com_jacobian[0:2, :])
+        residual, jacobian = ca.vertcat(*values), ca.vertcat(*jacobians)
 
         free_angles = ca.vertcat(*[q[i] for i in free_q])
         limits = ca.vertcat(*par["limits_lower"]), ca.vertcat(*par["limits_upper"])
-        previous, before = ca.vertcat(*par["previous"]), ca.vertcat(*par["before"])
+        previous = ca.vertcat(*[par["previous"][i] for i in free_q])
+        before = ca.vertcat(*[par["before"][i] for i in free_q])
         history = par["history"]
         # After the first frame: the posture target is the previous frames moved on at constant
         # speed, and the bounds are the limits narrowed to one frame's reach from the previous.
@@ -271,7 +301,9 @@ class IKStep:
                              ca.fmin(limits[1], ca.fmax(previous, limits[0]) + reach), limits[1]))
         posture_weight, yaw_weights = par["posture_weight"], ca.vertcat(*par["yaw_weights"])
         diagonal = ca.vertcat(ca.DM.zeros(6), posture_weight + yaw_weights) + par["damping"]
-        hessian = jacobian.T @ jacobian + ca.diag(diagonal)
+        # JᵀJ's upper triangle only (the lower one is never built), mirrored.
+        upper_half = ca.triu(jacobian.T @ jacobian)
+        hessian = upper_half + ca.triu(upper_half, False).T + ca.diag(diagonal)
         gradient = jacobian.T @ residual + ca.vertcat(
             ca.DM.zeros(6),
             posture_weight * (free_angles - posture)
@@ -307,8 +339,6 @@ class IKStep:
             stepped[index] = q[index] + step[6 + i]
         integrate = ca.Function("integrate", [q, step], [stepped])
 
-        base_rotation, base_position = base_of(q)
-        rotations, positions = kinematics(q, base_rotation, base_position)
         points, soles, corners = [], [], []
         for k, name in enumerate(self.target_frames):
             rotation, position = frame_pose(rotations, positions, name)
@@ -437,6 +467,18 @@ def _matrix(rows):
     import casadi as ca
 
     return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+def _level_targets(fx, fy, fz):
+    """The level targets of a sole whose forward axis is (fx, fy, fz): its heading and pitch
+    with no roll, and its heading alone (3 × 3 rotations). across = z × forward, normalised:
+    horizontal; up = forward × across."""
+    import casadi as ca
+
+    norm = ca.fmax(ca.sqrt(fx**2 + fy**2), 1e-9)
+    ax, ay = -fy / norm, fx / norm
+    return (_matrix([[fx, ax, -fz * ay], [fy, ay, fz * ax], [fz, 0, fx * ay - fy * ax]]),
+            _matrix([[ay, ax, 0], [-ax, ay, 0], [0, 0, 1]]))
 
 
 def _vee(m):

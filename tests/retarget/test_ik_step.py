@@ -52,8 +52,10 @@ def _parameters(step: IKStep, model, q: np.ndarray) -> None:
     p.reach[:] = np.inf
     free = [model.joints[model.getJointId(n)].idx_q for n in FREE]
     p.history[0] = 2
-    p.previous[:] = q[free] + 0.01
-    p.before[:] = q[free] - 0.01
+    p.previous[:] = q
+    p.previous[free] += 0.01
+    p.before[:] = q
+    p.before[free] -= 0.01
     p.posture_weight[0] = 0.3
     p.yaw_home[:] = q[free] + 0.05
     p.yaw_weights[:] = RNG.uniform(0.0, 0.2, len(FREE))
@@ -61,10 +63,8 @@ def _parameters(step: IKStep, model, q: np.ndarray) -> None:
     p.stance_weights[:] = [3.0, 0.0]
     p.stance_positions[:] = step.soles[:, :3] + 0.004
     p.stance_rotations[:] = pin.rpy.rpyToMatrix(0.02, 0.03, 0.25)
-    for s in range(2):
-        rotation = step.soles[s, 3:].reshape(3, 3)
-        p.level_rotations[s] = pin.rpy.rpyToMatrix(0.0, 0.1, 0.2 + s) @ rotation
-        p.pitch_level_rotations[s] = pin.rpy.rpyToMatrix(0.05, 0.0, 0.3) @ rotation
+    for s in range(2):  # the sole's forward axis, turned and tilted
+        p.level_forward[s] = pin.rpy.rpyToMatrix(0.0, 0.1, 0.2 + s) @ step.soles[s, 3::3]
     p.floor_weights[:] = [[1.0, 0.0, 2.0, 0.0], [0.0, 0.5, 0.0, 0.0]]
     p.com_target[:] = [0.01, -0.02]
     p.balance_weight[0] = 0.7
@@ -94,14 +94,25 @@ def _sole_rotations(model, data, q: np.ndarray) -> list[np.ndarray]:
     return [data.oMf[model.getFrameId(SOLE_FRAMES[side])].rotation.copy() for side in SIDES]
 
 
+def _level_targets(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A sole's level targets from its forward axis: heading and pitch without roll (columns
+    forward, across, up), and heading alone."""
+    across = np.cross([0.0, 0.0, 1.0], forward)
+    across /= np.linalg.norm(across)
+    heading = np.cross(across, [0.0, 0.0, 1.0])
+    return (np.column_stack([forward, across, np.cross(forward, across)]),
+            np.column_stack([heading, across, [0.0, 0.0, 1.0]]))
+
+
 def _orientation_rows(step: IKStep, rotations, angular) -> tuple[np.ndarray, np.ndarray]:
     """Residual (errors toward the targets, negated) and Jacobian rows of the level and lock
     tasks, from the soles' rotations and (3, n) world angular Jacobians."""
     p = step.parameters
     values, rows = [], []
     for s in range(2):
-        for weight, target, axis in ((p.level_weight[0], p.level_rotations[s], 0),
-                                     (p.pitch_level_weight[0], p.pitch_level_rotations[s], 1)):
+        level, pitch_level = _level_targets(p.level_forward[s])
+        for weight, target, axis in ((p.level_weight[0], level, 0),
+                                     (p.pitch_level_weight[0], pitch_level, 1)):
             error = target.T @ pin.log3(target @ rotations[s].T)
             values.append(-np.sqrt(weight) * error[axis])
             rows.append(np.sqrt(weight) * (target.T @ angular[s])[axis])
@@ -155,7 +166,8 @@ def test_step_is_the_gauss_newton_step_of_finite_difference_jacobians(model, ste
     jacobian = np.vstack([positions, turned_rows])
     p = step.parameters
     free = q[q_index]
-    posture = np.clip(2 * p.previous - p.before, p.limits_lower, p.limits_upper)
+    posture = np.clip(2 * p.previous[q_index] - p.before[q_index], p.limits_lower,
+                      p.limits_upper)
     diagonal = np.r_[np.zeros(6), p.posture_weight[0] + p.yaw_weights] + p.damping[0]
     hessian = jacobian.T @ jacobian + np.diag(diagonal)
     gradient = jacobian.T @ residual + np.r_[
@@ -175,7 +187,7 @@ def test_step_keeps_the_joint_and_speed_bounds(model, step):
     p = step.parameters
     p.target_positions[:] += [0.3, -0.2, 0.4]  # far away: the bounds must hold the joints
     free = [model.joints[model.getJointId(n)].idx_q for n in FREE]
-    p.previous[:] = q[free]
+    p.previous[:] = q
     p.reach[:] = 0.01
     p.limits_lower[:] = q[free] - 0.02
     p.limits_upper[:] = q[free] + 0.005
