@@ -22,8 +22,8 @@ each row times the square root of its weight.
 Weights, targets and bounds are parameters, so one compiled function serves every option and
 clip of a target layout. The step's C code is
 compiled with the system's C compiler against the daqp library casadi ships, cached under the
-user's cache directory (``cache_dir``) keyed by a hash of the model, the layout, casadi's
-version and this module's source, and called through ctypes without copies; without a
+user's cache directory (``cache_dir``) keyed by a hash of the model, the layout, casadi's and
+Pinocchio's versions and this module's source, and called through ctypes without copies; without a
 compiler it runs in casadi's virtual machine (same results, slower).
 
 Input: ``q`` (nq,) Pinocchio configuration (base x, y, z m, quaternion x, y, z, w, joints rad)
@@ -148,7 +148,7 @@ class IKStep:
         self._model = model
         key = hashlib.sha256("\n".join([
             Path(__file__).read_text(), urdf_text, repr(self.target_frames),
-            repr(self.free_joints), _casadi_version()]).encode()).hexdigest()
+            repr(self.free_joints), *_versions()]).encode()).hexdigest()
         self._call, self._measure = (self._compiled(cache_dir() / f"{key}.so")
                                      or self._virtual_machine())
 
@@ -373,11 +373,18 @@ class IKStep:
 
     def _compiled(self, library: Path):
         """The step's and the measurement's calls from the compiled library at ``library``,
-        compiled first if not there; ``None`` when no C compiler is found or compiling fails."""
-        if not library.exists() and not self._compile(library):
-            return None
-        loaded = ctypes.CDLL(str(library))
-        return self._bind(loaded, FUNCTION_NAME), self._bind(loaded, f"{FUNCTION_NAME}_measure")
+        compiled first if not there (or not loadable); ``None`` when no C compiler is found or
+        compiling fails."""
+        for attempt in range(2):
+            if (attempt or not library.exists()) and not self._compile(library):
+                return None
+            try:
+                loaded = ctypes.CDLL(str(library))
+            except OSError:  # a damaged cache entry: built again
+                continue
+            return (self._bind(loaded, FUNCTION_NAME),
+                    self._bind(loaded, f"{FUNCTION_NAME}_measure"))
+        return None
 
     def _compile(self, library: Path) -> bool:
         """Generate the C source and compile it into ``library`` (written whole or not at all);
@@ -506,10 +513,11 @@ def _skew(v):
                       ca.horzcat(-v[1], v[0], 0))
 
 
-def _casadi_version() -> str:
+def _versions() -> tuple[str, str]:
+    """casadi's and Pinocchio's versions (the code generator, the model's parser)."""
     from importlib.metadata import version
 
-    return version("casadi")
+    return version("casadi"), version("pin")
 
 
 def cache_dir() -> Path:

@@ -243,3 +243,20 @@ def test_compiled_step_is_cached_and_reused(model, step, monkeypatch):
 
     monkeypatch.setattr(IKStep, "_compile", no_compiling)
     IKStep(model, FRAMES, FREE, URDF_PATH.read_text())
+
+
+def test_a_damaged_cache_entry_is_built_again(model, step, tmp_path, monkeypatch):
+    damaged = []
+    for library in ik_step.cache_dir().glob("*.so"):  # the fixture's library among them
+        (tmp_path / library.name).write_bytes(b"not a library")
+        damaged.append(tmp_path / library.name)
+    monkeypatch.setenv(ik_step.CACHE_ENV, str(tmp_path))
+    rebuilt = IKStep(model, FRAMES, FREE, URDF_PATH.read_text())
+    assert any(path.read_bytes() != b"not a library" for path in damaged)
+    q = _pose(model)
+    _parameters(step, model, q)
+    rebuilt.q[:] = q
+    rebuilt.parameters.vector[:] = step.parameters.vector
+    step()
+    rebuilt()
+    assert np.array_equal(rebuilt.q, step.q)
