@@ -61,7 +61,7 @@ TARGET_MINK_RATIO = 5.0  # ours / mink, frames per second, each CMU file and ove
 TARGET_HELP_S = 0.3
 TARGET_FILE_S = 1.0
 STARTUP_RUNS = 5
-SOLVE_RUNS = 3  # each solve is timed this many times and the least CPU time kept (as timeit does)
+SOLVE_RUNS = 5  # each solve is timed this many times, the least CPU time kept (as timeit does)
 STARTUP_FILE = "cmu_07_01_walk_iclone.bvh"
 
 
