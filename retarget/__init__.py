@@ -4,7 +4,7 @@
 stages call; ``retarget`` (``retarget.cli``) is the command.
 
 The names below are imported on first use, so that ``retarget --help`` does not load the
-solver's libraries (placo, Pinocchio, SciPy).
+solver's libraries (Pinocchio, casadi, SciPy).
 """
 
 from hoap2_description.lazy import lazy_attributes
