@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
@@ -48,6 +49,8 @@ import numpy as np
 
 from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.poses import SIDES, SOLE_FRAMES
+
+_log = logging.getLogger(__name__)
 
 SOLE_CORNERS = np.array([[sx * SOLE_SIZE[0] / 2, sy * SOLE_SIZE[1] / 2, 0.0]
                          for sx in (1, -1) for sy in (1, -1)])
@@ -149,8 +152,12 @@ class IKStep:
         key = hashlib.sha256("\n".join([
             Path(__file__).read_text(), urdf_text, repr(self.target_frames),
             repr(self.free_joints), *_versions()]).encode()).hexdigest()
-        self._call, self._measure = (self._compiled(cache_dir() / f"{key}.so")
-                                     or self._virtual_machine())
+        compiled = self._compiled(cache_dir() / f"{key}.so")
+        if compiled is None:
+            # Python's last-resort handler prints a warning to stderr where nothing else does
+            _log.warning("no working C compiler (CC, cc, gcc): the retargeting IK runs in "
+                         "casadi's virtual machine, several times slower than compiled")
+        self._call, self._measure = compiled or self._virtual_machine()
 
     def __call__(self) -> None:
         """One step from ``q`` with ``parameters``; ``q``, ``status``, ``points``, ``soles``,
@@ -394,6 +401,8 @@ class IKStep:
         compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
         if compiler is None:
             return False
+        _log.warning("compiling the retargeting IK for this marker layout into %s (once per "
+                     "layout and version; about 10 s)", library)
         root = _casadi_root()
         with tempfile.TemporaryDirectory() as folder:
             generator = ca.CodeGenerator(f"{FUNCTION_NAME}.c", {"with_header": False})

@@ -319,8 +319,8 @@ def test_one_file_loads_only_what_its_run_needs(mocap, tmp_path):
     status, *loaded = result.stdout.split()
     assert status == "0" and output.is_file()
     unused = {"scipy", "retarget.batch", "retarget.topology", "retarget.c3d", "retarget.trc",
-              "hoap2_description.engine", "multiprocessing", "tqdm", "ray", "meshcat"}
-    assert {"placo", "retarget.bvh"} <= set(loaded) and not set(loaded) & unused, \
+              "hoap2_description.engine", "multiprocessing", "tqdm", "ray", "meshcat", "placo"}
+    assert {"pinocchio", "retarget.bvh"} <= set(loaded) and not set(loaded) & unused, \
         sorted(set(loaded) & unused)
 
 
