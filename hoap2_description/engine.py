@@ -437,7 +437,9 @@ class RayEngine(Engine):
             # nices its workers (15) by default: they would then yield their cores to every
             # other process (the driver, Ray's own daemons, anything else running), whereas
             # the batch is the job; Ray's job manager runs its drivers' workers at 0 too.
-            options.update(num_cpus=self.workers * self.threads_per_task,
+            # address "local": a new instance even where a cluster started by `ray start` runs
+            # (ray.init would join that one, through RAY_ADDRESS or Ray's session file).
+            options.update(address="local", num_cpus=self.workers * self.threads_per_task,
                            include_dashboard=False, _system_config={"worker_niceness": 0})
             self._reaper = _start_reaper()
         else:

@@ -534,7 +534,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, engine: EngineName
     aggregate is rewritten after every cell, and ``on_result(row)`` is called with each new
     row. A failing cell is a row, never an exception; Ctrl-C stops (KeyboardInterrupt) with
     the cells done written, to resume."""
-    out = check_output_directory(out_dir)
+    # Absolute: a cluster's workers write the cells, and not from the driver's directory.
+    out = check_output_directory(out_dir).absolute()
     (out / "cells").mkdir(parents=True, exist_ok=True)
     cells = {cell.id: cell for cell in spec.cells}
     rows = {cell.id: cell_row(cell, "pending") for cell in spec.cells}

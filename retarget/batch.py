@@ -274,7 +274,8 @@ def run_batch(plan: BatchPlan, engine: Engine, *, timeout_s: float | None = None
     # The largest files first (a file's size stands in for its solve time), so that the batch
     # does not end with one worker busy on a long file and the others idle.
     largest_first = sorted(plan.pending, key=lambda p: p.source.stat().st_size, reverse=True)
-    by_key = {str(p.source): p for p in largest_first}
+    # Absolute paths: a cluster's workers do not run in the driver's directory.
+    by_key = {str(p.source.absolute()): p for p in largest_first}
     tasks = ((key, FileTask(key, p.output.name, plan.options, plan.output_format,
                             plan.write_csv)) for key, p in by_key.items())
     records = list(plan.resumed)

@@ -192,3 +192,52 @@ def test_the_largest_files_go_first_so_the_batch_does_not_end_on_a_long_one(inpu
         _batch(inputs, out, serial)
     sizes = [(inputs / line["name"]).stat().st_size for line in _lines(out)]
     assert sizes == sorted(sizes, reverse=True) and sizes[0] > sizes[-1]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_a_batch_joins_a_ray_cluster_whose_workers_run_elsewhere(inputs, tmp_path):
+    """A head started by ``ray start`` in another directory, joined with ``--address``; the
+    batch names its folder relative to the driver's directory, which the cluster's workers do
+    not share."""
+    (inputs / "broken.c3d").unlink()
+    head_dir, port = tmp_path / "head", _free_port()
+    head_dir.mkdir()
+    head = subprocess.Popen(
+        [str(Path(sys.executable).with_name("ray")), "start", "--head", f"--port={port}",
+         "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats", "--block"],
+        cwd=head_dir, start_new_session=True, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while subprocess.run([sys.executable, "-c", f"import socket; socket.create_connection("
+                              f"('127.0.0.1', {port}), 1).close()"],
+                             capture_output=True).returncode != 0:
+            assert head.poll() is None and time.monotonic() < deadline, "the head did not start"
+            time.sleep(0.5)
+        command = [sys.executable, "-m", "retarget.cli", inputs.name, "--engine", "ray",
+                   "--workers", "2"]
+        options = dict(cwd=inputs.parent, capture_output=True, text=True, timeout=600,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+        result = subprocess.run([*command, "-o", "out", "--address", f"127.0.0.1:{port}"],
+                                **options)
+        # without --address, a Ray of its own, not the cluster running beside it
+        embedded = subprocess.run([*command, "-o", "embedded"], **options)
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(30)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+            head.wait()
+    for run, out in ((result, "out"), (embedded, "embedded")):
+        assert run.returncode == 0, run.stderr[-2000:]
+        lines = _lines(inputs.parent / out)
+        assert sorted(line["status"] for line in lines) == ["ok", "ok"]
+        assert {line["engine"] for line in lines} == {"ray"}
