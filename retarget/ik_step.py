@@ -35,6 +35,7 @@ largest coordinate, rad or m; whether a sole corner newly went below the floor),
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import logging
@@ -59,6 +60,9 @@ FUNCTION_NAME = "retarget_ik_step"
 CACHE_ENV = "HOAP2_CACHE_DIR"
 """Environment variable naming the cache directory (default: ``$XDG_CACHE_HOME`` or ~/.cache,
 then ``hoap2-eigenpose/retarget-ik``)."""
+CACHE_MAX_AGE_S = 30 * 24 * 3600.0
+"""A cached step unused for this long (s) is deleted when another is compiled: each version of
+this module and each marker layout has its own, and the old ones are never loaded again."""
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
 
 
@@ -389,6 +393,8 @@ class IKStep:
                 loaded = ctypes.CDLL(str(library))
             except OSError:  # a damaged cache entry: built again
                 continue
+            with contextlib.suppress(OSError):
+                os.utime(library)  # used now: kept by the pruning (_prune_cache)
             return (self._bind(loaded, FUNCTION_NAME),
                     self._bind(loaded, f"{FUNCTION_NAME}_measure"))
         return None
@@ -422,6 +428,7 @@ class IKStep:
                 os.replace(partial, library)
             except OSError:
                 return False
+        _prune_cache(library.parent)
         return True
 
     @property
@@ -527,6 +534,18 @@ def _versions() -> tuple[str, str]:
     from importlib.metadata import version
 
     return version("casadi"), version("pin")
+
+
+def _prune_cache(folder: Path) -> None:
+    """Delete the compiled steps (and partial writes) in ``folder`` unused for
+    ``CACHE_MAX_AGE_S``."""
+    import time
+
+    oldest = time.time() - CACHE_MAX_AGE_S
+    for entry in [*folder.glob("*.so"), *folder.glob("*.partial")]:
+        with contextlib.suppress(OSError):
+            if entry.stat().st_mtime < oldest:
+                entry.unlink()
 
 
 def cache_dir() -> Path:

@@ -3,6 +3,9 @@ differences."""
 
 from __future__ import annotations
 
+import os
+import time
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -243,6 +246,17 @@ def test_compiled_step_is_cached_and_reused(model, step, monkeypatch):
 
     monkeypatch.setattr(IKStep, "_compile", no_compiling)
     IKStep(model, FRAMES, FREE, URDF_PATH.read_text())
+
+
+def test_compiling_deletes_the_cache_entries_unused_for_a_month(model, tmp_path, monkeypatch):
+    stale, recent = tmp_path / "stale.so", tmp_path / "recent.so"
+    for entry, age_s in ((stale, ik_step.CACHE_MAX_AGE_S + 3600), (recent, 3600)):
+        entry.write_bytes(b"an old version's step")
+        os.utime(entry, (time.time() - age_s,) * 2)
+    monkeypatch.setenv(ik_step.CACHE_ENV, str(tmp_path))
+    IKStep(model, FRAMES, FREE, URDF_PATH.read_text())
+    assert not stale.exists() and recent.exists()
+    assert len(list(tmp_path.glob("*.so"))) == 2  # the recent one and the new one
 
 
 def test_a_damaged_cache_entry_is_built_again(model, step, tmp_path, monkeypatch):
