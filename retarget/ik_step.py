@@ -48,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hoap2_description.fileio import software_versions
 from hoap2_description.geometry import SOLE_SIZE
 from hoap2_description.poses import SIDES, SOLE_FRAMES
 
@@ -155,7 +156,7 @@ class IKStep:
         self._model = model
         key = hashlib.sha256("\n".join([
             Path(__file__).read_text(), urdf_text, repr(self.target_frames),
-            repr(self.free_joints), *_versions()]).encode()).hexdigest()
+            repr(self.free_joints), *_code_versions()]).encode()).hexdigest()
         compiled = self._compiled(cache_dir() / f"{key}.so")
         if compiled is None:
             # Python's last-resort handler prints a warning to stderr where nothing else does
@@ -529,11 +530,11 @@ def _skew(v):
                       ca.horzcat(-v[1], v[0], 0))
 
 
-def _versions() -> tuple[str, str]:
-    """casadi's and Pinocchio's versions (the code generator, the model's parser)."""
-    from importlib.metadata import version
-
-    return version("casadi"), version("pin")
+def _code_versions() -> tuple[str, str]:
+    """casadi's and Pinocchio's versions (the code generator, the model's parser), as the
+    run's outputs record them."""
+    versions = software_versions()
+    return versions["casadi"], versions["pin"]
 
 
 def _prune_cache(folder: Path) -> None:
