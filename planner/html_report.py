@@ -62,15 +62,16 @@ iframe { width: 100%; height: 540px; border: 1px solid #ccc; }
 """
 
 
-def write_report_page(out_dir: str | os.PathLike, report: dict[str, Any] | None = None
-                      ) -> Path:
+def write_report_page(out_dir: str | os.PathLike, report: dict[str, Any] | None = None,
+                      figures: dict[str, str] | None = None) -> Path:
     """Write ``report.html`` into the job directory ``out_dir`` atomically (``report_page``)
     and return its path. ``report``: the job's report dict (default: ``out_dir``'s
-    ``report.json``)."""
+    ``report.json``); ``figures``: as ``report_page``'s."""
     out = Path(out_dir)
     if report is None:
         report = read_report(out / REPORT_NAME)
-    return atomic_write_bytes(out / PAGE_NAME, report_page(report, out).encode("utf-8"))
+    return atomic_write_bytes(out / PAGE_NAME,
+                              report_page(report, out, figures).encode("utf-8"))
 
 
 def read_report(path: str | os.PathLike) -> dict[str, Any]:
@@ -92,15 +93,17 @@ def read_report(path: str | os.PathLike) -> dict[str, Any]:
     return report
 
 
-def report_page(report: dict[str, Any], out_dir: str | os.PathLike) -> str:
-    """The page of the job in ``out_dir`` that ``report`` describes, as HTML text: the figures
-    are drawn from its checkpoint store when the report lists a gyro plot among its files, the
-    replay is embedded when it lists one."""
+def report_page(report: dict[str, Any], out_dir: str | os.PathLike,
+                figures: dict[str, str] | None = None) -> str:
+    """The page of the job in ``out_dir`` that ``report`` describes, as HTML text. Its figures
+    when the report lists a gyro plot among its files: ``figures``' inline SVGs ("gyro",
+    "eigenposes"; ``planner.plots.save_figure``'s, drawn with the PNGs), or else drawn from the
+    job's checkpoint store; the replay is embedded when the report lists one."""
     out = Path(out_dir)
     files = report.get("files", {})
     sections = [_header(report), _runs_section(report), _baselines_section(report)]
     if "gyro_plot" in files:
-        sections.append(_figures_section(report, CheckpointStore(out)))
+        sections.append(_figures_section(figures or _draw_figures(report, CheckpointStore(out))))
     replay = out / REPLAY_NAME
     if "replay" in files and replay.is_file():
         sections.append(_replay_section(replay.read_text(encoding="utf-8")))
@@ -235,11 +238,15 @@ def _baselines_section(report: dict[str, Any]) -> str:
             + f'\n<p id="verdict">{escape(format_verdicts(report) or "")}</p>\n</section>')
 
 
-def _figures_section(report: dict[str, Any], store: CheckpointStore) -> str:
+def _draw_figures(report: dict[str, Any], store: CheckpointStore) -> dict[str, str]:
     from planner.plots import eigenpose_figure, figure_svg, gyro_figure_of
 
-    gyro = figure_svg(gyro_figure_of(store, report))
-    plans = figure_svg(eigenpose_figure(store, report))
+    return {"gyro": figure_svg(gyro_figure_of(store, report)),
+            "eigenposes": figure_svg(eigenpose_figure(store, report))}
+
+
+def _figures_section(figures: dict[str, str]) -> str:
+    gyro, plans = figures["gyro"], figures["eigenposes"]
     return ('<section id="plots">\n<h2>Plots</h2>\n'
             f'<figure id="gyro-figure">{gyro}<figcaption>Torso gyro over the cycle: the initial '
             "and the learned run, and the baselines (gyro.png).</figcaption></figure>\n"

@@ -352,24 +352,20 @@ def learn_setup(setup: MotionSetup, out_dir: str | os.PathLike,
                                      metadata={"source": "planner.learn",
                                                "run": str(loop.store.run_dir(shown))})
         files["learned_trajectory"] = trajectory.save(out / "learned_trajectory.npz")
+    figures: dict[str, str] = {}
     if plots and initial_log is not None:
-        from planner.plots import (
-            baseline_runs,
-            plot_gyro_comparison,
-            plot_plans_in_eigenpose_space,
-        )
+        from planner.plots import eigenpose_figure, gyro_figure_of, save_figure
 
-        files["gyro_plot"] = plot_gyro_comparison(
-            initial_log, final_log, report, out / "gyro.png",
-            [loop.store.log(k) for k in baseline_runs(report)])
-        files["eigenpose_plot"] = plot_plans_in_eigenpose_space(loop.store, report,
-                                                                out / "eigenposes.png")
+        files["gyro_plot"], figures["gyro"] = save_figure(gyro_figure_of(loop.store, report),
+                                                          out / "gyro.png")
+        files["eigenpose_plot"], figures["eigenposes"] = save_figure(
+            eigenpose_figure(loop.store, report), out / "eigenposes.png")
     if replay and final_log is not None:
         files["replay"] = write_replay(final_log, out / "replay.html")
     files["report_html"] = out / PAGE_NAME
     report["files"] = {k: str(v) for k, v in files.items()}
     report["wall_time_s"] = loop.wall_time()  # the whole job's, its outputs included
-    write_report_page(out, report)
+    write_report_page(out, report, figures)
     files["report"] = atomic_write_bytes(out / "report.json",
                                          json.dumps(report, indent=1, default=str).encode())
     loop.save_wall_time()

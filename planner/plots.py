@@ -37,11 +37,12 @@ def _pyplot():
     return plt
 
 
-def _save(figure, path: str | os.PathLike) -> Path:
+def save_figure(figure, path: str | os.PathLike) -> tuple[Path, str]:
+    """``figure`` saved as a PNG at ``path`` (atomically), and as ``figure_svg``'s inline SVG
+    for the report page: the figure is drawn once for both. Closes the figure."""
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
-    _pyplot().close(figure)
-    return atomic_write_bytes(path, buffer.getvalue())
+    return atomic_write_bytes(path, buffer.getvalue()), figure_svg(figure)
 
 
 def figure_svg(figure) -> str:
@@ -100,13 +101,6 @@ def shown_runs(report: dict[str, Any]) -> tuple[int, int]:
     return runs[0]["run"], (learned(report) or runs[-1])["run"]
 
 
-def plot_gyro_comparison(initial: SensorLog, final: SensorLog, report: dict[str, Any],
-                         path: str | os.PathLike,
-                         baselines: Sequence[SensorLog] = ()) -> Path:
-    """``gyro_comparison_figure`` saved as a PNG at ``path``."""
-    return _save(gyro_comparison_figure(initial, final, report, baselines), path)
-
-
 def gyro_comparison_figure(initial: SensorLog, final: SensorLog, report: dict[str, Any],
                            baselines: Sequence[SensorLog] = ()):
     """Three panels (gyro x, y, z, rad/s; axes gids ``GYRO_PANELS``) of the cycle part of the
@@ -146,12 +140,6 @@ def gyro_figure_of(store: CheckpointStore, report: dict[str, Any]):
     initial, final = (store.log(k) for k in shown_runs(report))
     return gyro_comparison_figure(initial, final, report,
                                   [store.log(k) for k in baseline_runs(report)])
-
-
-def plot_plans_in_eigenpose_space(store: CheckpointStore, report: dict[str, Any],
-                                  path: str | os.PathLike) -> Path:
-    """``eigenpose_figure`` saved as a PNG at ``path``."""
-    return _save(eigenpose_figure(store, report), path)
 
 
 def eigenpose_figure(store: CheckpointStore, report: dict[str, Any]):

@@ -213,3 +213,9 @@ def test_the_page_of_an_unfinished_job_says_so(short_job):
     text = report_page(report, short_job.out_dir)
     assert 'data-outcome="unfinished"' in text and "none yet" in text
     assert "No baselines" in text and text.count("<tr data-run=") == 1
+
+
+def test_figures_drawn_with_the_pngs_are_used_instead_of_drawn_again(short_job):
+    figures = {"gyro": '<svg id="given-gyro"></svg>', "eigenposes": '<svg id="given-plans"></svg>'}
+    text = report_page(short_job.report, short_job.out_dir, figures)
+    assert 'id="given-gyro"' in text and 'id="given-plans"' in text and text.count("<svg") == 2

@@ -14,8 +14,7 @@ from planner.plots import (
     eigenpose_figure,
     figure_svg,
     gyro_figure_of,
-    plot_gyro_comparison,
-    plot_plans_in_eigenpose_space,
+    save_figure,
     shown_runs,
 )
 
@@ -27,14 +26,16 @@ def job(short_job):
     return CheckpointStore(short_job.out_dir), short_job.report
 
 
-def test_gyro_and_eigenpose_figures(job, tmp_path):
+def test_each_figure_is_saved_as_a_png_and_an_inline_svg_of_the_same_drawing(job, tmp_path):
     store, report = job
-    first, last = (store.log(k) for k in shown_runs(report))
-    logs = [store.log(k) for k in baseline_runs(report)]
-    gyro = plot_gyro_comparison(first, last, report, tmp_path / "gyro.png", logs)
-    plans = plot_plans_in_eigenpose_space(store, report, tmp_path / "plans.png")
-    for path in (gyro, plans):
+    for figure, name in ((gyro_figure_of(store, report), "gyro"),
+                         (eigenpose_figure(store, report), "plans")):
+        lines = len(figure.axes[0].get_lines())
+        path, svg = save_figure(figure, tmp_path / f"{name}.png")
+        assert path == tmp_path / f"{name}.png"
         assert path.read_bytes()[:8] == PNG and path.stat().st_size > 10_000
+        assert svg.startswith("<svg") and svg.count("-run-") >= lines
+    assert not list(tmp_path.glob(".*"))  # no temporary file left beside them
 
 
 def _legend_labels(ax) -> list[str]:
