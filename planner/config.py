@@ -43,7 +43,7 @@ ContactSource = Literal["heights", "motion"]
 LearnedPlanRule = Literal["best", "last"]
 TempoMode = Literal["natural", "source", "feasible", "free"]
 """``planner.tempo.TEMPO_MODES`` (that module imports this one, so the alias is spelled here)."""
-SearchKind = Literal["greedy", "cma"]
+SearchKind = Literal["greedy", "cma", "cem"]
 
 PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
@@ -190,7 +190,8 @@ class LearningConfig:
         'inside it); "cma": whole-cycle optimisation (planner.cycle_search), CMA-ES over a '
         "cycle's duration within the tempo bound, its phase-rate profile and, in \"full\" mode, "
         "offset profiles of r and h, each candidate judged by the predictor's rollout over the "
-        "whole cycle.")})
+        'whole cycle; "cem": the same search by the cross-entropy method '
+        "(planner.cycle_search.CrossEntropy, elite fraction ELITE_FRACTION).")})
     cycle_population: int = field(default=12, metadata={"help": (
         "candidates per CMA-ES generation (--search cma), ≥ 2.")})
     cycle_generations: int = field(default=20, metadata={"help": (
@@ -269,10 +270,10 @@ class LearningConfig:
             raise LearningError(f"LearningConfig.balance_options has unknown settings "
                                 f"{unknown}; expected some of {sorted(known)}")
         BalanceOptions(**self.balance_options)  # validates the values now, not at a run
-        if self.predictor == "physics" and self.search != "cma":
+        if self.predictor == "physics" and self.search == "greedy":
             raise LearningError('LearningConfig.predictor "physics" predicts whole cycles: it '
-                                'needs search "cma" (--search cma); the greedy search asks a '
-                                "step Predictor")
+                                'needs search "cma" (--search cma) or "cem"; the greedy search '
+                                "asks a step Predictor")
         if not (isinstance(self.physics_runs, int) and self.physics_runs >= 1):
             raise LearningError(f"LearningConfig.physics_runs is {self.physics_runs!r}, "
                                 "expected an int >= 1")

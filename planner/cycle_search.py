@@ -1,6 +1,7 @@
-"""``CycleSearch``: whole-cycle optimisation (issue 14 item 5) — CMA-ES (``cma``) over the few
-parameters of a cycle (``planner.cycle_parameters.CycleParameterisation``), each candidate
-judged by a model rollout over the whole cycle (``planner.cycle_predictor.CyclePredictor``).
+"""``CycleSearch``: whole-cycle optimisation (issue 14 item 5) — CMA-ES (``cma``) or the
+cross-entropy method (``CrossEntropy``) over the few parameters of a cycle
+(``planner.cycle_parameters.CycleParameterisation``), each candidate judged by a model rollout
+over the whole cycle (``planner.cycle_predictor.CyclePredictor``).
 
 A candidate's cost is the objective Γ (``planner.objective``: the gyro term, plus the
 centre-of-pressure term when it is on) averaged over the predicted states of ``rollout_cycles``
@@ -9,14 +10,15 @@ repetitions of its cycle, the measure the loop applies to a run (``measured_cost
 the predictor reports it (``RangeReportingCyclePredictor``). The tempo bound is in the
 parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
 
-CMA-ES runs ``generations`` generations of ``population`` candidates from a start vector (the
-zero vector, the unoptimised cycle, or a warm start) with step size ``SIGMA0``; the start and the
-zero vector are evaluated too, so the plan is never predicted worse than either. Sampling draws
-from a generator seeded with ``seed`` (numpy's global state is left alone).
+Either method runs ``generations`` generations of ``population`` candidates from a start vector
+(the zero vector, the unoptimised cycle, or a warm start) with step size ``SIGMA0``; the start
+and the zero vector are evaluated too, so the plan is never predicted worse than either.
+Sampling draws from a generator seeded with ``seed`` (numpy's global state is left alone).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -32,7 +34,20 @@ from planner.objective import Objective
 from planner.plan import Plan
 
 SIGMA0 = 0.3
-"""CMA-ES's initial step size in the parameters' units (each bounded to [−1, 1])."""
+"""The initial step size (CMA-ES's σ, the cross-entropy method's standard deviation per
+parameter) in the parameters' units (each bounded to [−1, 1])."""
+SEARCH_METHODS = ("cma", "cem")
+"""``CycleSearch``'s methods: CMA-ES (the ``cma`` package) and the cross-entropy method."""
+ELITE_FRACTION = 0.25
+"""The share of a generation's candidates (at least 2) whose mean and spread the cross-entropy
+method's next sampling distribution takes."""
+CEM_SMOOTHING = 0.7
+"""The weight of the elites in the cross-entropy method's update (the rest is the previous
+distribution's): a full step collapses the spread of a small population within a few
+generations, before the duration and the profiles are both found."""
+CEM_MIN_SIGMA = 0.02
+"""The cross-entropy method's least standard deviation per parameter: its spread cannot
+collapse to nothing, so a generation always samples around the mean."""
 DIVERGED_COST = 1e12
 """The cost CMA-ES is told for a candidate whose predicted Γ is not finite (it ranks last)."""
 TRUST_FACTOR = 10.0
@@ -48,7 +63,9 @@ class CycleSearch:
     """predictor: a ``CyclePredictor``.  parameters: the ``CycleParameterisation`` searched.
     objective: Γ of (K, S) states.  to_joints: (L, n) coordinates → (L, m) joint angles, rad
     (the subspace the plan is executed in); joint_names: its m names.
-    population / generations: CMA-ES's λ and its number of generations (≥ 2 and ≥ 1).
+    method: one of ``SEARCH_METHODS``, "cma" (CMA-ES) or "cem" (the cross-entropy method).
+    population / generations: candidates per generation and the number of generations (≥ 2
+    and ≥ 1; CMA-ES's λ).
     rollout_cycles: repetitions of a candidate cycle each rollout predicts (≥ 1).
     out_of_range_cost: cost per predictor input outside its training range, ≥ 0.
     seed: seeds the sampling.
@@ -56,12 +73,16 @@ class CycleSearch:
 
     def __init__(self, predictor: CyclePredictor, parameters: CycleParameterisation,
                  objective: Objective, to_joints: Callable[[np.ndarray], np.ndarray],
-                 joint_names: Sequence[str], *, population: int = 12, generations: int = 20,
+                 joint_names: Sequence[str], *, method: str = "cma", population: int = 12,
+                 generations: int = 20,
                  rollout_cycles: int = 2, out_of_range_cost: float = 0.0,
                  seed: int = 0) -> None:
         if not isinstance(predictor, CyclePredictor):
             raise SearchSpaceError(f"{type(predictor).__name__} is not a CyclePredictor "
                                    "(it has no predict_cycles)")
+        if method not in SEARCH_METHODS:
+            raise SearchSpaceError(f"search method {method!r}, expected one of "
+                                   f"{SEARCH_METHODS}")
         if population < 2 or generations < 1 or rollout_cycles < 1:
             raise SearchSpaceError(f"population {population}, generations {generations}, "
                                    f"rollout_cycles {rollout_cycles}: expected population ≥ 2, "
@@ -69,6 +90,7 @@ class CycleSearch:
         if not out_of_range_cost >= 0:
             raise SearchSpaceError(f"out_of_range_cost is {out_of_range_cost}, expected ≥ 0")
         self.predictor, self.parameters, self.objective = predictor, parameters, objective
+        self.method = method
         self.to_joints, self.joint_names = to_joints, tuple(joint_names)
         self.population, self.generations = int(population), int(generations)
         self.rollout_cycles = int(rollout_cycles)
@@ -100,8 +122,6 @@ class CycleSearch:
         run and its measured Γ, to check the model against first (``TRUST_FACTOR``; failed, the
         plan is an exploratory cycle and its metadata's ``untrusted`` says why). Raises
         ``PredictionDivergedError`` when no candidate has a finite predicted Γ."""
-        import cma
-
         started = time.perf_counter()
         zero = self.parameters.zero()
         x0 = zero if start is None else np.clip(np.asarray(start, dtype=float), -1, 1)
@@ -116,12 +136,7 @@ class CycleSearch:
                 "model_steps": self.rollout_cycles * len(reference[0]),
                 "best_predicted_cost": None, "untrusted": untrusted, "episode": episode,
                 "planning_s": time.perf_counter() - started})
-        lower, upper = self.parameters.bounds
-        strategy = cma.CMAEvolutionStrategy(x0, SIGMA0, {
-            "popsize": self.population, "maxiter": self.generations,
-            "bounds": [lower.tolist(), upper.tolist()], "seed": np.nan,
-            "randn": lambda *shape: rng.standard_normal(shape), "verbose": -9, "verb_log": 0,
-            "verb_disp": 0, "tolfun": 0.0, "tolx": 0.0})
+        strategy = self._strategy(x0, rng)
         firsts = [x0, zero] if np.any(x0 != zero) else [x0]
         first_costs, steps = self.costs(context, firsts)
         best_x, best_cost = min(zip(firsts, first_costs, strict=True),
@@ -146,6 +161,20 @@ class CycleSearch:
             "start_predicted_cost": float(first_costs[0]),
             "zero_predicted_cost": float(first_costs[-1]), "episode": episode,
             "planning_s": time.perf_counter() - started})
+
+    def _strategy(self, x0: np.ndarray, rng: np.random.Generator) -> Any:
+        """The method's sampler from ``x0``, drawing from ``rng``: ``ask()`` a generation's
+        candidates, ``tell(candidates, costs)``, ``stop()``."""
+        lower, upper = self.parameters.bounds
+        if self.method == "cem":
+            return CrossEntropy(x0, SIGMA0, lower, upper, self.population, rng)
+        import cma
+
+        return cma.CMAEvolutionStrategy(x0, SIGMA0, {
+            "popsize": self.population, "maxiter": self.generations,
+            "bounds": [lower.tolist(), upper.tolist()], "seed": np.nan,
+            "randn": lambda *shape: rng.standard_normal(shape), "verbose": -9, "verb_log": 0,
+            "verb_disp": 0, "tolfun": 0.0, "tolx": 0.0})
 
     def _distrust(self, context: Episode, coords: np.ndarray, measured: float) -> str | None:
         """Why the model cannot rank cycles (its rollout of ``coords``, the cycle just run,
@@ -186,9 +215,11 @@ class CycleSearch:
 
     def _metadata(self, x: np.ndarray, found: dict[str, Any]) -> dict[str, Any]:
         return {
-            "search": "cma", "parameters": self.parameters.describe(x),
+            "search": self.method, "parameters": self.parameters.describe(x),
             "population": self.population, "max_generations": self.generations,
             "rollout_cycles": self.rollout_cycles, "sigma0": SIGMA0,
+            **({"elite_fraction": ELITE_FRACTION, "smoothing": CEM_SMOOTHING,
+                "min_sigma": CEM_MIN_SIGMA} if self.method == "cem" else {}),
             "out_of_range_cost": self.out_of_range_cost, "objective": self.objective.describe(),
             "predictor": (self.predictor.describe() if hasattr(self.predictor, "describe")
                           else {"kind": type(self.predictor).__name__}),
@@ -202,3 +233,38 @@ class CycleSearch:
 
 def _rankable(cost: float) -> float:
     return float(cost) if np.isfinite(cost) else DIVERGED_COST
+
+
+class CrossEntropy:
+    """The cross-entropy method on a box: each generation draws ``population`` candidates from
+    N(mean, diag(σ²)), clipped to [``lower``, ``upper``]; the ``ELITE_FRACTION`` of least cost
+    (at least 2) move the mean and σ towards their own mean and standard deviation by
+    ``CEM_SMOOTHING``, σ no less than ``CEM_MIN_SIGMA``. It starts at ``x0`` with σ ``sigma0``
+    on every parameter and draws from ``rng``. The same ask / tell / stop as
+    ``cma.CMAEvolutionStrategy``."""
+
+    def __init__(self, x0: np.ndarray, sigma0: float, lower: np.ndarray, upper: np.ndarray,
+                 population: int, rng: np.random.Generator) -> None:
+        self.mean = np.array(x0, dtype=float)
+        self.sigma = np.full(len(self.mean), float(sigma0))
+        self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        self.population, self.rng = int(population), rng
+        self.elites = max(2, math.ceil(ELITE_FRACTION * self.population))
+
+    def ask(self) -> list[np.ndarray]:
+        """(population,) candidate vectors of the current distribution, inside the box."""
+        drawn = self.mean + self.sigma * self.rng.standard_normal((self.population,
+                                                                   len(self.mean)))
+        return list(np.clip(drawn, self.lower, self.upper))
+
+    def tell(self, candidates: Sequence[np.ndarray], costs: Sequence[float]) -> None:
+        """Moves the distribution towards the elites of ``candidates`` by ``costs``."""
+        order = np.argsort(np.asarray(costs, dtype=float), kind="stable")[:self.elites]
+        elites = np.asarray(candidates, dtype=float)[order]
+        self.mean = (1 - CEM_SMOOTHING) * self.mean + CEM_SMOOTHING * elites.mean(axis=0)
+        self.sigma = np.maximum((1 - CEM_SMOOTHING) * self.sigma
+                                + CEM_SMOOTHING * elites.std(axis=0), CEM_MIN_SIGMA)
+
+    def stop(self) -> bool:
+        """Never before the generations run out (CycleSearch counts them)."""
+        return False

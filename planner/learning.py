@@ -505,7 +505,7 @@ class LearningLoop:
             warnings.simplefilter("always")
             try:
                 plan = (self._cycle_plan(predictor, scale, index, coords,
-                                         summary["measured_cost"]) if config.search == "cma"
+                                         summary["measured_cost"]) if config.search != "greedy"
                         else self._greedy_plan(predictor, index, min_phase_step,
                                                epsilon_phase, max_steps))
             except PredictionDivergedError as error:
@@ -590,11 +590,12 @@ class LearningLoop:
 
     def _cycle_plan(self, predictor: Predictor, scale: float, index: int, coords: np.ndarray,
                     measured_cost: float | None) -> Plan:
-        """``search`` "cma": the whole-cycle search (``CycleSearch``) over the source cycle at
-        ``scale`` (``CycleParameterisation``, durations ``cycle_durations``), on rollouts of
-        the predictor from the last episode, warm-started from the last plan's parameters
-        where it was made so too, once the model's rollout of the cycle just run (``coords``)
-        agrees with its ``measured_cost`` (``CycleSearch.plan``'s ``reference``)."""
+        """``search`` "cma" or "cem": the whole-cycle search (``CycleSearch``) over the source
+        cycle at ``scale`` (``CycleParameterisation``, durations ``cycle_durations``), on
+        rollouts of the predictor from the last episode, warm-started from the last plan's
+        parameters where it was made so too, once the model's rollout of the cycle just run
+        (``coords``) agrees with its ``measured_cost`` (``CycleSearch.plan``'s
+        ``reference``)."""
         config = self.config
         fewest, nominal, most = self.cycle_durations(scale)
         parameters = CycleParameterisation(
@@ -606,7 +607,7 @@ class LearningLoop:
         cycles = (predictor if isinstance(predictor, CyclePredictor)
                   else RolloutCyclePredictor(predictor))
         search = CycleSearch(cycles, parameters, self.objective,
-                             self.subspace.to_joints, self.joint_names,
+                             self.subspace.to_joints, self.joint_names, method=config.search,
                              population=config.cycle_population,
                              generations=config.cycle_generations,
                              rollout_cycles=config.cycle_rollout_cycles,
@@ -616,7 +617,7 @@ class LearningLoop:
         if self.state.plan_from is not None:
             previous = self.store.plan(self.state.plan_from).metadata
             vector = previous.get("parameters", {}).get("vector")
-            if previous.get("search") == "cma" and len(vector) == parameters.dim:
+            if previous.get("search") == config.search and len(vector) == parameters.dim:
                 start = np.array(vector)
         reference = None if measured_cost is None else (coords, measured_cost)
         return search.plan(self.episodes[-1], self.command_period, start=start, episode=index,

@@ -69,7 +69,7 @@ def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
                        "epsilon_phase_rule": ("max", "median"),
                        "optimiser": ("fast", "brute_force"),
                        "contacts": ("heights", "motion"), "learned_plan": ("best", "last"),
-                       "tempo": TEMPO_MODES, "search": ("greedy", "cma")}
+                       "tempo": TEMPO_MODES, "search": ("greedy", "cma", "cem")}
     for name, allowed in choices.items():
         for value in allowed:
             # the physics predictor predicts whole cycles: the whole-cycle search only

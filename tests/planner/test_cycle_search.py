@@ -1,11 +1,12 @@
-"""CMA-ES over a cycle's parameters finds the cycle of least predicted Γ."""
+"""CMA-ES and the cross-entropy method over a cycle's parameters find the cycle of least
+predicted Γ."""
 
 import numpy as np
 import pytest
 
 from planner.cycle_parameters import CycleParameterisation
 from planner.cycle_predictor import RolloutCyclePredictor
-from planner.cycle_search import CycleSearch
+from planner.cycle_search import CEM_MIN_SIGMA, CrossEntropy, CycleSearch
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
 from planner.objective import GyroObjective
@@ -118,6 +119,9 @@ def test_diverged_rollouts_and_bad_settings_raise(curve):
     with pytest.raises(SearchSpaceError, match="population 1"):
         CycleSearch(Diverging(), parameters, GyroObjective(), curve.to_joints,
                     curve.joint_names, population=1)
+    with pytest.raises(SearchSpaceError, match="search method 'nelder-mead', expected one of"):
+        CycleSearch(Diverging(), parameters, GyroObjective(), curve.to_joints,
+                    curve.joint_names, method="nelder-mead")
     with pytest.raises(SearchSpaceError, match="not a CyclePredictor"):
         CycleSearch(object(), parameters, GyroObjective(), curve.to_joints, curve.joint_names)
 
@@ -144,3 +148,66 @@ def test_a_model_that_does_not_reproduce_the_cycle_just_run_explores_instead(cur
         np.testing.assert_array_equal(
             vector, search.plan(context, 0.01, reference=(base, measured)).metadata[
                 "parameters"]["vector"])
+
+
+def _minimise(x0, cost, *, population=16, generations=60, seed=0):
+    """CrossEntropy on [−1, 1]^d from ``x0``: every candidate it asked for, and its mean."""
+    dim = len(x0)
+    method = CrossEntropy(np.asarray(x0, dtype=float), 0.3, -np.ones(dim), np.ones(dim),
+                          population, np.random.default_rng(seed))
+    asked = []
+    for _ in range(generations):
+        candidates = method.ask()
+        asked.extend(candidates)
+        method.tell(candidates, [cost(c) for c in candidates])
+    return np.array(asked), method.mean
+
+
+def test_the_cross_entropy_method_finds_a_bounded_minimum_within_the_box_repeatably():
+    # a shifted, tilted bowl whose minimum lies outside the box in its last coordinate: the
+    # box's minimum is at that coordinate's bound
+    centre = np.array([0.4, -0.6, 0.1, 1.5])
+    tilt = np.diag([1.0, 4.0, 0.5, 1.0])
+
+    def cost(x):
+        return float((x - centre) @ tilt @ (x - centre))
+
+    asked, mean = _minimise(np.zeros(4), cost)
+    np.testing.assert_allclose(mean, [0.4, -0.6, 0.1, 1.0], atol=0.03)
+    assert asked.shape == (16 * 60, 4)
+    assert np.all(asked >= -1) and np.all(asked <= 1) and np.any(asked[:, 3] == 1.0)
+    again_asked, again_mean = _minimise(np.zeros(4), cost)
+    np.testing.assert_array_equal(again_asked, asked)
+    np.testing.assert_array_equal(again_mean, mean)
+    other_asked, _ = _minimise(np.zeros(4), cost, seed=1)
+    assert not np.array_equal(other_asked, asked)
+
+
+def test_the_cross_entropy_method_keeps_sampling_once_converged():
+    asked, mean = _minimise(np.full(3, 0.5), lambda x: float(np.sum(x ** 2)), generations=200)
+    np.testing.assert_allclose(mean, 0.0, atol=0.02)
+    spread = asked[-16:].std(axis=0)
+    assert np.all(spread > 0.2 * CEM_MIN_SIGMA) and np.all(spread < 5 * CEM_MIN_SIGMA)
+
+
+def test_the_cycle_search_by_the_cross_entropy_method_finds_a_known_minimum(curve):
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=4, offset_knots=4,
+                                       offset_bounds=0.5)
+    predictor = KnownMinimum(lambda phi: curve.g(phi)[:, 0], 75, 0.1)
+
+    def search(seed):
+        return CycleSearch(predictor, parameters, GyroObjective(), curve.to_joints,
+                           curve.joint_names, method="cem", population=12, generations=100,
+                           rollout_cycles=1, seed=seed)
+
+    context = Episode(np.zeros((5, 3)), base[:5])
+    plan = search(3).plan(context, 0.01)
+    assert abs(plan.n_steps - 75) <= 1
+    np.testing.assert_allclose(plan.coords[:, 1] - curve.g(plan.coords[:, 0])[:, 0], 0.1,
+                               atol=0.03)
+    meta = plan.metadata
+    assert meta["search"] == "cem" and meta["elite_fraction"] == pytest.approx(0.25)
+    assert meta["best_predicted_cost"] < 1e-3 < meta["zero_predicted_cost"]
+    assert meta["model_rollouts"] == 1 + 12 * 100 and meta["generations"] == 100
+    np.testing.assert_array_equal(search(3).plan(context, 0.01).coords, plan.coords)

@@ -359,7 +359,7 @@ def test_every_run_reports_its_peak_joint_speed_against_the_limit(gentle, tmp_pa
 
 
 @pytest.mark.parametrize(("search", "tempo"), [("cma", "free"), ("cma", "source"),
-                                               ("greedy", "free")])
+                                               ("cem", "source"), ("greedy", "free")])
 def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
         gentle, tmp_path, search, tempo):
     settings = {"search": search, "tempo": tempo, "cycle_population": 6,
@@ -372,7 +372,7 @@ def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
         assert run["search"] == search and run["plan_steps"] == plan.n_steps
         assert run["model_rollouts"] == plan.metadata["model_rollouts"]
         assert run["model_steps"] == plan.metadata["model_steps"] > 0
-    if search == "cma":
+    if search != "greedy":
         fewest, nominal, most = loop.cycle_durations(1.0)
         assert all(fewest <= p.n_steps <= most for p in plans)
         if tempo == "source":
@@ -396,7 +396,7 @@ def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
     assert budget["robot_episodes"] == len(runs) - len(baselines) == 3
     assert budget["baseline_runs"] == len(baselines) > 0
     assert budget["model_rollouts"] == sum(r.get("model_rollouts") or 0 for r in runs)
-    assert (budget["model_rollouts"] > 0) == (search == "cma")
+    assert (budget["model_rollouts"] > 0) == (search != "greedy")
     wall = budget["wall_s"]
     assert wall["robot"] == pytest.approx(sum(r["execute_s"] for r in runs[:3]))
     assert wall["baselines"] == pytest.approx(sum(r["execute_s"] for r in baselines))
