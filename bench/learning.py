@@ -34,6 +34,12 @@ tempo (``THESIS_TEMPO``); the goals of issue 14 run at ``hoap2-learn``'s default
 6. ``walk-07-02``: human walk CMU 07_02 (not tuned on), 3-D eigenposes, ``hoap2-learn``'s
    defaults for a mocap file (``WALK_DEFAULTS``, the settings of 07_01): no fall at scale
    ≥ 0.8, ≥ 0.3 m, stepping; on the nominal robot and on ≥ 5 of 6 seeds.
+7. ``reference-goal``: issue 14's reference gait, 3-D eigenposes at scale 0.8 without the
+   balance filter (as the thesis executed it), the natural tempo, ``hoap2-learn``'s defaults
+   otherwise and ``REFERENCE_GOAL_SETTINGS`` (``REFERENCE_GOAL``): gyro RMS ≥ 2× lower than
+   the unoptimised cycle's (the report's "unoptimised" baseline) on every axis, no fall,
+   ≥ 0.3 m forward, stepping; on the nominal robot and on ≥ 5 of 6 seeds, with each run's
+   gyro reduction and Γ ratios to the three baselines.
 """
 
 from __future__ import annotations
@@ -71,6 +77,7 @@ from planner.pipeline import (
 from planner.report import (
     CYCLE_RUNS,
     baseline_verdicts,
+    budget,
     format_report,
     format_table,
     format_verdicts,
@@ -538,6 +545,86 @@ def case6(out: Path) -> None:
                  out)
 
 
+REFERENCE_GOAL_SETTINGS = dict(predictor="physics", search="cma")
+"""The settings of issue 14's reference-gait case that are not ``hoap2-learn``'s defaults yet,
+besides the case's own exceptions (no filter, scale 0.8): the whole-cycle search on the physics
+predictor (docs/experiments/2026-12-17-reference-goal.md)."""
+REFERENCE_GOAL = LearningConfig(balance=False, start_scale=0.8, target_scale=0.8,
+                                **REFERENCE_GOAL_SETTINGS)
+"""Issue 14's reference gait: the defaults (the natural tempo) without the balance filter, at
+scale 0.8 from the start."""
+REFERENCE_GOAL_REDUCTION, REFERENCE_GOAL_DISTANCE = 2.0, 0.3
+"""The least gyro reduction on every axis (unoptimised / learned RMS) and the metres forward of
+the learned reference gait (issue 14)."""
+
+
+def unoptimised_run(report: dict) -> dict:
+    """The report's "unoptimised" baseline run (the first cycle run where it has none)."""
+    index = (report.get("baselines") or {}).get("unoptimised")
+    return first_run(report) if index is None else report["runs"][index]
+
+
+def gyro_reduction(report: dict) -> np.ndarray:
+    """(3,) the unoptimised cycle's gyro RMS over the learned run's, per axis x/y/z."""
+    return np.array(unoptimised_run(report)["gyro_rms"]) / np.array(learned(report)["gyro_rms"])
+
+
+def reference_goal_misses(report: dict) -> list[str]:
+    """What the learned run misses of issue 14's reference-gait goal: gyro RMS ≥ 2× lower than
+    the unoptimised cycle's on every axis, no fall, ≥ 0.3 m forward, stepping."""
+    run, reduction = learned(report), gyro_reduction(report)
+    low = [f"{axis} ÷{r:.2f}" for axis, r in zip("xyz", reduction, strict=True)
+           if not r >= REFERENCE_GOAL_REDUCTION]
+    return [miss for miss, met in (
+        ("fell", not run["fell"]),
+        (f"gyro reduction below {REFERENCE_GOAL_REDUCTION:g}× ({', '.join(low)})", not low),
+        (f"{run['distance']:+.3f} m", run["distance"] >= REFERENCE_GOAL_DISTANCE),
+        ("not stepping", bool(run.get("stepping")))) if not met]
+
+
+def reference_goal_figures(report: dict) -> str:
+    """The learned run's gyro reduction per axis, walk, Γ ratios to the baselines and budget,
+    in one line."""
+    run, cost = learned(report), budget(report["runs"], report.get("wall_time_s"))
+    ratios = ", ".join(
+        f"{v['baseline']} " + ("fell" if v["fell"] else "-" if v["gamma_ratio"] is None
+                               else f"{v['gamma_ratio']:.2f}")
+        for v in baseline_verdicts(report))
+    return (f"gyro ÷ {'/'.join(f'{r:.2f}' for r in gyro_reduction(report))}, "
+            + (f"FELL at {run['fall_time']:.1f} s, " if run["fell"] else "")
+            + f"{run['distance']:+.3f} m, {run['steps']} steps"
+            + ("" if run.get("stepping") else " (not stepping)")
+            + f", {run['cycle_steps']} cmds; Γ ratios {ratios or 'none'}; "
+            f"{cost['robot_episodes']} robot episodes, {cost['model_rollouts']} model rollouts, "
+            f"{cost['wall_s']['total'] or 0:.0f} s")
+
+
+def case_reference_goal(out: Path) -> None:
+    trajectory, description = load_motion(None)
+    setup = prepare_motion(trajectory, 3, description=description)
+    case = "7 ref gait, issue 14"
+    result, _, _ = run_case("7-reference-goal", setup, REFERENCE_GOAL, out)
+    base = unoptimised_run(result.report)
+    record(case, "unoptimised at 0.8, no filter: gyro x/y/z", f"{gyro(base['gyro_rms'])}, "
+           + describe_walk(base), "-", None)
+    record(case, "learned, sim: gyro x/y/z", gyro(learned(result.report)["gyro_rms"]), "-",
+           None)
+    record(case, "learned, sim", reference_goal_figures(result.report), "-", None)
+    record(case, "baselines", format_verdicts(result.report) or "none", "-", None)
+    goal_row(case, f"learned, sim (gyro ≥ {REFERENCE_GOAL_REDUCTION:g}× lower on every axis, "
+             f"no fall, ≥ {REFERENCE_GOAL_DISTANCE} m, stepping)", result.report,
+             reference_goal_misses(result.report))
+    figures: dict[int, str] = {}
+
+    def misses(report: dict) -> list[str]:
+        figures[report["config"]["seed"]] = reference_goal_figures(report)
+        return reference_goal_misses(report)
+
+    record_seeds(case, misses, "7-reference-goal", REFERENCE_MOTION, REFERENCE_GOAL, out)
+    for seed, line in sorted(figures.items()):
+        record(case, f"seed {seed} on sim-gap", line, "-", None)
+
+
 def case5(out: Path) -> None:
     setup = None
     for case, name, config, limit, thesis in (
@@ -576,7 +663,8 @@ def case5(out: Path) -> None:
 
 
 CASES = {"reference-phase": case1, "reference-full": case2, "walk": case3,
-         "sidestep": case4, "timing": case5, "walk-07-02": case6}
+         "sidestep": case4, "timing": case5, "walk-07-02": case6,
+         "reference-goal": case_reference_goal}
 
 
 def _seeds(text: str) -> list[int]:
