@@ -202,6 +202,7 @@ class BridgeServer(BackgroundLoop):
         if self._host_session and not quiet:
             raise PacketError("wrong_session", f"host session {self._host_session:08x} is active")
         self._host_session = packet.session
+        log.info("host session %08x connected", packet.session)
         self._filter = SequenceFilter(self.config.max_age)
         self._mode = Mode.HOLD
         if self.adapter.host_connected():  # the emulated robot was reset: start from its pose
@@ -428,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--realtime-priority", type=int, metavar="N",
                         help="run under SCHED_FIFO priority N (1-99; needs the right to)")
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format="hw.bridge: %(message)s",
+    logging.basicConfig(level=logging.INFO, format="hw.bridge: %(message)s",
                         stream=sys.stdout)
     if args.vendor and (args.robot != "sim" or args.reset_on_connect):
         parser.error("--robot and --reset-on-connect are the emulated robot's: they need "

@@ -52,15 +52,16 @@ class Process:
         for line in stream:
             lines.append(line.rstrip("\n"))
 
-    def wait_for(self, pattern: str, lines: list[str], timeout: float = 60.0) -> re.Match:
-        """The first of ``lines`` (``out`` or ``err``) matching ``pattern``, as it comes; fails
-        after ``timeout`` s, or once the process has ended and none did."""
+    def wait_for(self, pattern: str, lines: list[str], timeout: float = 60.0,
+                 count: int = 1) -> re.Match:
+        """The ``count``-th of ``lines`` (``out`` or ``err``) matching ``pattern``, as it comes;
+        fails after ``timeout`` s, or once the process has ended and fewer did."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             ended = not any(reader.is_alive() for reader in self._readers)
-            for line in list(lines):
-                if found := re.search(pattern, line):
-                    return found
+            found = [m for line in list(lines) if (m := re.search(pattern, line))]
+            if len(found) >= count:
+                return found[count - 1]
             if ended:
                 break
             time.sleep(0.02)
@@ -112,7 +113,8 @@ def test_ctrl_c_stops_the_servos_on_the_bridge_and_the_job_resumes_to_its_report
     first.wait_for(r"^next: run 1, final at scale 1\.00", first.err)
     first.popen.stdin.write("\n")
     first.popen.stdin.flush()
-    time.sleep(1.5)  # into run 1: hold 0.5 s, blend 1 s, 2 cycles of 1.12 s, in real time
+    bridge.wait_for(r"host session \w+ connected", bridge.out, count=2)  # run 1's
+    time.sleep(1.0)  # into run 1: hold 0.5 s, blend 1 s, 2 cycles of 1.12 s, in real time
     first.popen.send_signal(signal.SIGINT)
     assert first.finish() == ExitCode.INTERRUPTED
     interrupted = [line for line in first.err if "interrupted" in line]
