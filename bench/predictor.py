@@ -2,10 +2,11 @@
 episodes, and its model's speed and accuracy against the robot's own simulation.
 
 Runs: the reference gait (3 eigenposes, no balance filter, as the reference-gait case runs it)
-on ``sim-gap:0`` with the real runner, ``--cycles`` cycles each, at scales × even re-timings
-(``--scales``, ``--retimings``: the cycle's commands × factor). The first ``--train`` runs are
-the episodes so far: every predictor is fitted on them (the physics predictor identifies its
-parameters on them); the others are the next episodes, each predicted from its own context.
+on ``--robot`` (default ``sim-gap:0``) with the real runner, ``--cycles`` cycles each, at
+scales × even re-timings (``--scales``, ``--retimings``: the cycle's commands × factor). The
+first ``--train`` runs are the episodes so far: every predictor is fitted on them (the physics
+predictor identifies its parameters on them); the others are the next episodes, each predicted
+from its own context.
 
 Figures (on the next episodes' recorded cycles, each run up to a fall):
 - closed-loop: each cycle from its start (the context: the run so far) predicted whole; the
@@ -16,6 +17,9 @@ Figures (on the next episodes' recorded cycles, each run up to a fall):
   over every cycle of every run (goal ≥ 0.8).
 Beside the physics predictor (alone and with a TD-RBF residual) the thesis's TD-RBF and NARX,
 through ``RolloutCyclePredictor`` (the whole-cycle search's adapter).
+
+Cost: wall ms per candidate cycle of one ``predict_cycles`` call of 16 (the whole-cycle
+search's inner loop).
 
 Speed: physics steps/s of the predictor's coarse model (5 ms) and of the robot's 1 ms model
 through ``mujoco.rollout``, one thread and batched on every core, against ``Simulation.step``
@@ -36,10 +40,13 @@ import argparse  # noqa: E402
 import time  # noqa: E402
 from types import SimpleNamespace  # noqa: E402
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.stats import spearmanr  # noqa: E402
 
 from hoap2_description.fileio import software_versions_line  # noqa: E402
+from hoap2_description.joints import JOINT_NAMES  # noqa: E402
+from hoap2_description.models import ROOT_LINK  # noqa: E402
 from hoap2_description.poses import home_pose  # noqa: E402
 from planner.config import LearningConfig  # noqa: E402
 from planner.cycle_predictor import RolloutCyclePredictor  # noqa: E402
@@ -50,14 +57,17 @@ from planner.physics_predictor import PhysicsPredictor, runner_decoder  # noqa: 
 from planner.pipeline import load_motion, prepare_motion  # noqa: E402
 from planner.runner import Runner, cycle_episode, scale_coords  # noqa: E402
 from planner.tempo import retime_coords  # noqa: E402
+from sim.model import FRICTION, build_model  # noqa: E402
 from sim.simulation import Simulation  # noqa: E402
 
-ROBOT = "sim-gap:0"
 ORDER = 2
+CANDIDATES = 16
+"""Candidates per batch of the cost figure: the whole-cycle search predicts a generation in one
+call."""
 
 
-def record(scales, retimings, cycles: int) -> tuple[list[SimpleNamespace], Runner]:
-    config = LearningConfig(robot=ROBOT, balance=False, cycles_per_episode=cycles)
+def record(robot: str, scales, retimings, cycles: int) -> tuple[list[SimpleNamespace], Runner]:
+    config = LearningConfig(robot=robot, balance=False, cycles_per_episode=cycles)
     runner = Runner(config, 0.01)
     trajectory, description = load_motion(None)
     setup = prepare_motion(trajectory, 3, None, 0.01, description)
@@ -116,10 +126,13 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=4)
     parser.add_argument("--train", type=int, default=2)
     parser.add_argument("--samples", type=int, default=16, help="identification samples")
+    parser.add_argument("--robot", default="sim-gap:0",
+                        help="the robot recorded on: sim or sim-gap:SEED (default sim-gap:0)")
     args = parser.parse_args()
     print(software_versions_line(), flush=True)
-    print(f"recording on {ROBOT} (reference gait, no balance filter, {args.cycles} cycles):")
-    runs, runner = record(args.scales, args.retimings, args.cycles)
+    print(f"recording on {args.robot} (reference gait, no balance filter, {args.cycles} "
+          "cycles):")
+    runs, runner = record(args.robot, args.scales, args.retimings, args.cycles)
     train, test = runs[:args.train], runs[args.train:]
     config = LearningConfig()
     objective = config.make_objective()
@@ -139,12 +152,16 @@ def main() -> None:
             predictor.add_run(run.log, run.episode)
         physics[name] = predictor
         print(f"{name}: fitted in {time.perf_counter() - started:.1f} s; parameters "
-              + ", ".join(f"{k} {v:.3f}" for k, v in predictor.model.parameters.to_dict()
+              + ", ".join(f"{k} {v:.4g}" for k, v in predictor.model.parameters.to_dict()
                           .items()), flush=True)
     truth = runner.robot_factory.gap
-    print(f"  {ROBOT}'s own: friction {truth.friction_scale:.3f}, stiffness_scale "
-          f"{truth.stiffness_scale:.3f}, damping_scale {truth.damping_scale:.3f}, masses "
-          f"× U(0.9, 1.1) per link, delay_periods {truth.delay_periods}")
+    if truth is not None:  # the evaluator's: never given to a predictor
+        offset = robot_centre_of_mass_offset(truth, runs[0].log)
+        print(f"  {args.robot}'s own: friction {FRICTION * truth.friction_scale:.3f}, "
+              f"stiffness_scale {truth.stiffness_scale:.3f}, damping_scale "
+              f"{truth.damping_scale:.3f}, masses × U(0.9, 1.1) per link, delay_periods "
+              f"{truth.delay_periods}, com_offset_x {offset[0]:.4f}, com_offset_y "
+              f"{offset[1]:.4f}")
 
     def physics_cycle(predictor):
         def predict(context, run):
@@ -178,8 +195,39 @@ def main() -> None:
         print(f"{name:28s} {fmt(error / signal):>34s} {fmt(one):>36s} {rho:14.2f} "
               f"{time.perf_counter() - started:6.1f}", flush=True)
 
+    cost_per_candidate(physics["physics"], runner, test[0])
     speed(runs[0].log)
     coarse_against_fine(test)
+
+
+def robot_centre_of_mass_offset(gap, log) -> np.ndarray:
+    """(2,) m: where the perturbed robot's centre of mass lies off the nominal model's, in the
+    trunk's frame, at ``log``'s first posture (the evaluator's truth, for comparison)."""
+    offsets = []
+    for model in (build_model(), build_model(gap=gap)):
+        data = mujoco.MjData(model)
+        data.qpos[3] = 1.0
+        for name, angle in zip(JOINT_NAMES, log.q[0], strict=True):
+            data.qpos[model.joint(name).qposadr[0]] = angle
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        offsets.append(data.subtree_com[model.body(ROOT_LINK).id][:2].copy())
+    return offsets[1] - offsets[0]
+
+
+def cost_per_candidate(predictor: PhysicsPredictor, runner, run) -> None:
+    """Wall s per candidate cycle of one ``predict_cycles`` call of ``CANDIDATES`` (the whole-
+    cycle search's inner loop), from the run's second cycle."""
+    context, _, _ = next(cycle_contexts(run))
+    predictor.decode = runner_decoder(runner, run.subspace)
+    candidates = [run.coords] * CANDIDATES
+    predictor.predict_cycles(context, candidates[:1])  # the log's attitudes, computed once
+    started = time.perf_counter()
+    predictor.predict_cycles(context, candidates)
+    wall = time.perf_counter() - started
+    print(f"\ncost: predict_cycles of {CANDIDATES} candidates of {len(run.coords)} commands, "
+          f"{predictor.model.threads} threads, {1 + 4 * (predictor.ensemble_tilt > 0)} "
+          f"rollouts each: {wall / CANDIDATES * 1000:.1f} ms per candidate (wall)")
 
 
 def one_step(model, runs) -> np.ndarray:

@@ -11,6 +11,13 @@ the gyro and the forces alone the delay was not found). Short windows keep the r
 drifting apart from the robot for reasons no parameter explains (a walk is unstable open
 loop); the state estimate restarts each.
 
+The whole body's centre-of-mass offset is measured first, not searched: standing still, the
+robot's centre of pressure (from its foot forces) is over its centre of mass, so the offset is
+the mean of ``PhysicsModel.centre_of_pressure_offset`` over the logs' opening stance
+(``planner.physics_model.stance_rows``). On ``sim-gap:0`` the robot's is (1.5, −2.6) mm and this
+gives (1.2, −2.6); replayed from the simulator's own state, the model with it errs on the pitch
+rate by 0.29 of its RMS against 0.49 with none (docs/experiments/2026-12-17-predictor-pitch.md).
+
 The continuous parameters (friction, servo stiffness and damping factors, mass factor) are
 searched within ``BOUNDS`` for each command delay of ``delays`` (a small discrete search; the
 fit of least cost wins) by batched sampling: a scrambled Sobol sample of parameter sets
@@ -34,7 +41,7 @@ from scipy.stats import qmc
 
 from hoap2_description.sensors import SensorLog
 from planner.exceptions import LearningError
-from planner.physics_model import PhysicsModel, PhysicsParameters
+from planner.physics_model import STANCE_LEAST_ROWS, PhysicsModel, PhysicsParameters, stance_rows
 
 BOUNDS = (np.array([0.2, 0.3, 0.3, 0.7]), np.array([1.5, 1.5, 1.5, 1.3]))
 """Bounds of friction, stiffness, damping and mass factor: wider than what ``sim-gap`` draws
@@ -86,6 +93,15 @@ class Identification:
                 "windows": self.windows, "seconds": self.seconds, "options": self.options}
 
 
+def centre_of_mass_offset(model: PhysicsModel, logs: Sequence[SensorLog]) -> np.ndarray:
+    """(2,) m, forward and left in the trunk's frame: the mean centre-of-pressure offset
+    (``PhysicsModel.centre_of_pressure_offset``) over the opening stance of every log that has
+    ``STANCE_LEAST_ROWS`` rows of it; (0, 0) when none has."""
+    offsets = [model.centre_of_pressure_offset(log, int(row)) for log in logs
+               if len(rows := stance_rows(log)) >= STANCE_LEAST_ROWS for row in rows]
+    return np.mean(offsets, axis=0) if offsets else np.zeros(2)
+
+
 def windows_of(logs: Sequence[SensorLog], options: IdentificationOptions
                ) -> list[tuple[SensorLog, int]]:
     """(log, start row) of the windows replayed: spread evenly over every log's rows from its
@@ -129,7 +145,8 @@ class Identifier:
         encoders = model.last_encoders
         for log, start in windows:
             rows = slice(start + 1, start + 1 + width)
-            measured.append((log.gyro[rows], log.foot_force_totals[rows], log.q[rows]))
+            measured.append((log.gyro[rows] - model.gyro_bias(log), log.foot_force_totals[rows],
+                             log.q[rows]))
         count = len(windows)
         out = []
         for p in range(len(candidates)):
@@ -165,8 +182,10 @@ class Identifier:
         evaluations = 1
         fits: dict[int, tuple[float, PhysicsParameters]] = {}
         low, high = BOUNDS
+        offset = centre_of_mass_offset(self.model, logs)
         for delay in options.delays:
-            base = PhysicsParameters(delay_periods=delay)
+            base = PhysicsParameters(delay_periods=delay, com_offset_x=float(offset[0]),
+                                     com_offset_y=float(offset[1]))
             sampler = qmc.Sobol(len(low), seed=options.seed + delay)
             points = np.vstack([base.continuous, qmc.scale(sampler.random(options.samples),
                                                            low, high)])

@@ -74,7 +74,18 @@ ATTITUDE_PRIOR = np.radians(2.0)
 """rad: how far the fitted trunk tilt may stray from the IMU's, against the loaded pads'
 heights (``PAD_HEIGHT_TOLERANCE``); with three loaded pads or more the pads decide."""
 PAD_HEIGHT_TOLERANCE = 0.0005
-"""m: the loaded pads' bottoms lie on the floor within this (the contact's compression)."""
+"""m: the loaded pads' bottoms lie at their depth (``PAD_DEPTH``, ``PAD_COMPLIANCE``) within
+this."""
+PAD_DEPTH = 0.00019
+"""m: a loaded pad's bottom sinks into the floor by this plus ``PAD_COMPLIANCE`` per N it
+carries (MuJoCo's soft contact; a least-squares line through the nominal 1 ms model's pads over
+the bench's walks: 0.28 mm at 1 N, 1.57 mm at 50 N, 0.23 mm residual; a 1 mm difference under
+pads 50 mm apart is a 1.1° tilt)."""
+PAD_COMPLIANCE = 2.76e-5
+"""m/N: see ``PAD_DEPTH``."""
+STANCE_LEAST_ROWS = 10
+"""Rows of opening stance (``stance_rows``) the gyro's bias and the centre-of-mass offset need;
+the runner's hold at home gives 50."""
 SUPPORT_SHARE = 0.2
 """A sole whose force total carries at least this share of both is on the floor."""
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -89,6 +100,8 @@ class PhysicsParameters:
     stiffness_scale, damping_scale: factors on every servo's kp and kv.
     mass_scale: factor on every link's mass and inertia.
     delay_periods: command periods between a command and its reaching the servos.
+    com_offset_x, com_offset_y: m, the whole body's centre of mass moved in the trunk's frame
+    (forward, left), carried by the trunk link (``PhysicsModel.with_parameters``).
     """
 
     friction: float = FRICTION
@@ -96,6 +109,8 @@ class PhysicsParameters:
     damping_scale: float = 1.0
     mass_scale: float = 1.0
     delay_periods: int = 0
+    com_offset_x: float = 0.0
+    com_offset_y: float = 0.0
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -176,7 +191,7 @@ class PhysicsModel:
         self._trunk = self.nominal.body(ROOT_LINK).id
         self._imu = self.nominal.site(IMU_FRAME).id
         self._pads = np.array([self.nominal.geom(pad_name(s)).id for s in FOOT_SENSOR_NAMES])
-        self._attitudes: dict[int, tuple[SensorLog, np.ndarray]] = {}
+        self._attitudes: dict[int, tuple[SensorLog, np.ndarray, np.ndarray]] = {}
         self.parameters = parameters or PhysicsParameters()
         self.model = self.with_parameters(self.parameters)
 
@@ -196,6 +211,11 @@ class PhysicsModel:
         model.actuator_biasprm[:, 2] = -kv
         model.body_mass[:] = self.nominal.body_mass * parameters.mass_scale
         model.body_inertia[:] = self.nominal.body_inertia * parameters.mass_scale
+        # the whole body's centre of mass moves by the offset when the trunk's alone moves by
+        # the offset times the body's mass over the trunk's (a scale of every mass cancels)
+        lever = self.nominal.body_subtreemass[self._trunk] / self.nominal.body_mass[self._trunk]
+        model.body_ipos[self._trunk] = self.nominal.body_ipos[self._trunk] + lever * np.array(
+            [parameters.com_offset_x, parameters.com_offset_y, 0.0])
         return model
 
     def set_parameters(self, parameters: PhysicsParameters) -> None:
@@ -248,14 +268,15 @@ class PhysicsModel:
         loaded = log.foot_forces[row] > PAD_LOAD
         if not loaded.any():
             loaded[:] = True
-        tilt, height = _grounded_attitude(imu_tilt, pads_in_trunk[loaded])
+        depths = PAD_DEPTH + PAD_COMPLIANCE * log.foot_forces[row][loaded]
+        tilt, height = _grounded_attitude(imu_tilt, pads_in_trunk[loaded], depths)
         trunk = Rotation.from_rotvec([tilt[0], tilt[1], 0.0])
         data.qpos[3:7] = trunk.as_quat(scalar_first=True)
         data.qpos[2] = height
         data.qvel[:] = 0.0
         data.qvel[self.joint_dofs] = dq
         # the gyro is the torso's rate; the trunk's is that less the joints between them
-        data.qvel[3:6] = imu_in_trunk @ log.gyro[row]
+        data.qvel[3:6] = imu_in_trunk @ (log.gyro[row] - self.gyro_bias(log))
         mujoco.mj_forward(model, data)
         waist = data.cvel[self._imu_body()][:3] - data.cvel[self._trunk][:3]
         data.qvel[3:6] -= trunk.inv().apply(waist)
@@ -276,17 +297,50 @@ class PhysicsModel:
         return EstimatedState(data.qpos.copy(), data.qvel.copy(), ends[-1].copy(),
                               np.array(pending), support)
 
+    def centre_of_pressure_offset(self, log: SensorLog, row: int) -> np.ndarray:
+        """(2,) m, the robot's centre of pressure (its loaded pads' centres weighted by their
+        forces) less the nominal model's centre of mass over the floor, in the trunk's frame
+        (forward, left), at ``row``'s estimated posture; standing still, the two coincide on the
+        robot, so this is where its centre of mass lies off the model's."""
+        state = self.estimate_state(log, row)
+        data, model = self._scratch, self.nominal
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = state.qpos
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        forces = log.foot_forces[row]
+        pressure = forces @ data.geom_xpos[self._pads] / max(forces.sum(), 1e-9)
+        shift = pressure[:2] - data.subtree_com[self._trunk][:2]
+        # the floor-plane shift of an offset in the trunk's x, y is the trunk rotation's top-left
+        # block times it
+        rotation = data.xmat[self._trunk].reshape(3, 3)
+        return np.linalg.solve(rotation[:2, :2], shift)
+
     def _imu_body(self) -> int:
         return int(self.nominal.site_bodyid[self._imu])
 
     def torso_attitude(self, log: SensorLog, row: int) -> Rotation:
-        """The torso's attitude at ``row``, heading arbitrary (``torso_attitudes``). One pass
-        over the log, kept for its later rows."""
+        """The torso's attitude at ``row``, heading arbitrary (``torso_attitudes``, from the
+        gyro less its ``gyro_bias``)."""
+        return Rotation.from_quat(self._log_estimates(log)[0][row])
+
+    def gyro_bias(self, log: SensorLog) -> np.ndarray:
+        """(3,) rad/s, the gyro's bias in ``log``: its mean over the opening stance
+        (``stance_rows``, the robot standing still), 0 when there are fewer than
+        ``STANCE_LEAST_ROWS``. A prediction of the gyro's readings adds it back."""
+        return self._log_estimates(log)[1]
+
+    def _log_estimates(self, log: SensorLog) -> tuple[np.ndarray, np.ndarray]:
+        """(T, 4) torso attitudes and (3,) the gyro's bias: one pass over the log, kept for
+        its later rows (the last 8 logs)."""
         cached = self._attitudes.get(id(log))
         if cached is None or cached[0] is not log:
-            cached = (log, torso_attitudes(log))
+            rows = stance_rows(log)
+            bias = (log.gyro[rows].mean(axis=0) if len(rows) >= STANCE_LEAST_ROWS
+                    else np.zeros(3))
+            cached = (log, torso_attitudes(log, bias), bias)
             self._attitudes = {id(log): cached, **dict(list(self._attitudes.items())[:7])}
-        return Rotation.from_quat(cached[1][row])
+        return cached[1], cached[2]
 
     def initial_state(self, state: EstimatedState, model: mujoco.MjModel | None = None
                       ) -> np.ndarray:
@@ -337,19 +391,21 @@ class PhysicsModel:
             states.append(self.initial_state(state, model))
             controls.append(ctrl)
             models.append(model)
-        return self.rollout(np.array(states), np.array(controls), models)
+        gyro, feet = self.rollout(np.array(states), np.array(controls), models)
+        return gyro + self.gyro_bias(log), feet
 
 
-def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray) -> tuple[np.ndarray, float]:
+def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray, depths: np.ndarray
+                       ) -> tuple[np.ndarray, float]:
     """(2,) trunk roll and pitch rotation-vector components, rad, and its height, m: the tilt
-    near the IMU's that puts the (P, 3) loaded pads (centres in the trunk's frame) on the
-    floor, by least squares over tilt and height."""
+    near the IMU's that puts the (P, 3) loaded pads (centres in the trunk's frame) their (P,)
+    ``depths`` (m) into the floor, by least squares over tilt and height."""
     heading = imu_tilt.as_euler("ZYX")[0]
     prior = (Rotation.from_euler("z", -heading) * imu_tilt).as_rotvec()[:2]
 
     def residuals(x: np.ndarray) -> np.ndarray:
         rotation = Rotation.from_rotvec([x[0], x[1], 0.0])
-        bottoms = rotation.apply(pads)[:, 2] + x[2] - PAD_RADIUS
+        bottoms = rotation.apply(pads)[:, 2] + x[2] - PAD_RADIUS + depths
         return np.concatenate([bottoms / PAD_HEIGHT_TOLERANCE, (x[:2] - prior) / ATTITUDE_PRIOR])
 
     start = np.array([*prior, PAD_RADIUS - Rotation.from_rotvec([*prior, 0.0]).apply(pads)[:, 2]
@@ -358,14 +414,24 @@ def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray) -> tuple[np.ndarray
     return fit.x[:2], float(fit.x[2])
 
 
-def torso_attitudes(log: SensorLog) -> np.ndarray:
+def stance_rows(log: SensorLog) -> np.ndarray:
+    """(R,) the rows of ``log``'s opening stance: before the first command that differs from
+    the first row's (the runner's hold at home), with every pad loaded."""
+    changed = np.flatnonzero(np.any(log.q_cmd != log.q_cmd[0], axis=1))
+    rows = np.arange(changed[0] if len(changed) else len(log))
+    return rows[np.all(log.foot_forces[rows] > PAD_LOAD, axis=1)]
+
+
+def torso_attitudes(log: SensorLog, gyro_bias: np.ndarray | None = None) -> np.ndarray:
     """(T, 4) the torso's attitude at each row (x, y, z, w quaternions, heading arbitrary): the
-    gyro integrated from the first row's accelerometer tilt, pulled toward each row's gravity
-    direction (the accelerometer's) with ``ATTITUDE_TIME_CONSTANT``."""
+    gyro (less the (3,) ``gyro_bias``, rad/s) integrated from the first row's accelerometer
+    tilt, pulled toward each row's gravity direction (the accelerometer's) with
+    ``ATTITUDE_TIME_CONSTANT``."""
     period = log.command_period
     gain = period / ATTITUDE_TIME_CONSTANT
     up = log.accel / np.maximum(np.linalg.norm(log.accel, axis=1, keepdims=True), 1e-9)
-    steps = Rotation.from_rotvec(log.gyro * period)
+    bias = np.zeros(3) if gyro_bias is None else np.asarray(gyro_bias, dtype=float)
+    steps = Rotation.from_rotvec((log.gyro - bias) * period)
     attitude = _level_from(up[0])
     out = np.empty((len(log), 4))
     out[0] = attitude.as_quat()

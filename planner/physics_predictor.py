@@ -234,7 +234,7 @@ class PhysicsPredictor:
         gyro, feet = model.rollout(np.tile(starts, (len(targets), 1)),
                                    np.repeat(controls, members, axis=0))
         # (K · members, T, ·) → the members' mean per candidate
-        readings = np.concatenate([gyro, feet], axis=2)
+        readings = np.concatenate([gyro + model.gyro_bias(log), feet], axis=2)
         predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)[..., :width]
         out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
         if self.residual is not None and context is not None and cycles is not None:
