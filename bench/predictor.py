@@ -40,20 +40,21 @@ import argparse  # noqa: E402
 import time  # noqa: E402
 from types import SimpleNamespace  # noqa: E402
 
-import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.stats import spearmanr  # noqa: E402
 
 from hoap2_description.fileio import software_versions_line  # noqa: E402
-from hoap2_description.joints import JOINT_NAMES  # noqa: E402
-from hoap2_description.models import ROOT_LINK  # noqa: E402
 from hoap2_description.poses import home_pose  # noqa: E402
 from planner.config import LearningConfig  # noqa: E402
 from planner.cycle_predictor import RolloutCyclePredictor  # noqa: E402
 from planner.episode import Episode  # noqa: E402
 from planner.identification import IdentificationOptions  # noqa: E402
-from planner.physics_model import PhysicsModel  # noqa: E402
-from planner.physics_predictor import PhysicsPredictor, runner_decoder  # noqa: E402
+from planner.physics_model import PhysicsModel, centre_of_mass_in_trunk  # noqa: E402
+from planner.physics_predictor import (  # noqa: E402
+    ENSEMBLE_TILT,
+    PhysicsPredictor,
+    runner_decoder,
+)
 from planner.pipeline import load_motion, prepare_motion  # noqa: E402
 from planner.runner import Runner, cycle_episode, scale_coords  # noqa: E402
 from planner.tempo import retime_coords  # noqa: E402
@@ -128,6 +129,9 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=16, help="identification samples")
     parser.add_argument("--robot", default="sim-gap:0",
                         help="the robot recorded on: sim or sim-gap:SEED (default sim-gap:0)")
+    parser.add_argument("--ensemble-tilt", type=float, default=np.degrees(ENSEMBLE_TILT),
+                        help="degrees: the physics predictor's ensemble tilt (0: one rollout "
+                             "per candidate; default the predictor's)")
     args = parser.parse_args()
     print(software_versions_line(), flush=True)
     print(f"recording on {args.robot} (reference gait, no balance filter, {args.cycles} "
@@ -141,7 +145,8 @@ def main() -> None:
     for name, residual in (("physics", None), ("physics + TD-RBF residual",
                                                config.step_predictor("rbf"))):
         predictor = PhysicsPredictor(PhysicsModel(), residual,
-                                     IdentificationOptions(samples=args.samples))
+                                     IdentificationOptions(samples=args.samples),
+                                     ensemble_tilt=np.radians(args.ensemble_tilt))
         if name != "physics":  # the same identified model, the residual on top
             predictor.model.set_parameters(physics["physics"].model.parameters)
             predictor.identify = False
@@ -203,16 +208,8 @@ def main() -> None:
 def robot_centre_of_mass_offset(gap, log) -> np.ndarray:
     """(2,) m: where the perturbed robot's centre of mass lies off the nominal model's, in the
     trunk's frame, at ``log``'s first posture (the evaluator's truth, for comparison)."""
-    offsets = []
-    for model in (build_model(), build_model(gap=gap)):
-        data = mujoco.MjData(model)
-        data.qpos[3] = 1.0
-        for name, angle in zip(JOINT_NAMES, log.q[0], strict=True):
-            data.qpos[model.joint(name).qposadr[0]] = angle
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        offsets.append(data.subtree_com[model.body(ROOT_LINK).id][:2].copy())
-    return offsets[1] - offsets[0]
+    return (centre_of_mass_in_trunk(build_model(gap=gap), log.q[0])
+            - centre_of_mass_in_trunk(build_model(), log.q[0]))[:2]
 
 
 def cost_per_candidate(predictor: PhysicsPredictor, runner, run) -> None:

@@ -211,6 +211,7 @@ class PhysicsModel:
         model.actuator_biasprm[:, 2] = -kv
         model.body_mass[:] = self.nominal.body_mass * parameters.mass_scale
         model.body_inertia[:] = self.nominal.body_inertia * parameters.mass_scale
+        model.body_subtreemass[:] = self.nominal.body_subtreemass * parameters.mass_scale
         # the whole body's centre of mass moves by the offset when the trunk's alone moves by
         # the offset times the body's mass over the trunk's (a scale of every mass cancels)
         lever = self.nominal.body_subtreemass[self._trunk] / self.nominal.body_mass[self._trunk]
@@ -393,6 +394,18 @@ class PhysicsModel:
             models.append(model)
         gyro, feet = self.rollout(np.array(states), np.array(controls), models)
         return gyro + self.gyro_bias(log), feet
+
+
+def centre_of_mass_in_trunk(model: mujoco.MjModel, joint_angles: np.ndarray) -> np.ndarray:
+    """(3,) m, the whole body's centre of mass in the trunk's frame with the (25,) joint angles
+    (rad, canonical order), for any build of the HOAP-2 model (``sim.model.build_spec``)."""
+    data = mujoco.MjData(model)
+    data.qpos[3] = 1.0
+    for name, angle in zip(JOINT_NAMES, joint_angles, strict=True):
+        data.qpos[model.joint(name).qposadr[0]] = angle
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    return data.subtree_com[model.body(ROOT_LINK).id].copy()
 
 
 def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray, depths: np.ndarray

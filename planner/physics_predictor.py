@@ -13,7 +13,9 @@ that rolls the HOAP-2's own physics forward, with a learned residual on top.
 - **The residual**: the model's error on the gyro (measured − predicted, over each recorded
   cycle, predicted from the cycle's start) is learned by a step ``Predictor`` (TD-RBF or NARX)
   with the executed coordinates as its actions; a prediction adds its closed-loop rollout from
-  the context's own errors. ``residual=None``: the physics alone.
+  the context's own errors, bounded per axis by the largest error it was fitted on (a step
+  model rolled out over a cycle can diverge: TD-RBF's reached 10¹³ rad/s on a ``sim-gap:1``
+  run). ``residual=None``: the physics alone.
 
 Not a step ``Predictor``: the thesis's greedy search asks for one-step predictions of K
 candidate phases from a history of readings, and this model's state is the robot's, not the
@@ -102,6 +104,8 @@ class PhysicsPredictor:
         self.decode: Decoder | None = None
         self.logs: list[tuple[SensorLog, np.ndarray]] = []
         self.fit_info: dict[str, Any] = {}
+        # (3,) rad/s: the largest gyro error per axis the residual was fitted on
+        self.residual_bound = np.zeros(GYRO_COLUMNS)
 
     @classmethod
     def for_gains(cls, kp: float, kv: float, command_period: float = 0.01, *,
@@ -139,7 +143,10 @@ class PhysicsPredictor:
                 [log for log, _ in self.logs])
         identified = time.perf_counter() - started
         if self.residual is not None:
-            self.residual.fit(self._error_episodes())
+            errors = self._error_episodes()
+            self.residual.fit(errors)
+            self.residual_bound = np.max([np.abs(e.states).max(axis=0) for e in errors],
+                                         axis=0)
         self.fit_info = {"identification_s": identified,
                          "residual_s": time.perf_counter() - started - identified,
                          "parameters": self.model.parameters.to_dict(),
@@ -239,7 +246,9 @@ class PhysicsPredictor:
         out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
         if self.residual is not None and context is not None and cycles is not None:
             for k, cycle in enumerate(cycles):
-                out[k][:, :GYRO_COLUMNS] += self._residual_rollout(log, row, context, cycle)
+                out[k][:, :GYRO_COLUMNS] += np.clip(
+                    self._residual_rollout(log, row, context, cycle), -self.residual_bound,
+                    self.residual_bound)
         return out
 
     def _ensemble(self, state: EstimatedState) -> list[EstimatedState]:

@@ -4,14 +4,21 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from planner.config import LearningConfig
-from planner.identification import IdentificationOptions, Identifier, windows_of
-from planner.physics_model import PhysicsModel
+from planner.identification import (
+    IdentificationOptions,
+    Identifier,
+    centre_of_mass_offset,
+    windows_of,
+)
+from planner.physics_model import PhysicsModel, centre_of_mass_in_trunk
 from planner.pipeline import load_motion, prepare_motion
 from planner.runner import Runner, scale_coords
 from sim.gap import RobotGap
+from sim.model import build_model
 from sim.robots import SimulatedRobots
 
 PERTURBED = {"friction_scale": 0.5, "stiffness_scale": 0.6, "delay_periods": 1}
@@ -60,3 +67,21 @@ def test_windows_spread_over_the_cycles_and_bad_logs_are_refused(perturbed_logs)
     from planner.exceptions import LearningError
     with pytest.raises(LearningError, match="rows to identify"):
         windows_of([perturbed_logs[0]], IdentificationOptions(window=10_000))
+
+
+def test_centre_of_mass_offset_is_the_gap_robots(reference_gait_runs):
+    """sim-gap:1's links' masses and centres of mass move its centre of mass by about 2 mm; the
+    stance's centre of pressure finds it (the truth is the evaluator's, not the fit's)."""
+    recorded = reference_gait_runs("sim-gap:1", (0.6,))
+    log = recorded.runs[0].log
+    gap = recorded.runner.robot_factory.gap
+    truth = (centre_of_mass_in_trunk(build_model(gap=gap), log.q[0])
+             - centre_of_mass_in_trunk(build_model(), log.q[0]))[:2]
+    assert np.linalg.norm(truth) > 0.001
+    found = centre_of_mass_offset(PhysicsModel(), [log])
+    assert np.all(np.abs(found - truth) < 0.0005)
+
+
+def test_centre_of_mass_offset_of_an_unmoved_robot_is_small(perturbed_logs):
+    found = centre_of_mass_offset(PhysicsModel(), perturbed_logs)
+    assert np.all(np.abs(found) < 0.0007)

@@ -1,13 +1,23 @@
 """The physics predictor's model on runs of the real runner: its state estimate against the
-simulator's truth, the coarse model against the fine one."""
+simulator's truth, the gyro's bias, the centre-of-mass offset, the coarse model against the fine
+one."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from planner.physics_model import PhysicsModel, PhysicsParameters
+import planner.physics_model as physics_model
+from planner.physics_model import (
+    PhysicsModel,
+    PhysicsParameters,
+    centre_of_mass_in_trunk,
+    stance_rows,
+    torso_attitudes,
+)
 
 
 @pytest.fixture(scope="module")
@@ -20,11 +30,10 @@ def nominal(reference_gait_runs):
     return reference_gait_runs("sim", (0.6,))
 
 
-def test_state_estimate_from_a_gap_log_matches_the_simulators_truth(gap_run):
-    """The gap robot reports no trunk pose: tilt, height and rates come from its sensors."""
+def estimate_errors(gap_run, model: PhysicsModel):
+    """(R,) trunk tilt errors, degrees, (R,) height errors, m, and (R,) worst joint-rate
+    errors, rad/s, of the state estimated every 9th row of the cycle part."""
     log, truth = gap_run.log, gap_run.truth
-    assert np.isnan(log.base_pose).all()
-    model = PhysicsModel()
     tilt, height, rates = [], [], []
     for row in range(60, len(log) - 1, 9):
         state = model.estimate_state(log, row)
@@ -34,9 +43,56 @@ def test_state_estimate_from_a_gap_log_matches_the_simulators_truth(gap_run):
         tilt.append(np.degrees((estimated.inv() * level).magnitude()))
         height.append(abs(state.qpos[2] - truth.base_pose[row, 2]))
         rates.append(np.abs(state.qvel[model.joint_dofs] - gap_run.dq[row]).max())
-    assert np.mean(tilt) < 1.5 and np.max(tilt) < 5.0
-    assert np.mean(height) < 0.003
+    return np.array(tilt), np.array(height), np.array(rates)
+
+
+def test_state_estimate_from_a_gap_log_matches_the_simulators_truth(gap_run):
+    """The gap robot reports no trunk pose: tilt, height and rates come from its sensors."""
+    assert np.isnan(gap_run.log.base_pose).all()
+    tilt, height, rates = estimate_errors(gap_run, PhysicsModel())
+    assert np.mean(tilt) < 0.6 and np.max(tilt) < 3.0
+    assert np.mean(height) < 0.0005
     assert np.median(rates) < 0.1  # rad/s; the joints' peak rates are ~0.7
+
+
+def test_the_loaded_pads_depth_in_the_floor_is_what_makes_the_tilt_right(gap_run, monkeypatch):
+    tilt, height, _ = estimate_errors(gap_run, PhysicsModel())
+    monkeypatch.setattr(physics_model, "PAD_DEPTH", 0.0)
+    monkeypatch.setattr(physics_model, "PAD_COMPLIANCE", 0.0)
+    flat_tilt, flat_height, _ = estimate_errors(gap_run, PhysicsModel())
+    assert np.mean(flat_tilt) > 1.3 * np.mean(tilt)
+    assert np.mean(flat_height) > 2 * np.mean(height)
+
+
+def test_the_gyros_bias_is_taken_from_the_opening_stance(gap_run):
+    log = gap_run.log
+    rows = stance_rows(log)
+    assert len(rows) >= physics_model.STANCE_LEAST_ROWS
+    assert rows[-1] < log.metadata["cycle_start"]
+    assert np.all(log.q_cmd[rows] == log.q_cmd[0])
+    bias = np.array([0.02, -0.015, 0.01])  # rad/s, within the gap's U(±0.02)
+    biased = dataclasses.replace(log, gyro=log.gyro + bias)
+    model = PhysicsModel()
+    assert np.allclose(model.gyro_bias(biased) - model.gyro_bias(log), bias, atol=1e-12)
+    corrected = Rotation.from_quat(torso_attitudes(biased, model.gyro_bias(biased)))
+    plain = Rotation.from_quat(torso_attitudes(log, model.gyro_bias(log)))
+    uncorrected = Rotation.from_quat(torso_attitudes(biased))
+    cycle = slice(log.metadata["cycle_start"], None)
+    drift = np.degrees((uncorrected[cycle].inv() * plain[cycle]).magnitude())
+    assert np.max(np.degrees((corrected[cycle].inv() * plain[cycle]).magnitude())) < 0.01
+    assert np.mean(drift) > 1.0  # the bias integrated over the filter's 2 s
+
+
+def test_the_centre_of_mass_offset_moves_the_whole_bodys_centre_of_mass():
+    model = PhysicsModel()
+    moved = model.with_parameters(PhysicsParameters(com_offset_x=0.002, com_offset_y=-0.001,
+                                                    mass_scale=1.1))
+    posture = np.zeros(len(model.joint_dofs))
+    shift = centre_of_mass_in_trunk(moved, posture) - centre_of_mass_in_trunk(model.nominal,
+                                                                              posture)
+    assert np.allclose(shift, [0.002, -0.001, 0.0], atol=1e-9)
+    assert np.allclose(model.nominal.body_ipos, model.with_parameters(
+        PhysicsParameters()).body_ipos)
 
 
 def test_coarse_model_agrees_with_the_fine_one(nominal):

@@ -72,6 +72,18 @@ def test_residual_is_fitted_on_the_models_errors(nominal):
     assert predictor.residual.is_fitted and predictor.order == 2
     errors, signals = closed_loop_errors(predictor, nominal.runs[1], cycles=2)
     assert np.all(np.isfinite(errors)) and np.all(errors < signals)
+    # the residual's rollout is bounded by the largest error it was fitted on
+    run = nominal.runs[1]
+    length = run.log.metadata["cycle_length"]
+    context = type(run.episode)(run.episode.states[:length], run.episode.actions[:length],
+                                run.episode.state_names)
+    alone = PhysicsPredictor(predictor.model, identify=False)
+    alone.fit([(r.log, r.episode) for r in nominal.runs], predictor.decode)
+    bound = predictor.residual_bound
+    assert np.all(bound > 0.01) and np.all(bound < 5.0)
+    difference = (predictor.predict_cycles(context, [run.coords])[0]
+                  - alone.predict_cycles(context, [run.coords])[0])[:, :3]
+    assert np.any(np.abs(difference) > 1e-6) and np.all(np.abs(difference) <= bound + 1e-12)
 
 
 def test_unknown_contexts_and_bad_settings_are_refused(nominal, tmp_path):
