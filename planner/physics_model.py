@@ -10,19 +10,22 @@ by the gyro either way), and fewer solver iterations.
 ``PhysicsParameters`` are what identification (``planner.identification``) fits, a subset of
 what ``sim.gap.RobotGap`` perturbs: the floor friction, one servo-stiffness and one
 servo-damping factor, one mass factor over every link (the gap's per-link masses are not
-identifiable from a gyro and eight foot forces; their mean is), and the command delay. The
-centre-of-mass offsets are not fitted. Applying parameters changes a copy's arrays in place, so
+identifiable from a gyro and eight foot forces; their mean is), the command delay, and where
+the whole body's centre of mass lies off the model's (the sum of the gap's per-link offsets and
+masses; it decides how the walk pitches and rolls, and standing still it is over the centre of
+pressure). Applying parameters changes a copy's arrays in place, so
 a batch of candidates is a list of models of one size signature, which ``mujoco.rollout``
 accepts.
 
 The state (``estimate_state``) uses only a robot's report (``SensorLog``: encoders, gyro,
 accelerometer, foot forces, the commands sent): joint angles from the encoders, their rates by
-finite differences; the torso's roll and pitch by a complementary filter of the gyro and the
-accelerometer's gravity direction, the heading set to 0 (the floor is flat and the same
-everywhere, so the readings do not depend on it); the trunk's height by putting the sole that
-carries the robot (the larger foot-force total) on the floor, and its velocity by holding that
-sole still. The servo setpoints follow from the commands sent, replayed through the servo's
-setpoint ramp (``setpoint_ramp``) with the delay.
+finite differences; the torso's roll and pitch by a complementary filter of the gyro (less its
+bias, measured over the run's opening stance) and the accelerometer's gravity direction, the
+heading set to 0 (the floor is flat and the same everywhere, so the readings do not depend on
+it); then the trunk's tilt and height near that which put the loaded pads into the floor by
+their depth under their load (MuJoCo's contacts are soft: 0.3 mm at 1 N, 1.6 mm at 50 N), and
+its velocity by holding the loaded pads still. The servo setpoints follow from the commands
+sent, replayed through the servo's setpoint ramp (``setpoint_ramp``) with the delay.
 """
 
 from __future__ import annotations

@@ -54,11 +54,12 @@ Decoder = Callable[[np.ndarray], np.ndarray]
 """(L, n) cycle coordinates → (L, 25) joint targets, rad, canonical order, as commanded."""
 
 GYRO_COLUMNS = 3
-ENSEMBLE_TILT = np.radians(1.0)
-"""rad: the state estimate's typical tilt error (docs/experiments/2026-12-17-physics-predictor.md).
-A walk replayed open loop is sensitive to its start, and the mean of five rollouts from tilts
-that far apart predicts the gyro better than the one from the estimate alone (on sim-gap:0,
-closed-loop error / RMS y 0.69 → 0.63)."""
+ENSEMBLE_TILT = 0.0
+"""rad: a prediction may be the mean of five rollouts, from the estimated state and from it
+tilted this far four ways (a walk replayed open loop is sensitive to its start). With the trunk
+tilt estimated to 0.27° RMS (the loaded pads' depth in the floor) one rollout predicts as well
+(sim-gap:0, closed-loop error / RMS y: 0.41 with one, 0.43 with 1° tilts) at a fifth of the
+physics per candidate (docs/experiments/2026-12-17-predictor-pitch.md), so the default is 0."""
 KIND = "PhysicsPredictor"
 
 
