@@ -201,14 +201,14 @@ def main() -> None:
               flush=True)
     print("\nthe state estimate at the cycles' starts: mean and RMS of roll °, pitch °, height "
           "mm, pitch rate rad/s; the coarse model + centre of mass from it")
-    kept_depth = physics_model.PAD_DEPTH, physics_model.PAD_COMPLIANCE
+    kept_depth = physics_model.PAD_DEPTH_BY_FRICTION
     for label, depth in (("with the pads' depth", kept_depth),
-                         ("the pads on the floor", (0.0, 0.0))):
-        physics_model.PAD_DEPTH, physics_model.PAD_COMPLIANCE = depth
+                         ("the pads on the floor", kept_depth * [1.0, 0.0, 0.0])):
+        physics_model.PAD_DEPTH_BY_FRICTION = depth
         mean, rms = estimate_errors(test)
         print(f"  {label:22s} mean {fmt(mean)}   RMS {fmt(rms)}   closed-loop "
               f"{fmt(cycle_errors(cases[-1][1], test, ())[0])}", flush=True)
-    physics_model.PAD_DEPTH, physics_model.PAD_COMPLIANCE = kept_depth
+    physics_model.PAD_DEPTH_BY_FRICTION = kept_depth
     kept, rows = cycle_errors(cases[-1][1], test, ())
     squared = np.zeros(3)
     counts = np.zeros(3)

@@ -32,6 +32,7 @@ least near the truth. The cost is bounded: at most ``max_windows`` windows and
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -46,6 +47,9 @@ from planner.physics_model import STANCE_LEAST_ROWS, PhysicsModel, PhysicsParame
 BOUNDS = (np.array([0.2, 0.3, 0.3, 0.7]), np.array([1.5, 1.5, 1.5, 1.3]))
 """Bounds of friction, stiffness, damping and mass factor: wider than what ``sim-gap`` draws
 (friction 0.6–1.0, servo factors 0.6–1.0, masses 0.9–1.1), so that the fit is not told."""
+FRICTION_REFIT = 0.1
+"""How far the fitted friction may lie from the one the state estimate used before the windows
+are estimated again under the fit (a pad sinks 0.0276 mm/N at friction 1.0, 0.0157 at 0.8)."""
 
 
 @dataclass(frozen=True)
@@ -174,8 +178,23 @@ class Identifier:
         return self._starts[key][1], self._starts[key][2]
 
     def identify(self, logs: Sequence[SensorLog]) -> Identification:
-        """The parameters of least cost over the delays searched; the model keeps them."""
+        """The parameters of least cost over the delays searched; the model keeps them. The
+        state estimate's pad depths depend on the friction (``physics_model.pad_depths``): when
+        the fit's friction is ``FRICTION_REFIT`` or more off the one the estimate used, the
+        windows are estimated again under the fit and searched once more."""
         started = time.perf_counter()
+        used = self.model.parameters.friction
+        result = self._search(logs, started)
+        if abs(result.parameters.friction - used) >= FRICTION_REFIT:
+            self._starts.clear()
+            again = self._search(logs, started)
+            result = dataclasses.replace(again, evaluations=result.evaluations
+                                         + again.evaluations)
+        return result
+
+    def _search(self, logs: Sequence[SensorLog], started: float) -> Identification:
+        """One search (module docstring) from the state estimated under the model's current
+        parameters; the model keeps its fit."""
         options = self.options
         windows = windows_of(logs, options)
         nominal_cost = _rms(self.residuals(windows, [PhysicsParameters()]))[0]

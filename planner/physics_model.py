@@ -23,7 +23,8 @@ finite differences; the torso's roll and pitch by a complementary filter of the 
 bias, measured over the run's opening stance) and the accelerometer's gravity direction, the
 heading set to 0 (the floor is flat and the same everywhere, so the readings do not depend on
 it); then the trunk's tilt and height near that which put the loaded pads into the floor by
-their depth under their load (MuJoCo's contacts are soft: 0.3 mm at 1 N, 1.6 mm at 50 N), and
+their depth under their load at the parameters' friction (MuJoCo's contacts are soft: at
+friction 1, 0.3 mm at 1 N, 1.6 mm at 50 N; ``pad_depths``), and
 its velocity by holding the loaded pads still. The servo setpoints follow from the commands
 sent, replayed through the servo's setpoint ramp (``setpoint_ramp``) with the delay.
 """
@@ -77,15 +78,24 @@ ATTITUDE_PRIOR = np.radians(2.0)
 """rad: how far the fitted trunk tilt may stray from the IMU's, against the loaded pads'
 heights (``PAD_HEIGHT_TOLERANCE``); with three loaded pads or more the pads decide."""
 PAD_HEIGHT_TOLERANCE = 0.0005
-"""m: the loaded pads' bottoms lie at their depth (``PAD_DEPTH``, ``PAD_COMPLIANCE``) within
-this."""
-PAD_DEPTH = 0.00019
-"""m: a loaded pad's bottom sinks into the floor by this plus ``PAD_COMPLIANCE`` per N it
-carries (MuJoCo's soft contact; a least-squares line through the nominal 1 ms model's pads over
-the bench's walks: 0.28 mm at 1 N, 1.57 mm at 50 N, 0.23 mm residual; a 1 mm difference under
-pads 50 mm apart is a 1.1° tilt)."""
-PAD_COMPLIANCE = 2.76e-5
-"""m/N: see ``PAD_DEPTH``."""
+"""m: the loaded pads' bottoms lie at their depth (``pad_depths``) within this."""
+PAD_DEPTH_BY_FRICTION = np.array([
+    # friction, m of depth at 0 N, m per N
+    [0.3, 0.026e-3, 0.0025e-3],
+    [0.5, 0.048e-3, 0.0074e-3],
+    [0.6, 0.074e-3, 0.0099e-3],
+    [0.7, 0.102e-3, 0.0126e-3],
+    [0.8, 0.137e-3, 0.0157e-3],
+    [0.9, 0.162e-3, 0.0206e-3],
+    [1.0, 0.186e-3, 0.0276e-3],
+    [1.2, 0.196e-3, 0.0481e-3],
+    [1.5, 0.112e-3, 0.1157e-3],
+])
+"""A loaded pad's bottom sinks into the floor by a depth at 0 N plus a compliance per N it
+carries (MuJoCo's soft contact, whose pyramidal friction cone makes it softer as the friction
+grows): least-squares lines through the nominal 1 ms model's pads over the bench's walks at each
+floor friction (at 1.0: 0.28 mm at 1 N, 1.57 mm at 50 N, 0.23 mm residual; a 1 mm difference
+under pads 50 mm apart is a 1.1° tilt). ``pad_depths`` interpolates between the rows."""
 STANCE_LEAST_ROWS = 10
 """Rows of opening stance (``stance_rows``) the gyro's bias and the centre-of-mass offset need;
 the runner's hold at home gives 50."""
@@ -272,7 +282,7 @@ class PhysicsModel:
         loaded = log.foot_forces[row] > PAD_LOAD
         if not loaded.any():
             loaded[:] = True
-        depths = PAD_DEPTH + PAD_COMPLIANCE * log.foot_forces[row][loaded]
+        depths = pad_depths(log.foot_forces[row][loaded], self.parameters.friction)
         tilt, height = _grounded_attitude(imu_tilt, pads_in_trunk[loaded], depths)
         trunk = Rotation.from_rotvec([tilt[0], tilt[1], 0.0])
         data.qpos[3:7] = trunk.as_quat(scalar_first=True)
@@ -397,6 +407,15 @@ class PhysicsModel:
             models.append(model)
         gyro, feet = self.rollout(np.array(states), np.array(controls), models)
         return gyro + self.gyro_bias(log), feet
+
+
+def pad_depths(forces: np.ndarray, friction: float) -> np.ndarray:
+    """(P,) m, how deep pads carrying (P,) ``forces`` (N) sink into a floor of ``friction``
+    (``PAD_DEPTH_BY_FRICTION``, interpolated, its end rows beyond it)."""
+    table = PAD_DEPTH_BY_FRICTION
+    depth = np.interp(friction, table[:, 0], table[:, 1])
+    compliance = np.interp(friction, table[:, 0], table[:, 2])
+    return depth + compliance * np.asarray(forces, dtype=float)
 
 
 def centre_of_mass_in_trunk(model: mujoco.MjModel, joint_angles: np.ndarray) -> np.ndarray:

@@ -57,8 +57,8 @@ def test_state_estimate_from_a_gap_log_matches_the_simulators_truth(gap_run):
 
 def test_the_loaded_pads_depth_in_the_floor_is_what_makes_the_tilt_right(gap_run, monkeypatch):
     tilt, height, _ = estimate_errors(gap_run, PhysicsModel())
-    monkeypatch.setattr(physics_model, "PAD_DEPTH", 0.0)
-    monkeypatch.setattr(physics_model, "PAD_COMPLIANCE", 0.0)
+    monkeypatch.setattr(physics_model, "PAD_DEPTH_BY_FRICTION",
+                        physics_model.PAD_DEPTH_BY_FRICTION * [1.0, 0.0, 0.0])
     flat_tilt, flat_height, _ = estimate_errors(gap_run, PhysicsModel())
     assert np.mean(flat_tilt) > 1.3 * np.mean(tilt)
     assert np.mean(flat_height) > 2 * np.mean(height)
