@@ -11,13 +11,18 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import planner.physics_model as physics_model
+from hoap2_description.poses import home_pose
+from hoap2_description.sensors import FOOT_SENSOR_NAMES
 from planner.physics_model import (
     PhysicsModel,
     PhysicsParameters,
     centre_of_mass_in_trunk,
+    pad_depths,
     stance_rows,
     torso_attitudes,
 )
+from sim.model import PAD_RADIUS, pad_name
+from sim.simulation import Simulation
 
 
 @pytest.fixture(scope="module")
@@ -62,6 +67,19 @@ def test_the_loaded_pads_depth_in_the_floor_is_what_makes_the_tilt_right(gap_run
     flat_tilt, flat_height, _ = estimate_errors(gap_run, PhysicsModel())
     assert np.mean(flat_tilt) > 1.3 * np.mean(tilt)
     assert np.mean(flat_height) > 2 * np.mean(height)
+
+
+@pytest.mark.parametrize("friction", [0.5, 1.0])
+def test_pad_depths_are_the_simulated_pads_depths(friction):
+    """Standing at home on the robot's own 1 ms model, each loaded pad sinks as deep as
+    ``pad_depths`` says for its load at that floor friction (softer as the friction grows)."""
+    simulation = Simulation(friction=friction)
+    frame = simulation.reset(home_pose(), settle=1.0)
+    pads = [simulation.model.geom(pad_name(s)).id for s in FOOT_SENSOR_NAMES]
+    sunk = PAD_RADIUS - simulation.data.geom_xpos[pads][:, 2]
+    assert np.all(frame.foot_forces > 1.0)
+    assert np.allclose(pad_depths(frame.foot_forces, friction), sunk, atol=0.00015)
+    assert pad_depths([30.0], 1.0)[0] > 2 * pad_depths([30.0], 0.5)[0]
 
 
 def test_the_gyros_bias_is_taken_from_the_opening_stance(gap_run):
