@@ -10,19 +10,23 @@ by the gyro either way), and fewer solver iterations.
 ``PhysicsParameters`` are what identification (``planner.identification``) fits, a subset of
 what ``sim.gap.RobotGap`` perturbs: the floor friction, one servo-stiffness and one
 servo-damping factor, one mass factor over every link (the gap's per-link masses are not
-identifiable from a gyro and eight foot forces; their mean is), and the command delay. The
-centre-of-mass offsets are not fitted. Applying parameters changes a copy's arrays in place, so
+identifiable from a gyro and eight foot forces; their mean is), the command delay, and where
+the whole body's centre of mass lies off the model's (the sum of the gap's per-link offsets and
+masses; it decides how the walk pitches and rolls, and standing still it is over the centre of
+pressure). Applying parameters changes a copy's arrays in place, so
 a batch of candidates is a list of models of one size signature, which ``mujoco.rollout``
 accepts.
 
 The state (``estimate_state``) uses only a robot's report (``SensorLog``: encoders, gyro,
 accelerometer, foot forces, the commands sent): joint angles from the encoders, their rates by
-finite differences; the torso's roll and pitch by a complementary filter of the gyro and the
-accelerometer's gravity direction, the heading set to 0 (the floor is flat and the same
-everywhere, so the readings do not depend on it); the trunk's height by putting the sole that
-carries the robot (the larger foot-force total) on the floor, and its velocity by holding that
-sole still. The servo setpoints follow from the commands sent, replayed through the servo's
-setpoint ramp (``setpoint_ramp``) with the delay.
+finite differences; the torso's roll and pitch by a complementary filter of the gyro (less its
+bias, measured over the run's opening stance) and the accelerometer's gravity direction, the
+heading set to 0 (the floor is flat and the same everywhere, so the readings do not depend on
+it); then the trunk's tilt and height near that which put the loaded pads into the floor by
+their depth under their load at the parameters' friction (MuJoCo's contacts are soft: at
+friction 1, 0.3 mm at 1 N, 1.6 mm at 50 N; ``pad_depths``), and
+its velocity by holding the loaded pads still. The servo setpoints follow from the commands
+sent, replayed through the servo's setpoint ramp (``setpoint_ramp``) with the delay.
 """
 
 from __future__ import annotations
@@ -74,7 +78,27 @@ ATTITUDE_PRIOR = np.radians(2.0)
 """rad: how far the fitted trunk tilt may stray from the IMU's, against the loaded pads'
 heights (``PAD_HEIGHT_TOLERANCE``); with three loaded pads or more the pads decide."""
 PAD_HEIGHT_TOLERANCE = 0.0005
-"""m: the loaded pads' bottoms lie on the floor within this (the contact's compression)."""
+"""m: the loaded pads' bottoms lie at their depth (``pad_depths``) within this."""
+PAD_DEPTH_BY_FRICTION = np.array([
+    # friction, m of depth at 0 N, m per N
+    [0.3, 0.026e-3, 0.0025e-3],
+    [0.5, 0.048e-3, 0.0074e-3],
+    [0.6, 0.074e-3, 0.0099e-3],
+    [0.7, 0.102e-3, 0.0126e-3],
+    [0.8, 0.137e-3, 0.0157e-3],
+    [0.9, 0.162e-3, 0.0206e-3],
+    [1.0, 0.186e-3, 0.0276e-3],
+    [1.2, 0.196e-3, 0.0481e-3],
+    [1.5, 0.112e-3, 0.1157e-3],
+])
+"""A loaded pad's bottom sinks into the floor by a depth at 0 N plus a compliance per N it
+carries (MuJoCo's soft contact, whose pyramidal friction cone makes it softer as the friction
+grows): least-squares lines through the nominal 1 ms model's pads over the bench's walks at each
+floor friction (at 1.0: 0.28 mm at 1 N, 1.57 mm at 50 N, 0.23 mm residual; a 1 mm difference
+under pads 50 mm apart is a 1.1° tilt). ``pad_depths`` interpolates between the rows."""
+STANCE_LEAST_ROWS = 10
+"""Rows of opening stance (``stance_rows``) the gyro's bias and the centre-of-mass offset need;
+the runner's hold at home gives 50."""
 SUPPORT_SHARE = 0.2
 """A sole whose force total carries at least this share of both is on the floor."""
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -89,6 +113,8 @@ class PhysicsParameters:
     stiffness_scale, damping_scale: factors on every servo's kp and kv.
     mass_scale: factor on every link's mass and inertia.
     delay_periods: command periods between a command and its reaching the servos.
+    com_offset_x, com_offset_y: m, the whole body's centre of mass moved in the trunk's frame
+    (forward, left), carried by the trunk link (``PhysicsModel.with_parameters``).
     """
 
     friction: float = FRICTION
@@ -96,6 +122,8 @@ class PhysicsParameters:
     damping_scale: float = 1.0
     mass_scale: float = 1.0
     delay_periods: int = 0
+    com_offset_x: float = 0.0
+    com_offset_y: float = 0.0
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -176,7 +204,7 @@ class PhysicsModel:
         self._trunk = self.nominal.body(ROOT_LINK).id
         self._imu = self.nominal.site(IMU_FRAME).id
         self._pads = np.array([self.nominal.geom(pad_name(s)).id for s in FOOT_SENSOR_NAMES])
-        self._attitudes: dict[int, tuple[SensorLog, np.ndarray]] = {}
+        self._attitudes: dict[int, tuple[SensorLog, np.ndarray, np.ndarray]] = {}
         self.parameters = parameters or PhysicsParameters()
         self.model = self.with_parameters(self.parameters)
 
@@ -196,6 +224,12 @@ class PhysicsModel:
         model.actuator_biasprm[:, 2] = -kv
         model.body_mass[:] = self.nominal.body_mass * parameters.mass_scale
         model.body_inertia[:] = self.nominal.body_inertia * parameters.mass_scale
+        model.body_subtreemass[:] = self.nominal.body_subtreemass * parameters.mass_scale
+        # the whole body's centre of mass moves by the offset when the trunk's alone moves by
+        # the offset times the body's mass over the trunk's (a scale of every mass cancels)
+        lever = self.nominal.body_subtreemass[self._trunk] / self.nominal.body_mass[self._trunk]
+        model.body_ipos[self._trunk] = self.nominal.body_ipos[self._trunk] + lever * np.array(
+            [parameters.com_offset_x, parameters.com_offset_y, 0.0])
         return model
 
     def set_parameters(self, parameters: PhysicsParameters) -> None:
@@ -248,14 +282,15 @@ class PhysicsModel:
         loaded = log.foot_forces[row] > PAD_LOAD
         if not loaded.any():
             loaded[:] = True
-        tilt, height = _grounded_attitude(imu_tilt, pads_in_trunk[loaded])
+        depths = pad_depths(log.foot_forces[row][loaded], self.parameters.friction)
+        tilt, height = _grounded_attitude(imu_tilt, pads_in_trunk[loaded], depths)
         trunk = Rotation.from_rotvec([tilt[0], tilt[1], 0.0])
         data.qpos[3:7] = trunk.as_quat(scalar_first=True)
         data.qpos[2] = height
         data.qvel[:] = 0.0
         data.qvel[self.joint_dofs] = dq
         # the gyro is the torso's rate; the trunk's is that less the joints between them
-        data.qvel[3:6] = imu_in_trunk @ log.gyro[row]
+        data.qvel[3:6] = imu_in_trunk @ (log.gyro[row] - self.gyro_bias(log))
         mujoco.mj_forward(model, data)
         waist = data.cvel[self._imu_body()][:3] - data.cvel[self._trunk][:3]
         data.qvel[3:6] -= trunk.inv().apply(waist)
@@ -276,17 +311,50 @@ class PhysicsModel:
         return EstimatedState(data.qpos.copy(), data.qvel.copy(), ends[-1].copy(),
                               np.array(pending), support)
 
+    def centre_of_pressure_offset(self, log: SensorLog, row: int) -> np.ndarray:
+        """(2,) m, the robot's centre of pressure (its loaded pads' centres weighted by their
+        forces) less the nominal model's centre of mass over the floor, in the trunk's frame
+        (forward, left), at ``row``'s estimated posture; standing still, the two coincide on the
+        robot, so this is where its centre of mass lies off the model's."""
+        state = self.estimate_state(log, row)
+        data, model = self._scratch, self.nominal
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = state.qpos
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        forces = log.foot_forces[row]
+        pressure = forces @ data.geom_xpos[self._pads] / max(forces.sum(), 1e-9)
+        shift = pressure[:2] - data.subtree_com[self._trunk][:2]
+        # the floor-plane shift of an offset in the trunk's x, y is the trunk rotation's top-left
+        # block times it
+        rotation = data.xmat[self._trunk].reshape(3, 3)
+        return np.linalg.solve(rotation[:2, :2], shift)
+
     def _imu_body(self) -> int:
         return int(self.nominal.site_bodyid[self._imu])
 
     def torso_attitude(self, log: SensorLog, row: int) -> Rotation:
-        """The torso's attitude at ``row``, heading arbitrary (``torso_attitudes``). One pass
-        over the log, kept for its later rows."""
+        """The torso's attitude at ``row``, heading arbitrary (``torso_attitudes``, from the
+        gyro less its ``gyro_bias``)."""
+        return Rotation.from_quat(self._log_estimates(log)[0][row])
+
+    def gyro_bias(self, log: SensorLog) -> np.ndarray:
+        """(3,) rad/s, the gyro's bias in ``log``: its mean over the opening stance
+        (``stance_rows``, the robot standing still), 0 when there are fewer than
+        ``STANCE_LEAST_ROWS``. A prediction of the gyro's readings adds it back."""
+        return self._log_estimates(log)[1]
+
+    def _log_estimates(self, log: SensorLog) -> tuple[np.ndarray, np.ndarray]:
+        """(T, 4) torso attitudes and (3,) the gyro's bias: one pass over the log, kept for
+        its later rows (the last 8 logs)."""
         cached = self._attitudes.get(id(log))
         if cached is None or cached[0] is not log:
-            cached = (log, torso_attitudes(log))
+            rows = stance_rows(log)
+            bias = (log.gyro[rows].mean(axis=0) if len(rows) >= STANCE_LEAST_ROWS
+                    else np.zeros(3))
+            cached = (log, torso_attitudes(log, bias), bias)
             self._attitudes = {id(log): cached, **dict(list(self._attitudes.items())[:7])}
-        return Rotation.from_quat(cached[1][row])
+        return cached[1], cached[2]
 
     def initial_state(self, state: EstimatedState, model: mujoco.MjModel | None = None
                       ) -> np.ndarray:
@@ -337,19 +405,42 @@ class PhysicsModel:
             states.append(self.initial_state(state, model))
             controls.append(ctrl)
             models.append(model)
-        return self.rollout(np.array(states), np.array(controls), models)
+        gyro, feet = self.rollout(np.array(states), np.array(controls), models)
+        return gyro + self.gyro_bias(log), feet
 
 
-def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray) -> tuple[np.ndarray, float]:
+def pad_depths(forces: np.ndarray, friction: float) -> np.ndarray:
+    """(P,) m, how deep pads carrying (P,) ``forces`` (N) sink into a floor of ``friction``
+    (``PAD_DEPTH_BY_FRICTION``, interpolated, its end rows beyond it)."""
+    table = PAD_DEPTH_BY_FRICTION
+    depth = np.interp(friction, table[:, 0], table[:, 1])
+    compliance = np.interp(friction, table[:, 0], table[:, 2])
+    return depth + compliance * np.asarray(forces, dtype=float)
+
+
+def centre_of_mass_in_trunk(model: mujoco.MjModel, joint_angles: np.ndarray) -> np.ndarray:
+    """(3,) m, the whole body's centre of mass in the trunk's frame with the (25,) joint angles
+    (rad, canonical order), for any build of the HOAP-2 model (``sim.model.build_spec``)."""
+    data = mujoco.MjData(model)
+    data.qpos[3] = 1.0
+    for name, angle in zip(JOINT_NAMES, joint_angles, strict=True):
+        data.qpos[model.joint(name).qposadr[0]] = angle
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    return data.subtree_com[model.body(ROOT_LINK).id].copy()
+
+
+def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray, depths: np.ndarray
+                       ) -> tuple[np.ndarray, float]:
     """(2,) trunk roll and pitch rotation-vector components, rad, and its height, m: the tilt
-    near the IMU's that puts the (P, 3) loaded pads (centres in the trunk's frame) on the
-    floor, by least squares over tilt and height."""
+    near the IMU's that puts the (P, 3) loaded pads (centres in the trunk's frame) their (P,)
+    ``depths`` (m) into the floor, by least squares over tilt and height."""
     heading = imu_tilt.as_euler("ZYX")[0]
     prior = (Rotation.from_euler("z", -heading) * imu_tilt).as_rotvec()[:2]
 
     def residuals(x: np.ndarray) -> np.ndarray:
         rotation = Rotation.from_rotvec([x[0], x[1], 0.0])
-        bottoms = rotation.apply(pads)[:, 2] + x[2] - PAD_RADIUS
+        bottoms = rotation.apply(pads)[:, 2] + x[2] - PAD_RADIUS + depths
         return np.concatenate([bottoms / PAD_HEIGHT_TOLERANCE, (x[:2] - prior) / ATTITUDE_PRIOR])
 
     start = np.array([*prior, PAD_RADIUS - Rotation.from_rotvec([*prior, 0.0]).apply(pads)[:, 2]
@@ -358,14 +449,24 @@ def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray) -> tuple[np.ndarray
     return fit.x[:2], float(fit.x[2])
 
 
-def torso_attitudes(log: SensorLog) -> np.ndarray:
+def stance_rows(log: SensorLog) -> np.ndarray:
+    """(R,) the rows of ``log``'s opening stance: before the first command that differs from
+    the first row's (the runner's hold at home), with every pad loaded."""
+    changed = np.flatnonzero(np.any(log.q_cmd != log.q_cmd[0], axis=1))
+    rows = np.arange(changed[0] if len(changed) else len(log))
+    return rows[np.all(log.foot_forces[rows] > PAD_LOAD, axis=1)]
+
+
+def torso_attitudes(log: SensorLog, gyro_bias: np.ndarray | None = None) -> np.ndarray:
     """(T, 4) the torso's attitude at each row (x, y, z, w quaternions, heading arbitrary): the
-    gyro integrated from the first row's accelerometer tilt, pulled toward each row's gravity
-    direction (the accelerometer's) with ``ATTITUDE_TIME_CONSTANT``."""
+    gyro (less the (3,) ``gyro_bias``, rad/s) integrated from the first row's accelerometer
+    tilt, pulled toward each row's gravity direction (the accelerometer's) with
+    ``ATTITUDE_TIME_CONSTANT``."""
     period = log.command_period
     gain = period / ATTITUDE_TIME_CONSTANT
     up = log.accel / np.maximum(np.linalg.norm(log.accel, axis=1, keepdims=True), 1e-9)
-    steps = Rotation.from_rotvec(log.gyro * period)
+    bias = np.zeros(3) if gyro_bias is None else np.asarray(gyro_bias, dtype=float)
+    steps = Rotation.from_rotvec((log.gyro - bias) * period)
     attitude = _level_from(up[0])
     out = np.empty((len(log), 4))
     out[0] = attitude.as_quat()

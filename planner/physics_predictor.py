@@ -13,7 +13,9 @@ that rolls the HOAP-2's own physics forward, with a learned residual on top.
 - **The residual**: the model's error on the gyro (measured − predicted, over each recorded
   cycle, predicted from the cycle's start) is learned by a step ``Predictor`` (TD-RBF or NARX)
   with the executed coordinates as its actions; a prediction adds its closed-loop rollout from
-  the context's own errors. ``residual=None``: the physics alone.
+  the context's own errors, bounded per axis by the largest error it was fitted on (a step
+  model rolled out over a cycle can diverge: TD-RBF's reached 10¹³ rad/s on a ``sim-gap:1``
+  run). ``residual=None``: the physics alone.
 
 Not a step ``Predictor``: the thesis's greedy search asks for one-step predictions of K
 candidate phases from a history of readings, and this model's state is the robot's, not the
@@ -52,11 +54,12 @@ Decoder = Callable[[np.ndarray], np.ndarray]
 """(L, n) cycle coordinates → (L, 25) joint targets, rad, canonical order, as commanded."""
 
 GYRO_COLUMNS = 3
-ENSEMBLE_TILT = np.radians(1.0)
-"""rad: the state estimate's typical tilt error (docs/experiments/2026-12-17-physics-predictor.md).
-A walk replayed open loop is sensitive to its start, and the mean of five rollouts from tilts
-that far apart predicts the gyro better than the one from the estimate alone (on sim-gap:0,
-closed-loop error / RMS y 0.69 → 0.63)."""
+ENSEMBLE_TILT = 0.0
+"""rad: a prediction may be the mean of five rollouts, from the estimated state and from it
+tilted this far four ways (a walk replayed open loop is sensitive to its start). With the trunk
+tilt estimated to 0.27° RMS (the loaded pads' depth in the floor) one rollout predicts as well
+(sim-gap:0, closed-loop error / RMS y: 0.41 with one, 0.43 with 1° tilts) at a fifth of the
+physics per candidate (docs/experiments/2026-12-17-predictor-pitch.md), so the default is 0."""
 KIND = "PhysicsPredictor"
 
 
@@ -102,6 +105,8 @@ class PhysicsPredictor:
         self.decode: Decoder | None = None
         self.logs: list[tuple[SensorLog, np.ndarray]] = []
         self.fit_info: dict[str, Any] = {}
+        # (3,) rad/s: the largest gyro error per axis the residual was fitted on
+        self.residual_bound = np.zeros(GYRO_COLUMNS)
 
     @classmethod
     def for_gains(cls, kp: float, kv: float, command_period: float = 0.01, *,
@@ -139,7 +144,10 @@ class PhysicsPredictor:
                 [log for log, _ in self.logs])
         identified = time.perf_counter() - started
         if self.residual is not None:
-            self.residual.fit(self._error_episodes())
+            errors = self._error_episodes()
+            self.residual.fit(errors)
+            self.residual_bound = np.max([np.abs(e.states).max(axis=0) for e in errors],
+                                         axis=0)
         self.fit_info = {"identification_s": identified,
                          "residual_s": time.perf_counter() - started - identified,
                          "parameters": self.model.parameters.to_dict(),
@@ -234,12 +242,14 @@ class PhysicsPredictor:
         gyro, feet = model.rollout(np.tile(starts, (len(targets), 1)),
                                    np.repeat(controls, members, axis=0))
         # (K · members, T, ·) → the members' mean per candidate
-        readings = np.concatenate([gyro, feet], axis=2)
+        readings = np.concatenate([gyro + model.gyro_bias(log), feet], axis=2)
         predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)[..., :width]
         out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
         if self.residual is not None and context is not None and cycles is not None:
             for k, cycle in enumerate(cycles):
-                out[k][:, :GYRO_COLUMNS] += self._residual_rollout(log, row, context, cycle)
+                out[k][:, :GYRO_COLUMNS] += np.clip(
+                    self._residual_rollout(log, row, context, cycle), -self.residual_bound,
+                    self.residual_bound)
         return out
 
     def _ensemble(self, state: EstimatedState) -> list[EstimatedState]:
