@@ -201,8 +201,16 @@ def flat(pose: np.ndarray) -> np.ndarray:
 
 def rotation_z(angle: float) -> np.ndarray:
     """(3, 3) rotation by ``angle`` rad about z."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return rotations_z(np.array([angle]))[0]
+
+
+def rotations_z(angles: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotations by (T,) ``angles`` rad about z."""
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.zeros((len(angles), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
+    out[:, 2, 2] = 1.0
+    return out
 
 
 def heading(rotation: np.ndarray) -> float:
@@ -257,10 +265,14 @@ class BalanceFilter:
         self._walking = [i for i, n in enumerate(JOINT_NAMES) if n in WALKING_JOINTS]
 
     def __call__(self, targets: np.ndarray, rate: float,
-                 contacts: np.ndarray | None = None) -> BalancedRun:
+                 contacts: np.ndarray | None = None, rows: slice | None = None) -> BalancedRun:
         """Balance (T, 25) joint targets, rad, commanded at ``rate`` Hz, starting at rest;
         ``contacts``: (T, 2) bool, the soles on the floor in each frame (``SIDES`` order), if
-        known (else judged from the soles' heights)."""
+        known (else judged from the soles' heights). ``rows``: the frames to solve (default:
+        all). Every frame is planned (odometry, feet, CoM path: they look ahead and behind),
+        but only these are solved; the others keep their targets in ``q``, and their ``com``
+        and ``base_pose`` are NaN. With ``zmp_iterations`` every pass but the last solves all
+        frames (a pass corrects by the whole motion's ZMP)."""
         from scipy.ndimage import gaussian_filter1d
 
         targets = np.asarray(targets, dtype=float)
@@ -289,20 +301,23 @@ class BalanceFilter:
             if o.com_height_smoothing > 0 else com[:, 2]])
         trunk = odometry.trunk[:, :3, :3].copy()
         if o.heading_smoothing > 0:
-            yaw = np.unwrap([heading(r) for r in trunk])
+            yaw = np.unwrap(np.arctan2(trunk[:, 1, 0], trunk[:, 0, 0]))
             smooth = gaussian_filter1d(yaw, o.heading_smoothing * rate, mode="nearest")
-            trunk = np.einsum("tij,tjk->tik", np.array([rotation_z(a) for a in smooth - yaw]),
-                              trunk)
-        q, reached, base = self._solve(targets, odometry.trunk, soles, com_target, trunk)
+            trunk = np.einsum("tij,tjk->tik", rotations_z(smooth - yaw), trunk)
+        every = range(len(targets))
+        solved = every if rows is None else every[rows]
+        q, reached, base = self._solve(targets, odometry.trunk, soles, com_target, trunk,
+                                       every if o.zmp_iterations else solved)
         reference = zmp
-        for _ in range(o.zmp_iterations):
+        for k in range(o.zmp_iterations):
             # the ZMP the solved motion needs, against the support path it should follow
             error = np.clip(np.nan_to_num(multibody_zmp(q, base, rate)[0] - zmp),
                             -MAX_ZMP_CORRECTION, MAX_ZMP_CORRECTION)
             reference = reference - o.zmp_gain * gaussian_filter1d(
                 error, ZMP_ERROR_SMOOTHING * rate, axis=0, mode="nearest")
             com_target[:, :2] = com_path(reference, rate, height)
-            q, reached, base = self._solve(targets, odometry.trunk, soles, com_target, trunk)
+            q, reached, base = self._solve(targets, odometry.trunk, soles, com_target, trunk,
+                                           solved if k == o.zmp_iterations - 1 else every)
         return BalancedRun(q, stance, soles, zmp, com_target, reached, base, odometry)
 
     def odometry(self, targets: np.ndarray, rate: float,
@@ -310,13 +325,17 @@ class BalanceFilter:
         """``Odometry`` of (T, 25) targets at ``rate`` Hz (the module docstring, step 1);
         ``contacts`` as ``__call__``'s."""
         n = len(targets)
-        local = np.empty((n, 2, 4, 4))
-        com_in_trunk = np.empty((n, 3))
-        for t in range(n):
-            self._set_configuration(targets[t], np.eye(4))
+        # a run repeats its postures (the held home pose, the cycles): each is computed once
+        postures, inverse = np.unique(targets, axis=0, return_inverse=True)
+        local = np.empty((len(postures), 2, 4, 4))
+        com_in_trunk = np.empty((len(postures), 3))
+        for k, posture in enumerate(postures):
+            self._set_configuration(posture, np.eye(4))
             for s, side in enumerate(SIDES):
-                local[t, s] = self.robot.get_T_world_frame(SOLE_FRAMES[side])
-            com_in_trunk[t] = self.robot.com_world()
+                local[k, s] = self.robot.get_T_world_frame(SOLE_FRAMES[side])
+            com_in_trunk[k] = self.robot.com_world()
+        inverse = inverse.reshape(-1)
+        local, com_in_trunk = local[inverse], com_in_trunk[inverse]
         support = np.empty(n, dtype=int)
         side = int(np.argmin(local[0, :, 2, 3]))
         if contacts is not None and contacts[0].sum() == 1:
@@ -334,16 +353,16 @@ class BalanceFilter:
                  for t in switches}
         turn = (float(np.mean([heading(step[:3, :3]) for step in steps.values()]))
                 if self.options.straighten and steps else 0.0)
-        anchor = np.eye(4)
-        trunk = np.empty((n, 4, 4))
-        for t in range(n):
-            if t in steps:
-                step = steps[t].copy()
-                # the heading turns less by `turn`; the step's direction by half of it
-                step[:3, :3] = rotation_z(-turn) @ step[:3, :3]
-                step[:3, 3] = rotation_z(-turn / 2) @ step[:3, 3]
-                anchor = anchor @ step
-            trunk[t] = anchor @ np.linalg.inv(local[t, support[t]])
+        # the support sole's world pose: the anchor, moved on at each change of support
+        anchors = [np.eye(4)]
+        for t in switches:
+            step = steps[t].copy()
+            # the heading turns less by `turn`; the step's direction by half of it
+            step[:3, :3] = rotation_z(-turn) @ step[:3, :3]
+            step[:3, 3] = rotation_z(-turn / 2) @ step[:3, 3]
+            anchors.append(anchors[-1] @ step)
+        anchor = np.array(anchors)[np.searchsorted(switches, np.arange(n), side="right")]
+        trunk = anchor @ np.linalg.inv(local[np.arange(n), support])
         if self.options.odometry_smoothing > 0:
             trunk = smooth_poses(trunk, self.options.odometry_smoothing * rate)
         soles = np.einsum("tij,tsjk->tsik", trunk, local)
@@ -359,12 +378,14 @@ class BalanceFilter:
         self.robot.state.q = state
         self.robot.update_kinematics()
 
-    def _solve(self, targets, trunk_poses, soles, com_target, trunk_rotations):
+    def _solve(self, targets, trunk_poses, soles, com_target, trunk_rotations, frames: range):
+        """(q (T, 25) rad, CoM reached (T, 3) m, trunk pose (T, 7)) of the whole-body solve of
+        ``frames``; the other frames' q are their targets, their CoM and pose NaN."""
         n = len(targets)
         q = targets.copy()
-        reached = np.empty((n, 3))
-        base = np.empty((n, 7))
-        for t in range(n):
+        reached = np.full((n, 3), np.nan)
+        base = np.full((n, 7), np.nan)
+        for t in frames:
             self._set_configuration(targets[t], trunk_poses[t])
             for s, task in enumerate(self.sole_tasks):
                 task.T_world_frame = soles[t, s]

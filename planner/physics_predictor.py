@@ -64,13 +64,15 @@ def runner_decoder(runner: Runner, subspace: ActionSubspace) -> Decoder:
     """Decode a cycle as ``runner`` runs it in ``subspace``: a run of the cycle repeated three
     times (after the hold and the blend), of which the middle cycle's commanded targets are
     the cycle's (so that a balance filter, which looks ahead and behind, sees it between
-    copies of itself, as in the repeated cycles of an episode)."""
+    copies of itself, as in the repeated cycles of an episode); the filter solves that cycle's
+    rows alone (``run_targets``'s ``balanced_cycle``)."""
     names = tuple(subspace.model.joint_names)
 
     def decode(coords: np.ndarray) -> np.ndarray:
         coords = np.asarray(coords, dtype=float)
         targets = runner.joint_targets(names, subspace.to_joints(coords),
-                                       runner.cycle_contacts(coords), n_cycles=3)
+                                       runner.cycle_contacts(coords), n_cycles=3,
+                                       balanced_cycle=1)
         start = targets.cycle_start + targets.cycle_length
         return targets.targets[start:start + targets.cycle_length]
 
