@@ -34,6 +34,12 @@ tempo (``THESIS_TEMPO``); the goals of issue 14 run at ``hoap2-learn``'s default
 6. ``walk-07-02``: human walk CMU 07_02 (not tuned on), 3-D eigenposes, ``hoap2-learn``'s
    defaults for a mocap file (``WALK_DEFAULTS``, the settings of 07_01): no fall at scale
    ≥ 0.8, ≥ 0.3 m, stepping; on the nominal robot and on ≥ 5 of 6 seeds.
+7. ``walk-goal``: issue 14's human walk, CMU 07_01, at ``hoap2-learn``'s defaults for a mocap
+   file with the physics predictor and the whole-cycle search (``WALK_GOAL``): scale 1.0, no
+   fall, ≥ 0.5 m in ≥ 10 steps; cycle ≤ 1.1 × the feasible duration at that scale; Γ ≤ 0.7 ×
+   the best even re-timing's within the bound, or every even re-timing falls while the learned
+   run stands; ≤ 25 robot episodes; ≤ 15 min wall per seed, split into robot, identification
+   and optimisation; on the nominal robot and on ≥ 5 of 6 seeds.
 """
 
 from __future__ import annotations
@@ -538,6 +544,84 @@ def case6(out: Path) -> None:
                  out)
 
 
+WALK_GOAL = dataclasses.replace(WALK_DEFAULTS, predictor="physics", search="cma")
+"""Issue 14's CMU 07_01 case: ``hoap2-learn FILE``'s defaults for a mocap file with the physics
+predictor and the whole-cycle search (``--predictor physics --search cma``)."""
+WALK_GOAL_SCALE, WALK_GOAL_DISTANCE, WALK_GOAL_STEPS = 1.0, 0.5, 10
+"""The learned 07_01 walk's scale, metres forward and steps (issue 14)."""
+WALK_GOAL_TEMPO, WALK_GOAL_GAMMA = 1.1, 0.7
+"""Its cycle at most this many times the feasible duration at its scale, and its Γ at most
+this share of the best even re-timing's (issue 14)."""
+WALK_GOAL_EPISODES, WALK_GOAL_WALL_S = 25, 15 * 60.0
+"""At most this many robot episodes and seconds of wall time per seed (issue 14)."""
+
+
+def walk_goal_misses(report: dict) -> list[str]:
+    """What the learned run misses of issue 14's CMU 07_01 goal (``WALK_GOAL_*``): scale 1.0,
+    no fall, ≥ 0.5 m in ≥ 10 steps; cycle ≤ 1.1 × the feasible duration; Γ ≤ 0.7 × the best
+    even re-timing's, or every even re-timing fell while it stood; ≤ 25 robot episodes;
+    ≤ 15 min wall."""
+    run = learned(report)
+    section = report.get("baselines") or {}
+    feasible = (section.get("tempo") or {}).get("feasible_duration")
+    best = next((v for v in baseline_verdicts(report) if v["baseline"] == "best_even"), None)
+    evens = [report["runs"][i] for i in section.get("runs", [])
+             if report["runs"][i].get("baseline") == "even"]
+    calmer = best is not None and (
+        (best["gamma_ratio"] is not None and best["gamma_ratio"] <= WALK_GOAL_GAMMA)
+        or (not run["fell"] and bool(evens) and all(r["fell"] for r in evens)))
+    budget = report["budget"]
+    return [miss for miss, met in (
+        (f"scale {run['scale']:.2f}", run["scale"] >= WALK_GOAL_SCALE - 1e-9),
+        ("fell", not run["fell"]),
+        (f"{run['distance']:+.3f} m", run["distance"] >= WALK_GOAL_DISTANCE),
+        (f"{run['steps']} steps", run["steps"] >= WALK_GOAL_STEPS),
+        (f"cycle {run['cycle_duration']:.2f} s against feasible "
+         f"{feasible if feasible is None else round(feasible, 2)} s",
+         feasible is not None and run["cycle_duration"] <= WALK_GOAL_TEMPO * feasible + 1e-9),
+        ("Γ ratio to the best even re-timing "
+         + ("none" if best is None or best["gamma_ratio"] is None
+            else f"{best['gamma_ratio']:.2f}"), calmer),
+        (f"{budget['robot_episodes']} robot episodes",
+         budget["robot_episodes"] <= WALK_GOAL_EPISODES),
+        (f"wall {budget['wall_s']['total']:.0f} s",
+         budget["wall_s"]["total"] <= WALK_GOAL_WALL_S)) if not met]
+
+
+def wall_split(report: dict) -> str:
+    """The budget's robot episodes and wall time split (robot / identification /
+    optimisation / the rest)."""
+    budget, wall = report["budget"], report["budget"]["wall_s"]
+    rest = wall["total"] - wall["robot"] - wall["identification"] - wall["optimisation"]
+    return (f"{budget['robot_episodes']} robot episodes (+{budget['baseline_runs']} baseline "
+            f"runs), {budget['model_rollouts']} model rollouts; wall robot {wall['robot']:.0f}"
+            f" / identification {wall['identification']:.0f} / optimisation "
+            f"{wall['optimisation']:.0f} / rest {rest:.0f} of {wall['total']:.0f} s")
+
+
+def case_walk_goal(out: Path) -> None:
+    trajectory, description = load_motion(WALK)
+    setup = prepare_motion(trajectory, 3, description=description)
+    case = "7 walk 07_01 goal"
+    result, first, _ = run_case("7-walk-goal", setup, WALK_GOAL, out)
+    report = result.report
+    record(case, f"first episode, scale {first['scale']:.2f}", describe_walk(first), "-", None)
+    record(case, "baselines", format_verdicts(report) or "none", "-", None)
+    run = learned(report)
+    peak = run.get("peak_joint_speed") or {}
+    record(case, "learned: cycle, peak joint speed",
+           f"{run['cycle_duration']:.2f} s (feasible "
+           f"{report['baselines']['tempo']['feasible_duration']:.2f} s), peak "
+           f"{peak.get('worst_ratio', float('nan')):.2f}× the limit ({peak.get('worst_joint')})"
+           if report.get("baselines") else f"{run['cycle_duration']:.2f} s", "-", None)
+    record(case, "budget (≤ 25 robot episodes, ≤ 15 min wall)", wall_split(report), "-", None)
+    goal_row(case, f"learned, sim (scale {WALK_GOAL_SCALE}, no fall, ≥ {WALK_GOAL_DISTANCE} m "
+             f"in ≥ {WALK_GOAL_STEPS} steps, cycle ≤ {WALK_GOAL_TEMPO} × feasible, Γ ≤ "
+             f"{WALK_GOAL_GAMMA} × best even, ≤ {WALK_GOAL_EPISODES} episodes, ≤ 15 min)",
+             report, walk_goal_misses(report))
+    record_seeds(case, walk_goal_misses, "7-walk-goal", WALK_MOTION, WALK_GOAL, out)
+
+
 def case5(out: Path) -> None:
     setup = None
     for case, name, config, limit, thesis in (
@@ -576,7 +660,7 @@ def case5(out: Path) -> None:
 
 
 CASES = {"reference-phase": case1, "reference-full": case2, "walk": case3,
-         "sidestep": case4, "timing": case5, "walk-07-02": case6}
+         "sidestep": case4, "timing": case5, "walk-07-02": case6, "walk-goal": case_walk_goal}
 
 
 def _seeds(text: str) -> list[int]:

@@ -214,6 +214,34 @@ def test_the_balanced_walk_keeps_its_feet_and_its_zmp_over_them(human_walk, bala
     assert balanced.odometry.turn_removed != 0.0
 
 
+@pytest.mark.parametrize("zmp_iterations", [0, 1])
+def test_the_rows_solved_alone_are_those_of_the_whole_run(human_walk, zmp_iterations):
+    """Every frame is planned, the rows asked are solved as in the whole run (with a ZMP
+    pass, after the whole run's first solve), the others keep their targets."""
+    balance = BalanceFilter(BalanceOptions(zmp_iterations=zmp_iterations))
+    run = scaled_run(human_walk, 0.8, 3)
+    rows = slice(run.cycle_start + run.cycle_length, run.cycle_start + 2 * run.cycle_length)
+    whole = balance(run.targets, 100.0)
+    part = balance(run.targets, 100.0, rows=rows)
+    for name in ("q", "com", "base_pose"):
+        np.testing.assert_array_equal(getattr(part, name)[rows], getattr(whole, name)[rows])
+    np.testing.assert_array_equal(part.com_target, whole.com_target)
+    others = np.r_[:rows.start, rows.stop:len(run.targets)]
+    np.testing.assert_array_equal(part.q[others], run.targets[others])
+    assert np.isnan(part.com[others]).all() and np.isnan(part.base_pose[others]).all()
+
+
+def test_the_odometry_of_a_repeated_cycle_repeats(human_walk, balance_filter):
+    """Each posture's sole poses are computed once: a cycle's repetitions get the same ones."""
+    run = scaled_run(human_walk, 0.8, 3)
+    odometry = balance_filter.odometry(run.targets, 100.0)
+    first = slice(run.cycle_start, run.cycle_start + run.cycle_length)
+    second = slice(first.stop, first.stop + run.cycle_length)
+    local = np.linalg.inv(odometry.trunk)[:, None] @ odometry.soles
+    np.testing.assert_allclose(local[first], local[second], atol=1e-12)
+    np.testing.assert_array_equal(odometry.com_in_trunk[first], odometry.com_in_trunk[second])
+
+
 def _base_poses(odometry: Odometry) -> np.ndarray:
     return np.array([np.concatenate([pose[:3, 3], pinocchio.Quaternion(pose[:3, :3]).coeffs()])
                      for pose in odometry.trunk])

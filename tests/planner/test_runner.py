@@ -58,6 +58,22 @@ def test_run_targets_start_at_home_blend_smoothly_and_hold_other_joints():
     assert np.abs(np.diff(run.targets[:71], axis=0)).max() < 1.9 * 0.3 / 50
 
 
+def test_a_run_balanced_in_one_cycle_has_that_cycle_of_the_whole_balanced_run():
+    from planner.balance import BalanceFilter
+
+    cycle = np.tile(home_pose()[index_of(list(WALKING_JOINTS))], (40, 1))
+    cycle[:, [2, 8]] += 0.1 * np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False))[:, None]
+    balance = BalanceFilter()
+    whole = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3, balance)
+    middle = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3, balance, balanced_cycle=1)
+    unbalanced = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3)
+    rows = slice(whole.cycle_start + 40, whole.cycle_start + 80)
+    np.testing.assert_array_equal(middle.targets[rows], whole.targets[rows])
+    assert np.abs(whole.targets[rows] - unbalanced.targets[rows]).max() > 1e-3
+    others = np.r_[:rows.start, rows.stop:len(whole.targets)]
+    np.testing.assert_array_equal(middle.targets[others], unbalanced.targets[others])
+
+
 def test_cycle_episode_stops_at_the_first_fall(gentle):
     n = 40
     pose = np.tile([0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 1.0], (n, 1))
