@@ -599,6 +599,41 @@ def wall_split(report: dict) -> str:
             f"{wall['optimisation']:.0f} / rest {rest:.0f} of {wall['total']:.0f} s")
 
 
+def falls_at(report: dict, store: CheckpointStore, scale: float) -> list[str]:
+    """Per run at ``scale`` (probes and baselines too): where it fell (the cycle it was in,
+    the share of that cycle gone, the soles loaded a tenth of a second before: L, R, LR or
+    none, a quarter of the robot's weight on a sole counting as loaded) and its commanded
+    peak joint speed against the limit."""
+    config = report["config"]
+    weight = None
+    lines = []
+    for index, run in enumerate(report["runs"]):
+        if abs(run["scale"] - scale) > 1e-9:
+            continue
+        kind = run["kind"] + (f" {run['baseline']}" if run.get("baseline") else "")
+        peak = run["peak_joint_speed"]
+        speed = (f"peak {peak['worst_ratio']:.2f}× the limit ({peak['worst_joint']}), "
+                 f"{run['cycle_steps']} cmds")
+        if not run["fell"]:
+            lines.append(f"run {index} ({kind}): stood, {speed}")
+            continue
+        log = store.log(index)
+        forces = log.foot_forces.reshape(len(log.time), 2, 4).sum(axis=2)  # (T, 2) L, R, N
+        weight = weight or float(np.median(forces[: len(forces) // 10].sum(axis=1)))
+        row = int(np.searchsorted(log.time, run["fall_time"]))
+        # the soles loaded just before the fall (a tenth of a second: the fall itself unloads)
+        before = forces[max(row - 10, 0)]
+        soles = "".join(side for side, f in zip("LR", before, strict=True)
+                        if f > 0.25 * weight) or "none"
+        since = run["fall_time"] - config["hold_duration"] - run["blend_s"]
+        where = ("in the blend" if since < 0 else
+                 f"cycle {int(since // run['cycle_duration']) + 1} at "
+                 f"{since % run['cycle_duration'] / run['cycle_duration']:.0%}")
+        lines.append(f"run {index} ({kind}): fell at {run['fall_time']:.1f} s, {where},"
+                     f" on {soles}; {speed}")
+    return lines
+
+
 def case_walk_goal(out: Path) -> None:
     trajectory, description = load_motion(WALK)
     setup = prepare_motion(trajectory, 3, description=description)
@@ -615,6 +650,8 @@ def case_walk_goal(out: Path) -> None:
            f"{peak.get('worst_ratio', float('nan')):.2f}× the limit ({peak.get('worst_joint')})"
            if report.get("baselines") else f"{run['cycle_duration']:.2f} s", "-", None)
     record(case, "budget (≤ 25 robot episodes, ≤ 15 min wall)", wall_split(report), "-", None)
+    for line in falls_at(report, CheckpointStore(out / "7-walk-goal"), WALK_GOAL_SCALE):
+        record(case, f"runs at {WALK_GOAL_SCALE}", line, "-", None)
     goal_row(case, f"learned, sim (scale {WALK_GOAL_SCALE}, no fall, ≥ {WALK_GOAL_DISTANCE} m "
              f"in ≥ {WALK_GOAL_STEPS} steps, cycle ≤ {WALK_GOAL_TEMPO} × feasible, Γ ≤ "
              f"{WALK_GOAL_GAMMA} × best even, ≤ {WALK_GOAL_EPISODES} episodes, ≤ 15 min)",

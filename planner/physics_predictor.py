@@ -8,8 +8,9 @@ that rolls the HOAP-2's own physics forward, with a learned residual on top.
   the logs the predictor was fitted on; the state at its end is estimated from what the robot
   reported (``PhysicsModel.estimate_state``); each candidate cycle ([φ, r, h…] per command) is
   decoded into joint targets as the runner decodes a run (``runner_decoder``: the subspace's
-  postures, home for the other joints, and the balance filter where it is on), delayed, turned
-  into the servos' control and rolled forward, all candidates in one ``mujoco.rollout``.
+  postures, home for the other joints, and the balance filter where it is on; the candidates
+  on worker processes, ``planner.decode_pool``), delayed, turned into the servos' control and
+  rolled forward, all candidates in one ``mujoco.rollout``.
 - **The residual**: the model's error on the gyro (measured − predicted, over each recorded
   cycle, predicted from the cycle's start) is learned by a step ``Predictor`` (TD-RBF or NARX)
   with the executed coordinates as its actions; a prediction adds its closed-loop rollout from
@@ -38,6 +39,7 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import save_archive, software_versions
 from hoap2_description.sensors import SensorLog
 from hoap2_description.walk import slice_log
+from planner.decode_pool import DecodePool
 from planner.episode import SENSOR_COLUMNS, Episode
 from planner.exceptions import InvalidEpisodeError, NotFittedError
 from planner.identification import Identification, IdentificationOptions, Identifier
@@ -88,13 +90,16 @@ class PhysicsPredictor:
     model's parameters (off: the nominal ones, or those set on ``model``).
     ensemble_tilt: rad; a prediction is the mean of rollouts from the estimated state and from
     it tilted by this angle four ways (``ENSEMBLE_TILT``); 0: the estimated state alone.
+    decode_workers: processes the candidates of a prediction are decoded on
+    (``planner.decode_pool``; default: the CPUs available).
     """
 
     kind = "physics"
 
     def __init__(self, model: PhysicsModel | None = None, residual: Predictor | None = None,
                  identification: IdentificationOptions | None = None,
-                 identify: bool = True, ensemble_tilt: float = ENSEMBLE_TILT) -> None:
+                 identify: bool = True, ensemble_tilt: float = ENSEMBLE_TILT,
+                 decode_workers: int | None = None) -> None:
         self.model = model or PhysicsModel()
         self.ensemble_tilt = float(ensemble_tilt)
         self.residual = residual
@@ -102,6 +107,7 @@ class PhysicsPredictor:
         self.identify = identify
         self.identification: Identification | None = None
         self.decode: Decoder | None = None
+        self.decode_pool = DecodePool(decode_workers)
         self.logs: list[tuple[SensorLog, np.ndarray]] = []
         self.fit_info: dict[str, Any] = {}
 
@@ -211,7 +217,7 @@ class PhysicsPredictor:
         """``CyclePredictor``: K × (L_k, S) predicted readings after each command of each
         candidate, in the columns of ``context.states`` (gyro rad/s, then foot forces N)."""
         log, _, row = self.locate(context)
-        decoded = [self.decode(np.asarray(c, dtype=float)) for c in cycles]
+        decoded = self.decode_pool.map(self.decode, [np.asarray(c, dtype=float) for c in cycles])
         return self.predict_targets(log, row, decoded, context, cycles)
 
     def predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],

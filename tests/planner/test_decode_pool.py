@@ -1,0 +1,48 @@
+"""Decoding candidates on forked workers: the calling process's results, in order, with a
+decoder that cannot be pickled; a new decoder forks new workers."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from planner.decode_pool import DecodePool
+
+
+def unpicklable_decoder(offset: float):
+    """A decoder holding a lock (which cannot be pickled) that tells which process ran it."""
+    lock = threading.Lock()
+
+    def decode(coords: np.ndarray) -> np.ndarray:
+        with lock:
+            return np.column_stack([coords * 2 + offset, np.full(len(coords), os.getpid())])
+
+    return decode
+
+
+@pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(), reason="no fork")
+def test_candidates_are_decoded_on_the_workers_in_order():
+    pool = DecodePool(2)
+    cycles = [np.arange(k + 3, dtype=float) for k in range(5)]
+    decode = unpicklable_decoder(1.0)
+    out = pool.map(decode, cycles)
+    for cycle, decoded in zip(cycles, out, strict=True):
+        np.testing.assert_array_equal(decoded[:, 0], cycle * 2 + 1.0)
+    workers = {int(d[0, 1]) for d in out}
+    assert workers and os.getpid() not in workers
+    again = pool.map(unpicklable_decoder(5.0), cycles)  # a new decoder: new workers
+    np.testing.assert_array_equal(again[0][:, 0], cycles[0] * 2 + 5.0)
+    assert not workers & {int(d[0, 1]) for d in again}
+    pool.close()
+    assert not multiprocessing.active_children()
+
+
+def test_one_worker_or_one_candidate_decodes_in_this_process():
+    cycles = [np.zeros(3), np.ones(4)]
+    assert {int(d[0, 1]) for d in DecodePool(1).map(unpicklable_decoder(0.0), cycles)} == {
+        os.getpid()}
+    assert int(DecodePool(2).map(unpicklable_decoder(0.0), cycles[:1])[0][0, 1]) == os.getpid()
