@@ -599,38 +599,71 @@ def wall_split(report: dict) -> str:
             f"{wall['optimisation']:.0f} / rest {rest:.0f} of {wall['total']:.0f} s")
 
 
+def where_it_fell(run: dict, log, hold_duration: float) -> str:
+    """Where a run fell: the cycle it was in and the share of that cycle gone (or the blend),
+    and the soles loaded a tenth of a second before (the fall itself unloads them): L, R, LR or
+    none, a quarter of the robot's standing weight on a sole counting as loaded."""
+    forces = log.foot_forces.reshape(len(log.time), 2, 4).sum(axis=2)  # (T, 2) L, R, N
+    weight = float(np.median(forces[: max(len(forces) // 20, 1)].sum(axis=1)))
+    row = int(np.searchsorted(log.time, run["fall_time"]))
+    before = forces[max(row - 10, 0)]
+    soles = "".join(side for side, f in zip("LR", before, strict=True)
+                    if f > 0.25 * weight) or "none"
+    since = run["fall_time"] - hold_duration - run["blend_s"]
+    where = ("in the blend" if since < 0 else
+             f"cycle {int(since // run['cycle_duration']) + 1} at "
+             f"{since % run['cycle_duration'] / run['cycle_duration']:.0%}")
+    return f"fell at {run['fall_time']:.1f} s, {where}, on {soles}"
+
+
 def falls_at(report: dict, store: CheckpointStore, scale: float) -> list[str]:
-    """Per run at ``scale`` (probes and baselines too): where it fell (the cycle it was in,
-    the share of that cycle gone, the soles loaded a tenth of a second before: L, R, LR or
-    none, a quarter of the robot's weight on a sole counting as loaded) and its commanded
-    peak joint speed against the limit."""
-    config = report["config"]
-    weight = None
+    """Per run at ``scale`` (probes and baselines too): whether it stood, else
+    ``where_it_fell``, and its commanded peak joint speed against the limit."""
     lines = []
     for index, run in enumerate(report["runs"]):
         if abs(run["scale"] - scale) > 1e-9:
             continue
         kind = run["kind"] + (f" {run['baseline']}" if run.get("baseline") else "")
         peak = run["peak_joint_speed"]
-        speed = (f"peak {peak['worst_ratio']:.2f}× the limit ({peak['worst_joint']}), "
-                 f"{run['cycle_steps']} cmds")
-        if not run["fell"]:
-            lines.append(f"run {index} ({kind}): stood, {speed}")
-            continue
-        log = store.log(index)
-        forces = log.foot_forces.reshape(len(log.time), 2, 4).sum(axis=2)  # (T, 2) L, R, N
-        weight = weight or float(np.median(forces[: len(forces) // 10].sum(axis=1)))
-        row = int(np.searchsorted(log.time, run["fall_time"]))
-        # the soles loaded just before the fall (a tenth of a second: the fall itself unloads)
-        before = forces[max(row - 10, 0)]
-        soles = "".join(side for side, f in zip("LR", before, strict=True)
-                        if f > 0.25 * weight) or "none"
-        since = run["fall_time"] - config["hold_duration"] - run["blend_s"]
-        where = ("in the blend" if since < 0 else
-                 f"cycle {int(since // run['cycle_duration']) + 1} at "
-                 f"{since % run['cycle_duration'] / run['cycle_duration']:.0%}")
-        lines.append(f"run {index} ({kind}): fell at {run['fall_time']:.1f} s, {where},"
-                     f" on {soles}; {speed}")
+        outcome = ("stood" if not run["fell"] else
+                   where_it_fell(run, store.log(index), report["config"]["hold_duration"]))
+        lines.append(f"run {index} ({kind}, {run['cycle_steps']} cmds): {outcome}; peak "
+                     f"{peak['worst_ratio']:.2f}× the limit ({peak['worst_joint']})")
+    return lines
+
+
+WALK_GOAL_SLOWER = (1.0, 1.25, 1.5, 2.0)
+"""Multiples of the tempo bound's slowest cycle at the goal's scale that ``slower_than_bound``
+re-times the unoptimised cycle to: does slowing beyond the bound make it stand?"""
+
+
+def slower_than_bound(setup, out: Path) -> list[str]:
+    """The unoptimised 07_01 cycle at the goal's scale re-timed evenly to ``WALK_GOAL_SLOWER``
+    times the bound's slowest cycle, each run once on ``sim``: how it ends, its peak joint
+    speed."""
+    from planner.learning import LearningLoop
+    from planner.tempo import peak_joint_speed, retime_coords
+
+    loop = LearningLoop(setup.subspace, setup.initial_coords, out / "slower", WALK_GOAL,
+                        command_period=setup.command_period, source=setup.source,
+                        contacts=setup.contacts)
+    fewest, _, most = loop.cycle_durations(WALK_GOAL_SCALE)
+    bound = loop.tempo_bound(WALK_GOAL_SCALE)
+    subspace = setup.subspace.scaled(WALK_GOAL_SCALE)
+    coords = scale_coords(setup.initial_coords, WALK_GOAL_SCALE)
+    lines = [f"bound {fewest}–{most} cmds (feasible {bound.feasible_duration:.2f} s, source "
+             f"{bound.source_duration:.2f} s)"]
+    for factor in WALK_GOAL_SLOWER:
+        steps = round(factor * most)
+        run = loop.runner.run(loop.runner.coords_targets(subspace, retime_coords(coords, steps)))
+        summary = {**run.summary, "cycle_duration": steps * setup.command_period,
+                   "blend_s": WALK_GOAL.transition_duration}
+        peak = peak_joint_speed(run.targets.targets, setup.command_period)
+        outcome = ("stood, " f"{summary['distance']:+.3f} m, {summary['steps']} steps"
+                   if not summary["fell"] else
+                   where_it_fell(summary, run.log, WALK_GOAL.hold_duration))
+        lines.append(f"{steps} cmds ({factor}× the slowest): {outcome}; peak "
+                     f"{peak.worst_ratio:.2f}× the limit ({peak.worst_joint})")
     return lines
 
 
@@ -652,6 +685,8 @@ def case_walk_goal(out: Path) -> None:
     record(case, "budget (≤ 25 robot episodes, ≤ 15 min wall)", wall_split(report), "-", None)
     for line in falls_at(report, CheckpointStore(out / "7-walk-goal"), WALK_GOAL_SCALE):
         record(case, f"runs at {WALK_GOAL_SCALE}", line, "-", None)
+    for line in slower_than_bound(setup, out):
+        record(case, f"unoptimised at {WALK_GOAL_SCALE}, re-timed evenly", line, "-", None)
     goal_row(case, f"learned, sim (scale {WALK_GOAL_SCALE}, no fall, ≥ {WALK_GOAL_DISTANCE} m "
              f"in ≥ {WALK_GOAL_STEPS} steps, cycle ≤ {WALK_GOAL_TEMPO} × feasible, Γ ≤ "
              f"{WALK_GOAL_GAMMA} × best even, ≤ {WALK_GOAL_EPISODES} episodes, ≤ 15 min)",
