@@ -7,8 +7,8 @@ forked workers do, each with its own copy of the decoder and its solver (inherit
 not pickled: a placo solver cannot be). A new decoder (the predictor fitted again) forks new
 workers. Each candidate is decoded as the calling process would decode it: the same results,
 in order. Workers ignore Ctrl-C, which the calling process handles (the learning loop's
-resume); where ``fork`` is not available, or with one worker, the candidates are decoded in
-the calling process.
+resume), and exit when it is gone. Where ``fork`` is not available, or with one worker, the
+candidates are decoded in the calling process.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import math
 import multiprocessing
 import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 
@@ -26,10 +28,22 @@ _worker_decode: Callable[[np.ndarray], np.ndarray] | None = None
 """A worker's decoder, set when the worker is forked."""
 
 
-def _install(decode: Callable[[np.ndarray], np.ndarray]) -> None:
+PARENT_CHECK_S = 1.0
+"""s between a worker's checks that the process that forked it is alive: a worker holds the
+pool's pipes open itself, so it would not see its parent die (killed, no clean shutdown)."""
+
+
+def _install(decode: Callable[[np.ndarray], np.ndarray], parent: int) -> None:
     global _worker_decode
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker_decode = decode
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(0)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def _decode(coords: np.ndarray) -> np.ndarray:
@@ -57,7 +71,8 @@ class DecodePool:
         if decode is not self._decode:
             self.close()
             self._executor = ProcessPoolExecutor(
-                self.workers, multiprocessing.get_context("fork"), _install, (decode,))
+                self.workers, multiprocessing.get_context("fork"), _install,
+                (decode, os.getpid()))
             self._decode = decode
         chunk = math.ceil(len(cycles) / self.workers)
         return list(self._executor.map(_decode, cycles, chunksize=chunk))

@@ -5,7 +5,11 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import subprocess
+import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -46,3 +50,39 @@ def test_one_worker_or_one_candidate_decodes_in_this_process():
     assert {int(d[0, 1]) for d in DecodePool(1).map(unpicklable_decoder(0.0), cycles)} == {
         os.getpid()}
     assert int(DecodePool(2).map(unpicklable_decoder(0.0), cycles[:1])[0][0, 1]) == os.getpid()
+
+
+WORKERS_OF_A_KILLED_PARENT = """
+import os, sys, numpy as np
+from planner.decode_pool import DecodePool
+pool = DecodePool(2)
+out = pool.map(lambda c: np.full(1, os.getpid()), [np.zeros(1)] * 4)
+print(*sorted({int(o[0]) for o in out}), flush=True)
+sys.stdin.read()
+"""
+
+
+@pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods()
+                    or not os.path.isdir("/proc"), reason="no fork or no /proc")
+def test_workers_exit_when_their_parent_is_killed():
+    parent = subprocess.Popen([sys.executable, "-c", WORKERS_OF_A_KILLED_PARENT],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    workers = [int(p) for p in parent.stdout.readline().split()]
+    assert workers and parent.pid not in workers
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 10
+    alive = workers
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.2)
+        alive = [w for w in alive if _running(w)]
+    assert not alive
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as stat:  # a zombie waits for its reaper: it has exited
+        return stat.read().split(")")[-1].split()[0] != "Z"
