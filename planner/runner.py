@@ -215,6 +215,9 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
     a posture on one sole, filtered as if on both, can fall). ``balanced_cycle``: the filter
     solves only that cycle's rows (0 … n − 1; the whole run is planned as without it), the
     others are left as commanded: for a caller that keeps that cycle alone."""
+    if balanced_cycle is not None and not 0 <= balanced_cycle < n_cycles:
+        raise LearningError(f"balanced_cycle is {balanced_cycle}, expected a cycle of the run: "
+                            f"0 … {n_cycles - 1}")
     home = home_pose()
     cycle = np.tile(home, (len(cycle_q), 1))
     cycle[:, index_of(list(joint_names))] = cycle_q

@@ -72,6 +72,8 @@ def test_a_run_balanced_in_one_cycle_has_that_cycle_of_the_whole_balanced_run():
     assert np.abs(whole.targets[rows] - unbalanced.targets[rows]).max() > 1e-3
     others = np.r_[:rows.start, rows.stop:len(whole.targets)]
     np.testing.assert_array_equal(middle.targets[others], unbalanced.targets[others])
+    with pytest.raises(LearningError, match=r"balanced_cycle is 3, expected .* 0 … 2"):
+        run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3, balance, balanced_cycle=3)
 
 
 def test_cycle_episode_stops_at_the_first_fall(gentle):
