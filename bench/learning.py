@@ -36,10 +36,18 @@ tempo (``THESIS_TEMPO``); the goals of issue 14 run at ``hoap2-learn``'s default
    ≥ 0.8, ≥ 0.3 m, stepping; on the nominal robot and on ≥ 5 of 6 seeds.
 7. ``reference-goal``: issue 14's reference gait, 3-D eigenposes at scale 0.8 without the
    balance filter (as the thesis executed it), the natural tempo, ``hoap2-learn``'s defaults
-   otherwise and ``REFERENCE_GOAL_SETTINGS`` (``REFERENCE_GOAL``): gyro RMS ≥ 2× lower than
+   otherwise and ``GOAL_SETTINGS`` (``REFERENCE_GOAL``): gyro RMS ≥ 2× lower than
    the unoptimised cycle's (the report's "unoptimised" baseline) on every axis, no fall,
    ≥ 0.3 m forward, stepping; on the nominal robot and on ≥ 5 of 6 seeds, with each run's
    gyro reduction and Γ ratios to the three baselines.
+
+
+8. ``walk-goal``: issue 14's human walk, CMU 07_01, at ``hoap2-learn``'s defaults for a mocap
+   file with the physics predictor and the whole-cycle search (``WALK_GOAL``): scale 1.0, no
+   fall, ≥ 0.5 m in ≥ 10 steps; cycle ≤ 1.1 × the feasible duration at that scale; Γ ≤ 0.7 ×
+   the best even re-timing's within the bound, or every even re-timing falls while the learned
+   run stands; ≤ 25 robot episodes; ≤ 15 min wall per seed, split into robot, identification
+   and optimisation; on the nominal robot and on ≥ 5 of 6 seeds.
 """
 
 from __future__ import annotations
@@ -545,12 +553,12 @@ def case6(out: Path) -> None:
                  out)
 
 
-REFERENCE_GOAL_SETTINGS = dict(predictor="physics", search="cma")
-"""The settings of issue 14's reference-gait case that are not ``hoap2-learn``'s defaults yet,
-besides the case's own exceptions (no filter, scale 0.8): the whole-cycle search on the physics
-predictor (docs/experiments/2026-12-17-reference-goal.md)."""
+GOAL_SETTINGS = dict(predictor="physics", search="cma")
+"""The settings of issue 14's goal cases 7 and 8 that are not ``hoap2-learn``'s defaults yet,
+besides a case's own exceptions: the whole-cycle search on the physics predictor
+(docs/experiments/2026-12-17-reference-goal.md, 2026-12-17-filtered-search-speed.md)."""
 REFERENCE_GOAL = LearningConfig(balance=False, start_scale=0.8, target_scale=0.8,
-                                **REFERENCE_GOAL_SETTINGS)
+                                **GOAL_SETTINGS)
 """Issue 14's reference gait: the defaults (the natural tempo) without the balance filter, at
 scale 0.8 from the start."""
 REFERENCE_GOAL_REDUCTION, REFERENCE_GOAL_DISTANCE = 2.0, 0.3
@@ -625,6 +633,156 @@ def case_reference_goal(out: Path) -> None:
         record(case, f"seed {seed} on sim-gap", line, "-", None)
 
 
+WALK_GOAL = dataclasses.replace(WALK_DEFAULTS, **GOAL_SETTINGS)
+"""Issue 14's CMU 07_01 case: ``hoap2-learn FILE``'s defaults for a mocap file with the physics
+predictor and the whole-cycle search (``--predictor physics --search cma``)."""
+WALK_GOAL_SCALE, WALK_GOAL_DISTANCE, WALK_GOAL_STEPS = 1.0, 0.5, 10
+"""The learned 07_01 walk's scale, metres forward and steps (issue 14)."""
+WALK_GOAL_TEMPO, WALK_GOAL_GAMMA = 1.1, 0.7
+"""Its cycle at most this many times the feasible duration at its scale, and its Γ at most
+this share of the best even re-timing's (issue 14)."""
+WALK_GOAL_EPISODES, WALK_GOAL_WALL_S = 25, 15 * 60.0
+"""At most this many robot episodes and seconds of wall time per seed (issue 14)."""
+
+
+def walk_goal_misses(report: dict) -> list[str]:
+    """What the learned run misses of issue 14's CMU 07_01 goal (``WALK_GOAL_*``): scale 1.0,
+    no fall, ≥ 0.5 m in ≥ 10 steps; cycle ≤ 1.1 × the feasible duration; Γ ≤ 0.7 × the best
+    even re-timing's, or every even re-timing fell while it stood; ≤ 25 robot episodes;
+    ≤ 15 min wall."""
+    run = learned(report)
+    section = report.get("baselines") or {}
+    feasible = (section.get("tempo") or {}).get("feasible_duration")
+    best = next((v for v in baseline_verdicts(report) if v["baseline"] == "best_even"), None)
+    evens = [report["runs"][i] for i in section.get("runs", [])
+             if report["runs"][i].get("baseline") == "even"]
+    calmer = best is not None and (
+        (best["gamma_ratio"] is not None and best["gamma_ratio"] <= WALK_GOAL_GAMMA)
+        or (not run["fell"] and bool(evens) and all(r["fell"] for r in evens)))
+    budget = report["budget"]
+    return [miss for miss, met in (
+        (f"scale {run['scale']:.2f}", run["scale"] >= WALK_GOAL_SCALE - 1e-9),
+        ("fell", not run["fell"]),
+        (f"{run['distance']:+.3f} m", run["distance"] >= WALK_GOAL_DISTANCE),
+        (f"{run['steps']} steps", run["steps"] >= WALK_GOAL_STEPS),
+        (f"cycle {run['cycle_duration']:.2f} s against feasible "
+         f"{feasible if feasible is None else round(feasible, 2)} s",
+         feasible is not None and run["cycle_duration"] <= WALK_GOAL_TEMPO * feasible + 1e-9),
+        ("Γ ratio to the best even re-timing "
+         + ("none" if best is None or best["gamma_ratio"] is None
+            else f"{best['gamma_ratio']:.2f}"), calmer),
+        (f"{budget['robot_episodes']} robot episodes",
+         budget["robot_episodes"] <= WALK_GOAL_EPISODES),
+        (f"wall {budget['wall_s']['total']:.0f} s",
+         budget["wall_s"]["total"] <= WALK_GOAL_WALL_S)) if not met]
+
+
+def wall_split(report: dict) -> str:
+    """The budget's robot episodes and wall time split (robot / identification /
+    optimisation / the rest)."""
+    budget, wall = report["budget"], report["budget"]["wall_s"]
+    rest = wall["total"] - wall["robot"] - wall["identification"] - wall["optimisation"]
+    return (f"{budget['robot_episodes']} robot episodes (+{budget['baseline_runs']} baseline "
+            f"runs), {budget['model_rollouts']} model rollouts; wall robot {wall['robot']:.0f}"
+            f" / identification {wall['identification']:.0f} / optimisation "
+            f"{wall['optimisation']:.0f} / rest {rest:.0f} of {wall['total']:.0f} s")
+
+
+def where_it_fell(run: dict, log, hold_duration: float) -> str:
+    """Where a run fell: the cycle it was in and the share of that cycle gone (or the blend),
+    and the soles loaded a tenth of a second before (the fall itself unloads them): L, R, LR or
+    none, a quarter of the robot's standing weight on a sole counting as loaded."""
+    forces = log.foot_forces.reshape(len(log.time), 2, 4).sum(axis=2)  # (T, 2) L, R, N
+    weight = float(np.median(forces[: max(len(forces) // 20, 1)].sum(axis=1)))
+    row = int(np.searchsorted(log.time, run["fall_time"]))
+    before = forces[max(row - 10, 0)]
+    soles = "".join(side for side, f in zip("LR", before, strict=True)
+                    if f > 0.25 * weight) or "none"
+    since = run["fall_time"] - hold_duration - run["blend_s"]
+    where = ("in the blend" if since < 0 else
+             f"cycle {int(since // run['cycle_duration']) + 1} at "
+             f"{since % run['cycle_duration'] / run['cycle_duration']:.0%}")
+    return f"fell at {run['fall_time']:.1f} s, {where}, on {soles}"
+
+
+def falls_at(report: dict, store: CheckpointStore, scale: float) -> list[str]:
+    """Per run at ``scale`` (probes and baselines too): whether it stood, else
+    ``where_it_fell``, and its commanded peak joint speed against the limit."""
+    lines = []
+    for index, run in enumerate(report["runs"]):
+        if abs(run["scale"] - scale) > 1e-9:
+            continue
+        kind = run["kind"] + (f" {run['baseline']}" if run.get("baseline") else "")
+        peak = run["peak_joint_speed"]
+        outcome = ("stood" if not run["fell"] else
+                   where_it_fell(run, store.log(index), report["config"]["hold_duration"]))
+        lines.append(f"run {index} ({kind}, {run['cycle_steps']} cmds): {outcome}; peak "
+                     f"{peak['worst_ratio']:.2f}× the limit ({peak['worst_joint']})")
+    return lines
+
+
+WALK_GOAL_SLOWER = (1.0, 1.25, 1.5, 2.0)
+"""Multiples of the tempo bound's slowest cycle at the goal's scale that ``slower_than_bound``
+re-times the unoptimised cycle to: does slowing beyond the bound make it stand?"""
+
+
+def slower_than_bound(setup, out: Path) -> list[str]:
+    """The unoptimised 07_01 cycle at the goal's scale re-timed evenly to ``WALK_GOAL_SLOWER``
+    times the bound's slowest cycle, each run once on ``sim``: how it ends, its peak joint
+    speed."""
+    from planner.learning import LearningLoop
+    from planner.tempo import peak_joint_speed, retime_coords
+
+    loop = LearningLoop(setup.subspace, setup.initial_coords, out / "slower", WALK_GOAL,
+                        command_period=setup.command_period, source=setup.source,
+                        contacts=setup.contacts)
+    fewest, _, most = loop.cycle_durations(WALK_GOAL_SCALE)
+    bound = loop.tempo_bound(WALK_GOAL_SCALE)
+    subspace = setup.subspace.scaled(WALK_GOAL_SCALE)
+    coords = scale_coords(setup.initial_coords, WALK_GOAL_SCALE)
+    lines = [f"bound {fewest}–{most} cmds (feasible {bound.feasible_duration:.2f} s, source "
+             f"{bound.source_duration:.2f} s)"]
+    for factor in WALK_GOAL_SLOWER:
+        steps = round(factor * most)
+        run = loop.runner.run(loop.runner.coords_targets(subspace, retime_coords(coords, steps)))
+        summary = {**run.summary, "cycle_duration": steps * setup.command_period,
+                   "blend_s": WALK_GOAL.transition_duration}
+        peak = peak_joint_speed(run.targets.targets, setup.command_period)
+        outcome = ("stood, " f"{summary['distance']:+.3f} m, {summary['steps']} steps"
+                   if not summary["fell"] else
+                   where_it_fell(summary, run.log, WALK_GOAL.hold_duration))
+        lines.append(f"{steps} cmds ({factor}× the slowest): {outcome}; peak "
+                     f"{peak.worst_ratio:.2f}× the limit ({peak.worst_joint})")
+    return lines
+
+
+def case_walk_goal(out: Path) -> None:
+    trajectory, description = load_motion(WALK)
+    setup = prepare_motion(trajectory, 3, description=description)
+    case = "8 walk 07_01 goal"
+    result, first, _ = run_case("8-walk-goal", setup, WALK_GOAL, out)
+    report = result.report
+    record(case, f"first episode, scale {first['scale']:.2f}", describe_walk(first), "-", None)
+    record(case, "baselines", format_verdicts(report) or "none", "-", None)
+    run = learned(report)
+    peak = run.get("peak_joint_speed") or {}
+    record(case, "learned: cycle, peak joint speed",
+           f"{run['cycle_duration']:.2f} s (feasible "
+           f"{report['baselines']['tempo']['feasible_duration']:.2f} s), peak "
+           f"{peak.get('worst_ratio', float('nan')):.2f}× the limit ({peak.get('worst_joint')})"
+           if report.get("baselines") else f"{run['cycle_duration']:.2f} s", "-", None)
+    record(case, "budget (≤ 25 robot episodes, ≤ 15 min wall)", wall_split(report), "-", None)
+    for line in falls_at(report, CheckpointStore(out / "8-walk-goal"), WALK_GOAL_SCALE):
+        record(case, f"runs at {WALK_GOAL_SCALE}", line, "-", None)
+    for line in slower_than_bound(setup, out):
+        record(case, f"unoptimised at {WALK_GOAL_SCALE}, re-timed evenly", line, "-", None)
+    goal_row(case, f"learned, sim (scale {WALK_GOAL_SCALE}, no fall, ≥ {WALK_GOAL_DISTANCE} m "
+             f"in ≥ {WALK_GOAL_STEPS} steps, cycle ≤ {WALK_GOAL_TEMPO} × feasible, Γ ≤ "
+             f"{WALK_GOAL_GAMMA} × best even, ≤ {WALK_GOAL_EPISODES} episodes, ≤ 15 min)",
+             report, walk_goal_misses(report))
+    record_seeds(case, walk_goal_misses, "8-walk-goal", WALK_MOTION, WALK_GOAL, out)
+
+
 def case5(out: Path) -> None:
     setup = None
     for case, name, config, limit, thesis in (
@@ -664,7 +822,7 @@ def case5(out: Path) -> None:
 
 CASES = {"reference-phase": case1, "reference-full": case2, "walk": case3,
          "sidestep": case4, "timing": case5, "walk-07-02": case6,
-         "reference-goal": case_reference_goal}
+         "reference-goal": case_reference_goal, "walk-goal": case_walk_goal}
 
 
 def _seeds(text: str) -> list[int]:

@@ -8,8 +8,9 @@ that rolls the HOAP-2's own physics forward, with a learned residual on top.
   the logs the predictor was fitted on; the state at its end is estimated from what the robot
   reported (``PhysicsModel.estimate_state``); each candidate cycle ([φ, r, h…] per command) is
   decoded into joint targets as the runner decodes a run (``runner_decoder``: the subspace's
-  postures, home for the other joints, and the balance filter where it is on), delayed, turned
-  into the servos' control and rolled forward, all candidates in one ``mujoco.rollout``.
+  postures, home for the other joints, and the balance filter where it is on; the candidates
+  on worker processes, ``planner.decode_pool``), delayed, turned into the servos' control and
+  rolled forward, all candidates in one ``mujoco.rollout``.
 - **The residual**: the model's error on the gyro (measured − predicted, over each recorded
   cycle, predicted from the cycle's start) is learned by a step ``Predictor`` (TD-RBF or NARX)
   with the executed coordinates as its actions; a prediction adds its closed-loop rollout from
@@ -40,6 +41,7 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import save_archive, software_versions
 from hoap2_description.sensors import SensorLog
 from hoap2_description.walk import slice_log
+from planner.decode_pool import DecodePool
 from planner.episode import SENSOR_COLUMNS, Episode
 from planner.exceptions import InvalidEpisodeError, NotFittedError
 from planner.identification import Identification, IdentificationOptions, Identifier
@@ -67,13 +69,15 @@ def runner_decoder(runner: Runner, subspace: ActionSubspace) -> Decoder:
     """Decode a cycle as ``runner`` runs it in ``subspace``: a run of the cycle repeated three
     times (after the hold and the blend), of which the middle cycle's commanded targets are
     the cycle's (so that a balance filter, which looks ahead and behind, sees it between
-    copies of itself, as in the repeated cycles of an episode)."""
+    copies of itself, as in the repeated cycles of an episode); the filter solves that cycle's
+    rows alone (``run_targets``'s ``balanced_cycle``)."""
     names = tuple(subspace.model.joint_names)
 
     def decode(coords: np.ndarray) -> np.ndarray:
         coords = np.asarray(coords, dtype=float)
         targets = runner.joint_targets(names, subspace.to_joints(coords),
-                                       runner.cycle_contacts(coords), n_cycles=3)
+                                       runner.cycle_contacts(coords), n_cycles=3,
+                                       balanced_cycle=1)
         start = targets.cycle_start + targets.cycle_length
         return targets.targets[start:start + targets.cycle_length]
 
@@ -89,13 +93,16 @@ class PhysicsPredictor:
     model's parameters (off: the nominal ones, or those set on ``model``).
     ensemble_tilt: rad; a prediction is the mean of rollouts from the estimated state and from
     it tilted by this angle four ways (``ENSEMBLE_TILT``); 0: the estimated state alone.
+    decode_workers: processes the candidates of a prediction are decoded on
+    (``planner.decode_pool``; default: the CPUs available).
     """
 
     kind = "physics"
 
     def __init__(self, model: PhysicsModel | None = None, residual: Predictor | None = None,
                  identification: IdentificationOptions | None = None,
-                 identify: bool = True, ensemble_tilt: float = ENSEMBLE_TILT) -> None:
+                 identify: bool = True, ensemble_tilt: float = ENSEMBLE_TILT,
+                 decode_workers: int | None = None) -> None:
         self.model = model or PhysicsModel()
         self.ensemble_tilt = float(ensemble_tilt)
         self.residual = residual
@@ -103,6 +110,7 @@ class PhysicsPredictor:
         self.identify = identify
         self.identification: Identification | None = None
         self.decode: Decoder | None = None
+        self.decode_pool = DecodePool(decode_workers)
         self.logs: list[tuple[SensorLog, np.ndarray]] = []
         self.fit_info: dict[str, Any] = {}
         # (3,) rad/s: the largest gyro error per axis the residual was fitted on
@@ -217,7 +225,7 @@ class PhysicsPredictor:
         """``CyclePredictor``: K × (L_k, S) predicted readings after each command of each
         candidate, in the columns of ``context.states`` (gyro rad/s, then foot forces N)."""
         log, _, row = self.locate(context)
-        decoded = [self.decode(np.asarray(c, dtype=float)) for c in cycles]
+        decoded = self.decode_pool.map(self.decode, [np.asarray(c, dtype=float) for c in cycles])
         return self.predict_targets(log, row, decoded, context, cycles)
 
     def predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
