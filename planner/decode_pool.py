@@ -7,8 +7,10 @@ forked workers do, each with its own copy of the decoder and its solver (inherit
 not pickled: a placo solver cannot be). A new decoder (the predictor fitted again) forks new
 workers. Each candidate is decoded as the calling process would decode it: the same results,
 in order. Workers ignore Ctrl-C, which the calling process handles (the learning loop's
-resume), and exit when it is gone. Where ``fork`` is not available, or with one worker, the
-candidates are decoded in the calling process.
+resume), and exit when it is gone. Where ``fork`` is not available, with one worker, or in a
+daemonic process (a worker of a process pool, e.g. a ``hoap2-sweep --engine pool`` cell, which
+may not have children and whose siblings hold the other cores), the candidates are decoded in
+the calling process.
 """
 
 from __future__ import annotations
@@ -61,7 +63,8 @@ class DecodePool:
 
     @property
     def parallel(self) -> bool:
-        return self.workers > 1 and "fork" in multiprocessing.get_all_start_methods()
+        return (self.workers > 1 and "fork" in multiprocessing.get_all_start_methods()
+                and not multiprocessing.current_process().daemon)
 
     def map(self, decode: Callable[[np.ndarray], np.ndarray],
             cycles: Sequence[np.ndarray]) -> list[np.ndarray]:

@@ -52,6 +52,19 @@ def test_one_worker_or_one_candidate_decodes_in_this_process():
     assert int(DecodePool(2).map(unpicklable_decoder(0.0), cycles[:1])[0][0, 1]) == os.getpid()
 
 
+def _decode_in_a_pool_worker(_: int) -> tuple[int, set[int]]:
+    out = DecodePool(2).map(unpicklable_decoder(0.0), [np.zeros(3), np.ones(4), np.ones(2)])
+    return os.getpid(), {int(d[0, 1]) for d in out}
+
+
+def test_a_pool_worker_decodes_in_its_own_process():
+    """A process pool's workers are daemonic and may not fork children (a sweep's cells on
+    ``--engine pool`` decode their candidates there)."""
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        worker, decoders = pool.map(_decode_in_a_pool_worker, [0])[0]
+    assert decoders == {worker}
+
+
 WORKERS_OF_A_KILLED_PARENT = """
 import os, sys, numpy as np
 from planner.decode_pool import DecodePool
