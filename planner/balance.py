@@ -215,7 +215,12 @@ def rotations_z(angles: np.ndarray) -> np.ndarray:
 
 def heading(rotation: np.ndarray) -> float:
     """Yaw of a (3, 3) rotation, rad."""
-    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+    return float(headings(rotation[None])[0])
+
+
+def headings(rotations: np.ndarray) -> np.ndarray:
+    """(T,) yaw, rad, of (T, 3, 3) rotations."""
+    return np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0])
 
 
 def smooth_poses(poses: np.ndarray, sigma: float) -> np.ndarray:
@@ -301,7 +306,7 @@ class BalanceFilter:
             if o.com_height_smoothing > 0 else com[:, 2]])
         trunk = odometry.trunk[:, :3, :3].copy()
         if o.heading_smoothing > 0:
-            yaw = np.unwrap(np.arctan2(trunk[:, 1, 0], trunk[:, 0, 0]))
+            yaw = np.unwrap(headings(trunk))
             smooth = gaussian_filter1d(yaw, o.heading_smoothing * rate, mode="nearest")
             trunk = np.einsum("tij,tjk->tik", rotations_z(smooth - yaw), trunk)
         every = range(len(targets))
