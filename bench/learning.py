@@ -7,8 +7,9 @@ Cases (``--case``, repeatable; default all; thesis figures printed beside ours).
 the nominal robot (``sim``); its seed loop is a sweep spec (``planner.sweep``, written into
 the case's directory) of the same settings on the perturbed robots ``sim-gap:s`` with learning
 seed s, s in ``--seeds``, run on ``--engine``; a goal over seeds holds on ≥ 5 of 6 of them
-(``SEEDS_TO_MEET``). Cases 1–3 and case 4's run at 0.5 reproduce the thesis, with its free
-tempo (``THESIS_TEMPO``); the goals of issue 14 run at ``hoap2-learn``'s defaults:
+(``SEEDS_TO_MEET``). Cases 1–4 reproduce the thesis, with its free tempo, greedy search and
+TD-RBF / NARX (``THESIS_WAY``); the goals of issue 14 (cases 6–9) run at ``hoap2-learn``'s
+defaults:
 1. ``reference-phase``: reference gait, 3-D eigenposes, 1-D motion-phase optimisation,
    3 episodes: vertical (yaw, our z) gyro RMS of the learned motion below the unoptimised
    one's (thesis 0.4509 → 0.3221); the seeds.
@@ -21,13 +22,10 @@ tempo (``THESIS_TEMPO``); the goals of issue 14 run at ``hoap2-learn``'s default
    found automatically, 0.3/0.5/0.7/0.8, 5/5/5/10 episodes; 1-D optimisation in the trust
    region, gyro and foot-pressure objective; every run balanced): ≥ 10 steps and ≥ 0.3 m
    without falling at scale ≥ 0.8.
-4. ``sidestep``: human sidestep (CMU 06_09): 20-D eigenposes, spline embedding, NARX, 1-D
-   optimisation, every run balanced with the mocap's own contacts (``SIDESTEP_LEARNING``).
-   The thesis's (Ch. 6; scale 0.5, 5 episodes, free tempo): ≥ 0.1 m sideways the human's way,
-   no fall, max |yaw| < 15°, where the unoptimised motion turns or falls. Issue 14's, at the
-   defaults with target scale 0.8 (``SIDESTEP_GOAL``): scale ≥ 0.8, ≥ 0.2 m sideways the
-   human's way, max |yaw| < 15°, Γ below the unoptimised balanced run (the report's
-   "unoptimised" baseline), no fall; on the nominal robot and on ≥ 5 of 6 seeds.
+4. ``sidestep``: the thesis's human sidestep (CMU 06_09, Ch. 6): 20-D eigenposes, spline
+   embedding, NARX, 1-D optimisation, every run balanced with the mocap's own contacts
+   (``SIDESTEP_LEARNING``), scale 0.5, 5 episodes, free tempo: ≥ 0.1 m sideways the human's
+   way, no fall, max |yaw| < 15°, where the unoptimised motion turns or falls; the seeds.
 5. ``timing``: planning time of one cycle on one core, fast optimisers and the thesis's
    brute force (thesis: 1-D about 3 min, 3-D 20–30 min), on the runs of cases 1–2 (learned
    first if absent); case 3 reports its wall time.
@@ -35,19 +33,22 @@ tempo (``THESIS_TEMPO``); the goals of issue 14 run at ``hoap2-learn``'s default
    defaults for a mocap file (``WALK_DEFAULTS``, the settings of 07_01): no fall at scale
    ≥ 0.8, ≥ 0.3 m, stepping; on the nominal robot and on ≥ 5 of 6 seeds.
 7. ``reference-goal``: issue 14's reference gait, 3-D eigenposes at scale 0.8 without the
-   balance filter (as the thesis executed it), the natural tempo, ``hoap2-learn``'s defaults
-   otherwise and ``GOAL_SETTINGS`` (``REFERENCE_GOAL``): gyro RMS ≥ 2× lower than
-   the unoptimised cycle's (the report's "unoptimised" baseline) on every axis, no fall,
-   ≥ 0.3 m forward, stepping; on the nominal robot and on ≥ 5 of 6 seeds, with each run's
-   gyro reduction and Γ ratios to the three baselines.
-
-
+   balance filter (as the thesis executed it), ``hoap2-learn``'s defaults otherwise
+   (``REFERENCE_GOAL``): gyro RMS ≥ 2× lower than the unoptimised cycle's (the report's
+   "unoptimised" baseline) on every axis, no fall, ≥ 0.3 m forward, stepping; on the nominal
+   robot and on ≥ 5 of 6 seeds, with each run's gyro reduction and Γ ratios to the three
+   baselines.
 8. ``walk-goal``: issue 14's human walk, CMU 07_01, at ``hoap2-learn``'s defaults for a mocap
-   file with the physics predictor and the whole-cycle search (``WALK_GOAL``): scale 1.0, no
-   fall, ≥ 0.5 m in ≥ 10 steps; cycle ≤ 1.1 × the feasible duration at that scale; Γ ≤ 0.7 ×
-   the best even re-timing's within the bound, or every even re-timing falls while the learned
-   run stands; ≤ 25 robot episodes; ≤ 15 min wall per seed, split into robot, identification
-   and optimisation; on the nominal robot and on ≥ 5 of 6 seeds.
+   file (``WALK_DEFAULTS``): scale 1.0, no fall, ≥ 0.5 m in ≥ 10 steps; cycle ≤ 1.1 × the
+   feasible duration at that scale; Γ ≤ 0.7 × the best even re-timing's within the bound, or
+   every even re-timing falls while the learned run stands; ≤ 25 robot episodes; ≤ 15 min
+   wall per seed, split into robot, identification and optimisation; on the nominal robot and
+   on ≥ 5 of 6 seeds.
+9. ``sidestep-goal``: issue 14's sidestep, CMU 06_09 with 20 eigenposes, at the defaults for a
+   mocap file with the sidestep's stance, up to scale 0.8 (``SIDESTEP_GOAL``): scale ≥ 0.8,
+   ≥ 0.2 m sideways the human's way, max |yaw| < 15°, Γ below the unoptimised balanced run
+   (the report's "unoptimised" baseline), no fall; on the nominal robot and on ≥ 5 of 6
+   seeds.
 """
 
 from __future__ import annotations
@@ -99,14 +100,15 @@ DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
 WALK = DATA / "cmu_07_01_walk_iclone.bvh"
 WALK_07_02 = DATA / "cmu_07_02_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
-THESIS_TEMPO = {"tempo": METHODS["thesis"]["tempo"]}
-"""The thesis's unbounded ("free") tempo, which the cases that reproduce the thesis keep."""
+THESIS_WAY = {name: METHODS["thesis"][name] for name in ("tempo", "search", "predictor")}
+"""The thesis's unbounded ("free") tempo, greedy step-by-step search and TD-RBF predictor
+(``--method thesis``), which the cases that reproduce the thesis keep (case 4 with NARX)."""
 # The first plan is made from one episode: without a trust region it leaves the predictor's
 # training range (most of its steps) and the next run can fall
 # (docs/experiments/2026-12-13-human-walk.md).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
 REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False,
-                 **THESIS_TEMPO)
+                 **THESIS_WAY)
 REFERENCE_MOTION = Motion("reference", REFERENCE_GAIT, 3)
 WALK_MOTION = Motion("walk", str(WALK), 3)
 SIDESTEP_MOTION = Motion("sidestep", str(SIDESTEP), 20, "spline")
@@ -306,7 +308,7 @@ def case3(out: Path) -> None:
     thesis = LearningConfig(mode="phase", target_scale=0.8, scale_ladder=(0.3, 0.5, 0.7, 0.8),
                             probe_scales=(0.8, 0.7, 0.5, 0.3, 0.2, 0.1),
                             episodes_per_scale=5, final_episodes=10, balance=True,
-                            **MOCAP_LEARNING, **THESIS_TEMPO)
+                            **MOCAP_LEARNING, **THESIS_WAY)
     at_target = dataclasses.replace(thesis, start_scale=0.8, episodes_per_scale=10)
     raw = dataclasses.replace(thesis, balance=False)
     for scale in (1.0, 0.8):
@@ -436,38 +438,75 @@ def describe_walk(run: dict) -> str:
 # human's way.
 SIDESTEP_LEARNING = dict(contacts="motion", balance_options={"min_clearance": 0.01},
                          max_phase_change_factor=0.05)
-SIDESTEP_GOAL = LearningConfig(mode="phase", predictor="narx", target_scale=0.8,
-                               **MOCAP_LEARNING, **SIDESTEP_LEARNING)
-"""Issue 14's sidestep: ``hoap2-learn``'s defaults (the natural tempo, the probes and the scale
-ladder up to the target, 3 episodes a scale) with the thesis's NARX and the sidestep's
-stance, up to scale 0.8."""
+SIDESTEP_GOAL = LearningConfig(target_scale=0.8, **MOCAP_LEARNING, **SIDESTEP_LEARNING)
+"""Issue 14's sidestep: ``hoap2-learn``'s defaults (the physics predictor, the whole-cycle
+search, the natural tempo, the probes and the scale ladder up to the target, 3 episodes a
+scale) with the sidestep's stance, up to scale 0.8."""
 SIDESTEP_MIN_SIDEWAYS = 0.2
 """m the learned sidestep must travel the human's way (issue 14)."""
 MAX_YAW_DEG = 15.0
 """° of |yaw| a sidestep may turn at most (thesis Ch. 6, issue 14)."""
 
 
+def sidestep_travel(trajectory) -> float:
+    """m the retargeted trunk travels sideways (+: to its left), the human's way."""
+    return float(trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1])
+
+
+def describe_sidestep(run: dict) -> str:
+    return ((f"run {run['run']} ({run['kind']}): " if "kind" in run else "")
+            + ("FELL at " f"{run['fall_time']:.1f} s, " if run["fell"] else "no fall, ")
+            + f"sideways {run['lateral_drift']:+.3f} m, yaw {run['yaw_drift_deg']:+.0f}° "
+            f"(max {run['max_yaw_deg']:.0f}°)")
+
+
 def case4(out: Path) -> None:
     trajectory, description = load_motion(SIDESTEP)
     setup = prepare_motion(trajectory, 20, "spline", description=description)
-    config = LearningConfig(mode="phase", predictor="narx", start_scale=0.5, target_scale=0.5,
+    config = LearningConfig(mode="phase", start_scale=0.5, target_scale=0.5,
                             scale_ladder=(), episodes_per_scale=5, balance=True,
-                            **MOCAP_LEARNING, **SIDESTEP_LEARNING, **THESIS_TEMPO)
+                            **MOCAP_LEARNING, **SIDESTEP_LEARNING,
+                            **{**THESIS_WAY, "predictor": "narx"})
     heights = dataclasses.replace(config, contacts="heights", balance_options={},
                                   max_phase_change_factor=None)
     raw = unoptimised(setup, 0.5, dataclasses.replace(heights, balance=False))
     # the human's side: the retargeted trunk's sideways travel (+0.80 m, to its left)
-    travel = trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1]
-
-    def describe(run):
-        return ((f"run {run['run']} ({run['kind']}): " if "kind" in run else "")
-                + ("FELL at " f"{run['fall_time']:.1f} s, " if run["fell"] else "no fall, ")
-                + f"sideways {run['lateral_drift']:+.3f} m, yaw {run['yaw_drift_deg']:+.0f}° "
-                f"(max {run['max_yaw_deg']:.0f}°)")
+    travel = sidestep_travel(trajectory)
 
     def sidesteps(run):
         return (not run["fell"] and np.sign(travel) * run["lateral_drift"] >= 0.1
                 and run["max_yaw_deg"] < MAX_YAW_DEG)
+
+    record("4 sidestep", "human (retargeted trunk), 2.5 s", f"sideways {travel:+.3f} m", "-",
+           None)
+    record("4 sidestep", "unoptimised, scale 0.5, as retargeted", describe_sidestep(raw),
+           "turns", None)
+    record("4 sidestep", "unoptimised, balanced, contacts by heights",
+           describe_sidestep(unoptimised(setup, 0.5, heights)), "-", None)
+    _, _, by_heights = run_case("4-sidestep-heights", setup, heights, out)
+    record("4 sidestep", "learned, contacts by heights (bench's earlier setting)",
+           describe_sidestep(by_heights), "-", None)
+    record("4 sidestep", f"the same, {seeds_text()}: seeds meeting the goal",
+           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep-heights", SIDESTEP_MOTION,
+                         heights, out),
+           "-", None)
+    _, first, final = run_case("4-sidestep", setup, config, out)
+    record("4 sidestep", "unoptimised, balanced, the mocap's contacts (SIDESTEP_LEARNING)",
+           describe_sidestep(first), "-", None)
+    # "the unoptimised motion": the eigenposes executed as the thesis did, without the filter
+    ok = sidesteps(final) and not sidesteps(raw)
+    record("4 sidestep", "learned, 5 episodes (≥ 0.1 m the human's way, max yaw < 15°)",
+           describe_sidestep(final), "no turn", ok)
+    record("4 sidestep", f"the same, {seeds_text()}: seeds meeting the goal",
+           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep", SIDESTEP_MOTION, config,
+                         out),
+           "-", None)
+
+
+def case_sidestep_goal(out: Path) -> None:
+    trajectory, description = load_motion(SIDESTEP)
+    setup = prepare_motion(trajectory, 20, "spline", description=description)
+    travel = sidestep_travel(trajectory)
 
     def misses(report):
         """What the learned run misses of issue 14's sidestep goal."""
@@ -482,39 +521,16 @@ def case4(out: Path) -> None:
             (f"max yaw {run['max_yaw_deg']:.0f}°", run["max_yaw_deg"] < MAX_YAW_DEG),
             ("Γ not below the unoptimised run's", unoptimised["beaten"])) if not met]
 
-    record("4 sidestep", "human (retargeted trunk), 2.5 s", f"sideways {travel:+.3f} m", "-",
-           None)
-    record("4 sidestep", "unoptimised, scale 0.5, as retargeted", describe(raw), "turns", None)
-    record("4 sidestep", "unoptimised, balanced, contacts by heights",
-           describe(unoptimised(setup, 0.5, heights)), "-", None)
-    _, _, by_heights = run_case("4-sidestep-heights", setup, heights, out)
-    record("4 sidestep", "learned, contacts by heights (bench's earlier setting)",
-           describe(by_heights), "-", None)
-    record("4 sidestep", f"the same, {seeds_text()}: seeds meeting the goal",
-           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep-heights", SIDESTEP_MOTION,
-                         heights, out),
-           "-", None)
-    _, first, final = run_case("4-sidestep", setup, config, out)
-    record("4 sidestep", "unoptimised, balanced, the mocap's contacts (SIDESTEP_LEARNING)",
-           describe(first), "-", None)
-    # "the unoptimised motion": the eigenposes executed as the thesis did, without the filter
-    ok = sidesteps(final) and not sidesteps(raw)
-    record("4 sidestep", "learned, 5 episodes (≥ 0.1 m the human's way, max yaw < 15°)",
-           describe(final), "no turn", ok)
-    record("4 sidestep", f"the same, {seeds_text()}: seeds meeting the goal",
-           seeds_meeting(lambda _, run: sidesteps(run), "4-sidestep", SIDESTEP_MOTION, config,
-                         out),
-           "-", None)
-    # issue 14's goal, at the defaults up to scale 0.8
-    goal = "4 sidestep, issue 14"
-    result, first, _ = run_case("4-sidestep-goal", setup, SIDESTEP_GOAL, out)
-    record(goal, "unoptimised, balanced, the mocap's contacts, at the start scale",
-           describe(first), "-", None)
-    record(goal, "baselines", format_verdicts(result.report) or "none", "-", None)
-    goal_row(goal, f"learned, sim (scale ≥ 0.8, ≥ {SIDESTEP_MIN_SIDEWAYS} m the human's way, "
+    case = "9 sidestep, issue 14"
+    result, first, _ = run_case("9-sidestep-goal", setup, SIDESTEP_GOAL, out)
+    record(case, "unoptimised, balanced, the mocap's contacts, at the start scale",
+           describe_sidestep(first), "-", None)
+    record(case, "learned, sim", describe_sidestep(learned(result.report)), "-", None)
+    record(case, "baselines", format_verdicts(result.report) or "none", "-", None)
+    goal_row(case, f"learned, sim (scale ≥ 0.8, ≥ {SIDESTEP_MIN_SIDEWAYS} m the human's way, "
              f"max yaw < {MAX_YAW_DEG:.0f}°, Γ below the unoptimised run, no fall)",
              result.report, misses(result.report))
-    record_seeds(goal, misses, "4-sidestep-goal", SIDESTEP_MOTION, SIDESTEP_GOAL, out)
+    record_seeds(case, misses, "9-sidestep-goal", SIDESTEP_MOTION, SIDESTEP_GOAL, out)
 
 
 WALK_DEFAULTS = LearningConfig(**MOCAP_LEARNING)
@@ -553,12 +569,7 @@ def case6(out: Path) -> None:
                  out)
 
 
-GOAL_SETTINGS = dict(predictor="physics", search="cma")
-"""The settings of issue 14's goal cases 7 and 8 that are not ``hoap2-learn``'s defaults yet,
-besides a case's own exceptions: the whole-cycle search on the physics predictor
-(docs/experiments/2026-12-17-reference-goal.md, 2026-12-17-filtered-search-speed.md)."""
-REFERENCE_GOAL = LearningConfig(balance=False, start_scale=0.8, target_scale=0.8,
-                                **GOAL_SETTINGS)
+REFERENCE_GOAL = LearningConfig(balance=False, start_scale=0.8, target_scale=0.8)
 """Issue 14's reference gait: the defaults (the natural tempo) without the balance filter, at
 scale 0.8 from the start."""
 REFERENCE_GOAL_REDUCTION, REFERENCE_GOAL_DISTANCE = 2.0, 0.3
@@ -633,9 +644,6 @@ def case_reference_goal(out: Path) -> None:
         record(case, f"seed {seed} on sim-gap", line, "-", None)
 
 
-WALK_GOAL = dataclasses.replace(WALK_DEFAULTS, **GOAL_SETTINGS)
-"""Issue 14's CMU 07_01 case: ``hoap2-learn FILE``'s defaults for a mocap file with the physics
-predictor and the whole-cycle search (``--predictor physics --search cma``)."""
 WALK_GOAL_SCALE, WALK_GOAL_DISTANCE, WALK_GOAL_STEPS = 1.0, 0.5, 10
 """The learned 07_01 walk's scale, metres forward and steps (issue 14)."""
 WALK_GOAL_TEMPO, WALK_GOAL_GAMMA = 1.1, 0.7
@@ -733,7 +741,7 @@ def slower_than_bound(setup, out: Path) -> list[str]:
     from planner.learning import LearningLoop
     from planner.tempo import peak_joint_speed, retime_coords
 
-    loop = LearningLoop(setup.subspace, setup.initial_coords, out / "slower", WALK_GOAL,
+    loop = LearningLoop(setup.subspace, setup.initial_coords, out / "slower", WALK_DEFAULTS,
                         command_period=setup.command_period, source=setup.source,
                         contacts=setup.contacts)
     fewest, _, most = loop.cycle_durations(WALK_GOAL_SCALE)
@@ -746,11 +754,11 @@ def slower_than_bound(setup, out: Path) -> list[str]:
         steps = round(factor * most)
         run = loop.runner.run(loop.runner.coords_targets(subspace, retime_coords(coords, steps)))
         summary = {**run.summary, "cycle_duration": steps * setup.command_period,
-                   "blend_s": WALK_GOAL.transition_duration}
+                   "blend_s": WALK_DEFAULTS.transition_duration}
         peak = peak_joint_speed(run.targets.targets, setup.command_period)
         outcome = ("stood, " f"{summary['distance']:+.3f} m, {summary['steps']} steps"
                    if not summary["fell"] else
-                   where_it_fell(summary, run.log, WALK_GOAL.hold_duration))
+                   where_it_fell(summary, run.log, WALK_DEFAULTS.hold_duration))
         lines.append(f"{steps} cmds ({factor}× the slowest): {outcome}; peak "
                      f"{peak.worst_ratio:.2f}× the limit ({peak.worst_joint})")
     return lines
@@ -760,7 +768,7 @@ def case_walk_goal(out: Path) -> None:
     trajectory, description = load_motion(WALK)
     setup = prepare_motion(trajectory, 3, description=description)
     case = "8 walk 07_01 goal"
-    result, first, _ = run_case("8-walk-goal", setup, WALK_GOAL, out)
+    result, first, _ = run_case("8-walk-goal", setup, WALK_DEFAULTS, out)
     report = result.report
     record(case, f"first episode, scale {first['scale']:.2f}", describe_walk(first), "-", None)
     record(case, "baselines", format_verdicts(report) or "none", "-", None)
@@ -780,7 +788,7 @@ def case_walk_goal(out: Path) -> None:
              f"in ≥ {WALK_GOAL_STEPS} steps, cycle ≤ {WALK_GOAL_TEMPO} × feasible, Γ ≤ "
              f"{WALK_GOAL_GAMMA} × best even, ≤ {WALK_GOAL_EPISODES} episodes, ≤ 15 min)",
              report, walk_goal_misses(report))
-    record_seeds(case, walk_goal_misses, "8-walk-goal", WALK_MOTION, WALK_GOAL, out)
+    record_seeds(case, walk_goal_misses, "8-walk-goal", WALK_MOTION, WALK_DEFAULTS, out)
 
 
 def case5(out: Path) -> None:
@@ -822,7 +830,8 @@ def case5(out: Path) -> None:
 
 CASES = {"reference-phase": case1, "reference-full": case2, "walk": case3,
          "sidestep": case4, "timing": case5, "walk-07-02": case6,
-         "reference-goal": case_reference_goal, "walk-goal": case_walk_goal}
+         "reference-goal": case_reference_goal, "walk-goal": case_walk_goal,
+         "sidestep-goal": case_sidestep_goal}
 
 
 def _seeds(text: str) -> list[int]:

@@ -200,8 +200,9 @@ class CheckpointStore:
                 f"robot and eigenposes they learn, so whether it is this job's cannot be told; "
                 f"{start_over}")
         differences = _differences("", saved["identity"], identity)
-        # A setting added since the checkpoint was written takes its default there, so a
-        # checkpoint of the same job still resumes under a newer LearningConfig.
+        # A setting added since the checkpoint was written takes the value the loop ran with
+        # before it existed, so a checkpoint of the same job still resumes under a newer
+        # LearningConfig, and one whose job ran otherwise than today's default is refused.
         recorded = _with_defaults(saved.get("config", {}))
         if recorded != settings:
             differences.append("different settings (" + ", ".join(
@@ -289,7 +290,8 @@ def _json(value: Any) -> Any:
 
 
 def _with_defaults(config: dict[str, Any]) -> dict[str, Any]:
-    """A saved configuration with the settings it lacks at ``LearningConfig``'s defaults (its
-    unknown or invalid settings left as they are, for the differences to name)."""
-    defaults = LearningConfig().to_dict()
+    """A saved configuration with the settings it lacks as ``LearningConfig.saved_defaults``
+    gives them (its unknown or invalid settings left as they are, for the differences to
+    name)."""
+    defaults = LearningConfig.saved_defaults()
     return {**{k: v for k, v in defaults.items() if k not in config}, **config}

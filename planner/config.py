@@ -48,6 +48,9 @@ SearchKind = Literal["greedy", "cma", "cem"]
 PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
+BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy"}
+"""Settings whose default is not how the loop ran before they existed: a saved configuration
+that lacks one was written then, with the tempo unbounded and the greedy search."""
 
 
 @dataclass(frozen=True)
@@ -57,7 +60,7 @@ class LearningConfig:
     mode: Mode = field(default="phase", metadata={"help": (
         '"phase": the 1-D motion-phase optimisation (eq 4.14); "full": φ and every offset, '
         "the thesis's 3-D optimisation for 3-D eigenposes.")})
-    predictor: PredictorKind = field(default="rbf", metadata={"help": (
+    predictor: PredictorKind = field(default="physics", metadata={"help": (
         '"rbf": the time-delay RBF network (Ch. 4); "narx": the NARX network (Ch. 6), which '
         'sees φ only (eq 6.11); "physics": the HOAP-2\'s own MuJoCo model, its parameters '
         "identified from the runs, with a learned residual (planner.physics_predictor); it "
@@ -185,7 +188,7 @@ class LearningConfig:
     acceleration_limit: float = field(default=50.0, metadata={"help": (
         "rad/s², every joint's acceleration bound of the feasible duration (the URDF has "
         "none; planner.tempo.DEFAULT_ACCELERATION_LIMIT).")})
-    search: SearchKind = field(default="greedy", metadata={"help": (
+    search: SearchKind = field(default="cma", metadata={"help": (
         '"greedy": the thesis\'s step-by-step search (MotionGenerator; optimiser chooses '
         'inside it); "cma": whole-cycle optimisation (planner.cycle_search), CMA-ES over a '
         "cycle's duration within the tempo bound, its phase-rate profile and, in \"full\" mode, "
@@ -273,7 +276,7 @@ class LearningConfig:
         if self.predictor == "physics" and self.search == "greedy":
             raise LearningError('LearningConfig.predictor "physics" predicts whole cycles: it '
                                 'needs search "cma" (--search cma) or "cem"; the greedy search '
-                                "asks a step Predictor")
+                                "asks a step Predictor (--predictor rbf or narx)")
         if not (isinstance(self.physics_runs, int) and self.physics_runs >= 1):
             raise LearningError(f"LearningConfig.physics_runs is {self.physics_runs!r}, "
                                 "expected an int >= 1")
@@ -323,6 +326,12 @@ class LearningConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def saved_defaults(cls) -> dict[str, Any]:
+        """What a saved configuration meant by each setting it lacks: the default, or the
+        value of ``BEFORE_THEY_EXISTED``."""
+        return {**cls().to_dict(), **BEFORE_THEY_EXISTED}
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> LearningConfig:

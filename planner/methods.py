@@ -7,7 +7,8 @@ predictors (NARX with ``--predictor narx``), the greedy step-by-step search, a f
 the balance filter on, as the cases other than the reference gait use it (that case turns it
 off with ``--balance off``). The values are spelled out rather than read from
 ``LearningConfig``'s defaults, so that when the defaults change, ``--method thesis`` still
-repeats that day's figures (the free tempo among them, where the defaults bound the tempo).
+repeats that day's figures (the free tempo, TD-RBF and the greedy search among them, where the
+defaults bound the tempo and search whole cycles on the physics predictor).
 What describes the robot and the draw (robot, kp, kv, friction,
 seed) is not a method's, and stays as given.
 """

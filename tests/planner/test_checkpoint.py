@@ -25,7 +25,7 @@ from planner.pipeline import prepare_motion
 
 SHORT = {"cycles_per_episode": 2, "hold_duration": 0.1, "transition_duration": 0.3,
          "settle": 0.1, "episodes_per_scale": 2, "scale_ladder": (), "seed": 1,
-         "balance": False, "start_scale": 1.0}
+         "balance": False, "start_scale": 1.0, "predictor": "rbf", "search": "greedy"}
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,8 @@ def test_a_setting_added_since_the_checkpoint_takes_its_default_and_the_job_resu
         gentle, tmp_path):
     _loop(gentle, tmp_path).run(progress=False, max_runs=1)
     saved = json.loads((tmp_path / STATE_FILE).read_text())
-    del saved["config"]["robot"]  # as written before LearningConfig had it
+    # as written before LearningConfig had them: a job then ran the greedy search
+    del saved["config"]["robot"], saved["config"]["search"]
     (tmp_path / STATE_FILE).write_text(json.dumps(saved))
     runs = _loop(gentle, tmp_path).run(progress=False).runs
     assert [r["kind"] for r in runs if r["kind"] != "baseline"] == ["episode", "episode", "final"]
@@ -129,6 +130,14 @@ def test_a_setting_added_since_the_checkpoint_takes_its_default_and_the_job_resu
     (tmp_path / STATE_FILE).write_text(json.dumps(saved))
     with pytest.raises(LearningError, match="different settings"):
         _loop(gentle, tmp_path).run(progress=False)
+    # a whole-cycle search job (today's default) is not what a checkpoint without "search" ran
+    cycle_search = {"search": "cma", "cycle_population": 2, "cycle_generations": 1}
+    _loop(gentle, tmp_path / "cma", **cycle_search).run(progress=False, max_runs=1)
+    saved = json.loads((tmp_path / "cma" / STATE_FILE).read_text())
+    del saved["config"]["search"]
+    (tmp_path / "cma" / STATE_FILE).write_text(json.dumps(saved))
+    with pytest.raises(LearningError, match='search: "greedy" in the checkpoint, "cma" now'):
+        _loop(gentle, tmp_path / "cma", **cycle_search).run(progress=False)
 
 
 def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentle, tmp_path):

@@ -262,12 +262,15 @@ def test_method_thesis_is_the_defaults_of_2026_12_17_under_the_flags(motion):
     def config(*argv):
         return config_from_args(_parser().parse_args([*motion, *argv]))
 
-    # the preset is the defaults but for the tempo, which the thesis left free: under it
-    # cases 1–2 repeat to the digit the figures of before the natural tempo
-    assert config("--method", "thesis") == dataclasses.replace(config(), tempo="free")
-    assert LearningConfig(**METHODS["thesis"]) == LearningConfig(tempo="free")
-    assert config().search == "greedy" and config().tempo == "natural"
-    assert config("--method", "thesis", "--tempo", "natural") == config()
+    # the preset is the defaults of 2026-12-17 but for the tempo, which the thesis left free:
+    # under it cases 1–2 repeat to the digit the figures of before the natural tempo and the
+    # physics predictor's whole-cycle search became the defaults
+    thesis_way = {"tempo": "free", "predictor": "rbf", "search": "greedy"}
+    assert config("--method", "thesis") == dataclasses.replace(config(), **thesis_way)
+    assert LearningConfig(**METHODS["thesis"]) == LearningConfig(**thesis_way)
+    assert (config().predictor, config().search, config().tempo) == ("physics", "cma", "natural")
+    assert config("--method", "thesis", "--tempo", "natural", "--predictor", "physics",
+                  "--search", "cma") == config()
     # the motion's own settings, then the flags given, go over the preset
     told = config("--method", "thesis", "--balance", "off", "--search", "cma", "--seed", "3")
     assert not told.balance and told.search == "cma" and told.seed == 3

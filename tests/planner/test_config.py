@@ -26,12 +26,13 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
  "balance": true, "balance_options": {"min_clearance": 0.01}, "contacts": "motion",
  "learned_plan": "last", "min_step_fraction": 0.5}""")
 
-NEWER_DEFAULTS = {"robot": "sim", "tempo": "natural", "acceleration_limit": 50.0,
+NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
                   "search": "greedy", "cycle_population": 12, "cycle_generations": 20,
                   "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2,
                   "physics_residual": "none", "physics_coarse": True, "physics_runs": 3,
                   "identification_options": {}}
-"""Settings added since ``SAVED`` was written, at their defaults."""
+"""Settings added since ``SAVED`` was written, as a checkpoint reads them: at their defaults,
+but the tempo and the search as the loop ran before they existed (unbounded, greedy)."""
 
 
 def test_config_rejects_bad_settings_by_name():
@@ -72,8 +73,9 @@ def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
                        "tempo": TEMPO_MODES, "search": ("greedy", "cma", "cem")}
     for name, allowed in choices.items():
         for value in allowed:
-            # the physics predictor predicts whole cycles: the whole-cycle search only
-            needs = {"search": "cma"} if value == "physics" else {}
+            # the physics predictor (the default) predicts whole cycles: the greedy search
+            # needs a step predictor
+            needs = {"predictor": "rbf"} if value == "greedy" else {}
             config = LearningConfig(**{name: value, **needs})
             assert config.to_dict()[name] == value and type(config.to_dict()[name]) is str
         with pytest.raises(LearningError, match=f"{name} is 'nonsense', expected one of"):
@@ -81,14 +83,17 @@ def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
 
 
 def test_a_config_saved_before_the_split_loads_and_compares_equal():
-    config = LearningConfig.from_dict(SAVED)
+    # the resume check fills in the settings added since as saved_defaults gives them
+    # (planner.checkpoint)
+    read = {**LearningConfig.saved_defaults(), **SAVED}
+    assert read == {**SAVED, **NEWER_DEFAULTS}
+    config = LearningConfig.from_dict(read)
     assert config.mode == "full" and config.scale_ladder == () and config.final_episodes == 10
     assert config.balance_options == {"min_clearance": 0.01}
-    # the resume check compares this with the settings added since (NEWER_DEFAULTS) at their
-    # defaults (planner.checkpoint)
-    assert config.to_dict() == {**SAVED, **NEWER_DEFAULTS}
+    assert config.to_dict() == read
     assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
-        "mode": "phase", "predictor": "rbf", "predictor_options": {},
+        "tempo": "natural", "search": "cma",
+        "mode": "phase", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,
         "balance_options": {}, "contacts": "heights", "learned_plan": "best"}}
@@ -101,11 +106,13 @@ def test_every_field_is_documented_once_and_the_docstring_is_made_from_it():
 
 
 def test_predictor_inputs_choose_points_or_the_thesis_polar_inputs():
-    assert LearningConfig().make_predictor().radius_column == 1
-    assert LearningConfig(predictor_inputs="polar").make_predictor().radius_column is None
+    assert LearningConfig(predictor="rbf").make_predictor().radius_column == 1
+    assert LearningConfig(predictor="rbf",
+                          predictor_inputs="polar").make_predictor().radius_column is None
     narx = LearningConfig(predictor="narx").make_predictor()
     assert narx.radius_column == 1 and narx.action_columns == (0,)  # φ-only: no r to encode
-    told = LearningConfig(predictor_options={"radius_column": None}).make_predictor()
+    told = LearningConfig(predictor="rbf",
+                          predictor_options={"radius_column": None}).make_predictor()
     assert told.radius_column is None
 
 

@@ -25,8 +25,10 @@ from planner.tempo import peak_joint_speed, retime_coords
 # The loop's mechanics as the thesis runs it (no balance filter: the targets are the motion's).
 SHORT = {"cycles_per_episode": 2, "hold_duration": 0.1, "transition_duration": 0.3,
          "settle": 0.1, "episodes_per_scale": 2, "scale_ladder": (), "seed": 1,
-         "balance": False}
-TIMING_FIELDS = ("execute_s", "fit_s", "planning_s")
+         "balance": False, "predictor": "rbf", "search": "greedy"}
+"""The loop's mechanics on the step predictor and the greedy search, which are quick; the
+tests of the whole-cycle search and the physics predictor choose those."""
+TIMING_FIELDS = ("execute_s", "fit_s", "planning_s", "identification_s")
 
 
 @pytest.fixture(scope="module")
@@ -407,9 +409,9 @@ def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
         report)
 
 
-def test_a_cycle_search_job_resumes_with_identical_results(gentle, tmp_path):
-    settings = {"search": "cma", "cycle_population": 4, "cycle_generations": 2,
-                "episodes_per_scale": 3}
+def test_a_physics_cycle_search_job_resumes_with_identical_results(gentle, tmp_path):
+    settings = {"predictor": "physics", "search": "cma", "cycle_population": 4,
+                "cycle_generations": 2, "episodes_per_scale": 3}
     whole = _loop(gentle, tmp_path / "whole", **settings).run(progress=False).runs
     _loop(gentle, tmp_path / "parts", **settings).run(progress=False, max_runs=2)
     resumed = _loop(gentle, tmp_path / "parts", **settings).run(progress=False).runs

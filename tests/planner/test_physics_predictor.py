@@ -99,7 +99,7 @@ def test_unknown_contexts_and_bad_settings_are_refused(nominal, tmp_path):
         PhysicsPredictor(identify=False).fit([(stripped, nominal.runs[0].episode)],
                                              lambda c: c)
     with pytest.raises(LearningError, match='needs search "cma"'):
-        LearningConfig(predictor="physics")
+        LearningConfig(search="greedy")  # the default predictor is "physics"
     with pytest.raises(LearningError, match="identification_options"):
         LearningConfig(predictor="physics", search="cma", identification_options={"x": 1})
     assert isinstance(LearningConfig(predictor="physics", search="cma").make_predictor(),

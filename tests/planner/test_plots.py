@@ -81,10 +81,11 @@ def test_the_eigenpose_figure_has_a_legend_entry_for_every_run_drawn(job):
 def test_the_svg_has_the_legend_as_text_and_an_id_for_every_line(job):
     store, report = job
     figure = gyro_figure_of(store, report)
+    other = len(figure.axes[0].lines)
     figure.axes[0].plot([0, 1], [0, 0])  # a line drawn outside the run helper
     svg = figure_svg(figure)
     assert svg.startswith("<svg") and "<?xml" not in svg
     assert '<g id="gyro-x-legend">' in svg and ">initial, run 0 (scale 1.00), RMS" in svg
     for k in (0, 1, *baseline_runs(report)):
         assert all(f'<g id="{panel}-run-{k}">' in svg for panel in GYRO_PANELS)
-    assert '<g id="gyro-x-line-5">' in svg  # tagged, so that a page check can see it
+    assert f'<g id="gyro-x-line-{other}">' in svg  # tagged, so that a page check can see it

@@ -213,7 +213,12 @@ def test_a_learning_run_on_a_gap_robot_keeps_its_perturbations_out_of_the_report
     assert report["identity"]["robot"]["name"] == "sim-gap:1"
     drawn = [str(gap[k])[:8] for k in ("friction_scale", "servo_stiffness_scale",
                                         "servo_damping_scale")]
-    assert not any(value in text for value in drawn) and "delay" not in text
+    drawn += [str(link["mass_scale"])[:8] for link in gap["links"].values()]
+    # the planner's own estimates are there (the physics predictor's "identified": friction,
+    # stiffness, damping and mass factors, a delay); the draw is not, by value or by name
+    assert not any(value in text for value in drawn)
+    assert not any(f'"{name}"' in text for name in (*gap["drawn_from"], *gap)
+                   if name not in ("seed", "links", "mass_scale"))
     assert [r["kind"] for r in report["runs"] if r["kind"] != "baseline"] == ["episode", "final"]
     assert all("fell_detected" in r and np.isfinite(r["distance"]) for r in report["runs"])
     assert np.isnan(result.final_log.base_pose).all()
