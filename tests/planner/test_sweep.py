@@ -35,6 +35,10 @@ scale_ladder = []
 start_scale = 1.0
 """
 """Settings of one learning episode and the final run, at scale 1 (seconds per cell)."""
+STEP_SEARCH = """predictor = "rbf"
+search = "greedy"
+"""
+"""More [settings]: the step predictor and the greedy search, quicker than the defaults."""
 
 
 def write(path: Path, text: str) -> Path:
@@ -233,7 +237,7 @@ def _wait_for(predicate, process: subprocess.Popen, timeout_s: float = 240.0) ->
 
 def test_a_killed_sweep_resumes_without_rerunning_its_finished_cells(tmp_path):
     # the second cell learns 6 episodes: it is still learning when the driver is killed
-    spec = write(tmp_path / "sweep.toml", SHORT + MOTION + """
+    spec = write(tmp_path / "sweep.toml", SHORT + STEP_SEARCH + MOTION + """
 [[cells]]
 motion = "ref"
 [[cells]]
