@@ -8,9 +8,10 @@ rest of the body does, and corrects the legs so that, frame by frame:
 
 1. **Where the robot is** (``sole_odometry``): the support sole is taken flat on the floor and
    not slipping. Which sole supports comes from the motion's own contacts when the run has them
-   (a ``ContactSchedule`` of the source's stance, by phase); otherwise the lower sole supports
-   and the other takes over when it is lower by ``contact_height``: in the trunk's frame, which
-   misjudges splayed, rolled soles (a sidestep's). Chaining the
+   (a ``ContactSchedule`` of the source's stance, by phase; a frame in which it has neither
+   sole on the floor, a flight, is double support: ``flight_as_double_support``); otherwise
+   the lower sole supports and the other takes over when it is lower by ``contact_height``:
+   in the trunk's frame, which misjudges splayed, rolled soles (a sidestep's). Chaining the
    support soles gives the world poses of the trunk and both soles. With ``straighten`` the
    mean turn per step of the motion is removed (a cycle that turns a few degrees per cycle,
    repeated, walks in a circle).
@@ -273,7 +274,8 @@ class BalanceFilter:
                  contacts: np.ndarray | None = None, rows: slice | None = None) -> BalancedRun:
         """Balance (T, 25) joint targets, rad, commanded at ``rate`` Hz, starting at rest;
         ``contacts``: (T, 2) bool, the soles on the floor in each frame (``SIDES`` order), if
-        known (else judged from the soles' heights). ``rows``: the frames to solve (default:
+        known (else judged from the soles' heights; frames with neither sole down are taken
+        as both, ``flight_as_double_support``). ``rows``: the frames to solve (default:
         all). Every frame is planned (odometry, feet, CoM path: they look ahead and behind),
         but only these are solved; the others keep their targets in ``q``, and their ``com``
         and ``base_pose`` are NaN. With ``zmp_iterations`` every pass but the last solves all
@@ -293,6 +295,7 @@ class BalanceFilter:
             if contacts.shape != (len(targets), 2):
                 raise BalanceError(f"contacts have shape {contacts.shape}, expected "
                                    f"({len(targets)}, 2)")
+            contacts = flight_as_double_support(contacts)
         o = self.options
         odometry = self.odometry(targets, rate, contacts)
         soles, stance = plant_feet(odometry, o.contact_height, round(o.min_swing * rate),
@@ -406,6 +409,19 @@ class BalanceFilter:
             reached[t] = self.robot.com_world()
             base[t] = state[:7]
         return q, reached, base
+
+
+def flight_as_double_support(contacts: np.ndarray) -> np.ndarray:
+    """(T, 2) bool contacts with every frame that has neither sole on the floor taken as both
+    on it. A human sidestep can be a gallop whose weight passes from one foot to the other
+    through a flight phase (CMU 06_09: 0.17 s per cycle with both feet off the floor); the
+    robot, whose filter gives it no flight, otherwise stays on the last sole through it and
+    passes its weight in one frame at the landing: the support path jumps a step's width and
+    the centre of mass never gets over the new sole, which a slowed cycle does not survive.
+    As double support the weight passes over the flight's duration, both soles planted."""
+    contacts = np.array(contacts, dtype=bool)
+    contacts[~contacts.any(axis=1)] = True
+    return contacts
 
 
 def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int,

@@ -20,6 +20,7 @@ from planner.balance import (
     ContactSchedule,
     Odometry,
     flat,
+    flight_as_double_support,
     multibody_zmp,
     plant_feet,
     rotation_z,
@@ -257,3 +258,41 @@ def test_contact_schedule_gives_the_contacts_of_the_nearest_phase():
         ContactSchedule(np.zeros(3), np.zeros((3, 3), dtype=bool))
     with pytest.raises(BalanceError, match="contacts have shape"):
         BalanceFilter()(np.tile(home_pose(), (5, 1)), 100.0, np.ones((4, 2), dtype=bool))
+
+
+def test_a_flight_between_stances_is_filtered_as_double_support(balance_filter):
+    contacts = np.array([[1, 0], [0, 0], [0, 0], [0, 1], [1, 1]], dtype=bool)
+    grounded = flight_as_double_support(contacts)
+    np.testing.assert_array_equal(grounded, [[1, 0], [1, 1], [1, 1], [0, 1], [1, 1]])
+    assert not contacts[1:3].any()  # the caller's array is left as it was
+    # through the filter: both soles planted over the flight, the weight passing across it
+    targets = np.tile(home_pose(), (60, 1))
+    run_contacts = np.repeat(contacts, 12, axis=0)
+    run = balance_filter(targets, 100.0, run_contacts)
+    assert run.stance[12:36].all()
+    np.testing.assert_allclose(run.soles[12:36, :, 2, 3], 0.0, atol=1e-9)
+
+
+SIDESTEP = WALK.parent / "cmu_06_09_sideways_iclone.bvh"
+
+
+def test_the_sidestep_slowed_into_its_tempo_bound_stands_and_steps_the_humans_way():
+    """CMU 06_09 (a gallop: its weight passes through a flight phase) at scale 0.8, re-timed
+    evenly from the source's 64 commands to 124, inside the natural tempo bound (112–137):
+    with the motion's contacts it fell at 3.7 s, stepping the wrong way, while its flight was
+    filtered as a stance on the last sole; as double support it sidesteps to the human's left
+    (+y) without turning."""
+    from planner.pipeline import MOCAP_LEARNING, load_motion, prepare_motion
+    from planner.runner import Runner
+    from planner.tempo import retime_coords
+
+    trajectory, description = load_motion(SIDESTEP)
+    setup = prepare_motion(trajectory, 20, "spline", description=description)
+    config = LearningConfig(**MOCAP_LEARNING, contacts="motion",
+                            balance_options={"min_clearance": 0.01})
+    runner = Runner(config, setup.command_period, contacts=setup.contacts)
+    coords = retime_coords(scale_coords(setup.initial_coords, 0.8), 124)
+    summary = runner.run(runner.coords_targets(setup.subspace.scaled(0.8), coords)).summary
+    assert not summary["fell"] and summary["stepping"]
+    assert summary["lateral_drift"] > 0.4
+    assert summary["max_yaw_deg"] < 15.0
