@@ -45,7 +45,8 @@ defaults:
    wall per seed, split into robot, identification and optimisation; on the nominal robot and
    on ≥ 5 of 6 seeds.
 9. ``sidestep-goal``: issue 14's sidestep, CMU 06_09 with 20 eigenposes, at the defaults for a
-   mocap file with the sidestep's stance, up to scale 0.8 (``SIDESTEP_GOAL``): scale ≥ 0.8,
+   mocap file with the sidestep's stance (``SIDESTEP_STANCE``), up to scale 0.8
+   (``SIDESTEP_GOAL``): scale ≥ 0.8,
    ≥ 0.2 m sideways the human's way, max |yaw| < 15°, Γ below the unoptimised balanced run
    (the report's "unoptimised" baseline), no fall; on the nominal robot and on ≥ 5 of 6
    seeds.
@@ -434,11 +435,13 @@ def describe_walk(run: dict) -> str:
 
 # The sidestep's soles are splayed and rolled: judged by their heights in the trunk's frame its
 # filtered cycle goes nowhere (docs/experiments/2026-12-13-sidestep.md). With the mocap's own
-# stance, a 10 mm floor under the swing sole and the phase step's change bounded, it steps the
-# human's way.
-SIDESTEP_LEARNING = dict(contacts="motion", balance_options={"min_clearance": 0.01},
-                         max_phase_change_factor=0.05)
-SIDESTEP_GOAL = LearningConfig(target_scale=0.8, **MOCAP_LEARNING, **SIDESTEP_LEARNING)
+# stance and a 10 mm floor under the swing sole it steps the human's way; the thesis's greedy
+# search also needs the phase step's change bounded.
+SIDESTEP_STANCE = dict(contacts="motion", balance_options={"min_clearance": 0.01})
+"""The sidestep's own settings, which issue 14's "one set of settings" does not allow: on CMU
+07_01 both make the walk worse (docs/experiments/2026-12-17-sidestep-tempo.md)."""
+SIDESTEP_LEARNING = dict(SIDESTEP_STANCE, max_phase_change_factor=0.05)
+SIDESTEP_GOAL = LearningConfig(target_scale=0.8, **MOCAP_LEARNING, **SIDESTEP_STANCE)
 """Issue 14's sidestep: ``hoap2-learn``'s defaults (the physics predictor, the whole-cycle
 search, the natural tempo, the probes and the scale ladder up to the target, 3 episodes a
 scale) with the sidestep's stance, up to scale 0.8."""
