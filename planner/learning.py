@@ -187,6 +187,10 @@ class LearningLoop:
                                     + (" FELL" if last["fell"] else ""))
         finally:
             bar.close()
+            # its decoding workers stop now, not when the interpreter exits: Python 3.11's
+            # process pools can then race their own shutdown (EBADF after a Ctrl-C)
+            if isinstance(self.predictor, PhysicsPredictor):
+                self.predictor.close()
         return self.state
 
     @property
@@ -544,9 +548,16 @@ class LearningLoop:
         executed = self.subspace
         if plan is not None:
             state.plan_from, self.plan = index, plan
-        self.predictor = predictor
+        self._use_predictor(predictor)
         self.subspace, self.current_coords = subspace, next_coords
         self._commit(summary, sensor_log, coords, predictor, plan, executed, explored)
+
+    def _use_predictor(self, predictor: Predictor | PhysicsPredictor | None) -> None:
+        """Plan with ``predictor`` from now on; a physics predictor it replaces stops its
+        decoding workers."""
+        if isinstance(self.predictor, PhysicsPredictor) and self.predictor is not predictor:
+            self.predictor.close()
+        self.predictor = predictor
 
     def _fit_physics(self, sensor_log: SensorLog, episode: Episode | None,
                      summary: dict[str, Any]) -> PhysicsPredictor:

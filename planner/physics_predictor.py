@@ -301,3 +301,8 @@ class PhysicsPredictor:
     def require_fitted(self) -> None:
         if not self.is_fitted:
             raise NotFittedError("the physics predictor is not fitted; call fit(runs, decode)")
+
+    def close(self) -> None:
+        """Stop the decoding workers (``DecodePool.close``; a later prediction forks new
+        ones)."""
+        self.decode_pool.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import multiprocessing
 import shutil
 
 import numpy as np
@@ -412,7 +413,10 @@ def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
 def test_a_physics_cycle_search_job_resumes_with_identical_results(gentle, tmp_path):
     settings = {"predictor": "physics", "search": "cma", "cycle_population": 4,
                 "cycle_generations": 2, "episodes_per_scale": 3}
-    whole = _loop(gentle, tmp_path / "whole", **settings).run(progress=False).runs
+    loop = _loop(gentle, tmp_path / "whole", **settings)
+    whole = loop.run(progress=False).runs
+    # every predictor's decoding workers have stopped (DecodePool forks 2 on this machine)
+    assert loop.predictor.decode_pool.parallel and multiprocessing.active_children() == []
     _loop(gentle, tmp_path / "parts", **settings).run(progress=False, max_runs=2)
     resumed = _loop(gentle, tmp_path / "parts", **settings).run(progress=False).runs
     assert (json.dumps(_without_timings(resumed)) == json.dumps(_without_timings(whole)))
