@@ -339,12 +339,11 @@ def test_the_split_stance_walk_re_timed_into_its_tempo_bound_walks(split_stance_
     from planner.pipeline import MOCAP_LEARNING
     from planner.runner import Runner
 
-    runner = Runner(LearningConfig(**MOCAP_LEARNING), split_stance_walk.command_period,
-                    contacts=split_stance_walk.contacts)
-    subspace = split_stance_walk.subspace.scaled(0.8)
-    phase = np.unwrap(split_stance_walk.initial_coords[:, 0])
-    phase = np.interp(np.arange(190) * len(phase) / 190, np.arange(len(phase)), phase)
-    coords = subspace.loop(np.mod(phase, 2 * np.pi))  # on its curve g, as ``scaled_run``
-    summary = runner.run(runner.coords_targets(subspace, coords)).summary
+    config = LearningConfig(**MOCAP_LEARNING)
+    runner = Runner(config, split_stance_walk.command_period)
+    run = scaled_run(split_stance_walk, 0.8, config.cycles_per_episode, runner.balance_filter,
+                     slower=190 / 109)
+    assert run.cycle_length == 190
+    summary = runner.run(run).summary
     assert not summary["fell"] and summary["stepping"]
     assert summary["distance"] > 0.5
