@@ -48,9 +48,11 @@ SearchKind = Literal["greedy", "cma", "cem"]
 PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
-BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy"}
+BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
+                                       "heading_weight": 0.0}
 """Settings whose default is not how the loop ran before they existed: a saved configuration
-that lacks one was written then, with the tempo unbounded and the greedy search."""
+that lacks one was written then, with the tempo unbounded, the greedy search and no heading
+cost."""
 
 
 @dataclass(frozen=True)
@@ -209,6 +211,13 @@ class LearningConfig:
     cycle_rollout_cycles: int = field(default=2, metadata={"help": (
         "repetitions of a candidate cycle each model rollout predicts (--search cma); Γ is "
         "their mean, as a run's measured Γ is over its cycles.")})
+    heading_weight: float = field(default=100.0, metadata={"help": (
+        "--search cma / cem: the weight (Γ units per rad²) of the squared difference between a "
+        "candidate cycle's predicted heading change per cycle (mean z gyro × the cycle's "
+        "duration) and the unoptimised cycle's, added to its predicted Γ "
+        "(planner.objective.HeadingChangeCost), so that the search does not buy Γ with a slow "
+        "turn on the stance sole; 0: off. The plan's metadata gives it apart "
+        "(heading_cost, predicted_heading_change).")})
     physics_residual: PhysicsResidual = field(default="none", metadata={"help": (
         'predictor "physics": the learned residual on the model\'s gyro error, "rbf" (TD-RBF) '
         'or "narx" (both as predictor_options / predictor_inputs configure them); "none": the '
@@ -238,6 +247,9 @@ class LearningConfig:
                                                               or getattr(self, name) >= 3)):
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     "expected 0 or an int >= 3")
+        if not self.heading_weight >= 0:
+            raise LearningError(f"LearningConfig.heading_weight is {self.heading_weight!r}, "
+                                "expected >= 0")
         if self.cycle_population < 2:
             raise LearningError(f"LearningConfig.cycle_population is {self.cycle_population}, "
                                 "expected >= 2")

@@ -7,7 +7,11 @@ A candidate's cost is the objective Γ (``planner.objective``: the gyro term, pl
 centre-of-pressure term when it is on) averaged over the predicted states of ``rollout_cycles``
 repetitions of its cycle, the measure the loop applies to a run (``measured_cost``), plus
 ``out_of_range_cost`` per predictor input outside its training range, averaged likewise, where
-the predictor reports it (``RangeReportingCyclePredictor``). The tempo bound is in the
+the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``heading`` cost,
+its weight × the squared difference between the candidate's predicted heading change per cycle
+and the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
+duration), so that a cycle that turns the robot more than the unoptimised one costs more than
+Γ alone says. The tempo bound is in the
 parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
 
 Either method runs ``generations`` generations of ``population`` candidates from a start vector
@@ -30,7 +34,7 @@ from planner.cycle_parameters import CycleParameterisation
 from planner.cycle_predictor import CyclePredictor, RangeReportingCyclePredictor
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
-from planner.objective import Objective
+from planner.objective import HeadingChangeCost, Objective
 from planner.plan import Plan
 
 SIGMA0 = 0.3
@@ -68,6 +72,7 @@ class CycleSearch:
     and ≥ 1; CMA-ES's λ).
     rollout_cycles: repetitions of a candidate cycle each rollout predicts (≥ 1).
     out_of_range_cost: cost per predictor input outside its training range, ≥ 0.
+    heading: the ``HeadingChangeCost`` added to each candidate's cost, or None.
     seed: seeds the sampling.
     """
 
@@ -76,7 +81,7 @@ class CycleSearch:
                  joint_names: Sequence[str], *, method: str = "cma", population: int = 12,
                  generations: int = 20,
                  rollout_cycles: int = 2, out_of_range_cost: float = 0.0,
-                 seed: int = 0) -> None:
+                 heading: HeadingChangeCost | None = None, seed: int = 0) -> None:
         if not isinstance(predictor, CyclePredictor):
             raise SearchSpaceError(f"{type(predictor).__name__} is not a CyclePredictor "
                                    "(it has no predict_cycles)")
@@ -95,13 +100,30 @@ class CycleSearch:
         self.population, self.generations = int(population), int(generations)
         self.rollout_cycles = int(rollout_cycles)
         self.out_of_range_cost = float(out_of_range_cost)
+        self.heading = heading
         self.seed = int(seed)
 
-    def costs(self, context: Episode, vectors: Sequence[np.ndarray]) -> tuple[np.ndarray, int]:
-        """(K,) predicted Γ of the cycles of K parameter vectors, continued from ``context``
-        (non-finite where the rollout diverged), and the model steps (one-step predictions)
-        the rollouts took."""
-        cycles = [np.tile(self.parameters.coords(x), (self.rollout_cycles, 1)) for x in vectors]
+    def costs(self, context: Episode, vectors: Sequence[np.ndarray], command_period: float,
+              reference_heading: float = 0.0) -> tuple[np.ndarray, np.ndarray, int]:
+        """(K,) predicted costs of the cycles of K parameter vectors, continued from
+        ``context``: Γ, the out-of-range cost and the ``heading`` cost against
+        ``reference_heading`` (rad; non-finite where the rollout diverged); (K,) their
+        predicted heading changes per cycle, rad (the cycle's commands ``command_period`` s
+        apart); and the model steps (one-step predictions) the rollouts took."""
+        values, headings, steps = self._predict(context, vectors, command_period)
+        return values + self._turning(headings, reference_heading), headings, steps
+
+    def _turning(self, headings: np.ndarray, reference: float) -> np.ndarray:
+        if self.heading is None:
+            return np.zeros(len(headings))
+        with np.errstate(all="ignore"):
+            return self.heading(headings, reference)
+
+    def _predict(self, context: Episode, vectors: Sequence[np.ndarray],
+                 command_period: float) -> tuple[np.ndarray, np.ndarray, int]:
+        """``costs`` without the heading cost."""
+        coords = [self.parameters.coords(x) for x in vectors]
+        cycles = [np.tile(c, (self.rollout_cycles, 1)) for c in coords]
         if isinstance(self.predictor, RangeReportingCyclePredictor):
             rollouts = self.predictor.rollout_cycles(context, cycles)
             states = [r.states for r in rollouts]
@@ -109,19 +131,24 @@ class CycleSearch:
         else:
             states = self.predictor.predict_cycles(context, cycles)
             outside = [0.0] * len(cycles)
+        heading = self.heading or HeadingChangeCost(0.0)
         with np.errstate(all="ignore"):
+            headings = np.array([heading.heading_change(s, len(c) * command_period)
+                                 for s, c in zip(states, coords, strict=True)])
             values = np.array([float(np.mean(self.objective(s))) + o
                                for s, o in zip(states, outside, strict=True)])
-        return values, sum(len(c) for c in cycles)
+        return values, headings, sum(len(c) for c in cycles)
 
     def plan(self, context: Episode, command_period: float, *,
              start: np.ndarray | None = None, episode: int | None = None,
              reference: tuple[np.ndarray, float] | None = None) -> Plan:
-        """The cycle of least predicted Γ found from ``start`` (default: the zero vector), as a
-        ``Plan`` continuing ``context``. ``reference``: the (L, n) coordinates of the cycle just
-        run and its measured Γ, to check the model against first (``TRUST_FACTOR``; failed, the
-        plan is an exploratory cycle and its metadata's ``untrusted`` says why). Raises
-        ``PredictionDivergedError`` when no candidate has a finite predicted Γ."""
+        """The cycle of least predicted cost (``costs``) found from ``start`` (default: the
+        zero vector), as a ``Plan`` continuing ``context``. ``reference``: the (L, n)
+        coordinates of the cycle just run and its measured Γ, to check the model against first
+        (``TRUST_FACTOR``; failed, the plan is an exploratory cycle and its metadata's
+        ``untrusted`` says why). The heading cost's reference is the zero vector's predicted
+        heading change. Raises ``PredictionDivergedError`` when no candidate has a finite
+        predicted Γ."""
         started = time.perf_counter()
         zero = self.parameters.zero()
         x0 = zero if start is None else np.clip(np.asarray(start, dtype=float), -1, 1)
@@ -138,19 +165,24 @@ class CycleSearch:
                 "planning_s": time.perf_counter() - started})
         strategy = self._strategy(x0, rng)
         firsts = [x0, zero] if np.any(x0 != zero) else [x0]
-        first_costs, steps = self.costs(context, firsts)
-        best_x, best_cost = min(zip(firsts, first_costs, strict=True),
-                                key=lambda pair: _rankable(pair[1]))
+        first_values, first_headings, steps = self._predict(context, firsts, command_period)
+        reference_heading = float(first_headings[-1])
+        first_costs = first_values + self._turning(first_headings, reference_heading)
+        best_x, best_cost, best_heading = min(
+            zip(firsts, first_costs, first_headings, strict=True),
+            key=lambda triple: _rankable(triple[1]))
         rollouts, generations = len(firsts), 0
         while generations < self.generations and not strategy.stop():
             candidates = [np.asarray(c) for c in strategy.ask()]
-            values, taken = self.costs(context, candidates)
+            values, headings, taken = self.costs(context, candidates, command_period,
+                                                 reference_heading)
             rollouts, steps = rollouts + len(candidates), steps + taken
             generations += 1
             strategy.tell(candidates, [_rankable(v) for v in values])
             k = int(np.argmin([_rankable(v) for v in values]))
             if _rankable(values[k]) < _rankable(best_cost):
                 best_x, best_cost = np.clip(candidates[k], -1, 1), values[k]
+                best_heading = headings[k]
         if not np.isfinite(best_cost):
             raise PredictionDivergedError(
                 f"the predictor's rollouts diverged for all {rollouts} candidate cycles: no "
@@ -159,7 +191,12 @@ class CycleSearch:
             "model_rollouts": rollouts, "generations": generations,
             "model_steps": steps, "best_predicted_cost": float(best_cost),
             "start_predicted_cost": float(first_costs[0]),
-            "zero_predicted_cost": float(first_costs[-1]), "episode": episode,
+            "zero_predicted_cost": float(first_costs[-1]),
+            "predicted_heading_change": float(best_heading),
+            "zero_predicted_heading_change": reference_heading,
+            "heading_cost": float(self._turning(np.array([best_heading]),
+                                                reference_heading)[0]),
+            "episode": episode,
             "planning_s": time.perf_counter() - started})
 
     def _strategy(self, x0: np.ndarray, rng: np.random.Generator) -> Any:
@@ -221,6 +258,7 @@ class CycleSearch:
             **({"elite_fraction": ELITE_FRACTION, "smoothing": CEM_SMOOTHING,
                 "min_sigma": CEM_MIN_SIGMA} if self.method == "cem" else {}),
             "out_of_range_cost": self.out_of_range_cost, "objective": self.objective.describe(),
+            "heading": None if self.heading is None else self.heading.describe(),
             "predictor": (self.predictor.describe() if hasattr(self.predictor, "describe")
                           else {"kind": type(self.predictor).__name__}),
             "seed": self.seed, "episode": found.pop("episode"), "completed": True,

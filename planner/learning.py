@@ -73,6 +73,7 @@ from planner.cycle_search import CycleSearch
 from planner.episode import Episode
 from planner.exceptions import JobStopped, LearningError, PredictionDivergedError, TempoError
 from planner.generator import MotionGenerator
+from planner.objective import HeadingChangeCost
 from planner.physics_predictor import PhysicsPredictor, runner_decoder
 from planner.plan import Plan
 from planner.predictor import Predictor
@@ -612,6 +613,8 @@ class LearningLoop:
                              generations=config.cycle_generations,
                              rollout_cycles=config.cycle_rollout_cycles,
                              out_of_range_cost=config.out_of_range_cost,
+                             heading=(HeadingChangeCost(config.heading_weight)
+                                      if config.heading_weight > 0 else None),
                              seed=config.seed + index)
         start = None
         if self.state.plan_from is not None:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hoap2_description.sensors import FOOT_SENSOR_NAMES, FOOT_SENSOR_POSITIONS
-from planner.exceptions import ShapeError
+from planner.exceptions import SearchSpaceError, ShapeError
 
 THESIS_GYRO_WEIGHTS = (1.0, 1.0, 2.0)
 """λ for our gyro (x, y, z): the thesis's doubled vertical axis is our z (yaw rate)."""
@@ -144,3 +144,41 @@ class CenterOfPressureObjective(Objective):
     def describe(self) -> dict[str, Any]:
         return {"kind": "CenterOfPressureObjective", "columns": self.columns,
                 "weight": self.weight, "min_load": self.min_load}
+
+
+
+class HeadingChangeCost:
+    """A whole-rollout cost on turning: weight × (a cycle's predicted heading change − the
+    reference cycle's)², rad² × weight.
+
+    The heading change per cycle (``heading_change``) is the mean yaw rate over the rollout's
+    rows (the z gyro, rad/s) times the cycle's duration, rad. A steady turn of a degree or two
+    per cycle hardly moves Γ (a mean yaw rate of 0.02 rad/s against a gyro RMS of 0.2) but adds
+    up over a run's cycles. It is taken against a reference cycle's, predicted from the same
+    state by the same model (the cycle search's: the unoptimised cycle at the nominal
+    duration), because the model's absolute heading is off by what it shares for every cycle
+    (the gyro's bias, its friction at the stance sole), while the difference between two
+    cycles is what a plan changes. Not an ``Objective``: it is one number per rollout, not a
+    sum over its rows.
+    """
+
+    def __init__(self, weight: float, column: int = 2) -> None:
+        if not weight >= 0:
+            raise SearchSpaceError(f"heading weight is {weight}, expected ≥ 0")
+        self.weight, self.column = float(weight), int(column)
+
+    def heading_change(self, states: np.ndarray, cycle_duration: float) -> float:
+        """rad: the mean of (R·L, S) ``states``' column ``column`` (yaw rate, rad/s) times
+        ``cycle_duration`` (s): the heading change per cycle of R predicted cycles of L rows."""
+        states = np.atleast_2d(np.asarray(states, dtype=float))
+        if states.ndim != 2 or self.column >= states.shape[1]:
+            raise ShapeError(f"states have shape {states.shape}; the heading change reads "
+                             f"column {self.column}")
+        return float(np.mean(states[:, self.column])) * float(cycle_duration)
+
+    def __call__(self, heading_changes: np.ndarray, reference: float) -> np.ndarray:
+        """(K,) costs of (K,) heading changes per cycle, rad, against ``reference``, rad."""
+        return self.weight * (np.asarray(heading_changes, dtype=float) - reference) ** 2
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "HeadingChangeCost", "weight": self.weight, "column": self.column}

@@ -29,10 +29,12 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
 NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
                   "search": "greedy", "cycle_population": 12, "cycle_generations": 20,
                   "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2,
-                  "physics_residual": "none", "physics_coarse": True, "physics_runs": 3,
+                  "heading_weight": 0.0, "physics_residual": "none", "physics_coarse": True,
+                  "physics_runs": 3,
                   "identification_options": {}}
 """Settings added since ``SAVED`` was written, as a checkpoint reads them: at their defaults,
-but the tempo and the search as the loop ran before they existed (unbounded, greedy)."""
+but the tempo, the search and the heading cost as the loop ran before they existed
+(unbounded, greedy, none)."""
 
 
 def test_config_rejects_bad_settings_by_name():
@@ -60,6 +62,9 @@ def test_config_rejects_bad_settings_by_name():
         LearningConfig(cycle_rate_knots=2)
     with pytest.raises(LearningError, match="cycle_generations"):
         LearningConfig(cycle_generations=0)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(LearningError, match=r"heading_weight is .*expected >= 0"):
+            LearningConfig(heading_weight=bad)
 
 
 def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
@@ -92,7 +97,7 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
     assert config.balance_options == {"min_clearance": 0.01}
     assert config.to_dict() == read
     assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
-        "tempo": "natural", "search": "cma",
+        "tempo": "natural", "search": "cma", "heading_weight": 100.0,
         "mode": "phase", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,

@@ -9,7 +9,7 @@ from planner.cycle_predictor import RolloutCyclePredictor
 from planner.cycle_search import CEM_MIN_SIGMA, CrossEntropy, CycleSearch
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
-from planner.objective import GyroObjective
+from planner.objective import GyroObjective, HeadingChangeCost
 
 TWO_PI = 2 * np.pi
 
@@ -211,3 +211,51 @@ def test_the_cycle_search_by_the_cross_entropy_method_finds_a_known_minimum(curv
     assert meta["best_predicted_cost"] < 1e-3 < meta["zero_predicted_cost"]
     assert meta["model_rollouts"] == 1 + 12 * 100 and meta["generations"] == 100
     np.testing.assert_array_equal(search(3).plan(context, 0.01).coords, plan.coords)
+
+
+class TurnsWhenSlow:
+    """A CyclePredictor whose Γ is least at ``calm_steps`` commands, where the robot also
+    turns: a steady yaw rate of 0.05 rad/s × (steps − 60) / 40, none at the nominal 60."""
+
+    def __init__(self, calm_steps: int) -> None:
+        self.calm_steps = calm_steps
+
+    @staticmethod
+    def yaw_rate(steps: int) -> float:
+        return 0.05 * (steps - 60) / 40
+
+    def predict_cycles(self, context, cycles):
+        return [np.column_stack([np.full(len(c), (len(c) - self.calm_steps) / self.calm_steps),
+                                 np.zeros(len(c)), np.full(len(c), self.yaw_rate(len(c)))])
+                for c in cycles]
+
+
+def test_a_heading_cost_keeps_the_search_from_a_cycle_that_turns(curve):
+    """Γ alone picks the turning cycle of 75 commands; weighted by 10⁴ per rad², the heading
+    change against the zero vector's (60 commands, no turn) costs more than Γ gains there, and
+    the plan stays near 60 commands. The metadata gives the term apart from Γ."""
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=0)
+    context = Episode(np.zeros((5, 3)), base[:5])
+    plans = {}
+    for weight in (None, 1e4):
+        heading = None if weight is None else HeadingChangeCost(weight)
+        plans[weight] = CycleSearch(TurnsWhenSlow(75), parameters, GyroObjective(),
+                                    curve.to_joints, curve.joint_names, population=8,
+                                    generations=30, rollout_cycles=1, heading=heading,
+                                    seed=2).plan(context, 0.01)
+    unweighted, weighted = plans[None], plans[1e4]
+    assert unweighted.n_steps >= 72
+    assert 60 <= weighted.n_steps <= 63
+    meta = weighted.metadata
+    steps = weighted.n_steps
+    turn = TurnsWhenSlow.yaw_rate(steps) * steps * 0.01
+    assert meta["predicted_heading_change"] == pytest.approx(turn)
+    assert meta["zero_predicted_heading_change"] == pytest.approx(0.0)
+    assert meta["heading_cost"] == pytest.approx(1e4 * turn**2)
+    gamma = float(np.mean(GyroObjective()(weighted.predicted_states)))
+    assert meta["best_predicted_cost"] == pytest.approx(gamma + meta["heading_cost"])
+    assert meta["heading"] == {"kind": "HeadingChangeCost", "weight": 1e4, "column": 2}
+    assert unweighted.metadata["heading"] is None
+    assert unweighted.metadata["heading_cost"] == 0.0
+    assert unweighted.metadata["predicted_heading_change"] > 0.01

@@ -2,11 +2,12 @@ import numpy as np
 import pytest
 
 from hoap2_description.sensors import FOOT_SENSOR_NAMES
-from planner.exceptions import ShapeError
+from planner.exceptions import SearchSpaceError, ShapeError
 from planner.objective import (
     THESIS_GYRO_WEIGHTS,
     CenterOfPressureObjective,
     GyroObjective,
+    HeadingChangeCost,
     LinearObjective,
     QuadraticObjective,
 )
@@ -48,3 +49,21 @@ def test_objective_rejects_states_without_its_columns():
         GyroObjective()(np.zeros((4, 2)))
     with pytest.raises(ShapeError):
         QuadraticObjective([0, 1], [1.0])
+
+
+def test_the_heading_change_is_the_mean_yaw_rate_times_the_cycle_duration():
+    rows = np.arange(200)
+    # two predicted cycles of 100 rows: a yaw rate oscillating about 0.02 rad/s, the x gyro
+    # (column 0) large, which the heading change must not read
+    states = np.column_stack([np.sin(rows), np.cos(rows),
+                              0.02 + 0.3 * np.sin(2 * np.pi * rows / 100)])
+    cost = HeadingChangeCost(50.0)
+    assert cost.heading_change(states, 1.25) == pytest.approx(0.025, abs=1e-12)
+    np.testing.assert_allclose(cost(np.array([0.025, -0.01, 0.005]), 0.005),
+                               50.0 * np.array([0.02, -0.015, 0.0]) ** 2)
+    assert cost.describe() == {"kind": "HeadingChangeCost", "weight": 50.0, "column": 2}
+    with pytest.raises(ShapeError, match="column 2"):
+        cost.heading_change(states[:, :2], 1.0)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(SearchSpaceError, match="heading weight"):
+            HeadingChangeCost(bad)
