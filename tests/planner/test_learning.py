@@ -388,6 +388,10 @@ def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
             else:
                 assert meta["model_rollouts"] in (1 + 6 * 3, 2 + 6 * 3)
                 assert meta["best_predicted_cost"] <= meta["zero_predicted_cost"]
+                # the configured heading cost, given apart from Γ
+                assert meta["heading"]["weight"] == loop.config.heading_weight == 100.0
+                assert meta["heading_cost"] == pytest.approx(100.0 * (
+                    meta["predicted_heading_change"] - meta["zero_predicted_heading_change"])**2)
         # executed as planned: the second episode runs the first plan's coordinates
         np.testing.assert_allclose(loop.store.executed(1)["coords"], plans[0].coords)
     else:
