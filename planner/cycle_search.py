@@ -114,7 +114,8 @@ class CycleSearch:
         return values + self._turning(headings, reference_heading), headings, steps
 
     def _turning(self, headings: np.ndarray, reference: float) -> np.ndarray:
-        if self.heading is None:
+        # no reference (the zero vector's rollout diverged): Γ alone ranks the candidates
+        if self.heading is None or not np.isfinite(reference):
             return np.zeros(len(headings))
         with np.errstate(all="ignore"):
             return self.heading(headings, reference)
@@ -147,8 +148,8 @@ class CycleSearch:
         coordinates of the cycle just run and its measured Γ, to check the model against first
         (``TRUST_FACTOR``; failed, the plan is an exploratory cycle and its metadata's
         ``untrusted`` says why). The heading cost's reference is the zero vector's predicted
-        heading change. Raises ``PredictionDivergedError`` when no candidate has a finite
-        predicted Γ."""
+        heading change (none where its rollout diverged: Γ alone). Raises
+        ``PredictionDivergedError`` when no candidate has a finite predicted Γ."""
         started = time.perf_counter()
         zero = self.parameters.zero()
         x0 = zero if start is None else np.clip(np.asarray(start, dtype=float), -1, 1)

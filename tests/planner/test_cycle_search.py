@@ -259,3 +259,23 @@ def test_a_heading_cost_keeps_the_search_from_a_cycle_that_turns(curve):
     assert unweighted.metadata["heading"] is None
     assert unweighted.metadata["heading_cost"] == 0.0
     assert unweighted.metadata["predicted_heading_change"] > 0.01
+
+
+class DivergesAtNominal(TurnsWhenSlow):
+    """``TurnsWhenSlow`` whose rollout of the 60-command cycle (the zero vector's) diverges."""
+
+    def predict_cycles(self, context, cycles):
+        return [np.full_like(s, np.nan) if len(s) == 60 else s
+                for s in super().predict_cycles(context, cycles)]
+
+
+def test_without_the_zero_vectors_heading_the_search_ranks_by_gamma_alone(curve):
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=0)
+    plan = CycleSearch(DivergesAtNominal(75), parameters, GyroObjective(), curve.to_joints,
+                       curve.joint_names, population=8, generations=30, rollout_cycles=1,
+                       heading=HeadingChangeCost(1e4), seed=2).plan(
+        Episode(np.zeros((5, 3)), base[:5]), 0.01)
+    assert plan.n_steps >= 72
+    assert np.isnan(plan.metadata["zero_predicted_heading_change"])
+    assert plan.metadata["heading_cost"] == 0.0
