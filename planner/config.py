@@ -48,11 +48,9 @@ SearchKind = Literal["greedy", "cma", "cem"]
 PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
-BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
-                                       "heading_weight": 0.0}
+BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy"}
 """Settings whose default is not how the loop ran before they existed: a saved configuration
-that lacks one was written then, with the tempo unbounded, the greedy search and no heading
-cost."""
+that lacks one was written then, with the tempo unbounded and the greedy search."""
 
 
 @dataclass(frozen=True)
@@ -211,13 +209,14 @@ class LearningConfig:
     cycle_rollout_cycles: int = field(default=2, metadata={"help": (
         "repetitions of a candidate cycle each model rollout predicts (--search cma); Γ is "
         "their mean, as a run's measured Γ is over its cycles.")})
-    heading_weight: float = field(default=100.0, metadata={"help": (
+    heading_weight: float = field(default=0.0, metadata={"help": (
         "--search cma / cem: the weight (Γ units per rad²) of the squared difference between a "
         "candidate cycle's predicted heading change per cycle (mean z gyro × the cycle's "
         "duration) and the unoptimised cycle's, added to its predicted Γ "
         "(planner.objective.HeadingChangeCost), so that the search does not buy Γ with a slow "
-        "turn on the stance sole; 0: off. The plan's metadata gives it apart "
-        "(heading_cost, predicted_heading_change).")})
+        "turn on the stance sole; 0 (the default): off, since at 100 CMU 07_01 on sim loses "
+        "its walk (docs/experiments/2026-12-17-sidestep-yaw.md). The plan's metadata gives it "
+        "apart (heading_cost, predicted_heading_change).")})
     physics_residual: PhysicsResidual = field(default="none", metadata={"help": (
         'predictor "physics": the learned residual on the model\'s gyro error, "rbf" (TD-RBF) '
         'or "narx" (both as predictor_options / predictor_inputs configure them); "none": the '

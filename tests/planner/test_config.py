@@ -97,7 +97,7 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
     assert config.balance_options == {"min_clearance": 0.01}
     assert config.to_dict() == read
     assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
-        "tempo": "natural", "search": "cma", "heading_weight": 100.0,
+        "tempo": "natural", "search": "cma",
         "mode": "phase", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,

@@ -366,7 +366,7 @@ def test_every_run_reports_its_peak_joint_speed_against_the_limit(gentle, tmp_pa
 def test_the_search_plans_and_counts_robot_episodes_apart_from_model_rollouts(
         gentle, tmp_path, search, tempo):
     settings = {"search": search, "tempo": tempo, "cycle_population": 6,
-                "cycle_generations": 3}
+                "cycle_generations": 3, "heading_weight": 100.0}
     loop = _loop(gentle, tmp_path, **settings)
     runs = loop.run(progress=False).runs
     plans = [loop.store.plan(k) for k in (0, 1)]
