@@ -146,7 +146,6 @@ class CenterOfPressureObjective(Objective):
                 "weight": self.weight, "min_load": self.min_load}
 
 
-
 class HeadingChangeCost:
     """A whole-rollout cost on turning: weight × (a cycle's predicted heading change − the
     reference cycle's)², rad² × weight.
