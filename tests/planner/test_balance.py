@@ -296,3 +296,55 @@ def test_the_sidestep_slowed_into_its_tempo_bound_stands_and_steps_the_humans_wa
     assert not summary["fell"] and summary["stepping"]
     assert summary["lateral_drift"] > 0.4
     assert summary["max_yaw_deg"] < 15.0
+
+
+WALK_07_02 = WALK.parent / "cmu_07_02_walk_iclone.bvh"
+
+
+@pytest.fixture(scope="module")
+def split_stance_walk():
+    """CMU 07_02 prepared as the learning loop prepares it: its cycle starts in a double
+    support whose soles are 14 cm apart, into which the run blends from home."""
+    from planner.pipeline import load_motion, prepare_motion
+
+    trajectory, description = load_motion(WALK_07_02)
+    return prepare_motion(trajectory, 3, description=description)
+
+
+def test_soles_stand_where_the_run_began_until_one_lifts(split_stance_walk, balance_filter):
+    """The blend from home into 07_02's split stance moves its soles apart with both down, and
+    the support passes to the right sole within it: the soles stay where they stood at home,
+    as the robot's do, through the hold and the blend."""
+    run = scaled_run(split_stance_walk, 0.8, 2, slower=190 / 109)
+    odometry = balance_filter.odometry(run.targets, 100.0)
+    blend = slice(0, run.cycle_start)
+    assert set(odometry.support[blend]) == {0, 1}  # the support passes in the blend
+    local = np.linalg.inv(odometry.trunk)[:, None] @ odometry.soles
+    apart = np.abs(local[:, 1, 0, 3] - local[:, 0, 0, 3])
+    assert apart[0] < 0.005 and apart[run.cycle_start] > 0.1  # the motion's soles slide apart
+    balanced = balance_filter(run.targets, 100.0)
+    assert balanced.stance[blend].all()
+    np.testing.assert_allclose(balanced.soles[blend], np.broadcast_to(
+        balanced.soles[0], balanced.soles[blend].shape), atol=1e-9)
+    np.testing.assert_allclose(balanced.soles[0], odometry.soles[0], atol=1e-9)
+    # the held home pose is left as it was, but for the CoM over the soles' middle
+    assert np.max(np.abs(balanced.q[0] - home_pose())) < 0.05
+
+
+def test_the_split_stance_walk_re_timed_into_its_tempo_bound_walks(split_stance_walk):
+    """07_02 at scale 0.8 re-timed evenly from the source's 109 commands to 190 (the middle
+    of the natural bound, 171–208): it fell at 3.0 s while the filter planned the held home
+    pose on soles 9 cm apart (the robot rocked on them before the blend began); on the soles
+    it stands on, it walks."""
+    from planner.pipeline import MOCAP_LEARNING
+    from planner.runner import Runner
+
+    runner = Runner(LearningConfig(**MOCAP_LEARNING), split_stance_walk.command_period,
+                    contacts=split_stance_walk.contacts)
+    subspace = split_stance_walk.subspace.scaled(0.8)
+    phase = np.unwrap(split_stance_walk.initial_coords[:, 0])
+    phase = np.interp(np.arange(190) * len(phase) / 190, np.arange(len(phase)), phase)
+    coords = subspace.loop(np.mod(phase, 2 * np.pi))  # on its curve g, as ``scaled_run``
+    summary = runner.run(runner.coords_targets(subspace, coords)).summary
+    assert not summary["fell"] and summary["stepping"]
+    assert summary["distance"] > 0.5
