@@ -108,7 +108,9 @@ class LearningConfig:
         '"fast": golden section / cross-entropy; "brute_force": the thesis\'s grid.')})
     cycles_per_episode: int = field(default=8, metadata={"help": "cycles executed per run."})
     hold_duration: float = field(default=0.5, metadata={"help": (
-        "s a run holds the home pose before the blend into the cycle.")})
+        "s a run holds the home pose before the blend into the cycle (through the balance "
+        "filter, after leaning into the filter's held pose for as long: "
+        "planner.runner.run_targets).")})
     transition_duration: float = field(default=1.0, metadata={"help": (
         "s of a run's minimum-jerk blend from home into the cycle's first posture.")})
     settle: float = field(default=0.5, metadata={"help": (

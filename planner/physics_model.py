@@ -98,7 +98,7 @@ floor friction (at 1.0: 0.28 mm at 1 N, 1.57 mm at 50 N, 0.23 mm residual; a 1 m
 under pads 50 mm apart is a 1.1° tilt). ``pad_depths`` interpolates between the rows."""
 STANCE_LEAST_ROWS = 10
 """Rows of opening stance (``stance_rows``) the gyro's bias and the centre-of-mass offset need;
-the runner's hold at home gives 50."""
+the runner's hold gives 50."""
 SUPPORT_SHARE = 0.2
 """A sole whose force total carries at least this share of both is on the floor."""
 STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -450,10 +450,16 @@ def _grounded_attitude(imu_tilt: Rotation, pads: np.ndarray, depths: np.ndarray
 
 
 def stance_rows(log: SensorLog) -> np.ndarray:
-    """(R,) the rows of ``log``'s opening stance: before the first command that differs from
-    the first row's (the runner's hold at home), with every pad loaded."""
-    changed = np.flatnonzero(np.any(log.q_cmd != log.q_cmd[0], axis=1))
-    rows = np.arange(changed[0] if len(changed) else len(log))
+    """(R,) the rows of ``log``'s opening stance, with every pad loaded: the rows its
+    metadata's ``stance`` (first, stop) names (``planner.runner.RunTargets.stance``: the
+    robot commanded to stand still), else those before the first command that differs from
+    the first row's."""
+    if "stance" in log.metadata:
+        first, stop = log.metadata["stance"]
+        rows = np.arange(int(first), min(int(stop), len(log)))
+    else:
+        changed = np.flatnonzero(np.any(log.q_cmd != log.q_cmd[0], axis=1))
+        rows = np.arange(changed[0] if len(changed) else len(log))
     return rows[np.all(log.foot_forces[rows] > PAD_LOAD, axis=1)]
 
 

@@ -3,8 +3,7 @@
     motion (reference gait | JointTrajectory .npz | mocap file → ``retarget.retarget_file``
             with ``ROBOT_RETARGET_OPTIONS``)
       → one cycle (``eigenpose.extract_cycle``), resampled to the command rate and started at
-        the posture nearest the home pose (so the run blends into it from standing) or, for
-        mocap, at its double-support posture
+        the posture nearest the home pose (so the run blends into it from standing)
       → ``EigenposeModel`` of the walking joints over that cycle, ``ActionSubspace`` of its
         first ``dim`` components (steps 1–2), scaled about its mean (the thesis) or, for
         mocap, about the home pose (``ActionSubspace.with_centre``)
@@ -84,7 +83,7 @@ class MotionSetup:
     """A motion ready to learn.
 
     trajectory: the whole motion as loaded.  cycle_q: (L, m) one cycle of its walking joints at
-    the command rate, rad, starting at the posture nearest home.  subspace: its
+    the command rate, rad, starting where ``prepare_motion``'s ``start`` says.  subspace: its
     ``ActionSubspace`` (scale 1).  initial_coords: (L, n) the cycle's coordinates.
     command_period: s per command, the period of the cycle's rows.
     source: where it came from, the cycle's frames and period, the subspace's accuracy.
@@ -221,12 +220,15 @@ def prepare_motion(trajectory: JointTrajectory, dim: int = 3, method: str | None
     embedding ("rbf" / "spline"; default the thesis's choice for ``dim``).
     centre: what scaling shrinks the motion toward (``CENTRES``, see ``centre_posture``);
     None: "home" for a mocap motion (its mean posture need not stand on the robot), "origin"
-    (the thesis) otherwise.  start: the cycle's first posture, "nearest_home" or
-    "double_support" (``double_support_row``); None: "double_support" for a mocap motion,
-    "nearest_home" otherwise."""
+    (the thesis) otherwise.  start: the cycle's first posture, "nearest_home" (the default:
+    for a walk, the swing sole passing the stance one, so that the blend from home into it
+    keeps the soles side by side) or "double_support" (``double_support_row``: for a walk, a
+    split stance, into which the blend slides the motion's soles apart while both are down;
+    CMU 07_02's by 14 cm, and none of its unoptimised cycles at 1.0 on ``sim-gap:0`` stood
+    from there)."""
     mocap = (description or {}).get("kind") == "mocap"
     centre = centre or ("home" if mocap else "origin")
-    start = start or ("double_support" if mocap else "nearest_home")
+    start = start or "nearest_home"
     if start not in STARTS:
         raise LearningError(f"cycle start is {start!r}, expected one of {STARTS}")
     joints = tuple(n for n in WALKING_JOINTS if n in trajectory.joint_names)

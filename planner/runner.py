@@ -196,11 +196,15 @@ def minimum_jerk(q_from: np.ndarray, q_to: np.ndarray, n: int) -> np.ndarray:
 @dataclass(frozen=True)
 class RunTargets:
     """targets: (T, 25) joint targets, rad, canonical order, one per command period.
-    cycle_start: row of the first cycle command.  cycle_length: commands per cycle."""
+    cycle_start: row of the first cycle command.  cycle_length: commands per cycle.
+    stance: (first, stop) rows in which the robot is commanded to stand still before the
+    blend, the opening stance the gyro's bias is measured over
+    (``planner.physics_model.stance_rows``); None: not known."""
 
     targets: np.ndarray
     cycle_start: int
     cycle_length: int
+    stance: tuple[int, int] | None = None
 
 
 def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int,
@@ -214,14 +218,24 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
     cycle's rows, if known; both at home, the first row's in the blend toward it: a blend into
     a posture on one sole, filtered as if on both, can fall). ``balanced_cycle``: the filter
     solves only that cycle's rows (0 … n − 1; the whole run is planned as without it), the
-    others are left as commanded: for a caller that keeps that cycle alone."""
+    others are left as commanded: for a caller that keeps that cycle alone.
+
+    The robot starts the run at rest at home (settled or reset there). Through the filter the
+    hold is twice ``hold_duration``: the filter's correction of the held pose is phased in with
+    minimum-jerk timing over the first, and the robot stands still through the second, the
+    opening stance (``RunTargets.stance``). Stepped in at once, the correction (a lean of
+    0.03 rad at the ankles for the reference gait) rocked the nominal robot at up to 0.45 rad/s
+    through the hold; phased in over 0.25 s, the robot still swayed through the next 0.25 s,
+    and its mean pitch rate there was 0.045 rad/s, against 0.006 over the 0.5 s after a 0.5 s
+    lean (the gyro's bias is measured there, and it is of the order of 0.02 rad/s)."""
     if balanced_cycle is not None and not 0 <= balanced_cycle < n_cycles:
         raise LearningError(f"balanced_cycle is {balanced_cycle}, expected a cycle of the run: "
                             f"0 … {n_cycles - 1}")
     home = home_pose()
     cycle = np.tile(home, (len(cycle_q), 1))
     cycle[:, index_of(list(joint_names))] = cycle_q
-    hold = np.tile(home, (round(hold_duration / command_period), 1))
+    still = round(hold_duration / command_period)
+    hold = np.tile(home, (2 * still if balance is not None else still, 1))
     blend = minimum_jerk(home, cycle[0], round(transition_duration / command_period))
     targets = np.vstack([hold, blend, np.tile(cycle, (n_cycles, 1))])
     if balance is not None:
@@ -233,7 +247,9 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
                 slice(start + balanced_cycle * len(cycle),
                       start + (balanced_cycle + 1) * len(cycle)))
         targets = balance(targets, 1.0 / command_period, contacts, rows).q
-    return RunTargets(targets, len(hold) + len(blend), len(cycle))
+        lean = len(hold) - still
+        targets[:lean] = home + minimum_jerk_profile(lean)[:, None] * (targets[:lean] - home)
+    return RunTargets(targets, len(hold) + len(blend), len(cycle), (len(hold) - still, len(hold)))
 
 
 def explored_coords(coords: np.ndarray, n_cycles: int, std: float, smoothing: float,
@@ -405,6 +421,7 @@ class Runner:
         if index is not None and hasattr(self.robot_factory, "episodes"):
             self.robot_factory.episodes = index
         info = {"cycle_start": targets.cycle_start, "cycle_length": targets.cycle_length,
+                **({} if targets.stance is None else {"stance": list(targets.stance)}),
                 **(metadata or {})}
         started = time.perf_counter()
         stop = None

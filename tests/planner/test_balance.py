@@ -303,12 +303,12 @@ WALK_07_02 = WALK.parent / "cmu_07_02_walk_iclone.bvh"
 
 @pytest.fixture(scope="module")
 def split_stance_walk():
-    """CMU 07_02 prepared as the learning loop prepares it: its cycle starts in a double
-    support whose soles are 14 cm apart, into which the run blends from home."""
+    """CMU 07_02 started in its double support (``prepare_motion``'s ``start``), whose soles
+    are 14 cm apart: the run blends into it from home."""
     from planner.pipeline import load_motion, prepare_motion
 
     trajectory, description = load_motion(WALK_07_02)
-    return prepare_motion(trajectory, 3, description=description)
+    return prepare_motion(trajectory, 3, description=description, start="double_support")
 
 
 def test_soles_stand_where_the_run_began_until_one_lifts(split_stance_walk, balance_filter):

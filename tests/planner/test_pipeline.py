@@ -100,7 +100,10 @@ def test_prepare_motion_scales_a_mocap_motion_about_home_from_double_support(swa
     motion = sway_motion(0.5)
     thesis = prepare_motion(motion, dim=3)
     assert thesis.subspace.centre is None and thesis.source["scaling_centre"] == "origin"
-    setup = prepare_motion(motion, dim=3, description={"kind": "mocap"})
+    assert prepare_motion(motion, dim=3, description={"kind": "mocap"}
+                          ).source["cycle_start"] == "nearest_home"
+    setup = prepare_motion(motion, dim=3, description={"kind": "mocap"},
+                           start="double_support")
     assert setup.source["scaling_centre"] == "home"
     assert setup.source["cycle_start"] == "double_support"
     home = home_pose()[index_of(list(WALKING_JOINTS))]
@@ -168,7 +171,8 @@ def test_the_sidesteps_contacts_make_the_filtered_cycle_step_the_humans_way():
     # one sole at a time carries the robot for most of the cycle: right, then left
     single = [("L" if c[0] else "R") for c in contacts if c.sum() == 1]
     assert len(single) > len(contacts) / 2
-    assert sum(a != b for a, b in itertools.pairwise(single)) == 1  # one run each
+    # one run each, around the cycle (it starts nearest home, in a single support)
+    assert sum(a != b for a, b in itertools.pairwise(single + single[:1])) == 2
     filter_ = BalanceFilter()
     moved = {}
     for name, cycle_contacts in (("heights", None), ("motion", contacts)):

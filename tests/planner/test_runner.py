@@ -67,13 +67,35 @@ def test_a_run_balanced_in_one_cycle_has_that_cycle_of_the_whole_balanced_run():
     whole = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3, balance)
     middle = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3, balance, balanced_cycle=1)
     unbalanced = run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3)
+    lean = whole.cycle_start - unbalanced.cycle_start  # into the filter's held pose
+    assert lean == 20 and middle.cycle_start == whole.cycle_start
     rows = slice(whole.cycle_start + 40, whole.cycle_start + 80)
     np.testing.assert_array_equal(middle.targets[rows], whole.targets[rows])
-    assert np.abs(whole.targets[rows] - unbalanced.targets[rows]).max() > 1e-3
-    others = np.r_[:rows.start, rows.stop:len(whole.targets)]
-    np.testing.assert_array_equal(middle.targets[others], unbalanced.targets[others])
+    assert np.abs(whole.targets[rows] - unbalanced.targets[rows.start - lean:
+                                                           rows.stop - lean]).max() > 1e-3
+    others = np.r_[lean:rows.start, rows.stop:len(whole.targets)]
+    np.testing.assert_array_equal(middle.targets[others], unbalanced.targets[others - lean])
+    np.testing.assert_array_equal(middle.targets[:lean], np.tile(home_pose(), (lean, 1)))
     with pytest.raises(LearningError, match=r"balanced_cycle is 3, expected .* 0 … 2"):
         run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3, balance, balanced_cycle=3)
+
+
+def test_a_balanced_run_leans_into_the_filters_held_pose_then_stands_still():
+    """The robot starts at home; through the filter the held pose is not home, so the run
+    leans into it over one hold_duration and then holds it for another, the stance."""
+    from planner.balance import BalanceFilter
+
+    cycle = np.tile(home_pose()[index_of(list(WALKING_JOINTS))], (40, 1))
+    cycle[:, [2, 8]] += 0.1 * np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False))[:, None]
+    run = run_targets(WALKING_JOINTS, cycle, 2, 0.01, 0.3, 0.3, BalanceFilter())
+    plain = run_targets(WALKING_JOINTS, cycle, 2, 0.01, 0.3, 0.3)
+    assert plain.stance == (0, 30) and run.stance == (30, 60) and run.cycle_start == 90
+    held = run.targets[30]
+    assert np.abs(held - home_pose()).max() > 5e-3  # the filter moved the held pose
+    steps = np.abs(np.diff(run.targets[:31], axis=0)).max(axis=1)
+    assert np.abs(run.targets[0] - home_pose()).max() < 0.01 * np.abs(held - home_pose()).max()
+    assert steps.max() < 0.1 * np.abs(held - home_pose()).max()  # no jump on the way
+    np.testing.assert_allclose(run.targets[30:60], np.tile(held, (30, 1)), atol=1e-3)
 
 
 def test_cycle_episode_stops_at_the_first_fall(gentle):
