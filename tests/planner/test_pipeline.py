@@ -185,6 +185,33 @@ def test_the_sidesteps_contacts_make_the_filtered_cycle_step_the_humans_way():
     assert moved["motion"] > 0.3 and abs(moved["heights"]) < 0.1, moved
 
 
+def test_a_human_walk_started_nearest_home_walks_on_a_perturbed_robot():
+    """CMU 07_02 at scale 1.0, re-timed evenly from the source's 109 commands to 211 (its
+    natural tempo bound's middle), on ``sim-gap:0``: started nearest home, where the swing
+    sole passes the stance one, the blend from home keeps its soles side by side, and it
+    walks. Before (a mocap cycle started in its split double support, the soles planted
+    where the blend slid them apart) it fell at 1.1 s
+    (docs/experiments/2026-12-18-cycle-start-and-stance.md)."""
+    from pathlib import Path
+
+    from planner.pipeline import MOCAP_LEARNING
+    from planner.runner import Runner
+
+    walk = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
+            / "cmu_07_02_walk_iclone.bvh")
+    trajectory, description = load_motion(walk)
+    setup = prepare_motion(trajectory, 3, description=description)
+    assert setup.source["cycle_start"] == "nearest_home"
+    runner = Runner(LearningConfig(**MOCAP_LEARNING, robot="sim-gap:0"), setup.command_period)
+    subspace = setup.subspace
+    phase = np.unwrap(setup.initial_coords[:, 0])
+    phase = np.interp(np.arange(211) * len(phase) / 211, np.arange(len(phase)), phase)
+    summary = runner.run(runner.coords_targets(subspace, subspace.loop(
+        np.mod(phase, 2 * np.pi)))).summary
+    assert not summary["fell"] and summary["stepping"]
+    assert summary["distance"] > 0.5
+
+
 def test_a_resumed_jobs_wall_time_is_every_invocations(sway_motion, tmp_path):
     setup = prepare_motion(sway_motion(0.5))
     partial = learn_setup(setup, tmp_path, SHORT, plots=False, replay=False, progress=False,
