@@ -12,13 +12,9 @@ rest of the body does, and corrects the legs so that, frame by frame:
    sole on the floor, a flight, is double support: ``flight_as_double_support``); otherwise
    the lower sole supports and the other takes over when it is lower by ``contact_height``:
    in the trunk's frame, which misjudges splayed, rolled soles (a sidestep's). Chaining the
-   support soles gives the world poses of the trunk and both soles. Until a sole first lifts
-   off the floor, the soles stand as they stood at the run's start (the robot starts at rest
-   on both, and the blend into a cycle whose first posture is a split stance moves the
-   motion's soles apart while both are down: CMU 07_02's by 14 cm; planted where that blend
-   puts them, the held home pose was filtered onto soles 9 cm apart and the robot rocked on
-   them before the blend began). With ``straighten`` the mean turn per step of the motion is
-   removed (a cycle that turns a few degrees per cycle, repeated, walks in a circle).
+   support soles gives the world poses of the trunk and both soles. With ``straighten`` the
+   mean turn per step of the motion is removed (a cycle that turns a few degrees per cycle,
+   repeated, walks in a circle).
 2. **Where the feet are** (``plant_feet``): a sole in contact (the run's contacts, else within
    ``contact_height`` of the floor) is in stance and held flat where it landed; a lift shorter
    than ``min_swing`` is contact noise and the foot stays planted; in swing the sole follows the
@@ -352,41 +348,26 @@ class BalanceFilter:
         side = int(np.argmin(local[0, :, 2, 3]))
         if contacts is not None and contacts[0].sum() == 1:
             side = int(np.argmax(contacts[0]))
-        height = self.options.contact_height
-        # until a sole first lifts, both stand where they stood when the run began: the robot
-        # starts at rest on both soles, and a motion whose first posture is a split stance
-        # slides its soles apart in the blend into it, which the robot's soles do not
-        lifted = False
-        relation = np.empty(n, dtype=int)  # the frame whose soles' relative pose a step takes
         for t in range(n):
             if contacts is not None:
-                lifted = lifted or not contacts[t].all()
                 # the support passes when its sole lifts while the other is down
                 if contacts[t, 1 - side] and not contacts[t, side]:
                     side = 1 - side
-            else:
-                if not lifted:  # the other sole over the floor the flat support sole is on
-                    lifted = (np.linalg.inv(local[t, side]) @ local[t, 1 - side])[2, 3] > height
-                if local[t, 1 - side, 2, 3] < local[t, side, 2, 3] - height:
-                    side = 1 - side
+            elif local[t, 1 - side, 2, 3] < local[t, side, 2, 3] - self.options.contact_height:
+                side = 1 - side
             support[t] = side
-            relation[t] = t if lifted else 0
         switches = np.flatnonzero(np.diff(support)) + 1
-        steps = {t: flat(np.linalg.inv(local[relation[t], support[t - 1]])
-                         @ local[relation[t], support[t]]) for t in switches}
-        # the motion's steps (not the soles standing as at the start), in pairs: a step onto
-        # the left sole turns unlike one onto the right, so an odd count biases their mean
-        walked = [t for t in switches if relation[t] > 0]
-        walked = walked[:len(walked) // 2 * 2]
-        turn = (float(np.mean([heading(steps[t][:3, :3]) for t in walked]))
-                if self.options.straighten and walked else 0.0)
+        steps = {t: flat(np.linalg.inv(local[t, support[t - 1]]) @ local[t, support[t]])
+                 for t in switches}
+        turn = (float(np.mean([heading(step[:3, :3]) for step in steps.values()]))
+                if self.options.straighten and steps else 0.0)
         # the support sole's world pose: the anchor, moved on at each change of support
         anchors = [np.eye(4)]
         for t in switches:
             step = steps[t].copy()
-            if relation[t] > 0:  # the heading turns less by `turn`; the step's direction by half
-                step[:3, :3] = rotation_z(-turn) @ step[:3, :3]
-                step[:3, 3] = rotation_z(-turn / 2) @ step[:3, 3]
+            # the heading turns less by `turn`; the step's direction by half of it
+            step[:3, :3] = rotation_z(-turn) @ step[:3, :3]
+            step[:3, 3] = rotation_z(-turn / 2) @ step[:3, 3]
             anchors.append(anchors[-1] @ step)
         anchor = np.array(anchors)[np.searchsorted(switches, np.arange(n), side="right")]
         trunk = anchor @ np.linalg.inv(local[np.arange(n), support])
@@ -463,10 +444,8 @@ def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int,
         for start, stop, on in segments:
             if on:
                 carried = np.flatnonzero(odometry.support[start:stop] == s)
-                # where the odometry put it as the support sole, else where it came down; a
-                # sole standing since the run began, where it stood (``BalanceFilter.odometry``)
-                placed[start] = flat(soles[start + (carried[0] if len(carried) and start > 0
-                                                    else 0), s])
+                # where the odometry put it as the support sole, else where it came down
+                placed[start] = flat(soles[start + (carried[0] if len(carried) else 0), s])
                 planted[start:stop, s] = placed[start]
         for k, (start, stop, on) in enumerate(segments):
             if on:

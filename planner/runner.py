@@ -223,11 +223,11 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
     The robot starts the run at rest at home (settled or reset there). Through the filter the
     hold is twice ``hold_duration``: the filter's correction of the held pose is phased in with
     minimum-jerk timing over the first, and the robot stands still through the second, the
-    opening stance (``RunTargets.stance``). Stepped in at once, the correction (a lean of
-    0.03 rad at the ankles for the reference gait) rocked the nominal robot at up to 0.45 rad/s
-    through the hold; phased in over 0.25 s, the robot still swayed through the next 0.25 s,
-    and its mean pitch rate there was 0.045 rad/s, against 0.006 over the 0.5 s after a 0.5 s
-    lean (the gyro's bias is measured there, and it is of the order of 0.02 rad/s)."""
+    opening stance (``RunTargets.stance``). Stepped in at once, the correction rocks the robot
+    through the hold; and the gyro's bias (of the order of 0.02 rad/s) is measured over the
+    stance, so the robot must have stopped swaying by then: 0.5 s after a 0.5 s lean its mean
+    pitch rate is 0.006 rad/s, 0.25 s after a 0.25 s one 0.045
+    (docs/experiments/2026-12-18-cycle-start-and-stance.md)."""
     if balanced_cycle is not None and not 0 <= balanced_cycle < n_cycles:
         raise LearningError(f"balanced_cycle is {balanced_cycle}, expected a cycle of the run: "
                             f"0 … {n_cycles - 1}")
