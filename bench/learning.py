@@ -665,8 +665,9 @@ def walk_goal_misses(report: dict) -> list[str]:
     section = report.get("baselines") or {}
     feasible = (section.get("tempo") or {}).get("feasible_duration")
     best = next((v for v in baseline_verdicts(report) if v["baseline"] == "best_even"), None)
+    # the re-timing to the learned duration is one of the even re-timings in the bound
     evens = [report["runs"][i] for i in section.get("runs", [])
-             if report["runs"][i].get("baseline") == "even"]
+             if report["runs"][i].get("baseline") in ("even", "learned_duration")]
     calmer = best is not None and (
         (best["gamma_ratio"] is not None and best["gamma_ratio"] <= WALK_GOAL_GAMMA)
         or (not run["fell"] and bool(evens) and all(r["fell"] for r in evens)))
