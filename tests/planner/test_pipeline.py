@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +26,9 @@ from planner.pipeline import (
     prepare_motion,
 )
 from planner.plan import Plan
+
+MOCAP = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
+"""The real recordings (../shared/data/mocap)."""
 
 SHORT = LearningConfig(cycles_per_episode=2, hold_duration=0.1, transition_duration=0.3,
                        settle=0.1, episodes_per_scale=1, scale_ladder=(), start_scale=1.0)
@@ -142,10 +146,7 @@ def test_close_cycle_spreads_the_drift_so_the_cycle_repeats_without_a_jump():
 def test_a_mocap_cycle_has_no_jump_where_it_repeats():
     """The CMU walk's cycle ends 1.6 rad (left arm yaw) away from where it starts; closed, its
     seam is no bigger than its other steps."""
-    from pathlib import Path
-
-    walk = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
-            / "cmu_07_01_walk_iclone.bvh")
+    walk = MOCAP / "cmu_07_01_walk_iclone.bvh"
     trajectory, description = load_motion(walk)
     setup = prepare_motion(trajectory, 3, description=description)
     steps = np.abs(np.diff(np.vstack([setup.cycle_q, setup.cycle_q[:1]]), axis=0)).max(axis=1)
@@ -156,13 +157,10 @@ def test_the_sidesteps_contacts_make_the_filtered_cycle_step_the_humans_way():
     """The retargeted sidestep moves to +y. Judged by sole heights in the trunk's frame, its
     splayed, rolled soles give the wrong support and the filtered cycle goes nowhere; with
     the mocap's own stance it steps to +y, in the human's stance order."""
-    from pathlib import Path
-
     from planner.balance import BalanceFilter
     from planner.runner import run_targets
 
-    sidestep = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
-                / "cmu_06_09_sideways_iclone.bvh")
+    sidestep = MOCAP / "cmu_06_09_sideways_iclone.bvh"
     trajectory, description = load_motion(sidestep)
     setup = prepare_motion(trajectory, 20, "spline", description=description)
     assert trajectory.base_pose[-1, 1] - trajectory.base_pose[0, 1] > 0.5  # the human's way
@@ -192,13 +190,10 @@ def test_a_human_walk_started_nearest_home_walks_on_a_perturbed_robot():
     walks. Before (a mocap cycle started in its split double support, the soles planted
     where the blend slid them apart) it fell at 1.1 s
     (docs/experiments/2026-12-18-cycle-start-and-stance.md)."""
-    from pathlib import Path
-
     from planner.pipeline import MOCAP_LEARNING
     from planner.runner import Runner
 
-    walk = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mocap"
-            / "cmu_07_02_walk_iclone.bvh")
+    walk = MOCAP / "cmu_07_02_walk_iclone.bvh"
     trajectory, description = load_motion(walk)
     setup = prepare_motion(trajectory, 3, description=description)
     assert setup.source["cycle_start"] == "nearest_home"
