@@ -604,7 +604,8 @@ class LearningLoop:
                     measured_cost: float | None) -> Plan:
         """``search`` "cma" or "cem": the whole-cycle search (``CycleSearch``) over the source
         cycle at ``scale`` (``CycleParameterisation``, durations ``cycle_durations``), on
-        rollouts of the predictor from the last episode, warm-started from the last plan's
+        rollouts of the predictor from the last episode's ``steady_context``, warm-started
+        from the last plan's
         parameters where it was made so too, once the model's rollout of the cycle just run
         (``coords``) agrees with its ``measured_cost`` (``CycleSearch.plan``'s
         ``reference``)."""
@@ -634,8 +635,8 @@ class LearningLoop:
             if previous.get("search") == config.search and len(vector) == parameters.dim:
                 start = np.array(vector)
         reference = None if measured_cost is None else (coords, measured_cost)
-        return search.plan(self.episodes[-1], self.command_period, start=start, episode=index,
-                           reference=reference)
+        return search.plan(steady_context(self.episodes[-1], len(coords)), self.command_period,
+                           start=start, episode=index, reference=reference)
 
     def cycle_durations(self, scale: float) -> tuple[int, int, int]:
         """(fewest, nominal, most) command periods per cycle of a whole-cycle plan at ``scale``:
@@ -758,3 +759,20 @@ class LearningLoop:
         schedule = self.state.schedule or self.config.schedule(self.config.probes()[0])
         probes = sum(r["kind"] == "probe" for r in self.state.runs)
         return probes + sum(e for _, e in schedule) + 1 + 2 + BASELINE_DURATIONS
+
+
+def steady_context(episode: Episode, cycle_length: int) -> Episode:
+    """``episode`` (of cycles of ``cycle_length`` rows) up to the end of its last whole cycle
+    but one, or of its first where it recorded fewer than two (as it is where it recorded
+    none): where the robot is on its cycle, for rollouts that continue the cycle. The run's
+    end is not: the balance filter's centre-of-mass path comes to rest over the run's last
+    half second (its zero-moment-point reference ends there), so the last cycle is commanded
+    up to 0.4 rad off the others, and a model rollout of the cycle from the run's end fell
+    where the robot walked on (Γ 19.9 predicted against 1.66 measured; from the end of the
+    cycle before, 1.90: docs/experiments/2026-12-18-steady-context.md). A fall ends the
+    episode, so the cycle before it is the last the robot walked whole."""
+    cycles = (len(episode) + 1) // cycle_length
+    if cycles < 1:
+        return episode
+    rows = max(cycles - 1, 1) * cycle_length
+    return Episode(episode.states[:rows], episode.actions[:rows], episode.state_names)

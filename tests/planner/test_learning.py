@@ -15,8 +15,9 @@ from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
 from planner.config import LearningConfig
+from planner.episode import Episode
 from planner.exceptions import LearningError
-from planner.learning import LearningLoop
+from planner.learning import LearningLoop, steady_context
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
 from planner.report import format_report, gamma
@@ -424,3 +425,19 @@ def test_a_physics_cycle_search_job_resumes_with_identical_results(gentle, tmp_p
     _loop(gentle, tmp_path / "parts", **settings).run(progress=False, max_runs=2)
     resumed = _loop(gentle, tmp_path / "parts", **settings).run(progress=False).runs
     assert (json.dumps(_without_timings(resumed)) == json.dumps(_without_timings(whole)))
+
+
+@pytest.mark.parametrize(("rows", "kept"), [(8 * 10 - 1, 7 * 10), (45, 30), (15, 10),
+                                            (9, 9)])
+def test_the_steady_context_ends_at_the_last_whole_cycle_but_one(rows, kept):
+    """A run of 8 cycles of 10 rows (its episode drops the last reading) ends at the end of
+    its seventh; one that fell in its fifth cycle at the end of its third; one that recorded
+    only its first whole cycle there; one that recorded none as it is."""
+    rng = np.random.default_rng(0)
+    episode = Episode(rng.normal(size=(rows, 11)), rng.normal(size=(rows, 3)),
+                      tuple(f"s{k}" for k in range(11)))
+    context = steady_context(episode, 10)
+    assert len(context) == kept and context.state_names == episode.state_names
+    np.testing.assert_array_equal(context.states, episode.states[:kept])
+    np.testing.assert_array_equal(context.actions, episode.actions[:kept])
+

@@ -98,6 +98,26 @@ def test_a_balanced_run_leans_into_the_filters_held_pose_then_stands_still():
     np.testing.assert_allclose(run.targets[30:60], np.tile(held, (30, 1)), atol=1e-3)
 
 
+def test_a_balanced_runs_middle_cycles_repeat_and_its_last_comes_to_rest():
+    """Why a rollout that continues a balanced run's cycle starts from the end of its last
+    cycle but one (``planner.learning.steady_context``): the filter's centre-of-mass path
+    comes to rest where its zero-moment-point reference ends, so the run's last cycle is not
+    commanded as the others (for CMU 07_01 at 0.8, up to 0.4 rad)."""
+    from planner.pipeline import load_motion
+
+    trajectory, description = load_motion(None)
+    setup = prepare_motion(trajectory, 3, description=description)
+    runner = Runner(LearningConfig(), setup.command_period)
+    targets = runner.coords_targets(setup.subspace, setup.initial_coords)
+    start, length = targets.cycle_start, targets.cycle_length
+    cycles = targets.targets[start:].reshape(-1, length, len(JOINT_NAMES))
+    assert len(cycles) == LearningConfig().cycles_per_episode
+    off = np.abs(cycles - cycles[1]).max(axis=(1, 2))
+    assert off[2:-1].max() < 1e-3, off
+    assert off[-1] > 0.02 and off[-1] > 30 * off[2:-1].max(), off
+    assert np.abs(cycles[-1, :length // 2] - cycles[1, :length // 2]).max() < 3e-3
+
+
 def test_cycle_episode_stops_at_the_first_fall(gentle):
     n = 40
     pose = np.tile([0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 1.0], (n, 1))
