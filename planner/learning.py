@@ -4,7 +4,8 @@ Each step executes one run (``planner.runner``) and checkpoints it (``planner.ch
 
 1. Start scale (§5.2): the initial cycle is executed at each of ``probe_scales`` (largest first,
    none above ``target_scale``) until one completes without a fall; that run is the first
-   episode. ``start_scale`` skips the search.
+   episode. ``start_scale`` skips the search. Under a bounded tempo a probe runs the cycle
+   re-timed evenly into the bound (``probe_coords``).
 2. Episode: the cycle part of the run's log (up to a fall, if any) becomes an ``Episode``; the
    predictor is refitted on every episode so far; the ``MotionGenerator`` plans one cycle from
    the last recorded history; the subspace's curve g is refitted to the plan (§4.2: "the
@@ -248,6 +249,20 @@ class LearningLoop:
         return min((k for k in pool if runs[k]["scale"] == scale),
                    key=lambda k: runs[k]["measured_cost"])
 
+    def probe_coords(self, scale: float) -> np.ndarray:
+        """(L, n) the cycle a probe at ``scale`` runs (the first episode is the probe that
+        stands): the initial cycle at ``scale``, under a bounded tempo re-timed evenly to the
+        bound's middle (``cycle_durations``' nominal) where it lies outside the bound; under
+        "free", as it is. A mocap cycle at its source tempo can ask twice the servos' speed
+        limit: CMU 07_01's at 0.8 asks 1.9× and fell on ``sim`` and five of six ``sim-gap``
+        robots, and re-timed evenly anywhere in the bound it stood on all seven
+        (docs/experiments/2026-12-18-steady-context.md)."""
+        coords = scale_coords(self.initial_coords, scale)
+        if self.config.tempo == "free" or self.tempo_bound(scale).contains(
+                len(coords) * self.command_period):
+            return coords
+        return retime_coords(coords, self.cycle_durations(scale)[1])
+
     def tempo_bound(self, scale: float) -> TempoBound:
         """The ``TempoBound`` of ``config.tempo`` at ``scale``: the source cycle's duration and
         the feasible one (``toppra_feasible_duration`` of the initial cycle at ``scale`` as the
@@ -377,8 +392,9 @@ class LearningLoop:
             role, steps = self._next_baseline()
             kind, scale = f"baseline {role}", runs[self.learned_run()]["scale"]
         elif state.stage < 0:
-            kind, steps = "probe", len(self.initial_coords)
+            kind = "probe"
             scale = self.config.probes()[sum(r["kind"] == "probe" for r in runs)]
+            steps = len(self.probe_coords(scale))
         else:
             scale, _ = state.schedule[min(state.stage, len(state.schedule) - 1)]
             kind = "final" if state.stage >= len(state.schedule) else "episode"
@@ -403,7 +419,7 @@ class LearningLoop:
             probes = config.probes()
             tried = sum(r["kind"] == "probe" for r in state.runs)
             scale = probes[tried]
-            coords = scale_coords(self.initial_coords, scale)
+            coords = self.probe_coords(scale)
             probed = self.subspace.scaled(scale)
             summary, sensor_log, episode, explored = self._execute(coords, scale, probed)
             searching = config.start_scale is None

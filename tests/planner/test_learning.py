@@ -441,3 +441,21 @@ def test_the_steady_context_ends_at_the_last_whole_cycle_but_one(rows, kept):
     np.testing.assert_array_equal(context.states, episode.states[:kept])
     np.testing.assert_array_equal(context.actions, episode.actions[:kept])
 
+
+
+@pytest.mark.parametrize("tempo", ["feasible", "free"])
+def test_a_probe_runs_the_cycle_re_timed_into_a_bounded_tempo(gentle, tmp_path, tempo):
+    """The gentle sway's 100 commands are far slower than its feasible duration: a probe
+    under the "feasible" bound runs it re-timed evenly to the bound's middle, one under "free"
+    as it is."""
+    loop = _loop(gentle, tmp_path, tempo=tempo)
+    loop.run(progress=False, max_runs=1)
+    executed = loop.store.executed(0)["coords"]
+    if tempo == "free":
+        np.testing.assert_array_equal(executed, gentle.initial_coords)
+        return
+    fewest, nominal, most = loop.cycle_durations(1.0)
+    assert fewest <= nominal <= most < len(gentle.initial_coords)
+    assert len(executed) == nominal
+    np.testing.assert_allclose(executed, retime_coords(gentle.initial_coords, nominal))
+    assert loop.state.runs[0]["kind"] == "episode"
