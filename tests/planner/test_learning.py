@@ -442,7 +442,6 @@ def test_the_steady_context_ends_at_the_last_whole_cycle_but_one(rows, kept):
     np.testing.assert_array_equal(context.actions, episode.actions[:kept])
 
 
-
 @pytest.mark.parametrize("tempo", ["feasible", "free"])
 def test_a_probe_runs_the_cycle_re_timed_into_a_bounded_tempo(gentle, tmp_path, tempo):
     """The gentle sway's 100 commands are far slower than its feasible duration: a probe
