@@ -158,10 +158,8 @@ def slowed(setup, scale: float, steps: int, config: LearningConfig,
     """The unoptimised cycle at ``scale`` on its curve g, moved by constant ``offsets`` (δr, δh)
     and its phase stretched uniformly over ``steps`` commands: what slowing down (and a
     constant shift in the subspace) alone do."""
-    phase = np.unwrap(setup.initial_coords[:, 0])
-    phase = np.interp(np.arange(steps) * len(phase) / steps, np.arange(len(phase)), phase)
     subspace = setup.subspace.scaled(scale)
-    coords = subspace.loop(np.mod(phase, 2 * np.pi))
+    coords = subspace.stretched_loop(setup.initial_coords[:, 0], steps)
     coords[:, 1:1 + len(offsets)] += offsets
     return executed(setup, subspace, coords, config)
 

@@ -136,6 +136,15 @@ class ActionSubspace:
         phi = np.ravel(np.asarray(phi, dtype=float))
         return np.column_stack([phi, self.g(phi)])
 
+    def stretched_loop(self, phi, steps: int) -> np.ndarray:
+        """(steps, n) ``loop`` coordinates of a cycle whose (L,) phases ``phi`` (rad, in
+        order) are stretched evenly over ``steps`` rows: row j at the phase of row j · L /
+        steps, unwrapped and interpolated linearly (held at the last row's past it). The
+        cycle slowed (or sped up) evenly, on the curve g."""
+        phase = np.unwrap(np.ravel(np.asarray(phi, dtype=float)))
+        phase = np.interp(np.arange(steps) * len(phase) / steps, np.arange(len(phase)), phase)
+        return self.loop(np.mod(phase, 2 * np.pi))
+
     def with_centre(self, posture) -> ActionSubspace:
         """The subspace whose ``scaled`` shrinks toward the (m,) joint ``posture``, rad (see the
         module docstring); None: toward the frame's origin, as the thesis."""

@@ -33,6 +33,21 @@ def test_shapes_and_reproduction_of_training_points(model, cycle_points, dim, me
     assert subspace.to_joints(coords).shape == (80, 20)
 
 
+def test_a_stretched_loop_is_the_cycle_evenly_slowed_on_its_curve(model, cycle_points):
+    """80 rows stretched over 120: row j is on the curve g at the phase of row j · 80 / 120."""
+    subspace = ActionSubspace.fit(model, cycle_points[:, :3])
+    phi = subspace.coords[:, 0]
+    slowed = subspace.stretched_loop(phi, 120)
+    assert slowed.shape == (120, 3)
+    np.testing.assert_allclose(slowed[::3], subspace.loop(phi[::2]), atol=1e-12)
+    row_40, row_41 = np.unwrap(phi)[[40, 41]]  # row 61 is 2/3 of the way from 40 to 41
+    np.testing.assert_allclose(slowed[61, 0], np.mod(row_40 + 2 / 3 * (row_41 - row_40),
+                                                     2 * np.pi), atol=1e-12)
+    np.testing.assert_allclose(slowed[:, 1:], subspace.g(slowed[:, 0]), atol=1e-12)
+    np.testing.assert_allclose(subspace.stretched_loop(phi, 80), subspace.loop(phi),
+                               atol=1e-12)
+
+
 def test_thesis_default_method(model, cycle_points):
     assert ActionSubspace.fit(model, cycle_points[:, :3]).method == "rbf"
     assert ActionSubspace.fit(model, cycle_points).method == "spline"

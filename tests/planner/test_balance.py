@@ -54,11 +54,7 @@ def scaled_run(setup, scale: float, cycles: int, balance=None, slower: float = 1
     subspace = setup.subspace.scaled(scale)
     coords = scale_coords(setup.initial_coords, scale)
     if slower != 1.0:
-        length = len(coords)
-        steps = round(slower * length)
-        phase = np.interp(np.arange(steps) * length / steps, np.arange(length),
-                          np.unwrap(coords[:, 0]))
-        coords = subspace.loop(np.mod(phase, 2 * np.pi))
+        coords = subspace.stretched_loop(coords[:, 0], round(slower * len(coords)))
     return run_targets(subspace.model.joint_names, subspace.to_joints(coords), cycles, 0.01,
                        0.5, 1.0, balance)
 

@@ -199,10 +199,8 @@ def test_a_human_walk_started_nearest_home_walks_on_a_perturbed_robot():
     assert setup.source["cycle_start"] == "nearest_home"
     runner = Runner(LearningConfig(**MOCAP_LEARNING, robot="sim-gap:0"), setup.command_period)
     subspace = setup.subspace
-    phase = np.unwrap(setup.initial_coords[:, 0])
-    phase = np.interp(np.arange(211) * len(phase) / 211, np.arange(len(phase)), phase)
-    summary = runner.run(runner.coords_targets(subspace, subspace.loop(
-        np.mod(phase, 2 * np.pi)))).summary
+    summary = runner.run(runner.coords_targets(
+        subspace, subspace.stretched_loop(setup.initial_coords[:, 0], 211))).summary
     assert not summary["fell"] and summary["stepping"]
     assert summary["distance"] > 0.5
 
