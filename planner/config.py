@@ -48,9 +48,11 @@ SearchKind = Literal["greedy", "cma", "cem"]
 PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
-BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy"}
+BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
+                                       "cycle_rollout_starts": 1}
 """Settings whose default is not how the loop ran before they existed: a saved configuration
-that lacks one was written then, with the tempo unbounded and the greedy search."""
+that lacks one was written then, with the tempo unbounded, the greedy search and the
+whole-cycle search's rollouts from one start."""
 
 
 @dataclass(frozen=True)
@@ -211,6 +213,14 @@ class LearningConfig:
     cycle_rollout_cycles: int = field(default=2, metadata={"help": (
         "repetitions of a candidate cycle each model rollout predicts (--search cma); Γ is "
         "their mean, as a run's measured Γ is over its cycles.")})
+    cycle_rollout_starts: int = field(default=3, metadata={"help": (
+        "--search cma / cem: the cycle starts each candidate is rolled out from "
+        "(planner.learning.steady_contexts: the ends of the last episode's last whole cycle but "
+        "one and of those before it, then of the episodes before it), its predicted cost the "
+        "mean over them. Near its stability "
+        "limit a walk replayed in the model falls from some recorded states and not from "
+        "others (CMU 07_01 at 1.0 on sim-gap:4: from 3 of 8), and a plan judged from one is "
+        "fitted to that one (docs/experiments/2026-12-18-multi-start-and-offsets.md).")})
     heading_weight: float = field(default=0.0, metadata={"help": (
         "--search cma / cem: the weight (Γ units per rad²) of the squared difference between a "
         "candidate cycle's predicted heading change per cycle (mean z gyro × the cycle's "
@@ -239,7 +249,7 @@ class LearningConfig:
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     f"expected one of {allowed}")
         for name in ("cycles_per_episode", "episodes_per_scale", "cycle_population",
-                     "cycle_generations", "cycle_rollout_cycles"):
+                     "cycle_generations", "cycle_rollout_cycles", "cycle_rollout_starts"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     "expected an int >= 1")

@@ -41,6 +41,17 @@ class RangeReportingCyclePredictor(CyclePredictor, Protocol):
         """As ``predict_cycles``, each with its (L_k,) out-of-range counts."""
 
 
+@runtime_checkable
+class MultiContextCyclePredictor(CyclePredictor, Protocol):
+    """A ``CyclePredictor`` that predicts the same candidates from several contexts in one
+    call, cheaper than one call per context (the physics predictor decodes each candidate
+    once)."""
+
+    def predict_cycles_from(self, contexts: Sequence[Episode], cycles: Sequence[np.ndarray]
+                            ) -> list[list[np.ndarray]]:
+        """For each of ``contexts``, ``predict_cycles(context, cycles)``."""
+
+
 class RolloutCyclePredictor:
     """A fitted ``Predictor`` as a ``CyclePredictor``: each candidate is a closed-loop rollout
     (``Predictor.rollout``) from the context's history, all candidates advanced together one

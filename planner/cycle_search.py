@@ -11,8 +11,11 @@ the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``head
 its weight × the squared difference between the candidate's predicted heading change per cycle
 and the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
 duration), so that a cycle that turns the robot more than the unoptimised one costs more than
-Γ alone says. The tempo bound is in the
-parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
+Γ alone says. Given several contexts (the starts of a few cycles of the last episode), a
+candidate is rolled out from each and its cost is the mean over them: a walk near its
+stability limit, replayed open loop, falls in the model from some recorded states and not
+from others, and a plan judged from one start is fitted to that start. The tempo bound is in
+the parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
 
 Either method runs ``generations`` generations of ``population`` candidates from a start vector
 (the zero vector, the unoptimised cycle, or a warm start) with step size ``SIGMA0``; the start
@@ -31,7 +34,11 @@ import numpy as np
 
 from hoap2_description.fileio import software_versions
 from planner.cycle_parameters import CycleParameterisation
-from planner.cycle_predictor import CyclePredictor, RangeReportingCyclePredictor
+from planner.cycle_predictor import (
+    CyclePredictor,
+    MultiContextCyclePredictor,
+    RangeReportingCyclePredictor,
+)
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
 from planner.objective import HeadingChangeCost, Objective
@@ -103,14 +110,16 @@ class CycleSearch:
         self.heading = heading
         self.seed = int(seed)
 
-    def costs(self, context: Episode, vectors: Sequence[np.ndarray], command_period: float,
-              reference_heading: float = 0.0) -> tuple[np.ndarray, np.ndarray, int]:
-        """(K,) predicted costs of the cycles of K parameter vectors, continued from
-        ``context``: Γ, the out-of-range cost and the ``heading`` cost against
-        ``reference_heading`` (rad; non-finite where the rollout diverged); (K,) their
-        predicted heading changes per cycle, rad (the cycle's commands ``command_period`` s
-        apart); and the model steps (one-step predictions) the rollouts took."""
-        values, headings, steps = self._predict(context, vectors, command_period)
+    def costs(self, contexts: Episode | Sequence[Episode], vectors: Sequence[np.ndarray],
+              command_period: float, reference_heading: float = 0.0
+              ) -> tuple[np.ndarray, np.ndarray, int]:
+        """(K,) predicted costs of the cycles of K parameter vectors, continued from each of
+        ``contexts`` (one episode or several) and averaged over them: Γ, the out-of-range cost
+        and the ``heading`` cost against ``reference_heading`` (rad; non-finite where a
+        rollout diverged); (K,) their predicted heading changes per cycle, rad (the cycle's
+        commands ``command_period`` s apart), averaged likewise; and the model steps
+        (one-step predictions) the rollouts took."""
+        values, headings, steps = self._predict(as_contexts(contexts), vectors, command_period)
         return values + self._turning(headings, reference_heading), headings, steps
 
     def _turning(self, headings: np.ndarray, reference: float) -> np.ndarray:
@@ -120,53 +129,66 @@ class CycleSearch:
         with np.errstate(all="ignore"):
             return self.heading(headings, reference)
 
-    def _predict(self, context: Episode, vectors: Sequence[np.ndarray],
+    def _predict(self, contexts: list[Episode], vectors: Sequence[np.ndarray],
                  command_period: float) -> tuple[np.ndarray, np.ndarray, int]:
         """``costs`` without the heading cost."""
         coords = [self.parameters.coords(x) for x in vectors]
         cycles = [np.tile(c, (self.rollout_cycles, 1)) for c in coords]
-        if isinstance(self.predictor, RangeReportingCyclePredictor):
-            rollouts = self.predictor.rollout_cycles(context, cycles)
-            states = [r.states for r in rollouts]
-            outside = [self.out_of_range_cost * r.out_of_range.mean() for r in rollouts]
-        else:
-            states = self.predictor.predict_cycles(context, cycles)
-            outside = [0.0] * len(cycles)
         heading = self.heading or HeadingChangeCost(0.0)
-        with np.errstate(all="ignore"):
-            headings = np.array([heading.heading_change(s, len(c) * command_period)
+        values, headings = [], []
+        for states, outside in self._rollouts(contexts, cycles):
+            with np.errstate(all="ignore"):
+                headings.append([heading.heading_change(s, len(c) * command_period)
                                  for s, c in zip(states, coords, strict=True)])
-            values = np.array([float(np.mean(self.objective(s))) + o
+                values.append([float(np.mean(self.objective(s))) + o
                                for s, o in zip(states, outside, strict=True)])
-        return values, headings, sum(len(c) for c in cycles)
+        return (np.mean(values, axis=0), np.mean(headings, axis=0),
+                len(contexts) * sum(len(c) for c in cycles))
 
-    def plan(self, context: Episode, command_period: float, *,
+    def _rollouts(self, contexts: list[Episode], cycles: list[np.ndarray]
+                  ) -> list[tuple[list[np.ndarray], list[float]]]:
+        """For each context, the predicted states of ``cycles`` and their out-of-range costs."""
+        predictor = self.predictor
+        if isinstance(predictor, RangeReportingCyclePredictor):
+            return [([r.states for r in rollouts],
+                     [self.out_of_range_cost * r.out_of_range.mean() for r in rollouts])
+                    for rollouts in (predictor.rollout_cycles(c, cycles) for c in contexts)]
+        predicted = (predictor.predict_cycles_from(contexts, cycles)
+                     if isinstance(predictor, MultiContextCyclePredictor)
+                     else [predictor.predict_cycles(c, cycles) for c in contexts])
+        return [(states, [0.0] * len(cycles)) for states in predicted]
+
+    def plan(self, context: Episode | Sequence[Episode], command_period: float, *,
              start: np.ndarray | None = None, episode: int | None = None,
              reference: tuple[np.ndarray, float] | None = None) -> Plan:
         """The cycle of least predicted cost (``costs``) found from ``start`` (default: the
-        zero vector), as a ``Plan`` continuing ``context``. ``reference``: the (L, n)
-        coordinates of the cycle just run and its measured Γ, to check the model against first
-        (``TRUST_FACTOR``; failed, the plan is an exploratory cycle and its metadata's
+        zero vector), as a ``Plan`` continuing ``context``: an episode, or several, the one
+        the plan continues first, each candidate then judged by its mean cost over rollouts
+        from all of them. ``reference``: the (L, n) coordinates of the cycle just run and its
+        measured Γ, to check the model against first (its mean over the contexts:
+        ``TRUST_FACTOR``; failed, the plan is an exploratory cycle and its metadata's
         ``untrusted`` says why). The heading cost's reference is the zero vector's predicted
         heading change (none where its rollout diverged: Γ alone). Raises
         ``PredictionDivergedError`` when no candidate has a finite predicted Γ."""
         started = time.perf_counter()
+        contexts = as_contexts(context)
         zero = self.parameters.zero()
         x0 = zero if start is None else np.clip(np.asarray(start, dtype=float), -1, 1)
         if x0.shape != zero.shape:
             raise SearchSpaceError(f"start vector has shape {x0.shape}, expected {zero.shape}")
         rng = np.random.default_rng(self.seed)
-        untrusted = None if reference is None else self._distrust(context, *reference)
+        untrusted = None if reference is None else self._distrust(contexts, *reference)
         if untrusted is not None:
             drawn = np.clip(x0 + SIGMA0 * rng.standard_normal(len(x0)), -1, 1)
-            return self._plan(context, drawn, command_period, {
+            return self._plan(contexts[0], drawn, command_period, {
                 "model_rollouts": 1, "generations": 0,
-                "model_steps": self.rollout_cycles * len(reference[0]),
+                "model_steps": len(contexts) * self.rollout_cycles * len(reference[0]),
                 "best_predicted_cost": None, "untrusted": untrusted, "episode": episode,
+                "contexts": len(contexts),
                 "planning_s": time.perf_counter() - started})
         strategy = self._strategy(x0, rng)
         firsts = [x0, zero] if np.any(x0 != zero) else [x0]
-        first_values, first_headings, steps = self._predict(context, firsts, command_period)
+        first_values, first_headings, steps = self._predict(contexts, firsts, command_period)
         reference_heading = float(first_headings[-1])
         first_costs = first_values + self._turning(first_headings, reference_heading)
         best_x, best_cost, best_heading = min(
@@ -175,7 +197,7 @@ class CycleSearch:
         rollouts, generations = len(firsts), 0
         while generations < self.generations and not strategy.stop():
             candidates = [np.asarray(c) for c in strategy.ask()]
-            values, headings, taken = self.costs(context, candidates, command_period,
+            values, headings, taken = self.costs(contexts, candidates, command_period,
                                                  reference_heading)
             rollouts, steps = rollouts + len(candidates), steps + taken
             generations += 1
@@ -188,13 +210,13 @@ class CycleSearch:
             raise PredictionDivergedError(
                 f"the predictor's rollouts diverged for all {rollouts} candidate cycles: no "
                 "candidate has a finite predicted Γ")
-        return self._plan(context, best_x, command_period, {
+        return self._plan(contexts[0], best_x, command_period, {
             "model_rollouts": rollouts, "generations": generations,
             "model_steps": steps, "best_predicted_cost": float(best_cost),
             "start_predicted_cost": float(first_costs[0]),
             "zero_predicted_cost": float(first_costs[-1]),
             "predicted_heading_change": float(best_heading),
-            "zero_predicted_heading_change": reference_heading,
+            "zero_predicted_heading_change": reference_heading, "contexts": len(contexts),
             "heading_cost": float(self._turning(np.array([best_heading]),
                                                 reference_heading)[0]),
             "episode": episode,
@@ -214,13 +236,15 @@ class CycleSearch:
             "randn": lambda *shape: rng.standard_normal(shape), "verbose": -9, "verb_log": 0,
             "verb_disp": 0, "tolfun": 0.0, "tolx": 0.0})
 
-    def _distrust(self, context: Episode, coords: np.ndarray, measured: float) -> str | None:
-        """Why the model cannot rank cycles (its rollout of ``coords``, the cycle just run,
-        against that run's ``measured`` Γ: ``TRUST_FACTOR``), or None when it can."""
-        predicted = self.predictor.predict_cycles(
-            context, [np.tile(coords, (self.rollout_cycles, 1))])[0]
+    def _distrust(self, contexts: list[Episode], coords: np.ndarray,
+                  measured: float) -> str | None:
+        """Why the model cannot rank cycles (its rollouts of ``coords``, the cycle just run,
+        from ``contexts``, their mean Γ against that run's ``measured`` Γ: ``TRUST_FACTOR``),
+        or None when it can."""
         with np.errstate(all="ignore"):
-            gamma = float(np.mean(self.objective(predicted)))
+            gamma = float(np.mean([
+                np.mean(self.objective(states[0])) for states, _ in
+                self._rollouts(contexts, [np.tile(coords, (self.rollout_cycles, 1))])]))
         if np.isfinite(gamma) and measured / TRUST_FACTOR <= gamma <= TRUST_FACTOR * measured:
             return None
         return (f"the model's rollout of the cycle just run predicts Γ {gamma:.3g} against the "
@@ -268,6 +292,14 @@ class CycleSearch:
                         "candidates_evaluated": found["model_rollouts"]},
             **found, "software_versions": software_versions(),
         }
+
+
+def as_contexts(context: Episode | Sequence[Episode]) -> list[Episode]:
+    """One context or several as a non-empty list, the one a plan continues first."""
+    contexts = [context] if isinstance(context, Episode) else list(context)
+    if not contexts:
+        raise SearchSpaceError("no context to continue: expected an episode or several")
+    return contexts
 
 
 def _rankable(cost: float) -> float:

@@ -55,6 +55,7 @@ import dataclasses
 import logging
 import time
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -157,6 +158,7 @@ class LearningLoop:
         self.runner = Runner(self.config, self.command_period, robot_factory, contacts)
         self.order = self.config.make_predictor().order
         self.episodes: list[Episode] = []
+        self.episode_cycles: list[int] = []  # commands per cycle of each of ``episodes``
         self.state = LearningState()
         self.current_coords = self.initial_coords
         self.predictor: Predictor | None = None
@@ -509,6 +511,7 @@ class LearningLoop:
         state, config = self.state, self.config
         if episode is not None:
             self.episodes.append(episode)
+            self.episode_cycles.append(len(coords))
         if not self.episodes:
             raise LearningError(f"run {index} recorded no cycle before falling: nothing to "
                                 "learn from")
@@ -620,11 +623,10 @@ class LearningLoop:
                     measured_cost: float | None) -> Plan:
         """``search`` "cma" or "cem": the whole-cycle search (``CycleSearch``) over the source
         cycle at ``scale`` (``CycleParameterisation``, durations ``cycle_durations``), on
-        rollouts of the predictor from the last episode's ``steady_context``, warm-started
-        from the last plan's
-        parameters where it was made so too, once the model's rollout of the cycle just run
-        (``coords``) agrees with its ``measured_cost`` (``CycleSearch.plan``'s
-        ``reference``)."""
+        rollouts of the predictor from the last episode's ``steady_contexts``
+        (``cycle_rollout_starts`` of them), warm-started from the last plan's parameters where
+        it was made so too, once the model's rollouts of the cycle just run (``coords``) agree
+        with its ``measured_cost`` (``CycleSearch.plan``'s ``reference``)."""
         config = self.config
         fewest, nominal, most = self.cycle_durations(scale)
         parameters = CycleParameterisation(
@@ -651,7 +653,9 @@ class LearningLoop:
             if previous.get("search") == config.search and len(vector) == parameters.dim:
                 start = np.array(vector)
         reference = None if measured_cost is None else (coords, measured_cost)
-        return search.plan(steady_context(self.episodes[-1], len(coords)), self.command_period,
+        recorded = list(zip(self.episodes, self.episode_cycles, strict=True))
+        contexts = steady_contexts(recorded[-config.physics_runs:], config.cycle_rollout_starts)
+        return search.plan(contexts, self.command_period,
                            start=start, episode=index, reference=reference)
 
     def cycle_durations(self, scale: float) -> tuple[int, int, int]:
@@ -760,6 +764,7 @@ class LearningLoop:
             episode = self.store.episode(index, self.order, self.config.sensors)
             if episode is not None and summary["kind"] == "episode":
                 self.episodes.append(episode)
+                self.episode_cycles.append(summary["cycle_steps"])
         # baseline runs change nothing the loop continues from
         last = next(k for k in reversed(range(len(self.state.runs)))
                     if self.state.runs[k]["kind"] != BASELINE_KIND)
@@ -777,18 +782,27 @@ class LearningLoop:
         return probes + sum(e for _, e in schedule) + 1 + 2 + BASELINE_DURATIONS
 
 
-def steady_context(episode: Episode, cycle_length: int) -> Episode:
-    """``episode`` (of cycles of ``cycle_length`` rows) up to the end of its last whole cycle
-    but one, or of its first where it recorded fewer than two (as it is where it recorded
-    none): where the robot is on its cycle, for rollouts that continue the cycle. The run's
-    end is not: the balance filter's centre-of-mass path comes to rest over the run's last
-    half second (its zero-moment-point reference ends there), so the last cycle is commanded
-    up to 0.4 rad off the others, and a model rollout of the cycle from the run's end fell
-    where the robot walked on (Γ 19.9 predicted against 1.66 measured; from the end of the
-    cycle before, 1.90: docs/experiments/2026-12-18-steady-context.md). A fall ends the
-    episode, so the cycle before it is the last the robot walked whole."""
-    cycles = (len(episode) + 1) // cycle_length
-    if cycles < 1:
-        return episode
-    rows = max(cycles - 1, 1) * cycle_length
-    return Episode(episode.states[:rows], episode.actions[:rows], episode.state_names)
+def steady_contexts(recorded: Sequence[tuple[Episode, int]], count: int = 1) -> list[Episode]:
+    """Up to ``count`` beginnings of the ``recorded`` episodes ((episode, commands per cycle),
+    oldest first), each ending where a whole cycle ends, latest first: the latest episode up
+    to the end of its last whole cycle but one (of its first where it recorded fewer than
+    two), then one cycle shorter each, then the episodes before it likewise. An episode that
+    recorded no whole cycle (it fell in its first) is skipped; if none recorded one, the
+    latest as it is. These are where the robot is on its cycle, for rollouts that continue
+    the cycle. A run's end is not: the balance filter's centre-of-mass path comes to rest over
+    the run's last half second (its zero-moment-point reference ends there), so the last cycle
+    is commanded up to 0.4 rad off the others, and a model rollout of the cycle from the run's
+    end fell where the robot walked on (Γ 19.9 predicted against 1.66 measured; from the end
+    of the cycle before, 1.90: docs/experiments/2026-12-18-steady-context.md). A fall ends the
+    episode, so the cycle before it is the last the robot walked whole; and from a fall in the
+    first cycle every candidate falls in the model: a search from there ranks falls
+    (docs/experiments/2026-12-18-multi-start-and-offsets.md)."""
+    contexts = []
+    for episode, cycle_length in reversed(recorded):
+        cycles = (len(episode) + 1) // cycle_length
+        contexts += [Episode(episode.states[:k * cycle_length],
+                             episode.actions[:k * cycle_length], episode.state_names)
+                     for k in range(max(cycles - 1, 1), 0, -1) if cycles > 0]
+        if len(contexts) >= count:
+            break
+    return contexts[:count] or [recorded[-1][0]]

@@ -224,9 +224,17 @@ class PhysicsPredictor:
     def predict_cycles(self, context: Episode, cycles: Sequence[np.ndarray]) -> list[np.ndarray]:
         """``CyclePredictor``: K × (L_k, S) predicted readings after each command of each
         candidate, in the columns of ``context.states`` (gyro rad/s, then foot forces N)."""
-        log, _, row = self.locate(context)
+        return self.predict_cycles_from([context], cycles)[0]
+
+    def predict_cycles_from(self, contexts: Sequence[Episode], cycles: Sequence[np.ndarray]
+                            ) -> list[list[np.ndarray]]:
+        """``MultiContextCyclePredictor``: ``predict_cycles`` from each of ``contexts``, the
+        candidates decoded once (decoding, the balance filter's solve, costs about nine times
+        a candidate's rollout)."""
+        located = [self.locate(context) for context in contexts]
         decoded = self.decode_pool.map(self.decode, [np.asarray(c, dtype=float) for c in cycles])
-        return self.predict_targets(log, row, decoded, context, cycles)
+        return [self.predict_targets(log, row, decoded, context, cycles)
+                for (log, _, row), context in zip(located, contexts, strict=True)]
 
     def predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
                         context: Episode | None = None,

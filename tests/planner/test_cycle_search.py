@@ -150,6 +150,39 @@ def test_a_model_that_does_not_reproduce_the_cycle_just_run_explores_instead(cur
                 "parameters"]["vector"])
 
 
+class ContextMinimum(KnownMinimum):
+    """``KnownMinimum`` whose best duration is 60 commands plus the context's rows: the same
+    candidates cost differently from different starts."""
+
+    def __init__(self, base_r) -> None:
+        super().__init__(base_r, 0, 0.0)
+
+    def predict_cycles(self, context, cycles):
+        self.best_steps = 60 + len(context)
+        return super().predict_cycles(context, cycles)
+
+
+def test_a_candidate_is_judged_by_its_mean_cost_over_the_contexts(curve):
+    """From a context of 10 rows the best cycle has 70 commands, from one of 30, 90: judged
+    from both, the least mean cost is near 80 (the mean of two parabolas), and the plan
+    continues the first context."""
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 80, 120, rate_knots=0)
+    search = CycleSearch(ContextMinimum(lambda phi: curve.g(phi)[:, 0]), parameters,
+                         GyroObjective(), curve.to_joints, curve.joint_names, population=8,
+                         generations=30, rollout_cycles=1, seed=0)
+    near, far = (Episode(np.full((rows, 3), float(rows)), np.tile(base[:1], (rows, 1)))
+                 for rows in (10, 30))
+    alone = search.plan(near, 0.01)
+    both = search.plan([near, far], 0.01)
+    assert abs(alone.n_steps - 70) <= 1 and abs(both.n_steps - 80) <= 2
+    assert alone.metadata["contexts"] == 1 and both.metadata["contexts"] == 2
+    assert both.metadata["model_steps"] > 2 * both.metadata["model_rollouts"] * 40
+    np.testing.assert_array_equal(both.initial_states, near.states[-1:])
+    with pytest.raises(SearchSpaceError, match="no context"):
+        search.plan([], 0.01)
+
+
 def _minimise(x0, cost, *, population=16, generations=60, seed=0):
     """CrossEntropy on [−1, 1]^d from ``x0``: every candidate it asked for, and its mean."""
     dim = len(x0)

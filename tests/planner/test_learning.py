@@ -17,7 +17,7 @@ from hoap2_description.sensors import SensorLog
 from planner.config import LearningConfig
 from planner.episode import Episode
 from planner.exceptions import LearningError
-from planner.learning import LearningLoop, steady_context
+from planner.learning import LearningLoop, steady_contexts
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
 from planner.report import format_report, gamma
@@ -427,19 +427,39 @@ def test_a_physics_cycle_search_job_resumes_with_identical_results(gentle, tmp_p
     assert (json.dumps(_without_timings(resumed)) == json.dumps(_without_timings(whole)))
 
 
-@pytest.mark.parametrize(("rows", "kept"), [(8 * 10 - 1, 7 * 10), (45, 30), (15, 10),
-                                            (9, 9)])
-def test_the_steady_context_ends_at_the_last_whole_cycle_but_one(rows, kept):
-    """A run of 8 cycles of 10 rows (its episode drops the last reading) ends at the end of
-    its seventh; one that fell in its fifth cycle at the end of its third; one that recorded
-    only its first whole cycle there; one that recorded none as it is."""
-    rng = np.random.default_rng(0)
-    episode = Episode(rng.normal(size=(rows, 11)), rng.normal(size=(rows, 3)),
-                      tuple(f"s{k}" for k in range(11)))
-    context = steady_context(episode, 10)
-    assert len(context) == kept and context.state_names == episode.state_names
-    np.testing.assert_array_equal(context.states, episode.states[:kept])
-    np.testing.assert_array_equal(context.actions, episode.actions[:kept])
+def _episode(rows: int, seed: int = 0) -> Episode:
+    rng = np.random.default_rng(seed)
+    return Episode(rng.normal(size=(rows, 11)), rng.normal(size=(rows, 3)),
+                   tuple(f"s{k}" for k in range(11)))
+
+
+@pytest.mark.parametrize(("rows", "kept"), [(8 * 10 - 1, [70, 60, 50]), (45, [30, 20, 10]),
+                                            (25, [10]), (15, [10]), (9, [9]), (5, [5])])
+def test_the_steady_contexts_end_at_the_last_whole_cycles_but_one(rows, kept):
+    """Three contexts asked of a run of 8 cycles of 10 rows (its episode drops the last
+    reading): they end at the ends of its seventh, sixth and fifth cycles. One that fell in
+    its fifth cycle: at the ends of its third, second and first. One that fell in its third or
+    second, or with its first cycle's last reading dropped: its first alone. One that
+    recorded no whole cycle: as it is."""
+    episode = _episode(rows)
+    contexts = steady_contexts([(episode, 10)], 3)
+    assert [len(c) for c in contexts] == kept
+    for context, rows_kept in zip(contexts, kept, strict=True):
+        assert context.state_names == episode.state_names
+        np.testing.assert_array_equal(context.states, episode.states[:rows_kept])
+        np.testing.assert_array_equal(context.actions, episode.actions[:rows_kept])
+    assert [len(c) for c in steady_contexts([(episode, 10)])] == kept[:1]
+
+
+def test_steady_contexts_go_back_to_earlier_episodes_past_a_fall_in_the_first_cycle():
+    """The latest episode fell in its first cycle (7 rows of 10): the contexts are the one
+    before's (3 cycles of 12 rows: at the ends of its second and first), then the one before
+    that's."""
+    older, before, fallen = _episode(4 * 8 - 1, 1), _episode(3 * 12 - 1, 2), _episode(7, 3)
+    contexts = steady_contexts([(older, 8), (before, 12), (fallen, 10)], 3)
+    assert [len(c) for c in contexts] == [24, 12, 24]
+    np.testing.assert_array_equal(contexts[0].states, before.states[:24])
+    np.testing.assert_array_equal(contexts[2].states, older.states[:24])
 
 
 @pytest.mark.parametrize("tempo", ["feasible", "free"])

@@ -62,6 +62,29 @@ def test_decoder_gives_the_runners_targets(nominal):
     assert np.allclose(decoded, run.log.q_cmd[start:start + len(run.coords)])
 
 
+def test_predictions_from_several_contexts_decode_each_candidate_once(nominal):
+    """``predict_cycles_from`` gives, for each context, what ``predict_cycles`` gives from it,
+    and decodes the candidates once for all of them."""
+    run = nominal.runs[1]
+    predictor = fitted(nominal.runs, nominal.runner)
+    length = run.log.metadata["cycle_length"]
+    contexts = [type(run.episode)(run.episode.states[:k * length],
+                                  run.episode.actions[:k * length], run.episode.state_names)
+                for k in (2, 1)]
+    candidates = [run.coords, run.coords[::-1].copy()]
+    pool, decoded = predictor.decode_pool.map, []
+    predictor.decode_pool.map = lambda decode, cycles: decoded.append(len(cycles)) or pool(
+        decode, cycles)
+    together = predictor.predict_cycles_from(contexts, candidates)
+    assert decoded == [2]
+    for context, predicted in zip(contexts, together, strict=True):
+        for one, alone in zip(predicted, predictor.predict_cycles(context, candidates),
+                              strict=True):
+            np.testing.assert_array_equal(one, alone)
+    # the two starts are not the same state: their predictions differ
+    assert not np.allclose(together[0][0], together[1][0])
+
+
 def test_residual_is_fitted_on_the_models_errors(nominal):
     from planner.rbf import TimeDelayRBF
 

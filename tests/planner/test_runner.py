@@ -100,7 +100,7 @@ def test_a_balanced_run_leans_into_the_filters_held_pose_then_stands_still():
 
 def test_a_balanced_runs_middle_cycles_repeat_and_its_last_comes_to_rest():
     """Why a rollout that continues a balanced run's cycle starts from the end of its last
-    cycle but one (``planner.learning.steady_context``): the filter's centre-of-mass path
+    cycle but one (``planner.learning.steady_contexts``): the filter's centre-of-mass path
     comes to rest where its zero-moment-point reference ends, so the run's last cycle is not
     commanded as the others (for CMU 07_01 at 0.8, up to 0.4 rad)."""
     from planner.pipeline import load_motion
