@@ -11,7 +11,7 @@ the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``head
 its weight × the squared difference between the candidate's predicted heading change per cycle
 and the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
 duration), so that a cycle that turns the robot more than the unoptimised one costs more than
-Γ alone says. Given several contexts (the starts of a few cycles of the last episode), a
+Γ alone says. Given several contexts (recorded walks cut at the ends of a few cycles), a
 candidate is rolled out from each and its cost is the mean over them: a walk near its
 stability limit, replayed open loop, falls in the model from some recorded states and not
 from others, and a plan judged from one start is fitted to that start. The tempo bound is in

@@ -653,6 +653,7 @@ class LearningLoop:
             if previous.get("search") == config.search and len(vector) == parameters.dim:
                 start = np.array(vector)
         reference = None if measured_cost is None else (coords, measured_cost)
+        # the physics predictor continues only the runs it was fitted on, the latest few
         recorded = list(zip(self.episodes, self.episode_cycles, strict=True))
         contexts = steady_contexts(recorded[-config.physics_runs:], config.cycle_rollout_starts)
         return search.plan(contexts, self.command_period,
