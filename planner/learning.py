@@ -801,9 +801,11 @@ def steady_contexts(recorded: Sequence[tuple[Episode, int]], count: int = 1) -> 
     contexts = []
     for episode, cycle_length in reversed(recorded):
         cycles = (len(episode) + 1) // cycle_length
+        if cycles == 0:
+            continue
         contexts += [Episode(episode.states[:k * cycle_length],
                              episode.actions[:k * cycle_length], episode.state_names)
-                     for k in range(max(cycles - 1, 1), 0, -1) if cycles > 0]
+                     for k in range(max(cycles - 1, 1), 0, -1)]
         if len(contexts) >= count:
             break
     return contexts[:count] or [recorded[-1][0]]

@@ -29,8 +29,8 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
 NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
                   "search": "greedy", "cycle_population": 12, "cycle_generations": 20,
                   "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2,
-                  "cycle_rollout_starts": 1, "heading_weight": 0.0, "physics_residual": "none", "physics_coarse": True,
-                  "physics_runs": 3,
+                  "cycle_rollout_starts": 1, "heading_weight": 0.0, "physics_residual": "none",
+                  "physics_coarse": True, "physics_runs": 3,
                   "identification_options": {}}
 """Settings added since ``SAVED`` was written, as a checkpoint reads them: at their defaults,
 but the tempo, the search, the rollouts' starts and the heading cost as the loop ran before
