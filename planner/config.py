@@ -19,6 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from planner.balance import BalanceFilter, BalanceOptions
+from planner.cycle_predictor import ENTRY_FACTOR
 from planner.exceptions import LearningError
 from planner.narx import NARX
 from planner.objective import (
@@ -49,10 +50,10 @@ PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
 BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
-                                       "cycle_rollout_starts": 1}
+                                       "cycle_rollout_starts": 1, "cycle_entry_factor": None}
 """Settings whose default is not how the loop ran before they existed: a saved configuration
-that lacks one was written then, with the tempo unbounded, the greedy search and the
-whole-cycle search's rollouts from one start."""
+that lacks one was written then, with the tempo unbounded, the greedy search, the whole-cycle
+search's rollouts from one start and no check of a plan's entry from rest."""
 
 
 @dataclass(frozen=True)
@@ -221,6 +222,11 @@ class LearningConfig:
         "limit a walk replayed in the model falls from some recorded states and not from "
         "others (CMU 07_01 at 1.0 on sim-gap:4: from 3 of 8), and a plan judged from one is "
         "fitted to that one (docs/experiments/2026-12-18-multi-start-and-offsets.md).")})
+    cycle_entry_factor: float | None = field(default=ENTRY_FACTOR, metadata={"help": (
+        "--search cma / cem with the physics predictor: a plan whose first cycle, entered from "
+        "rest through the blend, is predicted at more than this many times its steady cost is "
+        "taken to fall there, and the next best of the search's leaders whose entry is not is "
+        "planned instead (planner.cycle_predictor.ENTRY_FACTOR); None: not checked.")})
     heading_weight: float = field(default=0.0, metadata={"help": (
         "--search cma / cem: the weight (Γ units per rad²) of the squared difference between a "
         "candidate cycle's predicted heading change per cycle (mean z gyro × the cycle's "
@@ -258,6 +264,9 @@ class LearningConfig:
                                                               or getattr(self, name) >= 3)):
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     "expected 0 or an int >= 3")
+        if self.cycle_entry_factor is not None and not self.cycle_entry_factor > 0:
+            raise LearningError(f"LearningConfig.cycle_entry_factor is "
+                                f"{self.cycle_entry_factor!r}, expected > 0 or None")
         if not self.heading_weight >= 0:
             raise LearningError(f"LearningConfig.heading_weight is {self.heading_weight!r}, "
                                 "expected >= 0")

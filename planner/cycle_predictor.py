@@ -52,6 +52,27 @@ class MultiContextCyclePredictor(CyclePredictor, Protocol):
         """For each of ``contexts``, ``predict_cycles(context, cycles)``."""
 
 
+ENTRY_FACTOR = 4.0
+"""A plan whose first cycle, entered from rest, is predicted at more than this many times its
+steady cost falls there in the model. On CMU 07_01 at 1.0 (sim-gap:0, 3, 4, 5: the commands
+of 22 recorded runs replayed from rest in the model identified on the three runs before each)
+the runs that fell 0.4–0.7 s into their first cycle are predicted at first-cycle Γ 17–25, those
+that did not at 0.7–4.8, against steady costs of 1.5–3
+(docs/experiments/2026-12-18-cycle-entry.md)."""
+
+
+@runtime_checkable
+class EntryCyclePredictor(CyclePredictor, Protocol):
+    """A ``CyclePredictor`` that also predicts how a run enters a candidate cycle from rest:
+    every run begins standing at home and blends into the cycle's first posture, and a cycle
+    that continues a recorded walk calmly may fall in the first step after that blend."""
+
+    def predict_entries(self, context: Episode, cycles: Sequence[np.ndarray]
+                        ) -> list[np.ndarray]:
+        """K arrays (L_k, S): the predicted state after each command of each candidate's
+        first cycle, entered from rest, in the columns of context.states."""
+
+
 class RolloutCyclePredictor:
     """A fitted ``Predictor`` as a ``CyclePredictor``: each candidate is a closed-loop rollout
     (``Predictor.rollout``) from the context's history, all candidates advanced together one

@@ -17,6 +17,13 @@ stability limit, replayed open loop, falls in the model from some recorded state
 from others, and a plan judged from one start is fitted to that start. The tempo bound is in
 the parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
 
+Every run enters its cycle from rest, through a blend into the cycle's first posture, and the
+steady rollouts never see that step. With ``entry_factor`` and a predictor that predicts it
+(``EntryCyclePredictor``), the plan's first cycle entered from rest is predicted too; a plan
+whose entry is predicted at more than ``entry_factor`` × its steady cost is taken to fall
+there, and the next best of the search's leaders (the start, the zero vector and each
+generation's best) whose entry is not is planned instead.
+
 Either method runs ``generations`` generations of ``population`` candidates from a start vector
 (the zero vector, the unoptimised cycle, or a warm start) with step size ``SIGMA0``; the start
 and the zero vector are evaluated too, so the plan is never predicted worse than either.
@@ -36,6 +43,7 @@ from hoap2_description.fileio import software_versions
 from planner.cycle_parameters import CycleParameterisation
 from planner.cycle_predictor import (
     CyclePredictor,
+    EntryCyclePredictor,
     MultiContextCyclePredictor,
     RangeReportingCyclePredictor,
 )
@@ -80,6 +88,8 @@ class CycleSearch:
     rollout_cycles: repetitions of a candidate cycle each rollout predicts (≥ 1).
     out_of_range_cost: cost per predictor input outside its training range, ≥ 0.
     heading: the ``HeadingChangeCost`` added to each candidate's cost, or None.
+    entry_factor: > 0, the plan's entry from rest is checked where the predictor predicts it
+    (module docstring; ``planner.cycle_predictor.ENTRY_FACTOR``); None: not checked.
     seed: seeds the sampling.
     """
 
@@ -88,7 +98,8 @@ class CycleSearch:
                  joint_names: Sequence[str], *, method: str = "cma", population: int = 12,
                  generations: int = 20,
                  rollout_cycles: int = 2, out_of_range_cost: float = 0.0,
-                 heading: HeadingChangeCost | None = None, seed: int = 0) -> None:
+                 heading: HeadingChangeCost | None = None,
+                 entry_factor: float | None = None, seed: int = 0) -> None:
         if not isinstance(predictor, CyclePredictor):
             raise SearchSpaceError(f"{type(predictor).__name__} is not a CyclePredictor "
                                    "(it has no predict_cycles)")
@@ -101,6 +112,8 @@ class CycleSearch:
                                    "generations ≥ 1 and rollout_cycles ≥ 1")
         if not out_of_range_cost >= 0:
             raise SearchSpaceError(f"out_of_range_cost is {out_of_range_cost}, expected ≥ 0")
+        if entry_factor is not None and not entry_factor > 0:
+            raise SearchSpaceError(f"entry_factor is {entry_factor}, expected > 0 or None")
         self.predictor, self.parameters, self.objective = predictor, parameters, objective
         self.method = method
         self.to_joints, self.joint_names = to_joints, tuple(joint_names)
@@ -108,6 +121,7 @@ class CycleSearch:
         self.rollout_cycles = int(rollout_cycles)
         self.out_of_range_cost = float(out_of_range_cost)
         self.heading = heading
+        self.entry_factor = None if entry_factor is None else float(entry_factor)
         self.seed = int(seed)
 
     def costs(self, contexts: Episode | Sequence[Episode], vectors: Sequence[np.ndarray],
@@ -184,16 +198,15 @@ class CycleSearch:
                 "model_rollouts": 1, "generations": 0,
                 "model_steps": len(contexts) * self.rollout_cycles * len(reference[0]),
                 "best_predicted_cost": None, "untrusted": untrusted, "episode": episode,
-                "contexts": len(contexts),
+                "contexts": len(contexts), "entry_checked": False,
                 "planning_s": time.perf_counter() - started})
         strategy = self._strategy(x0, rng)
         firsts = [x0, zero] if np.any(x0 != zero) else [x0]
         first_values, first_headings, steps = self._predict(contexts, firsts, command_period)
         reference_heading = float(first_headings[-1])
         first_costs = first_values + self._turning(first_headings, reference_heading)
-        best_x, best_cost, best_heading = min(
-            zip(firsts, first_costs, first_headings, strict=True),
-            key=lambda triple: _rankable(triple[1]))
+        leaders = list(zip(firsts, first_costs, first_headings, strict=True))
+        best_x, best_cost, best_heading = min(leaders, key=lambda triple: _rankable(triple[1]))
         rollouts, generations = len(firsts), 0
         while generations < self.generations and not strategy.stop():
             candidates = [np.asarray(c) for c in strategy.ask()]
@@ -203,13 +216,16 @@ class CycleSearch:
             generations += 1
             strategy.tell(candidates, [_rankable(v) for v in values])
             k = int(np.argmin([_rankable(v) for v in values]))
+            leaders.append((np.clip(candidates[k], -1, 1), values[k], headings[k]))
             if _rankable(values[k]) < _rankable(best_cost):
-                best_x, best_cost = np.clip(candidates[k], -1, 1), values[k]
-                best_heading = headings[k]
+                best_x, best_cost, best_heading = leaders[-1]
         if not np.isfinite(best_cost):
             raise PredictionDivergedError(
                 f"the predictor's rollouts diverged for all {rollouts} candidate cycles: no "
                 "candidate has a finite predicted Γ")
+        entry: dict[str, Any] = {"entry_checked": False}
+        if self.entry_factor is not None and isinstance(self.predictor, EntryCyclePredictor):
+            (best_x, best_cost, best_heading), entry = self._entered(contexts[0], leaders)
         return self._plan(contexts[0], best_x, command_period, {
             "model_rollouts": rollouts, "generations": generations,
             "model_steps": steps, "best_predicted_cost": float(best_cost),
@@ -219,8 +235,34 @@ class CycleSearch:
             "zero_predicted_heading_change": reference_heading, "contexts": len(contexts),
             "heading_cost": float(self._turning(np.array([best_heading]),
                                                 reference_heading)[0]),
-            "episode": episode,
+            "episode": episode, **entry,
             "planning_s": time.perf_counter() - started})
+
+    def _entered(self, context: Episode, leaders: list[tuple[np.ndarray, float, float]]
+                 ) -> tuple[tuple[np.ndarray, float, float], dict[str, Any]]:
+        """Of ``leaders`` ((vector, predicted cost, heading change) each), the one of least cost
+        whose entry from rest is not predicted to fall (``entry_factor``), or, if every one's
+        is, the least cost's; and what was predicted. The best is tried alone first: most
+        plans enter their cycle without a fall, and an entry costs about three steady decodes."""
+        ranked = sorted((leader for leader in leaders if np.isfinite(leader[1])),
+                        key=lambda leader: leader[1])
+        predicted: list[float] = []
+        for batch in (ranked[:1], ranked[1:]):
+            if not batch:
+                continue
+            entries = self.predictor.predict_entries(
+                context, [self.parameters.coords(x) for x, _, _ in batch])
+            for leader, states in zip(batch, entries, strict=True):
+                with np.errstate(all="ignore"):
+                    cost = float(np.mean(self.objective(states)))
+                predicted.append(cost if np.isfinite(cost) else math.inf)
+                if predicted[-1] <= self.entry_factor * leader[1]:
+                    return leader, {"entry_checked": True, "entry_predicted_cost": cost,
+                                    "entries_predicted": len(predicted),
+                                    "entry_falls_predicted": len(predicted) - 1}
+        return ranked[0], {"entry_checked": True, "entry_predicted_cost": predicted[0],
+                           "entries_predicted": len(predicted),
+                           "entry_falls_predicted": len(predicted)}
 
     def _strategy(self, x0: np.ndarray, rng: np.random.Generator) -> Any:
         """The method's sampler from ``x0``, drawing from ``rng``: ``ask()`` a generation's
@@ -282,7 +324,8 @@ class CycleSearch:
             "rollout_cycles": self.rollout_cycles, "sigma0": SIGMA0,
             **({"elite_fraction": ELITE_FRACTION, "smoothing": CEM_SMOOTHING,
                 "min_sigma": CEM_MIN_SIGMA} if self.method == "cem" else {}),
-            "out_of_range_cost": self.out_of_range_cost, "objective": self.objective.describe(),
+            "out_of_range_cost": self.out_of_range_cost, "entry_factor": self.entry_factor,
+            "objective": self.objective.describe(),
             "heading": None if self.heading is None else self.heading.describe(),
             "predictor": (self.predictor.describe() if hasattr(self.predictor, "describe")
                           else {"kind": type(self.predictor).__name__}),

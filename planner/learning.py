@@ -76,7 +76,7 @@ from planner.episode import Episode
 from planner.exceptions import JobStopped, LearningError, PredictionDivergedError, TempoError
 from planner.generator import MotionGenerator
 from planner.objective import HeadingChangeCost
-from planner.physics_predictor import PhysicsPredictor, runner_decoder
+from planner.physics_predictor import PhysicsPredictor, runner_decoder, runner_entry_decoder
 from planner.plan import Plan
 from planner.predictor import Predictor
 from planner.report import BASELINE_KIND, CYCLE_RUNS, budget, gamma
@@ -589,7 +589,8 @@ class LearningLoop:
                 for k, r in enumerate(self.state.runs) if r["kind"] == "episode"]
         runs = [run for run in [*runs, (sensor_log, episode)] if run[1] is not None]
         predictor = self.config.make_predictor(self.command_period).fit(
-            runs[-self.config.physics_runs:], runner_decoder(self.runner, self.subspace))
+            runs[-self.config.physics_runs:], runner_decoder(self.runner, self.subspace),
+            runner_entry_decoder(self.runner, self.subspace))
         summary["identification_s"] = predictor.fit_info["identification_s"]
         summary["identified"] = predictor.model.parameters.to_dict()
         return predictor
@@ -645,7 +646,7 @@ class LearningLoop:
                              out_of_range_cost=config.out_of_range_cost,
                              heading=(HeadingChangeCost(config.heading_weight)
                                       if config.heading_weight > 0 else None),
-                             seed=config.seed + index)
+                             entry_factor=config.cycle_entry_factor, seed=config.seed + index)
         start = None
         if self.state.plan_from is not None:
             previous = self.store.plan(self.state.plan_from).metadata

@@ -50,7 +50,7 @@ from planner.predictor import Predictor
 from sim.model import ServoGains
 
 if TYPE_CHECKING:
-    from planner.runner import Runner
+    from planner.runner import Runner, RunTargets
 
 Decoder = Callable[[np.ndarray], np.ndarray]
 """(L, n) cycle coordinates → (L, 25) joint targets, rad, canonical order, as commanded."""
@@ -71,15 +71,30 @@ def runner_decoder(runner: Runner, subspace: ActionSubspace) -> Decoder:
     the cycle's (so that a balance filter, which looks ahead and behind, sees it between
     copies of itself, as in the repeated cycles of an episode); the filter solves that cycle's
     rows alone (``run_targets``'s ``balanced_cycle``)."""
+    return _run_decoder(runner, subspace, lambda t: slice(t.cycle_start + t.cycle_length,
+                                                          t.cycle_start + 2 * t.cycle_length),
+                        n_cycles=3, balanced_cycle=1)
+
+
+def runner_entry_decoder(runner: Runner, subspace: ActionSubspace) -> Decoder:
+    """Decode how ``runner`` enters a cycle in ``subspace`` from rest: the (C + L, 25) targets
+    of a run's hold, its blend into the cycle's first posture and its first cycle (of a run of
+    two, so that the filter looks ahead into the second), the filter solving all of them."""
+    return _run_decoder(runner, subspace, lambda t: slice(0, t.cycle_start + t.cycle_length),
+                        n_cycles=2, balanced_cycle=0, from_start=True)
+
+
+def _run_decoder(runner: Runner, subspace: ActionSubspace,
+                 kept: Callable[[RunTargets], slice], **run: Any) -> Decoder:
+    """A cycle's run in ``subspace`` (``Runner.joint_targets`` with ``run``), its rows
+    ``kept``."""
     names = tuple(subspace.model.joint_names)
 
     def decode(coords: np.ndarray) -> np.ndarray:
         coords = np.asarray(coords, dtype=float)
         targets = runner.joint_targets(names, subspace.to_joints(coords),
-                                       runner.cycle_contacts(coords), n_cycles=3,
-                                       balanced_cycle=1)
-        start = targets.cycle_start + targets.cycle_length
-        return targets.targets[start:start + targets.cycle_length]
+                                       runner.cycle_contacts(coords), **run)
+        return targets.targets[kept(targets)]
 
     return decode
 
@@ -95,6 +110,8 @@ class PhysicsPredictor:
     it tilted by this angle four ways (``ENSEMBLE_TILT``); 0: the estimated state alone.
     decode_workers: processes the candidates of a prediction are decoded on
     (``planner.decode_pool``; default: the CPUs available).
+    After ``fit``, ``decode`` turns a cycle into the targets of a steady cycle and
+    ``decode_entry`` (if given) into those of a run's entry into it (``runner_entry_decoder``).
     """
 
     kind = "physics"
@@ -110,6 +127,7 @@ class PhysicsPredictor:
         self.identify = identify
         self.identification: Identification | None = None
         self.decode: Decoder | None = None
+        self.decode_entry: Decoder | None = None
         self.decode_pool = DecodePool(decode_workers)
         self.logs: list[tuple[SensorLog, np.ndarray]] = []
         self.fit_info: dict[str, Any] = {}
@@ -133,19 +151,21 @@ class PhysicsPredictor:
         return self.decode is not None and bool(self.logs)
 
     # ---------------------------------------------------------------- fitting
-    def fit(self, runs: Sequence[tuple[SensorLog, Episode]], decode: Decoder) -> PhysicsPredictor:
+    def fit(self, runs: Sequence[tuple[SensorLog, Episode]], decode: Decoder,
+            decode_entry: Decoder | None = None) -> PhysicsPredictor:
         """Fit on recorded runs, each (log, episode): the log with the runner's ``cycle_start``
         and ``cycle_length`` in its metadata, the episode its ``planner.runner.cycle_episode``
         (``actions[t]``: the coordinates of row ``cycle_start + t + 1``), which ends where the
         robot fell, as the rows used do. Identifies the parameters (``identify``), then fits
         the residual on every recorded cycle. ``decode``: how cycles become targets
-        (``runner_decoder``)."""
+        (``runner_decoder``); ``decode_entry``: how a run enters them from rest
+        (``runner_entry_decoder``; None: ``predict_entries`` cannot)."""
         if not runs:
             raise InvalidEpisodeError("no runs to fit the physics predictor on")
         self.logs = []
         for k, (log, episode) in enumerate(runs):
             self.add_run(log, episode, k)
-        self.decode = decode
+        self.decode, self.decode_entry = decode, decode_entry
         started = time.perf_counter()
         if self.identify:
             self.identification = Identifier(self.model, self.identification_options).identify(
@@ -236,15 +256,36 @@ class PhysicsPredictor:
         return [self.predict_targets(log, row, decoded, context, cycles)
                 for (log, _, row), context in zip(located, contexts, strict=True)]
 
+    def predict_entries(self, context: Episode, cycles: Sequence[np.ndarray]
+                        ) -> list[np.ndarray]:
+        """``EntryCyclePredictor``: K × (L_k, S) predicted readings over each candidate's first
+        cycle as a run enters it from rest (``decode_entry``: the hold, the blend into its
+        first posture, then the cycle), from the robot at rest at home at the start of the
+        latest run fitted on, in the columns of ``context.states``; the physics alone."""
+        self.require_fitted()
+        if self.decode_entry is None:
+            raise NotFittedError("the physics predictor was fitted without decode_entry: it "
+                                 "cannot predict how a run enters a cycle")
+        cycles = [np.asarray(c, dtype=float) for c in cycles]
+        log = self.logs[-1][0]
+        entries = self.decode_pool.map(self.decode_entry, cycles)
+        # the run's first command (home, the hold's) is the log's first row's
+        predicted = self.predict_targets(log, 0, [e[1:] for e in entries],
+                                         width=context.states.shape[1])
+        return [p[len(p) - len(c):] for p, c in zip(predicted, cycles, strict=True)]
+
     def predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
                         context: Episode | None = None,
-                        cycles: Sequence[np.ndarray] | None = None) -> list[np.ndarray]:
+                        cycles: Sequence[np.ndarray] | None = None,
+                        width: int | None = None) -> list[np.ndarray]:
         """The readings after each of K (L_k, 25) target sequences sent after ``log``'s row
         ``row``; with a residual, ``context`` and the (L_k, n) ``cycles`` the targets decode
-        (the residual's actions)."""
+        (the residual's actions). ``width``: the reading columns kept (default: the context's,
+        else the gyro's)."""
         if not targets:
             return []
-        width = GYRO_COLUMNS if context is None else context.states.shape[1]
+        if width is None:
+            width = GYRO_COLUMNS if context is None else context.states.shape[1]
         model = self.model
         state = model.estimate_state(log, row)
         starts = np.array([model.initial_state(s) for s in self._ensemble(state)])

@@ -211,14 +211,15 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
                 command_period: float, hold_duration: float,
                 transition_duration: float, balance: BalanceFilter | None = None,
                 cycle_contacts: np.ndarray | None = None,
-                balanced_cycle: int | None = None) -> RunTargets:
+                balanced_cycle: int | None = None, from_start: bool = False) -> RunTargets:
     """Home (held), a blend into the cycle's first posture, then the (L, m) cycle n times;
     joints not in ``joint_names`` hold the home pose. With ``balance`` the whole run is passed
     through that filter, with ``cycle_contacts`` ((L, 2) bool, the soles on the floor at the
     cycle's rows, if known; both at home, the first row's in the blend toward it: a blend into
     a posture on one sole, filtered as if on both, can fall). ``balanced_cycle``: the filter
     solves only that cycle's rows (0 … n − 1; the whole run is planned as without it), the
-    others are left as commanded: for a caller that keeps that cycle alone.
+    others are left as commanded: for a caller that keeps that cycle alone; with
+    ``from_start``, every row from the run's start through that cycle (the entry into it).
 
     The robot starts the run at rest at home (settled or reset there). Through the filter the
     hold is twice ``hold_duration``: the filter's correction of the held pose is phased in with
@@ -244,7 +245,7 @@ def run_targets(joint_names: tuple[str, ...], cycle_q: np.ndarray, n_cycles: int
             np.tile(cycle_contacts, (n_cycles, 1))])
         start = len(hold) + len(blend)
         rows = (None if balanced_cycle is None else
-                slice(start + balanced_cycle * len(cycle),
+                slice(0 if from_start else start + balanced_cycle * len(cycle),
                       start + (balanced_cycle + 1) * len(cycle)))
         targets = balance(targets, 1.0 / command_period, contacts, rows).q
         lean = len(hold) - still
@@ -381,18 +382,19 @@ class Runner:
                       cycle_contacts: np.ndarray | None = None,
                       n_cycles: int | None = None,
                       transition_duration: float | None = None,
-                      balanced_cycle: int | None = None) -> RunTargets:
+                      balanced_cycle: int | None = None, from_start: bool = False
+                      ) -> RunTargets:
         """``run_targets`` of an (L, m) joint cycle, rad, repeated ``n_cycles`` times (default
         ``config.cycles_per_episode``), blending from home over ``transition_duration`` s
-        (default ``config.transition_duration``); ``cycle_contacts`` and ``balanced_cycle`` as
-        ``run_targets``'s."""
+        (default ``config.transition_duration``); ``cycle_contacts``, ``balanced_cycle`` and
+        ``from_start`` as ``run_targets``'s."""
         config = self.config
         return run_targets(joint_names, cycle_q,
                            config.cycles_per_episode if n_cycles is None else n_cycles,
                            self.command_period, config.hold_duration,
                            config.transition_duration if transition_duration is None
                            else transition_duration, self.balance_filter, cycle_contacts,
-                           balanced_cycle)
+                           balanced_cycle, from_start)
 
     def coords_targets(self, subspace: ActionSubspace, coords: np.ndarray,
                        explored: np.ndarray | None = None,

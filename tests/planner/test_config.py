@@ -29,7 +29,8 @@ SAVED = json.loads("""{"mode": "full", "predictor": "narx",
 NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
                   "search": "greedy", "cycle_population": 12, "cycle_generations": 20,
                   "cycle_rate_knots": 4, "cycle_offset_knots": 4, "cycle_rollout_cycles": 2,
-                  "cycle_rollout_starts": 1, "heading_weight": 0.0, "physics_residual": "none",
+                  "cycle_rollout_starts": 1, "cycle_entry_factor": None, "heading_weight": 0.0,
+                  "physics_residual": "none",
                   "physics_coarse": True, "physics_runs": 3,
                   "identification_options": {}}
 """Settings added since ``SAVED`` was written, as a checkpoint reads them: at their defaults,
@@ -98,6 +99,7 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
     assert config.to_dict() == read
     assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
         "tempo": "natural", "search": "cma", "cycle_rollout_starts": 3,
+        "cycle_entry_factor": 4.0,
         "mode": "phase", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,

@@ -183,6 +183,62 @@ def test_a_candidate_is_judged_by_its_mean_cost_over_the_contexts(curve):
         search.plan([], 0.01)
 
 
+class FallsWhenEnteredFast(KnownMinimum):
+    """An ``EntryCyclePredictor``: steady cycles cost 1 + the ``KnownMinimum``'s squares (least
+    at ``best_steps`` commands), and entering one from rest costs 1 where it has at least
+    ``safe_steps`` commands and 25 (a fall) where it has fewer (all of them: ``safe_steps``
+    None)."""
+
+    def __init__(self, base_r, best_steps: int, safe_steps: int | None) -> None:
+        super().__init__(base_r, best_steps, 0.0)
+        self.safe_steps = safe_steps
+        self.entries = 0
+
+    def predict_cycles(self, context, cycles):
+        return [np.column_stack([np.sqrt(1 + p[:, 0] ** 2), p[:, 1:]])
+                for p in super().predict_cycles(context, cycles)]
+
+    def predict_entries(self, context, cycles):
+        self.entries += len(cycles)
+        return [np.tile([1.0 if self.safe_steps is not None and len(c) >= self.safe_steps
+                         else 5.0, 0.0, 0.0], (len(c), 1)) for c in cycles]
+
+
+def test_a_plan_predicted_to_fall_on_entering_its_cycle_gives_way_to_a_leader_that_does_not(
+        curve):
+    """The steady best has 60 commands, but entered from rest a cycle under 75 falls: with
+    the entry checked the plan is the best of the search's leaders that does not (the zero
+    vector has the nominal 80), each entry predicted once; where every entry falls, the
+    steady best is kept and said to fall."""
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 80, 120, rate_knots=0)
+    context = Episode(np.zeros((5, 3)), np.tile(base[:1], (5, 1)))
+
+    def plan(safe_steps, entry_factor):
+        model = FallsWhenEnteredFast(lambda phi: curve.g(phi)[:, 0], 60, safe_steps)
+        search = CycleSearch(model, parameters, GyroObjective(), curve.to_joints,
+                             curve.joint_names, population=8, generations=15,
+                             rollout_cycles=1, entry_factor=entry_factor, seed=0)
+        return search.plan(context, 0.01), model
+
+    unchecked, model = plan(75, None)
+    assert abs(unchecked.n_steps - 60) <= 1 and model.entries == 0
+    assert unchecked.metadata["entry_checked"] is False
+    checked, model = plan(75, 4.0)
+    meta = checked.metadata
+    assert 75 <= checked.n_steps <= 80 and meta["entry_checked"] is True
+    assert meta["entry_predicted_cost"] == pytest.approx(1.0)
+    # the leaders: the zero vector (the start) and the best of each of 15 generations
+    assert meta["entry_falls_predicted"] >= 1 and model.entries == 1 + 15
+    assert meta["entries_predicted"] == meta["entry_falls_predicted"] + 1
+    falls, model = plan(None, 4.0)
+    assert falls.n_steps == unchecked.n_steps and model.entries == 1 + 15
+    assert falls.metadata["entry_falls_predicted"] == falls.metadata["entries_predicted"] == 16
+    with pytest.raises(SearchSpaceError, match="entry_factor is 0"):
+        CycleSearch(model, parameters, GyroObjective(), curve.to_joints, curve.joint_names,
+                    entry_factor=0.0)
+
+
 def _minimise(x0, cost, *, population=16, generations=60, seed=0):
     """CrossEntropy on [−1, 1]^d from ``x0``: every candidate it asked for, and its mean."""
     dim = len(x0)

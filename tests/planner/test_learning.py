@@ -420,6 +420,10 @@ def test_a_physics_cycle_search_job_resumes_with_identical_results(gentle, tmp_p
                 "cycle_generations": 2, "episodes_per_scale": 3}
     loop = _loop(gentle, tmp_path / "whole", **settings)
     whole = loop.run(progress=False).runs
+    # a trusted plan's entry from rest is predicted (the gentle sway does not fall there)
+    plans = [loop.store.plan(k).metadata for k in (0, 1)]
+    assert any(p["entry_checked"] for p in plans)
+    assert all(p["entry_falls_predicted"] == 0 for p in plans if p["entry_checked"])
     # every predictor's decoding workers have stopped (DecodePool forks 2 on this machine)
     assert loop.predictor.decode_pool.parallel and multiprocessing.active_children() == []
     _loop(gentle, tmp_path / "parts", **settings).run(progress=False, max_runs=2)

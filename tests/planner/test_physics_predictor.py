@@ -10,7 +10,7 @@ from hoap2_description.walk import slice_log
 from planner.config import LearningConfig
 from planner.exceptions import InvalidEpisodeError, LearningError, NotFittedError
 from planner.physics_model import PhysicsModel, PhysicsParameters
-from planner.physics_predictor import PhysicsPredictor, runner_decoder
+from planner.physics_predictor import PhysicsPredictor, runner_decoder, runner_entry_decoder
 
 CYCLES = 4  # the runs' cycles (the conftest's reference_gait_runs)
 
@@ -60,6 +60,28 @@ def test_decoder_gives_the_runners_targets(nominal):
     decoded = runner_decoder(nominal.runner, run.subspace)(run.coords)
     start = run.log.metadata["cycle_start"]
     assert np.allclose(decoded, run.log.q_cmd[start:start + len(run.coords)])
+
+
+def test_entries_predict_the_recorded_first_cycle_entered_from_rest(nominal):
+    """``predict_entries``: the run's hold, blend and first cycle (``runner_entry_decoder``,
+    the runner's commands) rolled out from rest predict the first cycle's gyro as the
+    cycles' predictions do theirs; without ``decode_entry`` it cannot."""
+    run = nominal.runs[1]
+    start, length = run.log.metadata["cycle_start"], run.log.metadata["cycle_length"]
+    entry = runner_entry_decoder(nominal.runner, run.subspace)(run.coords)
+    np.testing.assert_array_equal(entry, run.log.q_cmd[:start + length])
+    predictor = PhysicsPredictor(PhysicsModel(), identify=False).fit(
+        [(r.log, r.episode) for r in nominal.runs],
+        runner_decoder(nominal.runner, run.subspace), runner_entry_decoder(nominal.runner,
+                                                                           run.subspace))
+    predicted = predictor.predict_entries(run.episode, [run.coords, run.coords[::2].copy()])
+    width = run.episode.states.shape[1]  # the context's columns
+    assert [p.shape for p in predicted] == [(length, width), (len(run.coords[::2]), width)]
+    measured = run.log.gyro[start:start + length]
+    error = np.sqrt(np.mean((predicted[0][:, :3] - measured) ** 2, axis=0))
+    assert np.all(error < 0.5 * np.sqrt(np.mean(measured**2, axis=0)))
+    with pytest.raises(NotFittedError, match="decode_entry"):
+        fitted(nominal.runs, nominal.runner).predict_entries(run.episode, [run.coords])
 
 
 def test_predictions_from_several_contexts_decode_each_candidate_once(nominal):

@@ -80,6 +80,25 @@ def test_a_run_balanced_in_one_cycle_has_that_cycle_of_the_whole_balanced_run():
         run_targets(WALKING_JOINTS, cycle, 3, 0.01, 0.2, 0.3, balance, balanced_cycle=3)
 
 
+def test_a_run_balanced_from_its_start_has_the_whole_balanced_runs_entry():
+    """``from_start``: the hold, the blend and the cycle are solved as in the whole run
+    (the entry into the cycle, ``runner_entry_decoder``), the cycles after left as
+    commanded."""
+    from planner.balance import BalanceFilter
+
+    cycle = np.tile(home_pose()[index_of(list(WALKING_JOINTS))], (40, 1))
+    cycle[:, [2, 8]] += 0.1 * np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False))[:, None]
+    balance = BalanceFilter()
+    whole = run_targets(WALKING_JOINTS, cycle, 2, 0.01, 0.2, 0.3, balance)
+    entry = run_targets(WALKING_JOINTS, cycle, 2, 0.01, 0.2, 0.3, balance, balanced_cycle=0,
+                        from_start=True)
+    unbalanced = run_targets(WALKING_JOINTS, cycle, 2, 0.01, 0.2, 0.3)
+    end = whole.cycle_start + 40
+    np.testing.assert_array_equal(entry.targets[:end], whole.targets[:end])
+    assert np.abs(entry.targets[20:end] - unbalanced.targets[:end - 20]).max() > 1e-3
+    np.testing.assert_array_equal(entry.targets[end:], unbalanced.targets[end - 20:])
+
+
 def test_a_balanced_run_leans_into_the_filters_held_pose_then_stands_still():
     """The robot starts at home; through the filter the held pose is not home, so the run
     leans into it over one hold_duration and then holds it for another, the stance."""
