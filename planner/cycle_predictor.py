@@ -55,9 +55,9 @@ class MultiContextCyclePredictor(CyclePredictor, Protocol):
 ENTRY_FACTOR = 4.0
 """A plan whose first cycle, entered from rest, is predicted at more than this many times its
 steady cost falls there in the model. On CMU 07_01 at 1.0 (sim-gap:0, 3, 4, 5: the commands
-of 22 recorded runs replayed from rest in the model identified on the three runs before each)
-the runs that fell 0.4–0.7 s into their first cycle are predicted at first-cycle Γ 17–25, those
-that did not at 0.7–4.8, against steady costs of 1.5–3
+of 20 recorded runs replayed from the opening stance in the model identified on the three
+runs before each), the 9 runs that fell 0.4–0.7 s into their first cycle are predicted at
+first-cycle Γ 17–31, the 11 others at 0.7–4.8, where a standing run measures Γ 1–3
 (docs/experiments/2026-12-18-cycle-entry.md)."""
 
 
