@@ -243,7 +243,7 @@ class CycleSearch:
         """Of ``leaders`` ((vector, predicted cost, heading change) each), the one of least cost
         whose entry from rest is not predicted to fall (``entry_factor``), or, if every one's
         is, the least cost's; and what was predicted. The best is tried alone first: most
-        plans enter their cycle without a fall, and an entry costs about three steady decodes."""
+        plans enter their cycle without a fall, and an entry costs about two steady decodes."""
         ranked = sorted((leader for leader in leaders if np.isfinite(leader[1])),
                         key=lambda leader: leader[1])
         predicted: list[float] = []
