@@ -19,7 +19,12 @@ rest of the body does, and corrects the legs so that, frame by frame:
    ``contact_height`` of the floor) is in stance and held flat where it landed; a lift shorter
    than ``min_swing`` is contact noise and the foot stays planted; in swing the sole follows the
    motion, moved smoothly from where it lifted off to where it will land, never below the
-   floor.
+   floor. A motion scaled down lifts its soles less: one that never rises ``contact_height``
+   would stay planted all the run while the other sole stepped on, and the legs would split a
+   step further apart each cycle. So a sole that rises less than ``contact_height /
+   low_lift_share`` while the motion moves it on is judged by its own lift instead (down below
+   ``low_lift_share`` of it) and lifted that high in its swing, where the motion's few
+   millimetres would drag it.
 3. **Where the centre of mass goes**: its zero-moment point should follow the support soles
    (``hoap2_description.support.support_path``); the linear-inverted-pendulum path of that ZMP
    (``hoap2_description.support.com_path``) is the horizontal target. The CoM height is the
@@ -56,6 +61,11 @@ MAX_ZMP_CORRECTION = 0.05
 """m: a larger ZMP error (a frame with almost no load, whose ZMP is ill-defined) is clipped."""
 ZMP_ERROR_SMOOTHING = 0.03
 """s: σ of the Gaussian that smooths the ZMP error before it corrects the reference."""
+LOW_LIFT_MIN_TRAVEL = 0.02
+"""m: a sole that lifts less than ``contact_height`` (``BalanceOptions.low_lift_share``) steps
+only if the motion moves it this far over the run (in the odometry's world, either axis):
+the knee bends of a sway lift a sole 3–6 mm and move it 3–6 mm, CMU 07_01 scaled to 0.5–0.7
+moves its low soles 16–25 cm over four cycles."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +76,16 @@ class BalanceOptions:
     min_swing: s, a lift shorter than this is noise: the foot stays planted.
     min_clearance: m, the least height of a swinging sole at mid-swing (a half sine over the
         swing; 0: the motion's own height, never below the floor).
+    low_lift_share: judging contacts from heights, a sole whose highest point in the run is
+        between ``low_lift_share · contact_height`` and ``contact_height / low_lift_share`` is
+        down below ``low_lift_share`` of that point instead of below ``contact_height``, and
+        swings at least ``contact_height / low_lift_share`` high at mid-swing, if the motion
+        moves it somewhere (``LOW_LIFT_MIN_TRAVEL``); 0: the ``contact_height`` rule alone.
+        CMU 07_01 at scale 0.7 lifts its left sole 4.4 mm: judged down throughout, that sole
+        stayed planted while the right stepped on, and the soles split 3.4 cm further apart
+        each cycle; swung at its own 4 mm it drags, and half the runs fell
+        (docs/experiments/2026-12-18-low-lifts.md). A lower peak is the floor's noise, and
+        the sole stays planted.
     zmp_smoothing: s, σ of the Gaussian that smooths the support path (the ZMP reference).
     com_height_smoothing: s, σ of the low-pass of the CoM height (0: the motion's own height).
     heading_smoothing: s, σ of the low-pass of the trunk's heading (0: the motion's own).
@@ -85,6 +105,7 @@ class BalanceOptions:
     contact_height: float = 0.005
     min_swing: float = 0.05
     min_clearance: float = 0.0
+    low_lift_share: float = 0.5
     zmp_smoothing: float = 0.1
     com_height_smoothing: float = 0.05
     heading_smoothing: float = 0.2
@@ -114,6 +135,9 @@ class BalanceOptions:
                                    "expected an int")
         if self.contact_height <= 0 or self.iterations < 1:
             raise BalanceError("BalanceOptions.contact_height must be > 0 and iterations >= 1")
+        if self.low_lift_share >= 1:
+            raise BalanceError(f"BalanceOptions.low_lift_share is {self.low_lift_share!r}, "
+                               "expected 0 (off) or a share in (0, 1)")
 
 
 @dataclass(frozen=True)
@@ -299,7 +323,7 @@ class BalanceFilter:
         o = self.options
         odometry = self.odometry(targets, rate, contacts)
         soles, stance = plant_feet(odometry, o.contact_height, round(o.min_swing * rate),
-                                   o.min_clearance, contacts)
+                                   o.min_clearance, contacts, o.low_lift_share)
         zmp = support_path(soles[:, :, :3, 3], stance, rate, o.zmp_smoothing)
         com = odometry.com
         height = float(np.mean(com[:, 2]))
@@ -425,18 +449,28 @@ def flight_as_double_support(contacts: np.ndarray) -> np.ndarray:
 
 
 def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int,
-               min_clearance: float = 0.0, contacts: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
+               min_clearance: float = 0.0, contacts: np.ndarray | None = None,
+               low_lift_share: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """((T, 2, 4, 4) sole poses, (T, 2) stance) from the odometry's soles: planted flat where
     they land, swings moved smoothly from lift-off to landing (module docstring, step 2).
-    ``contacts``: (T, 2) bool soles on the floor, if known (else below ``contact_height``)."""
+    ``contacts``: (T, 2) bool soles on the floor, if known (else below ``contact_height``, or
+    for a low lift by ``low_lift_share``: ``BalanceOptions``)."""
     import pinocchio
 
     soles = odometry.soles
     planted = soles.copy()
     stance = np.zeros(soles.shape[:2], dtype=bool)
     for s in range(2):
-        down = soles[:, s, 2, 3] < contact_height if contacts is None else contacts[:, s]
+        height = soles[:, s, 2, 3]
+        limit, swing_height = contact_height, min_clearance
+        if contacts is None and low_lift_share > 0:
+            peak = float(height.max())
+            travel = float(np.ptp(soles[:, s, :2, 3], axis=0).max())
+            if (low_lift_share * contact_height <= peak < contact_height / low_lift_share
+                    and travel >= LOW_LIFT_MIN_TRAVEL):
+                limit = low_lift_share * peak
+                swing_height = max(min_clearance, contact_height / low_lift_share)
+        down = height < limit if contacts is None else contacts[:, s]
         low = down | (odometry.support == s)
         stance[:, s] = drop_short_runs(low, value=False, min_run=max(min_swing_frames, 1))
         segments = runs(stance[:, s])
@@ -457,7 +491,7 @@ def plant_feet(odometry: Odometry, contact_height: float, min_swing_frames: int,
             lift, land = lift or land, land or lift
             if lift is None:  # never in stance: the motion's own sole path
                 continue
-            clearance = min_clearance * np.sin(np.pi * (np.arange(stop - start) + 1)
+            clearance = swing_height * np.sin(np.pi * (np.arange(stop - start) + 1)
                                                / (stop - start + 1))
             for w, t, least in zip(minimum_jerk_profile(stop - start), range(start, stop),
                                    clearance, strict=True):

@@ -14,9 +14,9 @@ A run is written to ``runs/NNN.partial`` and renamed, and then committed by rewr
 ``state.json`` atomically: a run killed while saving is ignored and redone.
 
 A checkpoint resumes only the job that made it: the same settings (a setting added to
-``LearningConfig`` since it was written counts at its default) and the same identity (the
-source motion's content hash, the robot, the eigenpose dimensions and embedding); anything
-else is refused, naming what differs. A checkpoint written before identities were recorded is
+``LearningConfig`` since it was written counts as the loop ran before it existed:
+``LearningConfig.completed``) and the same identity (the source motion's content hash, the
+robot, the eigenpose dimensions and embedding); anything else is refused, naming what differs. A checkpoint written before identities were recorded is
 refused too (its settings may match while its motion does not, and that cannot be told).
 ``CheckpointStore.clear`` removes a checkpoint to start over.
 """
@@ -203,7 +203,7 @@ class CheckpointStore:
         # A setting added since the checkpoint was written takes the value the loop ran with
         # before it existed, so a checkpoint of the same job still resumes under a newer
         # LearningConfig, and one whose job ran otherwise than today's default is refused.
-        recorded = _with_defaults(saved.get("config", {}))
+        recorded = LearningConfig.completed(saved.get("config", {}))
         if recorded != settings:
             differences.append("different settings (" + ", ".join(
                 _differences("", recorded, settings)) + ")")

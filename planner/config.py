@@ -54,6 +54,10 @@ BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
 """Settings whose default is not how the loop ran before they existed: a saved configuration
 that lacks one was written then, with the tempo unbounded, the greedy search, the whole-cycle
 search's rollouts from one start and no check of a plan's entry from rest."""
+BALANCE_OPTIONS_BEFORE_THEY_EXISTED: dict[str, Any] = {"low_lift_share": 0.0}
+"""``BalanceOptions`` likewise: a saved ``balance_options`` that lacks one ran the filter
+without it. A configuration records each of them in its ``balance_options`` (the filter's
+default unless given), so that a saved one that lacks it was written before it existed."""
 
 
 @dataclass(frozen=True)
@@ -305,6 +309,10 @@ class LearningConfig:
             raise LearningError(f"LearningConfig.balance_options has unknown settings "
                                 f"{unknown}; expected some of {sorted(known)}")
         BalanceOptions(**self.balance_options)  # validates the values now, not at a run
+        defaults = BalanceOptions()
+        object.__setattr__(self, "balance_options", {
+            **{name: getattr(defaults, name) for name in BALANCE_OPTIONS_BEFORE_THEY_EXISTED},
+            **self.balance_options})
         if self.predictor == "physics" and self.search == "greedy":
             raise LearningError('LearningConfig.predictor "physics" predicts whole cycles: it '
                                 'needs search "cma" (--search cma) or "cem"; the greedy search '
@@ -364,6 +372,18 @@ class LearningConfig:
         """What a saved configuration meant by each setting it lacks: the default, or the
         value of ``BEFORE_THEY_EXISTED``."""
         return {**cls().to_dict(), **BEFORE_THEY_EXISTED}
+
+    @classmethod
+    def completed(cls, saved: dict[str, Any]) -> dict[str, Any]:
+        """A saved configuration with the settings it lacks as ``saved_defaults`` gives them,
+        and the ``balance_options`` it lacks as ``BALANCE_OPTIONS_BEFORE_THEY_EXISTED`` does
+        (its unknown or invalid settings left as they are)."""
+        completed = {**{k: v for k, v in cls.saved_defaults().items() if k not in saved},
+                     **saved}
+        options = saved.get("balance_options", {})
+        if isinstance(options, dict):
+            completed["balance_options"] = {**BALANCE_OPTIONS_BEFORE_THEY_EXISTED, **options}
+        return completed
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> LearningConfig:

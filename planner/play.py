@@ -67,12 +67,14 @@ class PlayResult:
 
 def learning_settings(plan_path: Path) -> LearningConfig:
     """The settings of the learning run that wrote ``plan_path``: its ``report.json``'s
-    ``config`` if there is one beside it, else the defaults."""
+    ``config`` if there is one beside it (``LearningConfig.completed``: an older report's
+    plan plays as it ran), else the defaults."""
     report = plan_path.with_name("report.json")
     if not report.exists():
         return LearningConfig()
     try:
-        return LearningConfig.from_dict(json.loads(report.read_text())["config"])
+        return LearningConfig.from_dict(
+            LearningConfig.completed(json.loads(report.read_text())["config"]))
     except (json.JSONDecodeError, KeyError, TypeError) as exc:
         raise InvalidPlanError(f"{report}: expected hoap2-learn's report.json with its "
                                f"'config' ({exc!r})") from None

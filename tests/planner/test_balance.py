@@ -157,6 +157,70 @@ def test_planted_feet_hold_still_and_swings_join_their_landings():
                                left[~np.isin(np.arange(n), swing)])
 
 
+def test_a_sole_that_lifts_less_than_the_contact_height_swings_by_its_own_lift():
+    n = 60
+    lift = np.sin(np.linspace(0, np.pi, 22)[1:-1])  # a 20-frame lift, peak 1 at frame 40
+    slide = 0.05 * np.clip((np.arange(n) - 30) / 20, 0, 1)
+
+    def planted(peak: float, share: float, travel: float = 1.0):
+        heights = np.zeros(n)
+        heights[30:50] = peak * lift
+        return plant_feet(_odometry_of(heights, travel * slide), 0.005, 5, 0.0, None, share)
+
+    # 4 mm, judged by the 5 mm rule alone: down throughout, held where it stood
+    soles, stance = planted(0.004, 0.0)
+    assert stance[:, 0].all()
+    np.testing.assert_allclose(soles[:, 0, 0, 3], 0.0)
+    # judged by its own lift: in swing above 2 mm, stepping to where it lands, lifted to 10 mm
+    soles, stance = planted(0.004, 0.5)
+    swing = np.flatnonzero(~stance[:, 0])
+    assert 31 <= swing.min() and swing.max() <= 48 and len(swing) >= 10
+    assert soles[-1, 0, 0, 3] == pytest.approx(slide[swing.max() + 1])
+    assert soles[-1, 0, 0, 3] > 0.03
+    assert soles[40, 0, 2, 3] >= 0.0099 > soles[swing.min() - 1, 0, 2, 3]
+    assert stance[:, 1].all()
+    # a lift of 10 mm or more is the 5 mm rule's, one under 2.5 mm the floor's noise, and one
+    # that moves the sole 1.5 cm a weight shift: each as the 5 mm rule judges it
+    for peak, travel in ((0.012, 1.0), (0.002, 1.0), (0.004, 0.3)):
+        for share_soles, plain_soles in zip(planted(peak, 0.5, travel),
+                                            planted(peak, 0.0, travel), strict=True):
+            np.testing.assert_array_equal(share_soles, plain_soles)
+
+
+def test_a_walk_scaled_down_until_a_sole_lifts_4_mm_steps_on_both_and_walks(human_walk):
+    """CMU 07_01 at 0.7 lifts its left sole 4.4 mm in the odometry's world: judged down
+    throughout, it stayed planted while the right stepped on (the soles split 3.4 cm further
+    apart each cycle and the robot shuffled on the spot); judged by its own lift, both soles
+    step every cycle, the cycles repeat, and the robot walks forward."""
+    from planner.pipeline import MOCAP_LEARNING
+    from planner.runner import Runner
+
+    raw = scaled_run(human_walk, 0.7, 4)
+    cycle, start = raw.cycle_length, raw.cycle_start
+    ends = start + cycle * np.arange(1, 4) - 1  # the last cycle's swing lands after the run
+
+    def balanced(share: float):
+        run = BalanceFilter(BalanceOptions(low_lift_share=share))(raw.targets, 100.0)
+        # the left sole's place against the right's as each cycle ends
+        return run, run.soles[ends, 0, :2, 3] - run.soles[ends, 1, :2, 3]
+
+    plain, apart = balanced(0.0)
+    assert plain.stance[start:, 0].all()
+    assert np.all(np.diff(apart[:, 0]) < -0.02)
+    ours, apart = balanced(0.5)
+    for k in range(4):
+        rows = slice(start + k * cycle, start + (k + 1) * cycle)
+        assert not ours.stance[rows, 0].all() and not ours.stance[rows, 1].all()
+    np.testing.assert_allclose(apart, np.tile(apart[:1], (3, 1)), atol=1e-3)
+    config = LearningConfig(**MOCAP_LEARNING)
+    runner = Runner(config, human_walk.command_period)
+    coords = scale_coords(human_walk.initial_coords, 0.7)
+    summary = runner.run(runner.coords_targets(human_walk.subspace.scaled(0.7),
+                                               coords)).summary
+    assert not summary["fell"] and summary["stepping"]
+    assert summary["distance"] > 0.15
+
+
 def test_multibody_zmp_matches_the_pendulum_under_a_constant_push():
     """Fixed joints, trunk translating with constant acceleration a: ZMP x = c_x − c_z a / g
     (no rotation, so no angular momentum term); y = c_y; vertical force = m g."""

@@ -138,6 +138,17 @@ def test_a_setting_added_since_the_checkpoint_takes_its_default_and_the_job_resu
     (tmp_path / "cma" / STATE_FILE).write_text(json.dumps(saved))
     with pytest.raises(LearningError, match='search: "greedy" in the checkpoint, "cma" now'):
         _loop(gentle, tmp_path / "cma", **cycle_search).run(progress=False)
+    # nor is the balance filter's low-lift rule what one without its share ran
+    _loop(gentle, tmp_path / "lift").run(progress=False, max_runs=1)
+    saved = json.loads((tmp_path / "lift" / STATE_FILE).read_text())
+    assert saved["config"]["balance_options"] == {"low_lift_share": 0.5}
+    saved["config"]["balance_options"] = {}
+    (tmp_path / "lift" / STATE_FILE).write_text(json.dumps(saved))
+    with pytest.raises(LearningError,
+                       match=r"balance_options\.low_lift_share: 0\.0 in the checkpoint, 0\.5 now"):
+        _loop(gentle, tmp_path / "lift").run(progress=False)
+    _loop(gentle, tmp_path / "lift", balance_options={"low_lift_share": 0.0}).run(
+        progress=False, max_runs=2)
 
 
 def test_a_checkpoint_without_an_identity_is_refused_and_clear_starts_over(gentle, tmp_path):

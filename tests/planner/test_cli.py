@@ -55,7 +55,8 @@ OLD_FLAGS = [
      {'epsilon_phase_rule': 'median', 'out_of_range_cost': 1.0, 'pressure_weight': 1000.0}),
     (['--max-phase-change-factor', '0.05'], {'max_phase_change_factor': 0.05}),
     (['--contacts', 'motion'], {'contacts': 'motion'}),
-    (['--min-clearance', '0.01'], {'balance_options': {'min_clearance': 0.01}}),
+    (['--min-clearance', '0.01'],
+     {'balance_options': {'low_lift_share': 0.5, 'min_clearance': 0.01}}),
     (['--learned-plan', 'last'], {'learned_plan': 'last'}),
     (['--min-step-fraction', '0'], {'min_step_fraction': 0.0}),
     (['--seed', '3'], {'seed': 3}),
@@ -64,7 +65,8 @@ OLD_FLAGS = [
      '--min-clearance', '0.01', '--max-phase-change-factor', '0.05'],
      {'predictor': 'narx', 'epsilon_phase_rule': 'median', 'max_phase_change_factor': 0.05,
       'out_of_range_cost': 1.0, 'pressure_weight': 1000.0, 'target_scale': 0.5, 'scale_ladder': [],
-      'episodes_per_scale': 5, 'start_scale': 0.5, 'balance_options': {'min_clearance': 0.01},
+      'episodes_per_scale': 5, 'start_scale': 0.5,
+      'balance_options': {'low_lift_share': 0.5, 'min_clearance': 0.01},
       'contacts': 'motion'}),
     (['--out', 'o', '--no-plots', '--no-replay', '--json', '--quiet'], {}),
 ]
@@ -182,7 +184,8 @@ def test_balance_is_on_by_default_and_can_be_turned_off(sway_motion, tmp_path, c
     assert config("--predictor-inputs", "polar").predictor_inputs == "polar"
     assert config("--min-step-fraction", "0").min_step_fraction == 0
     chosen = config("side.bvh", "--contacts", "motion", "--min-clearance", "0.01")
-    assert chosen.contacts == "motion" and chosen.balance_options == {"min_clearance": 0.01}
+    assert chosen.contacts == "motion" and chosen.balance_options == {"low_lift_share": 0.5,
+                                                                "min_clearance": 0.01}
     path = sway_motion(0.5).save(tmp_path / "sway.npz")
     main([str(path), "--out", str(tmp_path / "out"), *SHORT, "--balance", "off", "--json"])
     assert json.loads(capsys.readouterr().out)["config"]["balance"] is False

@@ -89,13 +89,14 @@ def test_each_choice_is_one_literal_and_saved_as_its_plain_string():
 
 
 def test_a_config_saved_before_the_split_loads_and_compares_equal():
-    # the resume check fills in the settings added since as saved_defaults gives them
-    # (planner.checkpoint)
-    read = {**LearningConfig.saved_defaults(), **SAVED}
-    assert read == {**SAVED, **NEWER_DEFAULTS}
+    # the resume check fills in the settings added since as saved_defaults gives them, and
+    # the balance filter's as it ran then (planner.checkpoint)
+    read = LearningConfig.completed(SAVED)
+    ran = {"low_lift_share": 0.0, "min_clearance": 0.01}
+    assert read == {**SAVED, **NEWER_DEFAULTS, "balance_options": ran}
     config = LearningConfig.from_dict(read)
     assert config.mode == "full" and config.scale_ladder == () and config.final_episodes == 10
-    assert config.balance_options == {"min_clearance": 0.01}
+    assert config.balance_options == ran
     assert config.to_dict() == read
     assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
         "tempo": "natural", "search": "cma", "cycle_rollout_starts": 3,
@@ -103,7 +104,8 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
         "mode": "phase", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,
-        "balance_options": {}, "contacts": "heights", "learned_plan": "best"}}
+        "balance_options": {"low_lift_share": 0.5}, "contacts": "heights",
+        "learned_plan": "best"}}
 
 
 def test_every_field_is_documented_once_and_the_docstring_is_made_from_it():
