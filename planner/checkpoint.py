@@ -16,8 +16,9 @@ A run is written to ``runs/NNN.partial`` and renamed, and then committed by rewr
 A checkpoint resumes only the job that made it: the same settings (a setting added to
 ``LearningConfig`` since it was written counts as the loop ran before it existed:
 ``LearningConfig.completed``) and the same identity (the source motion's content hash, the
-robot, the eigenpose dimensions and embedding); anything else is refused, naming what differs. A checkpoint written before identities were recorded is
-refused too (its settings may match while its motion does not, and that cannot be told).
+robot, the eigenpose dimensions and embedding); anything else is refused, naming what differs.
+A checkpoint written before identities were recorded is refused too (its settings may match
+while its motion does not, and that cannot be told).
 ``CheckpointStore.clear`` removes a checkpoint to start over.
 """
 

@@ -183,8 +183,11 @@ class LearningConfig:
         "not converge, so the last one may fall (docs/experiments/2026-12-13-human-walk.md).")})
     min_step_fraction: float = field(default=0.5, metadata={"help": (
         'a "best" candidate must also take at least this fraction of the touch-downs of the '
-        "first episode (the unoptimised motion): a plan that calms the gyro by sliding its "
-        "soles instead of stepping has given up the motion. 0: any run.")})
+        "first episode (the unoptimised motion), counting two a cycle at most: a plan that "
+        "calms the gyro by sliding its soles instead of stepping has given up the motion, "
+        "while the first episode's touch-downs beyond a walk's two a cycle are contact "
+        "chatter (CMU 07_01's first episode on sim-gap:3 took 45 in 8 cycles, and plans at "
+        "1.0 walking 1.6 m in 16 were passed over). 0: any run.")})
     tempo: TempoMode = field(default="natural", metadata={"help": (
         "the bound on a plan's cycle duration (planner.tempo.TempoBound) at each scale: "
         '"natural" (the default), ±10 % of the larger of the source cycle\'s duration and the '

@@ -17,7 +17,7 @@ from hoap2_description.sensors import SensorLog
 from planner.config import LearningConfig
 from planner.episode import Episode
 from planner.exceptions import LearningError
-from planner.learning import LearningLoop, steady_contexts
+from planner.learning import TOUCH_DOWNS_PER_CYCLE, LearningLoop, steady_contexts
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
 from planner.report import format_report, gamma
@@ -83,8 +83,9 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     # run 0 executed no plan: runs 1–3 (the final) are the candidates (the gentle sway's
     # touch-downs are scuffs: set them equal and stepping, the stepping rules are tested below)
     assert [r["plan_from"] for r in runs] == [None, 0, 1, 2]
+    walk = TOUCH_DOWNS_PER_CYCLE * loop.config.cycles_per_episode
     for run in runs:
-        run.update(steps=10, stepping=True)
+        run.update(steps=walk, stepping=True)
     costs = {k: runs[k]["measured_cost"] for k in (1, 2, 3)}
     best = min(costs, key=costs.get)
     assert loop.learned_run() == best == loop.report()["learned_run"]
@@ -96,11 +97,20 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     runs[best]["fell_detected"] = True
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
     runs[best]["fell_detected"] = False  # nor one that stopped stepping (half the first's steps)
-    runs[best]["steps"] = 4
+    runs[best]["steps"] = walk // 2 - 1
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
+    # a first episode that chattered (more than a walk's two touch-downs a cycle) asks half
+    # of two a cycle: a plan that steps cleanly is not held to its chatter
+    assert runs[0]["kind"] == "episode"
+    runs[0]["steps"] = 5 * walk
+    runs[best]["steps"] = walk
+    assert loop.learned_run() == best
+    runs[best]["steps"] = walk // 2 - 1
+    assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
+    runs[0]["steps"] = walk
     loop.config = dataclasses.replace(loop.config, min_step_fraction=0.0)
     assert loop.learned_run() == best
-    runs[best]["steps"] = 10
+    runs[best]["steps"] = walk
     runs[best]["stepping"] = False  # a run that steps is preferred to one that does not
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
     for run in runs:
