@@ -166,7 +166,8 @@ def config_from_args(args: argparse.Namespace) -> LearningConfig:
         given["balance"] = given["balance"] == "on"
     chosen.update(given)
     if args.min_clearance is not None:
-        chosen["balance_options"] = {"min_clearance": args.min_clearance}
+        chosen["balance_options"] = {**chosen["balance_options"],
+                                     "min_clearance": args.min_clearance}
     return LearningConfig.from_dict(chosen)
 
 

@@ -8,7 +8,8 @@ the balance filter on, as the cases other than the reference gait use it (that c
 off with ``--balance off``). The values are spelled out rather than read from
 ``LearningConfig``'s defaults, so that when the defaults change, ``--method thesis`` still
 repeats that day's figures (the free tempo, TD-RBF and the greedy search among them, where the
-defaults bound the tempo and search whole cycles on the physics predictor).
+defaults bound the tempo and search whole cycles on the physics predictor, and the balance
+filter judges a low lift by its own height).
 What describes the robot and the draw (robot, kp, kv, friction,
 seed) is not a method's, and stays as given.
 """
@@ -28,7 +29,8 @@ METHODS: dict[str, dict[str, Any]] = {
         "settle": 0.5, "target_scale": 1.0, "scale_ladder": (0.3, 0.5, 0.7, 0.8, 1.0),
         "probe_scales": (1.0, 0.8, 0.7, 0.5, 0.3, 0.2, 0.1), "episodes_per_scale": 3,
         "final_episodes": None, "start_scale": None, "exploration": 0.0,
-        "exploration_smoothing": 0.1, "balance": True, "balance_options": {},
+        "exploration_smoothing": 0.1, "balance": True,
+        "balance_options": {"low_lift_share": 0.0},
         "contacts": "heights", "learned_plan": "best", "min_step_fraction": 0.5,
         "tempo": "free", "acceleration_limit": 50.0, "search": "greedy",
     },
