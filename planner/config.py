@@ -64,9 +64,11 @@ default unless given), so that a saved one that lacks it was written before it e
 class LearningConfig:
     """Parameters of a learning run (SI units, rad). Recorded in every checkpoint."""
 
-    mode: Mode = field(default="phase", metadata={"help": (
+    mode: Mode = field(default="full", metadata={"help": (
         '"phase": the 1-D motion-phase optimisation (eq 4.14); "full": φ and every offset, '
-        "the thesis's 3-D optimisation for 3-D eigenposes.")})
+        "the thesis's 3-D optimisation for 3-D eigenposes (with --search cma, the offset "
+        "profiles δr(φ), δh(φ) beside the phase-rate profile: CMU 07_01 at 1.0 on 6 of 6 "
+        "sim-gap seeds against 3 of 6 in \"phase\", docs/experiments/2026-12-18-low-lifts.md).")})
     predictor: PredictorKind = field(default="physics", metadata={"help": (
         '"rbf": the time-delay RBF network (Ch. 4); "narx": the NARX network (Ch. 6), which '
         'sees φ only (eq 6.11); "physics": the HOAP-2\'s own MuJoCo model, its parameters '

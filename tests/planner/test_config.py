@@ -101,7 +101,7 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
     assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
         "tempo": "natural", "search": "cma", "cycle_rollout_starts": 3,
         "cycle_entry_factor": 4.0,
-        "mode": "phase", "predictor": "physics", "predictor_options": {},
+        "mode": "full", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,
         "balance_options": {"low_lift_share": 0.5}, "contacts": "heights",
