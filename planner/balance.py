@@ -62,8 +62,8 @@ MAX_ZMP_CORRECTION = 0.05
 ZMP_ERROR_SMOOTHING = 0.03
 """s: σ of the Gaussian that smooths the ZMP error before it corrects the reference."""
 LOW_LIFT_MIN_TRAVEL = 0.02
-"""m: a sole that lifts less than ``contact_height`` (``BalanceOptions.low_lift_share``) steps
-only if the motion moves it this far over the run (in the odometry's world, either axis):
+"""m: a sole whose lift is judged by ``BalanceOptions.low_lift_share`` steps only if the
+motion moves it this far over the run (in the odometry's world, either axis):
 the knee bends of a sway lift a sole 3–6 mm and move it 3–6 mm, CMU 07_01 scaled to 0.5–0.7
 moves its low soles 16–25 cm over four cycles."""
 
