@@ -288,11 +288,3 @@ def _json(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
-
-
-def _with_defaults(config: dict[str, Any]) -> dict[str, Any]:
-    """A saved configuration with the settings it lacks as ``LearningConfig.saved_defaults``
-    gives them (its unknown or invalid settings left as they are, for the differences to
-    name)."""
-    defaults = LearningConfig.saved_defaults()
-    return {**{k: v for k, v in defaults.items() if k not in config}, **config}

@@ -313,10 +313,9 @@ class LearningConfig:
         if unknown:
             raise LearningError(f"LearningConfig.balance_options has unknown settings "
                                 f"{unknown}; expected some of {sorted(known)}")
-        BalanceOptions(**self.balance_options)  # validates the values now, not at a run
-        defaults = BalanceOptions()
+        options = BalanceOptions(**self.balance_options)  # validates now, not at a run
         object.__setattr__(self, "balance_options", {
-            **{name: getattr(defaults, name) for name in BALANCE_OPTIONS_BEFORE_THEY_EXISTED},
+            **{name: getattr(options, name) for name in BALANCE_OPTIONS_BEFORE_THEY_EXISTED},
             **self.balance_options})
         if self.predictor == "physics" and self.search == "greedy":
             raise LearningError('LearningConfig.predictor "physics" predicts whole cycles: it '

@@ -66,6 +66,7 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.angles import wrap_angle
 from hoap2_description.fileio import software_versions
 from hoap2_description.sensors import SensorLog
+from hoap2_description.walk import STEPPING_TOUCHDOWNS
 from planner.balance import ContactSchedule
 from planner.checkpoint import CheckpointStore, LearningState, digest, job_identity
 from planner.config import PHASE_STEP_RULES, LearningConfig
@@ -98,9 +99,6 @@ log = logging.getLogger(__name__)
 MAX_BLEND_SLOWDOWN = 4.0
 """The blend from home is slowed (doubled) after each run that falls in it, up to this many
 times ``LearningConfig.transition_duration``; a fall in a blend that slow gives the scale up."""
-TOUCH_DOWNS_PER_CYCLE = 2
-"""A walk's touch-downs per cycle, one per sole: the most of the first episode's that
-``min_step_fraction`` counts."""
 BASELINE_DURATIONS = 5
 """Durations (command periods per cycle) the "best_even" baseline tries, spread over the bound."""
 FREE_TEMPO_SPREAD = 0.1
@@ -229,8 +227,8 @@ class LearningLoop:
         """Index (into ``state.runs``) of the run that executed the learned plan, by
         ``config.learned_plan``; None until the final run. "best": of the runs that executed,
         unperturbed, a plan made at their scale, did not fall, and took at least
-        ``min_step_fraction`` of the first episode's touch-downs (of two a cycle at most,
-        ``TOUCH_DOWNS_PER_CYCLE``), those that step
+        ``min_step_fraction`` of the first episode's touch-downs (of a walk's
+        ``STEPPING_TOUCHDOWNS`` a cycle at most), those that step
         (``hoap2_description.walk.is_stepping``) if any do, at the highest scale among them,
         the one of least measured Γ; the last run if none qualifies."""
         runs = self.state.runs
@@ -243,7 +241,7 @@ class LearningLoop:
         # a walk cycle has two touch-downs: the first episode's beyond them are contact
         # chatter, which a plan that steps cleanly is not held to
         min_steps = self.config.min_step_fraction * min(
-            first["steps"], TOUCH_DOWNS_PER_CYCLE * self.config.cycles_per_episode)
+            first["steps"], STEPPING_TOUCHDOWNS * self.config.cycles_per_episode)
         qualified = [k for k in range(1, last + 1)
                      if runs[k]["kind"] in CYCLE_RUNS
                      and (made := runs[k]["plan_from"]) is not None

@@ -14,10 +14,11 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorLog
+from hoap2_description.walk import STEPPING_TOUCHDOWNS
 from planner.config import LearningConfig
 from planner.episode import Episode
 from planner.exceptions import LearningError
-from planner.learning import TOUCH_DOWNS_PER_CYCLE, LearningLoop, steady_contexts
+from planner.learning import LearningLoop, steady_contexts
 from planner.pipeline import prepare_motion
 from planner.plan import Plan
 from planner.report import format_report, gamma
@@ -83,7 +84,7 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     # run 0 executed no plan: runs 1–3 (the final) are the candidates (the gentle sway's
     # touch-downs are scuffs: set them equal and stepping, the stepping rules are tested below)
     assert [r["plan_from"] for r in runs] == [None, 0, 1, 2]
-    walk = TOUCH_DOWNS_PER_CYCLE * loop.config.cycles_per_episode
+    walk = STEPPING_TOUCHDOWNS * loop.config.cycles_per_episode
     for run in runs:
         run.update(steps=walk, stepping=True)
     costs = {k: runs[k]["measured_cost"] for k in (1, 2, 3)}
