@@ -23,7 +23,7 @@ from planner.cycle_predictor import ENTRY_FACTOR
 from planner.exceptions import LearningError
 from planner.narx import NARX
 from planner.objective import (
-    THESIS_GYRO_WEIGHTS,
+    AXES_ALIKE_GYRO_WEIGHTS,
     CenterOfPressureObjective,
     GyroObjective,
     Objective,
@@ -50,10 +50,11 @@ PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
     "max": np.max, "median": np.median}
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
 BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
-                                       "cycle_rollout_starts": 1, "cycle_entry_factor": None}
+                                       "cycle_rollout_starts": 1, "cycle_entry_factor": None,
+                                       "travel_weight": 0.0}
 """Settings whose default is not how the loop ran before they existed: a saved configuration
 that lacks one was written then, with the tempo unbounded, the greedy search, the whole-cycle
-search's rollouts from one start and no check of a plan's entry from rest."""
+search's rollouts from one start, no check of a plan's entry from rest and no travel cost."""
 BALANCE_OPTIONS_BEFORE_THEY_EXISTED: dict[str, Any] = {"low_lift_share": 0.0}
 """``BalanceOptions`` likewise: a saved ``balance_options`` that lacks one ran the filter
 without it. A configuration records each of them in its ``balance_options`` (the filter's
@@ -101,13 +102,17 @@ class LearningConfig:
         "cycle's mean step (MotionGenerator(max_phase_change=…)); None (the thesis): "
         "unbounded, and greedy plans switch between the slowest and the fastest step the box "
         "allows.")})
-    epsilon_offsets: float = field(default=0.5, metadata={"help": (
-        'ε of r, h… in "full" mode, eigenpose units (thesis: 0.5).')})
+    epsilon_offsets: float = field(default=2.0, metadata={"help": (
+        'ε of r, h… in "full" mode, eigenpose units: the whole-cycle search\'s bound on its '
+        "offset profiles, the greedy search's on each step's offsets (thesis: 0.5; the "
+        "reference gait's cycle has r 1.5–3.3 at scale 0.8).")})
     out_of_range_cost: float = field(default=0.0, metadata={"help": (
         "the planner's cost per predictor input outside the training range, a trust region "
         "(MotionGenerator(out_of_range_cost=…)); 0: the thesis's unbounded search.")})
-    objective_weights: tuple[float, float, float] = field(default=THESIS_GYRO_WEIGHTS, metadata={
-        "help": "λ of Γ for gyro x, y, z (default: the thesis's, yaw doubled)."})
+    objective_weights: tuple[float, float, float] = field(
+        default=AXES_ALIKE_GYRO_WEIGHTS, metadata={"help": (
+            "λ of Γ for gyro x, y, z (default: planner.objective.AXES_ALIKE_GYRO_WEIGHTS, "
+            "the axes alike on a walk's unoptimised cycle; the thesis's: 1, 1, 2).")})
     pressure_weight: float = field(default=0.0, metadata={"help": (
         "per m², the weight of the feet's centre-of-pressure term added to Γ "
         "(CenterOfPressureObjective, the thesis's §7.8 proposal); > 0 puts the 8 foot forces "
@@ -211,13 +216,13 @@ class LearningConfig:
         "(planner.cycle_search.CrossEntropy, elite fraction ELITE_FRACTION).")})
     cycle_population: int = field(default=12, metadata={"help": (
         "candidates per CMA-ES generation (--search cma), ≥ 2.")})
-    cycle_generations: int = field(default=20, metadata={"help": (
+    cycle_generations: int = field(default=40, metadata={"help": (
         "CMA-ES generations per plan (--search cma): with cycle_population, the model "
-        "rollouts a plan costs (12 × 20 take seconds).")})
+        "rollouts a plan costs (12 × 40 take tens of seconds).")})
     cycle_rate_knots: int = field(default=4, metadata={"help": (
         "knots of the cycle's periodic phase-rate profile (--search cma); 0: an even tempo, "
         "the duration alone.")})
-    cycle_offset_knots: int = field(default=4, metadata={"help": (
+    cycle_offset_knots: int = field(default=8, metadata={"help": (
         'knots of each periodic offset profile δr(φ), δh(φ) (--search cma, "full" mode; '
         "bounded by epsilon_offsets); 0: none.")})
     cycle_rollout_cycles: int = field(default=2, metadata={"help": (
@@ -244,6 +249,13 @@ class LearningConfig:
         "turn on the stance sole; 0 (the default): off, since at 100 CMU 07_01 on sim loses "
         "its walk (docs/experiments/2026-12-17-sidestep-yaw.md). The plan's metadata gives it "
         "apart (heading_cost, predicted_heading_change).")})
+    travel_weight: float = field(default=0.5, metadata={"help": (
+        "--search cma / cem with the physics predictor: the weight of the travel cost "
+        "(planner.travel.TravelCost), weight × the unoptimised cycle's predicted Γ × (1 − the "
+        "candidate's predicted travel per cycle / what the source cycle's commands travel)², "
+        "added to its predicted Γ, so that the search does not calm the walk by shortening "
+        "its steps; 0: off. The plan's metadata gives it apart (travel_cost, "
+        "predicted_travel_m_per_cycle).")})
     physics_residual: PhysicsResidual = field(default="none", metadata={"help": (
         'predictor "physics": the learned residual on the model\'s gyro error, "rbf" (TD-RBF) '
         'or "narx" (both as predictor_options / predictor_inputs configure them); "none": the '
@@ -276,9 +288,10 @@ class LearningConfig:
         if self.cycle_entry_factor is not None and not self.cycle_entry_factor > 0:
             raise LearningError(f"LearningConfig.cycle_entry_factor is "
                                 f"{self.cycle_entry_factor!r}, expected > 0 or None")
-        if not self.heading_weight >= 0:
-            raise LearningError(f"LearningConfig.heading_weight is {self.heading_weight!r}, "
-                                "expected >= 0")
+        for name in ("heading_weight", "travel_weight"):
+            if not getattr(self, name) >= 0:
+                raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
+                                    "expected >= 0")
         if self.cycle_population < 2:
             raise LearningError(f"LearningConfig.cycle_population is {self.cycle_population}, "
                                 "expected >= 2")

@@ -52,6 +52,18 @@ class MultiContextCyclePredictor(CyclePredictor, Protocol):
         """For each of ``contexts``, ``predict_cycles(context, cycles)``."""
 
 
+@runtime_checkable
+class TravelReportingCyclePredictor(MultiContextCyclePredictor, Protocol):
+    """A ``MultiContextCyclePredictor`` that also predicts how far the robot travels."""
+
+    def predict_cycles_travelled(self, contexts: Sequence[Episode],
+                                 cycles: Sequence[np.ndarray]
+                                 ) -> list[tuple[list[np.ndarray], np.ndarray]]:
+        """For each of ``contexts``: ``predict_cycles(context, cycles)``, and (K, 2) the metres
+        the robot travels over each candidate, forward and left of its heading at the
+        context's end."""
+
+
 ENTRY_FACTOR = 4.0
 """A plan whose first cycle, entered from rest, is predicted at more than this many times its
 steady cost falls there in the model. On CMU 07_01 at 1.0 (sim-gap:0, 3, 4, 5: the commands

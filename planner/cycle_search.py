@@ -11,7 +11,10 @@ the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``head
 its weight × the squared difference between the candidate's predicted heading change per cycle
 and the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
 duration), so that a cycle that turns the robot more than the unoptimised one costs more than
-Γ alone says. Given several contexts (recorded walks cut at the ends of a few cycles), a
+Γ alone says, plus, with a ``travel`` cost and a predictor that predicts the robot's travel
+(``TravelReportingCyclePredictor``), the ``TravelCost`` of the candidate's predicted travel
+per cycle against the zero vector's predicted Γ, so that a cycle calmed by no longer walking
+costs what it gives up. Given several contexts (recorded walks cut at the ends of a few cycles), a
 candidate is rolled out from each and its cost is the mean over them: a walk near its
 stability limit, replayed open loop, falls in the model from some recorded states and not
 from others, and a plan judged from one start is fitted to that start. The tempo bound is in
@@ -35,7 +38,8 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -46,11 +50,13 @@ from planner.cycle_predictor import (
     EntryCyclePredictor,
     MultiContextCyclePredictor,
     RangeReportingCyclePredictor,
+    TravelReportingCyclePredictor,
 )
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
 from planner.objective import HeadingChangeCost, Objective
 from planner.plan import Plan
+from planner.travel import TravelCost
 
 SIGMA0 = 0.3
 """The initial step size (CMA-ES's σ, the cross-entropy method's standard deviation per
@@ -88,6 +94,8 @@ class CycleSearch:
     rollout_cycles: repetitions of a candidate cycle each rollout predicts (≥ 1).
     out_of_range_cost: cost per predictor input outside its training range, ≥ 0.
     heading: the ``HeadingChangeCost`` added to each candidate's cost, or None.
+    travel: the ``TravelCost`` added to each candidate's cost, or None (also None in effect
+    for a predictor that does not predict travel).
     entry_factor: > 0, the plan's entry from rest is checked where the predictor predicts it
     (module docstring; ``planner.cycle_predictor.ENTRY_FACTOR``); None: not checked.
     seed: seeds the sampling.
@@ -98,7 +106,7 @@ class CycleSearch:
                  joint_names: Sequence[str], *, method: str = "cma", population: int = 12,
                  generations: int = 20,
                  rollout_cycles: int = 2, out_of_range_cost: float = 0.0,
-                 heading: HeadingChangeCost | None = None,
+                 heading: HeadingChangeCost | None = None, travel: TravelCost | None = None,
                  entry_factor: float | None = None, seed: int = 0) -> None:
         if not isinstance(predictor, CyclePredictor):
             raise SearchSpaceError(f"{type(predictor).__name__} is not a CyclePredictor "
@@ -120,21 +128,27 @@ class CycleSearch:
         self.population, self.generations = int(population), int(generations)
         self.rollout_cycles = int(rollout_cycles)
         self.out_of_range_cost = float(out_of_range_cost)
-        self.heading = heading
+        self.heading, self.travel = heading, travel
         self.entry_factor = None if entry_factor is None else float(entry_factor)
         self.seed = int(seed)
 
     def costs(self, contexts: Episode | Sequence[Episode], vectors: Sequence[np.ndarray],
-              command_period: float, reference_heading: float = 0.0
-              ) -> tuple[np.ndarray, np.ndarray, int]:
+              command_period: float, reference_heading: float = 0.0,
+              reference_cost: float = math.nan) -> tuple[np.ndarray, Predicted, int]:
         """(K,) predicted costs of the cycles of K parameter vectors, continued from each of
-        ``contexts`` (one episode or several) and averaged over them: Γ, the out-of-range cost
-        and the ``heading`` cost against ``reference_heading`` (rad; non-finite where a
-        rollout diverged); (K,) their predicted heading changes per cycle, rad (the cycle's
-        commands ``command_period`` s apart), averaged likewise; and the model steps
-        (one-step predictions) the rollouts took."""
-        values, headings, steps = self._predict(as_contexts(contexts), vectors, command_period)
-        return values + self._turning(headings, reference_heading), headings, steps
+        ``contexts`` (one episode or several) and averaged over them: Γ, the out-of-range cost,
+        the ``heading`` cost against ``reference_heading`` (rad) and the ``travel`` cost
+        against ``reference_cost`` (none where it is not finite); non-finite where a rollout
+        diverged; their predictions (``Predicted``: Γ, heading change and travel per cycle,
+        averaged likewise, the cycle's commands ``command_period`` s apart); and the model
+        steps (one-step predictions) the rollouts took."""
+        predicted, steps = self._predict(as_contexts(contexts), vectors, command_period)
+        return self._total(predicted, reference_heading, reference_cost), predicted, steps
+
+    def _total(self, predicted: Predicted, reference_heading: float,
+               reference_cost: float) -> np.ndarray:
+        return (predicted.values + self._turning(predicted.headings, reference_heading)
+                + self._shortfall(predicted.travels, reference_cost))
 
     def _turning(self, headings: np.ndarray, reference: float) -> np.ndarray:
         # no reference (the zero vector's rollout diverged): Γ alone ranks the candidates
@@ -143,34 +157,49 @@ class CycleSearch:
         with np.errstate(all="ignore"):
             return self.heading(headings, reference)
 
+    def _shortfall(self, travels: np.ndarray | None,
+                   reference_cost: float) -> np.ndarray | float:
+        # no predicted travel, or no reference Γ (the zero vector's rollout diverged): no cost
+        if self.travel is None or travels is None or not np.isfinite(reference_cost):
+            return 0.0
+        with np.errstate(all="ignore"):
+            return self.travel(travels, reference_cost)
+
     def _predict(self, contexts: list[Episode], vectors: Sequence[np.ndarray],
-                 command_period: float) -> tuple[np.ndarray, np.ndarray, int]:
-        """``costs`` without the heading cost."""
+                 command_period: float) -> tuple[Predicted, int]:
+        """``costs``'s predictions and model steps."""
         coords = [self.parameters.coords(x) for x in vectors]
         cycles = [np.tile(c, (self.rollout_cycles, 1)) for c in coords]
         heading = self.heading or HeadingChangeCost(0.0)
-        values, headings = [], []
-        for states, outside in self._rollouts(contexts, cycles):
+        values, headings, travels = [], [], []
+        for states, outside, travel in self._rollouts(contexts, cycles):
             with np.errstate(all="ignore"):
                 headings.append([heading.heading_change(s, len(c) * command_period)
                                  for s, c in zip(states, coords, strict=True)])
                 values.append([float(np.mean(self.objective(s))) + o
                                for s, o in zip(states, outside, strict=True)])
-        return (np.mean(values, axis=0), np.mean(headings, axis=0),
-                len(contexts) * sum(len(c) for c in cycles))
+            if travel is not None:
+                travels.append(travel / self.rollout_cycles)
+        predicted = Predicted(np.mean(values, axis=0), np.mean(headings, axis=0),
+                              np.mean(travels, axis=0) if travels else None)
+        return predicted, len(contexts) * sum(len(c) for c in cycles)
 
     def _rollouts(self, contexts: list[Episode], cycles: list[np.ndarray]
-                  ) -> list[tuple[list[np.ndarray], list[float]]]:
-        """For each context, the predicted states of ``cycles`` and their out-of-range costs."""
+                  ) -> list[tuple[list[np.ndarray], list[float], np.ndarray | None]]:
+        """For each context, the predicted states of ``cycles``, their out-of-range costs and,
+        where the predictor predicts it, their (K, 2) travel, m (else None)."""
         predictor = self.predictor
         if isinstance(predictor, RangeReportingCyclePredictor):
             return [([r.states for r in rollouts],
-                     [self.out_of_range_cost * r.out_of_range.mean() for r in rollouts])
+                     [self.out_of_range_cost * r.out_of_range.mean() for r in rollouts], None)
                     for rollouts in (predictor.rollout_cycles(c, cycles) for c in contexts)]
+        if isinstance(predictor, TravelReportingCyclePredictor):
+            return [(states, [0.0] * len(cycles), travel)
+                    for states, travel in predictor.predict_cycles_travelled(contexts, cycles)]
         predicted = (predictor.predict_cycles_from(contexts, cycles)
                      if isinstance(predictor, MultiContextCyclePredictor)
                      else [predictor.predict_cycles(c, cycles) for c in contexts])
-        return [(states, [0.0] * len(cycles)) for states in predicted]
+        return [(states, [0.0] * len(cycles), None) for states in predicted]
 
     def plan(self, context: Episode | Sequence[Episode], command_period: float, *,
              start: np.ndarray | None = None, episode: int | None = None,
@@ -182,7 +211,8 @@ class CycleSearch:
         measured Γ, to check the model against first (its mean over the contexts:
         ``TRUST_FACTOR``; failed, the plan is an exploratory cycle and its metadata's
         ``untrusted`` says why). The heading cost's reference is the zero vector's predicted
-        heading change (none where its rollout diverged: Γ alone). Raises
+        heading change, the travel cost's its predicted Γ (neither where its rollout diverged:
+        Γ alone). Raises
         ``PredictionDivergedError`` when no candidate has a finite predicted Γ."""
         started = time.perf_counter()
         contexts = as_contexts(context)
@@ -202,61 +232,68 @@ class CycleSearch:
                 "planning_s": time.perf_counter() - started})
         strategy = self._strategy(x0, rng)
         firsts = [x0, zero] if np.any(x0 != zero) else [x0]
-        first_values, first_headings, steps = self._predict(contexts, firsts, command_period)
-        reference_heading = float(first_headings[-1])
-        first_costs = first_values + self._turning(first_headings, reference_heading)
-        leaders = list(zip(firsts, first_costs, first_headings, strict=True))
-        best_x, best_cost, best_heading = min(leaders, key=lambda triple: _rankable(triple[1]))
+        first, steps = self._predict(contexts, firsts, command_period)
+        reference_heading, reference_cost = float(first.headings[-1]), float(first.values[-1])
+        first_costs = self._total(first, reference_heading, reference_cost)
+        leaders = [_leader(firsts[k], first_costs[k], first, k) for k in range(len(firsts))]
+        best = min(leaders, key=lambda leader: _rankable(leader.cost))
         rollouts, generations = len(firsts), 0
         while generations < self.generations and not strategy.stop():
             candidates = [np.asarray(c) for c in strategy.ask()]
-            values, headings, taken = self.costs(contexts, candidates, command_period,
-                                                 reference_heading)
+            values, predicted, taken = self.costs(contexts, candidates, command_period,
+                                                  reference_heading, reference_cost)
             rollouts, steps = rollouts + len(candidates), steps + taken
             generations += 1
             strategy.tell(candidates, [_rankable(v) for v in values])
             k = int(np.argmin([_rankable(v) for v in values]))
-            leaders.append((np.clip(candidates[k], -1, 1), values[k], headings[k]))
-            if _rankable(values[k]) < _rankable(best_cost):
-                best_x, best_cost, best_heading = leaders[-1]
-        if not np.isfinite(best_cost):
+            leaders.append(_leader(np.clip(candidates[k], -1, 1), values[k], predicted, k))
+            if _rankable(values[k]) < _rankable(best.cost):
+                best = leaders[-1]
+        if not np.isfinite(best.cost):
             raise PredictionDivergedError(
                 f"the predictor's rollouts diverged for all {rollouts} candidate cycles: no "
                 "candidate has a finite predicted Γ")
         entry: dict[str, Any] = {"entry_checked": False}
         if self.entry_factor is not None and isinstance(self.predictor, EntryCyclePredictor):
-            (best_x, best_cost, best_heading), entry = self._entered(contexts[0], leaders)
-        return self._plan(contexts[0], best_x, command_period, {
+            best, entry = self._entered(contexts[0], leaders)
+        travel_cost = self._shortfall(None if best.travel is None else best.travel[None],
+                                      reference_cost)
+        return self._plan(contexts[0], best.x, command_period, {
             "model_rollouts": rollouts, "generations": generations,
-            "model_steps": steps, "best_predicted_cost": float(best_cost),
+            "model_steps": steps, "best_predicted_cost": float(best.cost),
             "start_predicted_cost": float(first_costs[0]),
             "zero_predicted_cost": float(first_costs[-1]),
-            "predicted_heading_change": float(best_heading),
+            "predicted_heading_change": float(best.heading),
             "zero_predicted_heading_change": reference_heading, "contexts": len(contexts),
-            "heading_cost": float(self._turning(np.array([best_heading]),
+            "heading_cost": float(self._turning(np.array([best.heading]),
                                                 reference_heading)[0]),
+            "predicted_travel_m_per_cycle": (None if best.travel is None
+                                             else best.travel.tolist()),
+            "zero_predicted_travel_m_per_cycle": (None if first.travels is None
+                                                  else first.travels[-1].tolist()),
+            "travel_cost": float(np.ravel(travel_cost)[0]),
             "episode": episode, **entry,
             "planning_s": time.perf_counter() - started})
 
-    def _entered(self, context: Episode, leaders: list[tuple[np.ndarray, float, float]]
-                 ) -> tuple[tuple[np.ndarray, float, float], dict[str, Any]]:
-        """Of ``leaders`` ((vector, predicted cost, heading change) each), the one of least cost
+    def _entered(self, context: Episode, leaders: list[Leader]
+                 ) -> tuple[Leader, dict[str, Any]]:
+        """Of ``leaders``, the one of least cost
         whose entry from rest is not predicted to fall (``entry_factor``), or, if every one's
         is, the least cost's; and what was predicted. The best is tried alone first: most
         plans enter their cycle without a fall, and an entry costs about two steady decodes."""
-        ranked = sorted((leader for leader in leaders if np.isfinite(leader[1])),
-                        key=lambda leader: leader[1])
+        ranked = sorted((leader for leader in leaders if np.isfinite(leader.cost)),
+                        key=lambda leader: leader.cost)
         predicted: list[float] = []
         for batch in (ranked[:1], ranked[1:]):
             if not batch:
                 continue
             entries = self.predictor.predict_entries(
-                context, [self.parameters.coords(x) for x, _, _ in batch])
+                context, [self.parameters.coords(leader.x) for leader in batch])
             for leader, states in zip(batch, entries, strict=True):
                 with np.errstate(all="ignore"):
                     cost = float(np.mean(self.objective(states)))
                 predicted.append(cost if np.isfinite(cost) else math.inf)
-                if predicted[-1] <= self.entry_factor * leader[1]:
+                if predicted[-1] <= self.entry_factor * leader.cost:
                     return leader, {"entry_checked": True, "entry_predicted_cost": cost,
                                     "entries_predicted": len(predicted),
                                     "entry_falls_predicted": len(predicted) - 1}
@@ -285,7 +322,7 @@ class CycleSearch:
         or None when it can."""
         with np.errstate(all="ignore"):
             gamma = float(np.mean([
-                np.mean(self.objective(states[0])) for states, _ in
+                np.mean(self.objective(states[0])) for states, _, _ in
                 self._rollouts(contexts, [np.tile(coords, (self.rollout_cycles, 1))])]))
         if np.isfinite(gamma) and measured / TRUST_FACTOR <= gamma <= TRUST_FACTOR * measured:
             return None
@@ -327,6 +364,7 @@ class CycleSearch:
             "out_of_range_cost": self.out_of_range_cost, "entry_factor": self.entry_factor,
             "objective": self.objective.describe(),
             "heading": None if self.heading is None else self.heading.describe(),
+            "travel": None if self.travel is None else self.travel.describe(),
             "predictor": (self.predictor.describe() if hasattr(self.predictor, "describe")
                           else {"kind": type(self.predictor).__name__}),
             "seed": self.seed, "episode": found.pop("episode"), "completed": True,
@@ -335,6 +373,34 @@ class CycleSearch:
                         "candidates_evaluated": found["model_rollouts"]},
             **found, "software_versions": software_versions(),
         }
+
+
+@dataclass(frozen=True)
+class Predicted:
+    """What the model predicts of K candidate cycles, averaged over the contexts.
+
+    values: (K,) Γ plus the out-of-range cost.  headings: (K,) heading change per cycle, rad.
+    travels: (K, 2) travel per cycle, m, forward and left; None where the predictor does not
+    predict travel."""
+
+    values: np.ndarray
+    headings: np.ndarray
+    travels: np.ndarray | None
+
+
+class Leader(NamedTuple):
+    """A candidate the search keeps: its vector, its predicted cost (``CycleSearch.costs``),
+    heading change per cycle (rad) and travel per cycle ((2,) m, or None)."""
+
+    x: np.ndarray
+    cost: float
+    heading: float
+    travel: np.ndarray | None
+
+
+def _leader(x: np.ndarray, cost: float, predicted: Predicted, k: int) -> Leader:
+    travel = None if predicted.travels is None else predicted.travels[k]
+    return Leader(x, float(cost), float(predicted.headings[k]), travel)
 
 
 def as_contexts(context: Episode | Sequence[Episode]) -> list[Episode]:

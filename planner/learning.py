@@ -93,6 +93,7 @@ from planner.tempo import (
     retime_coords,
     toppra_feasible_duration,
 )
+from planner.travel import TravelCost, commanded_travel
 
 log = logging.getLogger(__name__)
 
@@ -171,6 +172,7 @@ class LearningLoop:
             subspace.dim, subspace.method)
         self.started = time.perf_counter() if started is None else started
         self._tempo_bounds: dict[float, TempoBound] = {}
+        self._commanded_travels: dict[float, np.ndarray] = {}
 
     # ---------------------------------------------------------------- public API
     def run(self, progress: bool = True, max_runs: int | None = None) -> LearningState:
@@ -651,6 +653,9 @@ class LearningLoop:
                              out_of_range_cost=config.out_of_range_cost,
                              heading=(HeadingChangeCost(config.heading_weight)
                                       if config.heading_weight > 0 else None),
+                             travel=(TravelCost(config.travel_weight,
+                                                self.commanded_travel(scale))
+                                     if config.travel_weight > 0 else None),
                              entry_factor=config.cycle_entry_factor, seed=config.seed + index)
         start = None
         if self.state.plan_from is not None:
@@ -664,6 +669,17 @@ class LearningLoop:
         contexts = steady_contexts(recorded[-config.physics_runs:], config.cycle_rollout_starts)
         return search.plan(contexts, self.command_period,
                            start=start, episode=index, reference=reference)
+
+    def commanded_travel(self, scale: float) -> np.ndarray:
+        """(2,) m per cycle, forward and left: what the source cycle at ``scale``, as the
+        runner commands it (``commanded_cycle``), travels with its support sole planted
+        (``planner.travel.commanded_travel``)."""
+        key = round(float(scale), 12)
+        if key not in self._commanded_travels:
+            cycle, names = commanded_cycle(self.runner, self.source_subspace.scaled(scale),
+                                           scale_coords(self.initial_coords, scale))
+            self._commanded_travels[key] = commanded_travel(cycle, names)
+        return self._commanded_travels[key]
 
     def cycle_durations(self, scale: float) -> tuple[int, int, int]:
         """(fewest, nominal, most) command periods per cycle of a whole-cycle plan at ``scale``:

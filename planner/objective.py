@@ -21,6 +21,12 @@ from planner.exceptions import SearchSpaceError, ShapeError
 
 THESIS_GYRO_WEIGHTS = (1.0, 1.0, 2.0)
 """λ for our gyro (x, y, z): the thesis's doubled vertical axis is our z (yaw rate)."""
+AXES_ALIKE_GYRO_WEIGHTS = (2.5, 7.0, 1.0)
+"""λ (x, y, z) that make the three axes count alike where a walk starts: about 1 / the mean
+square of each axis on the reference gait's unoptimised cycle at scale 0.8 without the filter
+(0.635 / 0.382 / 0.968 rad/s on sim-gap:0). Under the thesis's λ the pitch is 2 % of that
+cycle's Γ, and a search that halves Γ leaves the pitch as it was
+(docs/experiments/2026-12-18-travel.md)."""
 
 class Objective:
     """Base class: ``__call__(states (K, S)) -> (K,)`` costs."""

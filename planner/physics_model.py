@@ -196,6 +196,10 @@ class PhysicsModel:
         self._encoders = np.array([self._sensor_slice(JOINT_SENSOR_PREFIX + n).start
                                    for n in JOINT_NAMES])
         self.last_encoders = np.zeros((0, 0, len(JOINT_NAMES)))
+        self.last_trunk_xy = np.zeros((0, 0, 2))
+        # the trunk's x, y in a rollout's state: qpos[0:2], which follows the time
+        after_time = mujoco.mj_stateSize(self.nominal, mujoco.mjtState.mjSTATE_TIME)
+        self._trunk_xy = slice(after_time, after_time + 2)
         self._feet = np.concatenate([np.arange(*self._sensor_slice(s).indices(10**6)[:2])
                                      for s in FOOT_SENSOR_NAMES])
         self._joint_qpos = np.array([self.nominal.joint(n).qposadr[0] for n in JOINT_NAMES])
@@ -374,7 +378,8 @@ class PhysicsModel:
         ``threads`` threads; ``models``: one per rollout (default: this model for all).
         Returns the (K, T, 3) gyro rad/s and the (K, T, 8) foot forces N read in each period
         where ``sim.Simulation`` reads them (``READING_LAG`` before its end, to the nearest
-        physics step); ``last_encoders``: the (K, T, 25) joint angles, rad, alike."""
+        physics step); ``last_encoders``: the (K, T, 25) joint angles, rad, and
+        ``last_trunk_xy``: the (K, T, 2) trunk position x, y in the model's world, m, alike."""
         controls = np.asarray(controls, dtype=float)
         if controls.ndim != 3 or controls.shape[2] != len(JOINT_NAMES):
             raise ShapeError(f"controls has shape {controls.shape}, expected (K, T, 25)")
@@ -383,11 +388,13 @@ class PhysicsModel:
         per_step = np.concatenate([np.repeat(controls, n, axis=1), controls[:, -1:]], axis=1)
         count = len(initial_states)
         chosen = models if models is not None else [self.model] * count
-        _, sensordata = mj_rollout.rollout(
+        states, sensordata = mj_rollout.rollout(
             chosen, self._rollout_data, np.asarray(initial_states), per_step,
             control_spec=CTRL, initial_warmstart=np.zeros((count, self.nominal.nv)))
         frames = sensordata[:, self._reading_step::n][:, :controls.shape[1]]
         self.last_encoders = frames[..., self._encoders]
+        self.last_trunk_xy = states[:, self._reading_step::n][:, :controls.shape[1],
+                                                              self._trunk_xy]
         return frames[..., self._gyro], frames[..., self._feet]
 
     def replay(self, log: SensorLog, start: int, commands: np.ndarray,

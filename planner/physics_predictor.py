@@ -251,9 +251,17 @@ class PhysicsPredictor:
         """``MultiContextCyclePredictor``: ``predict_cycles`` from each of ``contexts``, the
         candidates decoded once (decoding, the balance filter's solve, costs about nine times
         a candidate's rollout)."""
+        return [readings for readings, _ in self.predict_cycles_travelled(contexts, cycles)]
+
+    def predict_cycles_travelled(self, contexts: Sequence[Episode],
+                                 cycles: Sequence[np.ndarray]
+                                 ) -> list[tuple[list[np.ndarray], np.ndarray]]:
+        """``TravelReportingCyclePredictor``: for each of ``contexts``, ``predict_cycles``'s
+        readings and the (K, 2) m the model's trunk travels over each candidate, forward and
+        left of its heading at the context's end."""
         located = [self.locate(context) for context in contexts]
         decoded = self.decode_pool.map(self.decode, [np.asarray(c, dtype=float) for c in cycles])
-        return [self.predict_targets(log, row, decoded, context, cycles)
+        return [self._predict_targets(log, row, decoded, context, cycles)
                 for (log, _, row), context in zip(located, contexts, strict=True)]
 
     def predict_entries(self, context: Episode, cycles: Sequence[np.ndarray]
@@ -282,8 +290,17 @@ class PhysicsPredictor:
         ``row``; with a residual, ``context`` and the (L_k, n) ``cycles`` the targets decode
         (the residual's actions). ``width``: the reading columns kept (default: the context's,
         else the gyro's)."""
+        return self._predict_targets(log, row, targets, context, cycles, width)[0]
+
+    def _predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
+                         context: Episode | None = None,
+                         cycles: Sequence[np.ndarray] | None = None,
+                         width: int | None = None) -> tuple[list[np.ndarray], np.ndarray]:
+        """``predict_targets``'s readings, and the (K, 2) m the model's trunk travels over each
+        target sequence, forward and left of its heading at ``row`` (the estimated state's:
+        heading 0)."""
         if not targets:
-            return []
+            return [], np.zeros((0, 2))
         if width is None:
             width = GYRO_COLUMNS if context is None else context.states.shape[1]
         model = self.model
@@ -302,12 +319,14 @@ class PhysicsPredictor:
         readings = np.concatenate([gyro + model.gyro_bias(log), feet], axis=2)
         predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)[..., :width]
         out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
+        trunk = model.last_trunk_xy.reshape(len(targets), members, longest, 2).mean(axis=1)
+        travel = np.array([trunk[k, lengths[k] - 1] for k in range(len(targets))]) - state.qpos[:2]
         if self.residual is not None and context is not None and cycles is not None:
             for k, cycle in enumerate(cycles):
                 out[k][:, :GYRO_COLUMNS] += np.clip(
                     self._residual_rollout(log, row, context, cycle), -self.residual_bound,
                     self.residual_bound)
-        return out
+        return out, travel
 
     def _ensemble(self, state: EstimatedState) -> list[EstimatedState]:
         """The estimated state and, with ``ensemble_tilt``, the same with the trunk tilted by

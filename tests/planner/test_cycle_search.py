@@ -10,6 +10,7 @@ from planner.cycle_search import CEM_MIN_SIGMA, CrossEntropy, CycleSearch
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
 from planner.objective import GyroObjective, HeadingChangeCost
+from planner.travel import TravelCost
 
 TWO_PI = 2 * np.pi
 
@@ -368,3 +369,60 @@ def test_without_the_zero_vectors_heading_the_search_ranks_by_gamma_alone(curve)
     assert plan.n_steps >= 72
     assert np.isnan(plan.metadata["zero_predicted_heading_change"])
     assert plan.metadata["heading_cost"] == 0.0
+
+
+class StandsWhenSlow:
+    """A ``TravelReportingCyclePredictor`` whose Γ is least at ``calm_steps`` commands a
+    cycle, where the robot also travels least: 0.05 m per cycle at the nominal 60 commands,
+    falling to 0 at ``calm_steps``; the same from every context. Each candidate arrives tiled
+    over ``repeats`` cycles."""
+
+    def __init__(self, calm_steps: int, repeats: int) -> None:
+        self.calm_steps, self.repeats = calm_steps, repeats
+
+    def travel(self, steps: int) -> float:
+        return 0.05 * max(0.0, (self.calm_steps - steps) / (self.calm_steps - 60))
+
+    def predict_cycles(self, context, cycles):
+        return [np.column_stack([np.full(len(c), (len(c) / self.repeats - self.calm_steps)
+                                         / self.calm_steps), np.zeros((len(c), 2))])
+                for c in cycles]
+
+    def predict_cycles_from(self, contexts, cycles):
+        return [self.predict_cycles(c, cycles) for c in contexts]
+
+    def predict_cycles_travelled(self, contexts, cycles):
+        travels = np.array([[self.travel(len(c) / self.repeats) * self.repeats, 0.0]
+                            for c in cycles])
+        return [(self.predict_cycles(c, cycles), travels) for c in contexts]
+
+
+def test_a_travel_cost_keeps_the_search_from_a_cycle_that_stands(curve):
+    """Γ alone picks the cycle of 75 commands, where the robot stands; with the travel cost
+    against a commanded 0.05 m per cycle, the shortfall costs more than Γ gains there and the
+    plan stays near 60 commands, where it travels what it commands. The metadata gives the
+    term, the predicted travel and the zero vector's apart from Γ."""
+    base = _even_cycle(curve, 60)
+    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=0)
+    context = Episode(np.zeros((5, 3)), base[:5])
+    predictor = StandsWhenSlow(75, repeats=2)
+    plans = {}
+    for weight in (None, 50.0):
+        travel = None if weight is None else TravelCost(weight, np.array([0.05, 0.0]))
+        plans[weight] = CycleSearch(predictor, parameters, GyroObjective(), curve.to_joints,
+                                    curve.joint_names, population=8, generations=30,
+                                    rollout_cycles=2, travel=travel, seed=2).plan(context, 0.01)
+    alone, kept = plans[None], plans[50.0]
+    assert alone.n_steps >= 72
+    assert kept.n_steps <= 64
+    meta = kept.metadata
+    travelled = predictor.travel(kept.n_steps)
+    assert meta["predicted_travel_m_per_cycle"] == pytest.approx([travelled, 0.0])
+    assert meta["zero_predicted_travel_m_per_cycle"] == pytest.approx([0.05, 0.0])
+    zero_gamma = GyroObjective()(np.array([[(60 - 75) / 75, 0.0, 0.0]]))[0]
+    shortfall = 1 - travelled / 0.05
+    assert meta["travel_cost"] == pytest.approx(50.0 * zero_gamma * shortfall**2)
+    gamma = GyroObjective()(np.array([[(kept.n_steps - 75) / 75, 0.0, 0.0]]))[0]
+    assert meta["best_predicted_cost"] == pytest.approx(gamma + meta["travel_cost"])
+    assert meta["travel"]["kind"] == "TravelCost"
+    assert alone.metadata["travel"] is None and alone.metadata["travel_cost"] == 0.0

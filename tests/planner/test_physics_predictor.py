@@ -107,6 +107,40 @@ def test_predictions_from_several_contexts_decode_each_candidate_once(nominal):
     assert not np.allclose(together[0][0], together[1][0])
 
 
+def test_the_travel_predicted_over_a_cycle_is_the_trunks_on_the_robot(nominal):
+    """``predict_cycles_travelled``: its readings are ``predict_cycles``'s, and the trunk's
+    travel the model predicts over each recorded cycle, from its start, is the simulator's
+    (the truth's trunk pose, in the heading at the cycle's start); the cycle run backwards is
+    predicted to travel backwards."""
+    from scipy.spatial.transform import Rotation
+
+    run = nominal.runs[1]
+    predictor = fitted(nominal.runs, nominal.runner)
+    start, length = run.log.metadata["cycle_start"], run.log.metadata["cycle_length"]
+    predicted, measured = [], []
+    for cycle in range(1, CYCLES):
+        rows = cycle * length
+        context = type(run.episode)(run.episode.states[:rows], run.episode.actions[:rows],
+                                    run.episode.state_names)
+        (readings, travel), = predictor.predict_cycles_travelled(
+            [context], [run.coords, run.coords[::-1].copy()])
+        np.testing.assert_array_equal(readings[0],
+                                      predictor.predict_cycles(context, [run.coords])[0])
+        pose = run.truth.base_pose[start + rows - 1], run.truth.base_pose[start + rows - 1 + length]
+        heading = Rotation.from_quat(pose[0][3:]).as_euler("ZYX")[0]
+        moved = Rotation.from_euler("z", -heading).apply(
+            np.append(pose[1][:2] - pose[0][:2], 0.0))[:2]
+        predicted.append(travel)
+        measured.append(moved)
+    predicted, measured = np.array(predicted), np.array(measured)
+    # 1.3–3.2 cm forward a cycle, each predicted within 1.6 cm, 0.6 cm on average (the coarse
+    # model's first cycle after the blend travels half the robot's)
+    assert np.all(measured[:, 0] > 0.01) and np.all(predicted[:, 0, 0] > 0.005)
+    assert np.abs(predicted[:, 0] - measured).max() < 0.02
+    assert np.abs(predicted[:, 0] - measured).mean() < 0.008
+    assert np.all(predicted[:, 1, 0] < 0)
+
+
 def test_residual_is_fitted_on_the_models_errors(nominal):
     from planner.rbf import TimeDelayRBF
 
