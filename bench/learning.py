@@ -101,15 +101,17 @@ DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
 WALK = DATA / "cmu_07_01_walk_iclone.bvh"
 WALK_07_02 = DATA / "cmu_07_02_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
-THESIS_WAY = {name: METHODS["thesis"][name] for name in ("tempo", "search", "predictor")}
-"""The thesis's unbounded ("free") tempo, greedy step-by-step search and TD-RBF predictor
-(``--method thesis``), which the cases that reproduce the thesis keep (case 4 with NARX)."""
+THESIS_WAY = {name: METHODS["thesis"][name] for name in (
+    "tempo", "search", "predictor", "objective_weights", "epsilon_offsets")}
+"""The thesis's unbounded ("free") tempo, greedy step-by-step search, TD-RBF predictor, λ and
+ε of the offsets (``--method thesis``), which the cases that reproduce the thesis keep (case 4
+with NARX)."""
 # The first plan is made from one episode: without a trust region it leaves the predictor's
 # training range (most of its steps) and the next run can fall
 # (docs/experiments/2026-12-13-human-walk.md).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
-REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False,
-                 **THESIS_WAY)
+REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, final_episodes=None,
+                 out_of_range_cost=1.0, balance=False, **THESIS_WAY)
 REFERENCE_MOTION = Motion("reference", REFERENCE_GAIT, 3)
 WALK_MOTION = Motion("walk", str(WALK), 3)
 SIDESTEP_MOTION = Motion("sidestep", str(SIDESTEP), 20, "spline")
