@@ -110,8 +110,8 @@ with NARX)."""
 # training range (most of its steps) and the next run can fall
 # (docs/experiments/2026-12-13-human-walk.md).
 # Cases 1–2 run the eigenposes as the thesis did, without the balance filter.
-REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, final_episodes=None,
-                 out_of_range_cost=1.0, balance=False, **THESIS_WAY)
+REFERENCE = dict(scale_ladder=(), episodes_per_scale=3, out_of_range_cost=1.0, balance=False,
+                 **THESIS_WAY)
 REFERENCE_MOTION = Motion("reference", REFERENCE_GAIT, 3)
 WALK_MOTION = Motion("walk", str(WALK), 3)
 SIDESTEP_MOTION = Motion("sidestep", str(SIDESTEP), 20, "spline")

@@ -137,10 +137,8 @@ class LearningConfig:
         "help": "the scales tried, largest first, when searching the start scale."})
     episodes_per_scale: int = field(default=3, metadata={
         "help": "learning episodes at each scale."})
-    final_episodes: int | None = field(default=5, metadata={"help": (
-        "learning episodes at the last scale (None: episodes_per_scale): the learned motion's "
-        "own, more than the ladder's (the reference gait's seed 5 meets its goal in its "
-        "fifth, docs/experiments/2026-12-18-travel.md).")})
+    final_episodes: int | None = field(default=None, metadata={"help": (
+        "learning episodes at the last scale (None: episodes_per_scale).")})
     start_scale: float | None = field(default=None, metadata={"help": (
         "skip the search and start at this scale, even if the motion falls there (the "
         "episodes learn from what was recorded before the fall); None: search probe_scales "

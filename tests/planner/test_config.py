@@ -106,7 +106,7 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
         "objective_weights": [2.5, 7.0, 1.0],
         "mode": "full", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
-        "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": 5,
+        "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,
         "balance_options": {"low_lift_share": 0.5}, "contacts": "heights",
         "learned_plan": "best"}}
 
@@ -133,9 +133,7 @@ def test_schedule_follows_the_ladder_from_the_start_scale():
                             episodes_per_scale=5, final_episodes=10)
     assert config.schedule(0.3) == [(0.3, 5), (0.5, 5), (0.7, 5), (0.8, 10)]
     assert config.schedule(0.6) == [(0.6, 5), (0.7, 5), (0.8, 10)]
-    assert LearningConfig(scale_ladder=()).schedule(0.5) == [(0.5, 5)]
-    assert LearningConfig(final_episodes=None).schedule(0.5) == [
-        (0.5, 3), (0.7, 3), (0.8, 3), (1.0, 3)]
+    assert LearningConfig(scale_ladder=()).schedule(0.5) == [(0.5, 3)]
     assert config.probes() == [0.8, 0.7, 0.5, 0.3, 0.2, 0.1]
     assert LearningConfig.from_dict(config.to_dict()) == config
 
