@@ -14,8 +14,8 @@ duration), so that a cycle that turns the robot more than the unoptimised one co
 Γ alone says, plus, with a ``travel`` cost and a predictor that predicts the robot's travel
 (``TravelReportingCyclePredictor``), the ``TravelCost`` of the candidate's predicted travel
 per cycle against the zero vector's predicted Γ, so that a cycle calmed by no longer walking
-costs what it gives up. Given several contexts (recorded walks cut at the ends of a few cycles), a
-candidate is rolled out from each and its cost is the mean over them: a walk near its
+costs what it gives up. Given several contexts (recorded walks cut at the ends of a few
+cycles), a candidate is rolled out from each and its cost is the mean over them: a walk near its
 stability limit, replayed open loop, falls in the model from some recorded states and not
 from others, and a plan judged from one start is fitted to that start. The tempo bound is in
 the parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
@@ -277,10 +277,10 @@ class CycleSearch:
 
     def _entered(self, context: Episode, leaders: list[Leader]
                  ) -> tuple[Leader, dict[str, Any]]:
-        """Of ``leaders``, the one of least cost
-        whose entry from rest is not predicted to fall (``entry_factor``), or, if every one's
-        is, the least cost's; and what was predicted. The best is tried alone first: most
-        plans enter their cycle without a fall, and an entry costs about two steady decodes."""
+        """Of ``leaders``, the one of least cost whose entry from rest is not predicted to fall
+        (``entry_factor``), or, if every one's is, the least cost's; and what was predicted.
+        The best is tried alone first: most plans enter their cycle without a fall, and an
+        entry costs about two steady decodes."""
         ranked = sorted((leader for leader in leaders if np.isfinite(leader.cost)),
                         key=lambda leader: leader.cost)
         predicted: list[float] = []
