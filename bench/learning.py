@@ -102,10 +102,9 @@ WALK = DATA / "cmu_07_01_walk_iclone.bvh"
 WALK_07_02 = DATA / "cmu_07_02_walk_iclone.bvh"
 SIDESTEP = DATA / "cmu_06_09_sideways_iclone.bvh"
 THESIS_WAY = {name: METHODS["thesis"][name] for name in (
-    "tempo", "search", "predictor", "objective_weights", "epsilon_offsets")}
-"""The thesis's unbounded ("free") tempo, greedy step-by-step search, TD-RBF predictor, λ and
-ε of the offsets (``--method thesis``), which the cases that reproduce the thesis keep (case 4
-with NARX)."""
+    "tempo", "search", "predictor", "objective_weights")}
+"""The thesis's unbounded ("free") tempo, greedy step-by-step search, TD-RBF predictor and λ
+(``--method thesis``), which the cases that reproduce the thesis keep (case 4 with NARX)."""
 # The first plan is made from one episode: without a trust region it leaves the predictor's
 # training range (most of its steps) and the next run can fall
 # (docs/experiments/2026-12-13-human-walk.md).

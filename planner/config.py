@@ -51,10 +51,11 @@ PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
 BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
                                        "cycle_rollout_starts": 1, "cycle_entry_factor": None,
-                                       "travel_weight": 0.0}
+                                       "travel_weight": 0.0, "cycle_offset_bound": 0.5}
 """Settings whose default is not how the loop ran before they existed: a saved configuration
 that lacks one was written then, with the tempo unbounded, the greedy search, the whole-cycle
-search's rollouts from one start, no check of a plan's entry from rest and no travel cost."""
+search's rollouts from one start, no check of a plan's entry from rest, no travel cost and
+the offset profiles bounded by the greedy search's ε (0.5 by default then)."""
 BALANCE_OPTIONS_BEFORE_THEY_EXISTED: dict[str, Any] = {"low_lift_share": 0.0}
 """``BalanceOptions`` likewise: a saved ``balance_options`` that lacks one ran the filter
 without it. A configuration records each of them in its ``balance_options`` (the filter's
@@ -102,10 +103,9 @@ class LearningConfig:
         "cycle's mean step (MotionGenerator(max_phase_change=…)); None (the thesis): "
         "unbounded, and greedy plans switch between the slowest and the fastest step the box "
         "allows.")})
-    epsilon_offsets: float = field(default=2.0, metadata={"help": (
-        'ε of r, h… in "full" mode, eigenpose units: the whole-cycle search\'s bound on its '
-        "offset profiles, the greedy search's on each step's offsets (thesis: 0.5; the "
-        "reference gait's cycle has r 1.5–3.3 at scale 0.8).")})
+    epsilon_offsets: float = field(default=0.5, metadata={"help": (
+        'ε of r, h… in "full" mode, eigenpose units: the greedy search\'s bound on each '
+        "step's offsets (thesis: 0.5).")})
     out_of_range_cost: float = field(default=0.0, metadata={"help": (
         "the planner's cost per predictor input outside the training range, a trust region "
         "(MotionGenerator(out_of_range_cost=…)); 0: the thesis's unbounded search.")})
@@ -224,7 +224,12 @@ class LearningConfig:
         "the duration alone.")})
     cycle_offset_knots: int = field(default=8, metadata={"help": (
         'knots of each periodic offset profile δr(φ), δh(φ) (--search cma, "full" mode; '
-        "bounded by epsilon_offsets); 0: none.")})
+        "bounded by cycle_offset_bound); 0: none.")})
+    cycle_offset_bound: float = field(default=2.0, metadata={"help": (
+        '--search cma / cem, "full" mode: the bound of the offset profiles δr(φ), δh(φ), '
+        "eigenpose units (the reference gait's cycle has r 1.5–3.3 at scale 0.8; its cycles "
+        "that meet issue 14's goal need offsets up to 2, docs/experiments/2026-12-18-travel.md)."
+        )})
     cycle_rollout_cycles: int = field(default=2, metadata={"help": (
         "repetitions of a candidate cycle each model rollout predicts (--search cma); Γ is "
         "their mean, as a run's measured Γ is over its cycles.")})
@@ -288,7 +293,7 @@ class LearningConfig:
         if self.cycle_entry_factor is not None and not self.cycle_entry_factor > 0:
             raise LearningError(f"LearningConfig.cycle_entry_factor is "
                                 f"{self.cycle_entry_factor!r}, expected > 0 or None")
-        for name in ("heading_weight", "travel_weight"):
+        for name in ("heading_weight", "travel_weight", "cycle_offset_bound"):
             if not getattr(self, name) >= 0:
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     "expected >= 0")

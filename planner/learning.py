@@ -641,7 +641,7 @@ class LearningLoop:
             scale_coords(self.initial_coords, scale), fewest, nominal, most,
             rate_knots=config.cycle_rate_knots,
             offset_knots=config.cycle_offset_knots if config.mode == "full" else 0,
-            offset_bounds=config.epsilon_offsets)
+            offset_bounds=config.cycle_offset_bound)
         # a predictor of whole cycles is used as it is; a step predictor through its rollouts
         cycles = (predictor if isinstance(predictor, CyclePredictor)
                   else RolloutCyclePredictor(predictor))

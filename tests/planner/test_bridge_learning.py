@@ -29,7 +29,8 @@ from planner.runner import BridgeOptions, Runner, RunTargets, robot_factory_of
 ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
 SHORT = ["--cycles", "2", "--episodes", "1", "--scales", "", "--start-scale", "1.0",
-         "--no-plots", "--no-replay", "--quiet"]
+         "--no-plots", "--no-replay", "--quiet", "--cycle-generations", "10"]
+"""A short job: what these tests need of its plans is that they exist, within the waits."""
 LATCHED = re.compile(r"emergency stop latched at robot time ([0-9.]+) s")
 
 

@@ -268,17 +268,17 @@ def test_method_thesis_is_the_defaults_of_2026_12_17_under_the_flags(motion):
     # the preset is the defaults of 2026-12-17 but for the tempo, which the thesis left free:
     # under it cases 1–2 repeat to the digit the figures of before the natural tempo, the
     # physics predictor's whole-cycle search, the full mode, the filter's low-lift rule, the
-    # axes-alike λ and the wider offsets became the defaults
+    # axes-alike λ became the defaults
     thesis_way = {"mode": "phase", "tempo": "free", "predictor": "rbf", "search": "greedy",
                   "balance_options": {"low_lift_share": 0.0},
-                  "objective_weights": (1.0, 1.0, 2.0), "epsilon_offsets": 0.5}
+                  "objective_weights": (1.0, 1.0, 2.0)}
     assert config("--method", "thesis") == dataclasses.replace(config(), **thesis_way)
     assert LearningConfig(**METHODS["thesis"]) == LearningConfig(**thesis_way)
     assert (config().predictor, config().search, config().tempo) == ("physics", "cma", "natural")
     assert config("--method", "thesis", "--tempo", "natural", "--predictor", "physics",
                   "--search", "cma", "--mode", "full") == dataclasses.replace(
                       config(), **{name: thesis_way[name] for name in (
-                          "balance_options", "objective_weights", "epsilon_offsets")})
+                          "balance_options", "objective_weights")})
     # the motion's own settings, then the flags given, go over the preset
     told = config("--method", "thesis", "--balance", "off", "--search", "cma", "--seed", "3",
                   "--min-clearance", "0.01")
