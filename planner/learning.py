@@ -172,7 +172,7 @@ class LearningLoop:
             subspace.dim, subspace.method)
         self.started = time.perf_counter() if started is None else started
         self._tempo_bounds: dict[float, TempoBound] = {}
-        self._commanded_travels: dict[float, np.ndarray] = {}
+        self._commanded_cycles: dict[float, tuple[np.ndarray, tuple[str, ...]]] = {}
 
     # ---------------------------------------------------------------- public API
     def run(self, progress: bool = True, max_runs: int | None = None) -> LearningState:
@@ -279,9 +279,7 @@ class LearningLoop:
         TOPP-RA finds none, a ``LearningError``, or for "free" the even feasible duration)."""
         key = round(float(scale), 12)
         if key not in self._tempo_bounds:
-            coords = scale_coords(self.initial_coords, scale)
-            cycle, names = commanded_cycle(self.runner, self.source_subspace.scaled(scale),
-                                           coords)
+            cycle, names = self.source_commanded_cycle(scale)
             try:
                 feasible = toppra_feasible_duration(cycle, names, self.config.acceleration_limit)
             except TempoError as error:
@@ -291,8 +289,20 @@ class LearningLoop:
                 # free bounds nothing: the even duration is recorded instead
                 feasible = even_feasible_duration(cycle, names, self.config.acceleration_limit)
             self._tempo_bounds[key] = TempoBound.of(
-                self.config.tempo, len(coords) * self.command_period, feasible.duration)
+                self.config.tempo, len(self.initial_coords) * self.command_period,
+                feasible.duration)
         return self._tempo_bounds[key]
+
+    def source_commanded_cycle(self, scale: float) -> tuple[np.ndarray, tuple[str, ...]]:
+        """``commanded_cycle`` of the source cycle at ``scale``, computed once per scale (with
+        the balance filter on, a solve over the cycle): the tempo bound and the travel cost
+        both read it."""
+        key = round(float(scale), 12)
+        if key not in self._commanded_cycles:
+            self._commanded_cycles[key] = commanded_cycle(
+                self.runner, self.source_subspace.scaled(scale),
+                scale_coords(self.initial_coords, scale))
+        return self._commanded_cycles[key]
 
     def baseline_durations(self) -> list[int] | None:
         """Command periods per cycle the "best_even" baseline tries (``BASELINE_DURATIONS``
@@ -672,14 +682,9 @@ class LearningLoop:
 
     def commanded_travel(self, scale: float) -> np.ndarray:
         """(2,) m per cycle, forward and left: what the source cycle at ``scale``, as the
-        runner commands it (``commanded_cycle``), travels with its support sole planted
+        runner commands it (``source_commanded_cycle``), travels with its support sole planted
         (``planner.travel.commanded_travel``)."""
-        key = round(float(scale), 12)
-        if key not in self._commanded_travels:
-            cycle, names = commanded_cycle(self.runner, self.source_subspace.scaled(scale),
-                                           scale_coords(self.initial_coords, scale))
-            self._commanded_travels[key] = commanded_travel(cycle, names)
-        return self._commanded_travels[key]
+        return commanded_travel(*self.source_commanded_cycle(scale))
 
     def cycle_durations(self, scale: float) -> tuple[int, int, int]:
         """(fewest, nominal, most) command periods per cycle of a whole-cycle plan at ``scale``:

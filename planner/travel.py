@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from hoap2_description.joints import index_of
-from hoap2_description.poses import SIDES, home_pose, sole_poses_in_trunk
+from eigenpose.stickfigure import full_pose
+from hoap2_description.poses import SIDES, sole_poses_in_trunk
 from planner.exceptions import SearchSpaceError, ShapeError
 
 MIN_COMMANDED_TRAVEL = 0.005
@@ -32,11 +32,8 @@ def commanded_travel(cycle: np.ndarray, joint_names: Sequence[str]) -> np.ndarra
     if cycle.ndim != 2 or cycle.shape[1] != len(joint_names) or len(cycle) < 2:
         raise ShapeError(f"cycle has shape {cycle.shape}, expected (L ≥ 2, "
                          f"{len(joint_names)}) joint targets")
-    columns = index_of(list(joint_names))
     soles = np.empty((len(cycle), len(SIDES), 3))
-    for row, targets in enumerate(cycle):
-        q = home_pose()
-        q[columns] = targets
+    for row, q in enumerate(full_pose(cycle, joint_names)):
         poses = sole_poses_in_trunk(q)
         soles[row] = [poses[side][1] for side in SIDES]
     soles = np.concatenate([soles, soles[:1]])  # the cycle closes on its first command
