@@ -233,7 +233,9 @@ class LearningLoop:
         ``min_step_fraction`` of the first episode's touch-downs (of a walk's
         ``STEPPING_TOUCHDOWNS`` a cycle at most), those that step
         (``hoap2_description.walk.is_stepping``) if any do, at the highest scale among them,
-        the one of least measured Γ; the last run if none qualifies."""
+        the one of least measured Γ; the last run if none qualifies. Falls, touch-downs and
+        stepping are as the robot reported them (``run_summary``'s ``*_detected``), never the
+        simulator's truth."""
         runs = self.state.runs
         if not self.state.finished:
             return None
@@ -244,15 +246,15 @@ class LearningLoop:
         # a walk cycle has two touch-downs: the first episode's beyond them are contact
         # chatter, which a plan that steps cleanly is not held to
         min_steps = self.config.min_step_fraction * min(
-            first["steps"], STEPPING_TOUCHDOWNS * self.config.cycles_per_episode)
+            reported_steps(first), STEPPING_TOUCHDOWNS * self.config.cycles_per_episode)
         qualified = [k for k in range(1, last + 1)
                      if runs[k]["kind"] in CYCLE_RUNS
                      and (made := runs[k]["plan_from"]) is not None
                      and runs[made]["scale"] == runs[k]["scale"]
                      and not runs[k]["fell_detected"] and not runs[k].get("explored")
-                     and runs[k]["steps"] >= min_steps
+                     and reported_steps(runs[k]) >= min_steps
                      and runs[k].get("measured_cost") is not None]
-        pool = [k for k in qualified if runs[k].get("stepping")] or qualified
+        pool = [k for k in qualified if reported_stepping(runs[k])] or qualified
         if not pool:
             return last
         scale = max(runs[k]["scale"] for k in pool)
@@ -844,3 +846,14 @@ def steady_contexts(recorded: Sequence[tuple[Episode, int]], count: int = 1) -> 
         if len(contexts) >= count:
             break
     return contexts[:count] or [recorded[-1][0]]
+
+
+def reported_steps(run: dict[str, Any]) -> int:
+    """A run summary's touch-downs as the robot reported them (``run_summary``); a summary
+    saved before they were told apart from the truth's has only ``steps``."""
+    return run.get("steps_detected", run["steps"])
+
+
+def reported_stepping(run: dict[str, Any]) -> bool:
+    """Whether a run stepped as the robot reported it (``reported_steps``'s fallback too)."""
+    return bool(run.get("stepping_detected", run.get("stepping")))

@@ -313,8 +313,10 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets,
     ``truth``: the simulator's exact log of the same run (``sim.backend.GroundTruthLog.log``),
     where there is one: the evaluation figures (fall, distance, drift, yaw, steps, stepping)
     are then its, the gyro RMS stays what the robot reported. ``fell_detected``,
-    ``fall_time_detected`` and ``fell_before_cycle_detected`` are always the reported log's
-    (``first_fall``: the IMU's when it has no trunk pose): what the learning loop decides by."""
+    ``fall_time_detected``, ``fell_before_cycle_detected``, ``steps_detected`` and
+    ``stepping_detected`` are always the reported log's (``first_fall``: the IMU's when it has
+    no trunk pose; the steps from its foot forces, noise and all): what the learning loop
+    decides by."""
     detected = first_fall(sensor_log)
     evaluated = sensor_log if truth is None else truth
     fall = detected if truth is None else first_fall(truth)
@@ -322,10 +324,10 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets,
     walk = analyse_walk(slice_log(evaluated, 0 if before_cycle else targets.cycle_start,
                                   len(evaluated)))
     cycle_duration = targets.cycle_length * sensor_log.command_period
-    gyro_rms = walk.gyro_rms if truth is None else analyse_walk(slice_log(
-        sensor_log, 0 if before_cycle else targets.cycle_start, len(sensor_log))).gyro_rms
+    reported = walk if truth is None else analyse_walk(slice_log(
+        sensor_log, 0 if before_cycle else targets.cycle_start, len(sensor_log)))
     return {
-        "gyro_rms": list(gyro_rms), "fell": fall is not None,
+        "gyro_rms": list(reported.gyro_rms), "fell": fall is not None,
         "fall_time": None if fall is None else float(evaluated.time[fall]),
         "fell_before_cycle": before_cycle,
         "fell_detected": detected is not None,
@@ -336,6 +338,8 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets,
         "lifted_share": walk.lifted_fraction,
         "touchdowns_per_cycle": walk.touchdowns_per_cycle(cycle_duration),
         "stepping": is_stepping(walk, cycle_duration),
+        "steps_detected": reported.steps,
+        "stepping_detected": is_stepping(reported, cycle_duration),
         "duration": walk.duration,
         "measured_duration": walk.measured_duration,
     }

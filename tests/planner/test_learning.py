@@ -86,10 +86,13 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     assert [r["plan_from"] for r in runs] == [None, 0, 1, 2]
     walk = STEPPING_TOUCHDOWNS * loop.config.cycles_per_episode
     for run in runs:
-        run.update(steps=walk, stepping=True)
+        run.update(steps_detected=walk, stepping_detected=True)
     costs = {k: runs[k]["measured_cost"] for k in (1, 2, 3)}
     best = min(costs, key=costs.get)
     assert loop.learned_run() == best == loop.report()["learned_run"]
+    # the touch-downs are the robot's as it reported them, not the simulator's truth
+    runs[best].update(steps=0, stepping=False)
+    assert loop.learned_run() == best
     plan, subspace = loop.learned_plan()
     executed = np.load(loop.store.run_dir(best) / "executed.npz")
     np.testing.assert_array_equal(executed["coords"], plan.coords)
@@ -98,24 +101,24 @@ def test_learned_plan_is_the_run_at_the_last_scale_with_the_least_measured_cost(
     runs[best]["fell_detected"] = True
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
     runs[best]["fell_detected"] = False  # nor one that stopped stepping (half the first's steps)
-    runs[best]["steps"] = walk // 2 - 1
+    runs[best]["steps_detected"] = walk // 2 - 1
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
     # a first episode that chattered (more than a walk's two touch-downs a cycle) asks half
     # of two a cycle: a plan that steps cleanly is not held to its chatter
     assert runs[0]["kind"] == "episode"
-    runs[0]["steps"] = 5 * walk
-    runs[best]["steps"] = walk
+    runs[0]["steps_detected"] = 5 * walk
+    runs[best]["steps_detected"] = walk
     assert loop.learned_run() == best
-    runs[best]["steps"] = walk // 2 - 1
+    runs[best]["steps_detected"] = walk // 2 - 1
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
-    runs[0]["steps"] = walk
+    runs[0]["steps_detected"] = walk
     loop.config = dataclasses.replace(loop.config, min_step_fraction=0.0)
     assert loop.learned_run() == best
-    runs[best]["steps"] = walk
-    runs[best]["stepping"] = False  # a run that steps is preferred to one that does not
+    runs[best]["steps_detected"] = walk
+    runs[best]["stepping_detected"] = False  # a run that steps is preferred to one that does not
     assert loop.learned_run() == min(set(costs) - {best}, key=costs.get)
     for run in runs:
-        run["stepping"] = False  # when none steps, the least Γ among those that stand
+        run["stepping_detected"] = False  # when none steps, the least Γ among those that stand
     assert loop.learned_run() == best
     # scaled up to where every plan fell: the best of the scale below
     runs[3].update(scale=2 * runs[3]["scale"], fell_detected=True)

@@ -228,6 +228,10 @@ def test_the_default_robot_is_the_configs_and_a_gap_robot_is_evaluated_by_its_gr
         assert run.summary[key] == truth_walk[key], key
     assert np.isfinite(run.summary["distance"])
     assert run.summary["gyro_rms"] != truth_walk["gyro_rms"]  # the gyro as reported: noisy
+    # what the loop decides by is the reported log's, its foot forces noisy
+    reported = run_summary(run.log, targets)
+    assert (run.summary["steps_detected"], run.summary["stepping_detected"]) == (
+        reported["steps"], reported["stepping"])
     assert not run.summary["fell"] and not run.summary["fell_detected"]
     # the run's index seeds its sensor noise: a resumed job draws what an uninterrupted one did
     np.testing.assert_array_equal(runner.run(targets, index=3).log.gyro, run.log.gyro)
