@@ -103,18 +103,11 @@ def slice_log(log: SensorLog, start: int, stop: int) -> SensorLog:
                                        for name in SensorLog.ARRAYS})
 
 
-def soles_loaded(totals: np.ndarray) -> np.ndarray:
-    """(T, 2) whether each sole carries weight (``CONTACT_FRACTION`` of the mean total), from
-    (T, 2) force totals of the left and the right sole, N, row by row."""
-    totals = np.asarray(totals, dtype=float)
-    return totals > CONTACT_FRACTION * totals.sum(axis=1).mean()
-
-
 def sole_contacts(log: SensorLog, period: float) -> np.ndarray:
-    """(T, 2) whether the left and the right sole are on the floor (``soles_loaded``), with
-    bounces and scuffs shorter than ``MIN_PHASE`` merged into the phase around them.
-    ``period``: s per row."""
-    contact = soles_loaded(log.foot_force_totals)
+    """(T, 2) whether the left and the right sole are on the floor, with bounces and scuffs
+    shorter than ``MIN_PHASE`` merged into the phase around them. ``period``: s per row."""
+    forces = log.foot_force_totals
+    contact = forces > CONTACT_FRACTION * forces.sum(axis=1).mean()
     shortest = max(1, round(MIN_PHASE / period))
     for side in range(2):
         column = contact[:, side]

@@ -51,12 +51,11 @@ PHASE_STEP_RULES: dict[EpsilonPhaseRule, Callable[[np.ndarray], Any]] = {
 """How ``epsilon_phase_rule`` reduces the initial cycle's absolute phase steps to one."""
 BEFORE_THEY_EXISTED: dict[str, Any] = {"tempo": "free", "search": "greedy",
                                        "cycle_rollout_starts": 1, "cycle_entry_factor": None,
-                                       "travel_weight": 0.0, "cycle_offset_bound": 0.5,
-                                       "stepping_weight": 0.0}
+                                       "travel_weight": 0.0, "cycle_offset_bound": 0.5}
 """Settings whose default is not how the loop ran before they existed: a saved configuration
 that lacks one was written then, with the tempo unbounded, the greedy search, the whole-cycle
-search's rollouts from one start, no check of a plan's entry from rest, no travel cost, the
-offset profiles bounded by the greedy search's ε (0.5 by default then) and no stepping cost."""
+search's rollouts from one start, no check of a plan's entry from rest, no travel cost and
+the offset profiles bounded by the greedy search's ε (0.5 by default then)."""
 BALANCE_OPTIONS_BEFORE_THEY_EXISTED: dict[str, Any] = {"low_lift_share": 0.0}
 """``BalanceOptions`` likewise: a saved ``balance_options`` that lacks one ran the filter
 without it. A configuration records each of them in its ``balance_options`` (the filter's
@@ -262,14 +261,6 @@ class LearningConfig:
         "added to its predicted Γ, so that the search does not calm the walk by shortening "
         "its steps; 0: off. The plan's metadata gives it apart (travel_cost, "
         "predicted_travel_m_per_cycle).")})
-    stepping_weight: float = field(default=0.5, metadata={"help": (
-        "--search cma / cem with the physics predictor, for a motion whose commands travel "
-        "(planner.travel.MIN_COMMANDED_TRAVEL): the weight of the stepping cost "
-        "(planner.stepping.SteppingCost), weight × the unoptimised cycle's predicted Γ × the "
-        "squared shortfall of each sole's predicted lifted share of a cycle below 10 %, added "
-        "to its predicted Γ, so that the search does not calm the walk by keeping a sole on "
-        "the floor; 0: off. The plan's metadata gives it apart (stepping_cost, "
-        "predicted_lift_shortfall).")})
     physics_residual: PhysicsResidual = field(default="none", metadata={"help": (
         'predictor "physics": the learned residual on the model\'s gyro error, "rbf" (TD-RBF) '
         'or "narx" (both as predictor_options / predictor_inputs configure them); "none": the '
@@ -302,7 +293,7 @@ class LearningConfig:
         if self.cycle_entry_factor is not None and not self.cycle_entry_factor > 0:
             raise LearningError(f"LearningConfig.cycle_entry_factor is "
                                 f"{self.cycle_entry_factor!r}, expected > 0 or None")
-        for name in ("heading_weight", "travel_weight", "cycle_offset_bound", "stepping_weight"):
+        for name in ("heading_weight", "travel_weight", "cycle_offset_bound"):
             if not getattr(self, name) >= 0:
                 raise LearningError(f"LearningConfig.{name} is {getattr(self, name)!r}, "
                                     "expected >= 0")

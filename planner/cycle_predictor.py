@@ -12,7 +12,6 @@ cycle's first row replaces.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -53,28 +52,16 @@ class MultiContextCyclePredictor(CyclePredictor, Protocol):
         """For each of ``contexts``, ``predict_cycles(context, cycles)``."""
 
 
-@dataclass(frozen=True)
-class BodyForecast:
-    """What a model predicts the robot's body does over K candidate cycles, beyond the readings.
-
-    travel: (K, 2) m the trunk travels over each candidate, forward and left of its heading at
-    the context's end.  sole_forces: K arrays (L_k, 2), N, the left and the right sole's force
-    totals after each command."""
-
-    travel: np.ndarray
-    sole_forces: list[np.ndarray]
-
-
 @runtime_checkable
-class BodyReportingCyclePredictor(MultiContextCyclePredictor, Protocol):
-    """A ``MultiContextCyclePredictor`` that also predicts how the robot's body moves: how far
-    it travels and how each sole is loaded (``BodyForecast``), whatever the readings' columns."""
+class TravelReportingCyclePredictor(MultiContextCyclePredictor, Protocol):
+    """A ``MultiContextCyclePredictor`` that also predicts how far the robot travels."""
 
-    def predict_cycles_with_body(self, contexts: Sequence[Episode],
+    def predict_cycles_travelled(self, contexts: Sequence[Episode],
                                  cycles: Sequence[np.ndarray]
-                                 ) -> list[tuple[list[np.ndarray], BodyForecast]]:
-        """For each of ``contexts``: ``predict_cycles(context, cycles)`` and its
-        ``BodyForecast``."""
+                                 ) -> list[tuple[list[np.ndarray], np.ndarray]]:
+        """For each of ``contexts``: ``predict_cycles(context, cycles)``, and (K, 2) the metres
+        the robot travels over each candidate, forward and left of its heading at the
+        context's end."""
 
 
 ENTRY_FACTOR = 4.0

@@ -3,24 +3,22 @@ cross-entropy method (``CrossEntropy``) over the few parameters of a cycle
 (``planner.cycle_parameters.CycleParameterisation``), each candidate judged by a model rollout
 over the whole cycle (``planner.cycle_predictor.CyclePredictor``).
 
-A candidate's cost is the objective Γ (``planner.objective``: the gyro term, plus the centre-
-of-pressure term when it is on) averaged over the predicted states of ``rollout_cycles``
+A candidate's cost is the objective Γ (``planner.objective``: the gyro term, plus the
+centre-of-pressure term when it is on) averaged over the predicted states of ``rollout_cycles``
 repetitions of its cycle, the measure the loop applies to a run (``measured_cost``), plus
 ``out_of_range_cost`` per predictor input outside its training range, averaged likewise, where
-the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``heading`` cost, its
-weight × the squared difference between the candidate's predicted heading change per cycle and
-the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
-duration), so that a cycle that turns the robot more than the unoptimised one costs more than Γ
-alone says, plus, with a ``travel`` cost and a predictor that predicts the robot's body
-(``BodyReportingCyclePredictor``), the ``TravelCost`` of the candidate's predicted travel per
-cycle against the zero vector's predicted Γ, so that a cycle calmed by no longer walking costs
-what it gives up, and, with a ``stepping`` cost, the ``SteppingCost`` of its predicted sole
-loads against the same Γ, so that a cycle calmed by keeping a sole on the floor does too. Given
-several contexts (recorded walks cut at the ends of a few cycles), a candidate is rolled out
-from each and its cost is the mean over them: a walk near its stability limit, replayed open
-loop, falls in the model from some recorded states and not from others, and a plan judged from
-one start is fitted to that start. The tempo bound is in the parameterisation: its duration
-variable cannot leave the bound (bounded, not penalised).
+the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``heading`` cost,
+its weight × the squared difference between the candidate's predicted heading change per cycle
+and the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
+duration), so that a cycle that turns the robot more than the unoptimised one costs more than
+Γ alone says, plus, with a ``travel`` cost and a predictor that predicts the robot's travel
+(``TravelReportingCyclePredictor``), the ``TravelCost`` of the candidate's predicted travel
+per cycle against the zero vector's predicted Γ, so that a cycle calmed by no longer walking
+costs what it gives up. Given several contexts (recorded walks cut at the ends of a few
+cycles), a candidate is rolled out from each and its cost is the mean over them: a walk near its
+stability limit, replayed open loop, falls in the model from some recorded states and not
+from others, and a plan judged from one start is fitted to that start. The tempo bound is in
+the parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
 
 Every run enters its cycle from rest, through a blend into the cycle's first posture, and the
 steady rollouts never see that step. With ``entry_factor`` and a predictor that predicts it
@@ -48,18 +46,16 @@ import numpy as np
 from hoap2_description.fileio import software_versions
 from planner.cycle_parameters import CycleParameterisation
 from planner.cycle_predictor import (
-    BodyForecast,
-    BodyReportingCyclePredictor,
     CyclePredictor,
     EntryCyclePredictor,
     MultiContextCyclePredictor,
     RangeReportingCyclePredictor,
+    TravelReportingCyclePredictor,
 )
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
 from planner.objective import HeadingChangeCost, Objective
 from planner.plan import Plan
-from planner.stepping import SteppingCost
 from planner.travel import TravelCost
 
 SIGMA0 = 0.3
@@ -99,8 +95,7 @@ class CycleSearch:
     out_of_range_cost: cost per predictor input outside its training range, ≥ 0.
     heading: the ``HeadingChangeCost`` added to each candidate's cost, or None.
     travel: the ``TravelCost`` added to each candidate's cost, or None (also None in effect
-    for a predictor that does not predict the body).
-    stepping: the ``SteppingCost`` added likewise, or None.
+    for a predictor that does not predict travel).
     entry_factor: > 0, the plan's entry from rest is checked where the predictor predicts it
     (module docstring; ``planner.cycle_predictor.ENTRY_FACTOR``); None: not checked.
     seed: seeds the sampling.
@@ -112,8 +107,7 @@ class CycleSearch:
                  generations: int = 20,
                  rollout_cycles: int = 2, out_of_range_cost: float = 0.0,
                  heading: HeadingChangeCost | None = None, travel: TravelCost | None = None,
-                 stepping: SteppingCost | None = None, entry_factor: float | None = None,
-                 seed: int = 0) -> None:
+                 entry_factor: float | None = None, seed: int = 0) -> None:
         if not isinstance(predictor, CyclePredictor):
             raise SearchSpaceError(f"{type(predictor).__name__} is not a CyclePredictor "
                                    "(it has no predict_cycles)")
@@ -134,7 +128,7 @@ class CycleSearch:
         self.population, self.generations = int(population), int(generations)
         self.rollout_cycles = int(rollout_cycles)
         self.out_of_range_cost = float(out_of_range_cost)
-        self.heading, self.travel, self.stepping = heading, travel, stepping
+        self.heading, self.travel = heading, travel
         self.entry_factor = None if entry_factor is None else float(entry_factor)
         self.seed = int(seed)
 
@@ -143,20 +137,18 @@ class CycleSearch:
               reference_cost: float = math.nan) -> tuple[np.ndarray, Predicted, int]:
         """(K,) predicted costs of the cycles of K parameter vectors, continued from each of
         ``contexts`` (one episode or several) and averaged over them: Γ, the out-of-range cost,
-        the ``heading`` cost against ``reference_heading`` (rad) and the ``travel`` and
-        ``stepping`` costs against ``reference_cost`` (none where it is not finite); non-finite
-        where a rollout diverged; their predictions (``Predicted``: Γ, heading change, travel
-        per cycle and lift shortfall, averaged likewise, the cycle's commands
-        ``command_period`` s apart); and the model steps (one-step predictions) the rollouts
-        took."""
+        the ``heading`` cost against ``reference_heading`` (rad) and the ``travel`` cost
+        against ``reference_cost`` (none where it is not finite); non-finite where a rollout
+        diverged; their predictions (``Predicted``: Γ, heading change and travel per cycle,
+        averaged likewise, the cycle's commands ``command_period`` s apart); and the model
+        steps (one-step predictions) the rollouts took."""
         predicted, steps = self._predict(as_contexts(contexts), vectors, command_period)
         return self._total(predicted, reference_heading, reference_cost), predicted, steps
 
     def _total(self, predicted: Predicted, reference_heading: float,
                reference_cost: float) -> np.ndarray:
         return (predicted.values + self._turning(predicted.headings, reference_heading)
-                + self._shortfall(predicted.travels, reference_cost)
-                + self._unstepped(predicted.lift_shortfalls, reference_cost))
+                + self._shortfall(predicted.travels, reference_cost))
 
     def _turning(self, headings: np.ndarray, reference: float) -> np.ndarray:
         # no reference (the zero vector's rollout diverged): Γ alone ranks the candidates
@@ -173,49 +165,37 @@ class CycleSearch:
         with np.errstate(all="ignore"):
             return self.travel(travels, reference_cost)
 
-    def _unstepped(self, lift_shortfalls: np.ndarray | None,
-                   reference_cost: float) -> np.ndarray | float:
-        # as _shortfall: no predicted sole loads, or no reference Γ, no cost
-        if self.stepping is None or lift_shortfalls is None or not np.isfinite(reference_cost):
-            return 0.0
-        with np.errstate(all="ignore"):
-            return self.stepping(lift_shortfalls, reference_cost)
-
     def _predict(self, contexts: list[Episode], vectors: Sequence[np.ndarray],
                  command_period: float) -> tuple[Predicted, int]:
         """``costs``'s predictions and model steps."""
         coords = [self.parameters.coords(x) for x in vectors]
         cycles = [np.tile(c, (self.rollout_cycles, 1)) for c in coords]
         heading = self.heading or HeadingChangeCost(0.0)
-        values, headings, travels, lifts = [], [], [], []
-        for states, outside, body in self._rollouts(contexts, cycles):
+        values, headings, travels = [], [], []
+        for states, outside, travel in self._rollouts(contexts, cycles):
             with np.errstate(all="ignore"):
                 headings.append([heading.heading_change(s, len(c) * command_period)
                                  for s, c in zip(states, coords, strict=True)])
                 values.append([float(np.mean(self.objective(s))) + o
                                for s, o in zip(states, outside, strict=True)])
-            if body is not None:
-                travels.append(body.travel / self.rollout_cycles)
-                if self.stepping is not None:
-                    lifts.append([self.stepping.shortfall(f, len(c))
-                                  for f, c in zip(body.sole_forces, coords, strict=True)])
+            if travel is not None:
+                travels.append(travel / self.rollout_cycles)
         predicted = Predicted(np.mean(values, axis=0), np.mean(headings, axis=0),
-                              np.mean(travels, axis=0) if travels else None,
-                              np.mean(lifts, axis=0) if lifts else None)
+                              np.mean(travels, axis=0) if travels else None)
         return predicted, len(contexts) * sum(len(c) for c in cycles)
 
     def _rollouts(self, contexts: list[Episode], cycles: list[np.ndarray]
-                  ) -> list[tuple[list[np.ndarray], list[float], BodyForecast | None]]:
+                  ) -> list[tuple[list[np.ndarray], list[float], np.ndarray | None]]:
         """For each context, the predicted states of ``cycles``, their out-of-range costs and,
-        where the predictor predicts it, their ``BodyForecast`` (else None)."""
+        where the predictor predicts it, their (K, 2) travel, m (else None)."""
         predictor = self.predictor
         if isinstance(predictor, RangeReportingCyclePredictor):
             return [([r.states for r in rollouts],
                      [self.out_of_range_cost * r.out_of_range.mean() for r in rollouts], None)
                     for rollouts in (predictor.rollout_cycles(c, cycles) for c in contexts)]
-        if isinstance(predictor, BodyReportingCyclePredictor):
-            return [(states, [0.0] * len(cycles), body)
-                    for states, body in predictor.predict_cycles_with_body(contexts, cycles)]
+        if isinstance(predictor, TravelReportingCyclePredictor):
+            return [(states, [0.0] * len(cycles), travel)
+                    for states, travel in predictor.predict_cycles_travelled(contexts, cycles)]
         predicted = (predictor.predict_cycles_from(contexts, cycles)
                      if isinstance(predictor, MultiContextCyclePredictor)
                      else [predictor.predict_cycles(c, cycles) for c in contexts])
@@ -278,8 +258,6 @@ class CycleSearch:
             best, entry = self._entered(contexts[0], leaders)
         travel_cost = self._shortfall(None if best.travel is None else best.travel[None],
                                       reference_cost)
-        stepping_cost = self._unstepped(None if best.lift_shortfall is None
-                                        else np.array([best.lift_shortfall]), reference_cost)
         return self._plan(contexts[0], best.x, command_period, {
             "model_rollouts": rollouts, "generations": generations,
             "model_steps": steps, "best_predicted_cost": float(best.cost),
@@ -294,10 +272,6 @@ class CycleSearch:
             "zero_predicted_travel_m_per_cycle": (None if first.travels is None
                                                   else first.travels[-1].tolist()),
             "travel_cost": float(np.ravel(travel_cost)[0]),
-            "predicted_lift_shortfall": best.lift_shortfall,
-            "zero_predicted_lift_shortfall": (None if first.lift_shortfalls is None
-                                              else float(first.lift_shortfalls[-1])),
-            "stepping_cost": float(np.ravel(stepping_cost)[0]),
             "episode": episode, **entry,
             "planning_s": time.perf_counter() - started})
 
@@ -391,7 +365,6 @@ class CycleSearch:
             "objective": self.objective.describe(),
             "heading": None if self.heading is None else self.heading.describe(),
             "travel": None if self.travel is None else self.travel.describe(),
-            "stepping": None if self.stepping is None else self.stepping.describe(),
             "predictor": (self.predictor.describe() if hasattr(self.predictor, "describe")
                           else {"kind": type(self.predictor).__name__}),
             "seed": self.seed, "episode": found.pop("episode"), "completed": True,
@@ -408,31 +381,26 @@ class Predicted:
 
     values: (K,) Γ plus the out-of-range cost.  headings: (K,) heading change per cycle, rad.
     travels: (K, 2) travel per cycle, m, forward and left; None where the predictor does not
-    predict the body.  lift_shortfalls: (K,) ``SteppingCost.shortfall``; None without a
-    stepping cost or a prediction of the body."""
+    predict travel."""
 
     values: np.ndarray
     headings: np.ndarray
     travels: np.ndarray | None
-    lift_shortfalls: np.ndarray | None
 
 
 class Leader(NamedTuple):
     """A candidate the search keeps: its vector, its predicted cost (``CycleSearch.costs``),
-    heading change per cycle (rad), travel per cycle ((2,) m, or None) and lift shortfall
-    (``SteppingCost.shortfall``, or None)."""
+    heading change per cycle (rad) and travel per cycle ((2,) m, or None)."""
 
     x: np.ndarray
     cost: float
     heading: float
     travel: np.ndarray | None
-    lift_shortfall: float | None
 
 
 def _leader(x: np.ndarray, cost: float, predicted: Predicted, k: int) -> Leader:
     travel = None if predicted.travels is None else predicted.travels[k]
-    lift = None if predicted.lift_shortfalls is None else float(predicted.lift_shortfalls[k])
-    return Leader(x, float(cost), float(predicted.headings[k]), travel, lift)
+    return Leader(x, float(cost), float(predicted.headings[k]), travel)
 
 
 def as_contexts(context: Episode | Sequence[Episode]) -> list[Episode]:

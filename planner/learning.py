@@ -83,7 +83,6 @@ from planner.predictor import Predictor
 from planner.report import BASELINE_KIND, CYCLE_RUNS, budget, gamma
 from planner.runner import RobotFactory, Runner, cycle_episode, explored_coords, scale_coords
 from planner.search import BruteForce
-from planner.stepping import SteppingCost
 from planner.tempo import (
     TempoBound,
     best_even_retiming,
@@ -94,7 +93,7 @@ from planner.tempo import (
     retime_coords,
     toppra_feasible_duration,
 )
-from planner.travel import MIN_COMMANDED_TRAVEL, TravelCost, commanded_travel
+from planner.travel import TravelCost, commanded_travel
 
 log = logging.getLogger(__name__)
 
@@ -647,9 +646,7 @@ class LearningLoop:
         rollouts of the predictor from the last episode's ``steady_contexts``
         (``cycle_rollout_starts`` of them), warm-started from the last plan's parameters where
         it was made so too, once the model's rollouts of the cycle just run (``coords``) agree
-        with its ``measured_cost`` (``CycleSearch.plan``'s ``reference``). Its travel cost is
-        against ``commanded_travel``; its stepping cost is on for a cycle whose commands
-        travel (``MIN_COMMANDED_TRAVEL``): a motion in place, a sway, need not step."""
+        with its ``measured_cost`` (``CycleSearch.plan``'s ``reference``)."""
         config = self.config
         fewest, nominal, most = self.cycle_durations(scale)
         parameters = CycleParameterisation(
@@ -657,10 +654,6 @@ class LearningLoop:
             rate_knots=config.cycle_rate_knots,
             offset_knots=config.cycle_offset_knots if config.mode == "full" else 0,
             offset_bounds=config.cycle_offset_bound)
-        commanded = (self.commanded_travel(scale)
-                     if config.travel_weight > 0 or config.stepping_weight > 0 else np.zeros(2))
-        # a cycle whose commands travel is a walk, which travels only by stepping
-        walks = bool(np.linalg.norm(commanded) >= MIN_COMMANDED_TRAVEL)
         # a predictor of whole cycles is used as it is; a step predictor through its rollouts
         cycles = (predictor if isinstance(predictor, CyclePredictor)
                   else RolloutCyclePredictor(predictor))
@@ -672,10 +665,9 @@ class LearningLoop:
                              out_of_range_cost=config.out_of_range_cost,
                              heading=(HeadingChangeCost(config.heading_weight)
                                       if config.heading_weight > 0 else None),
-                             travel=(TravelCost(config.travel_weight, commanded)
+                             travel=(TravelCost(config.travel_weight,
+                                                self.commanded_travel(scale))
                                      if config.travel_weight > 0 else None),
-                             stepping=(SteppingCost(config.stepping_weight)
-                                       if config.stepping_weight > 0 and walks else None),
                              entry_factor=config.cycle_entry_factor, seed=config.seed + index)
         start = None
         if self.state.plan_from is not None:

@@ -41,7 +41,6 @@ from eigenpose.subspace import ActionSubspace
 from hoap2_description.fileio import save_archive, software_versions
 from hoap2_description.sensors import SensorLog
 from hoap2_description.walk import slice_log
-from planner.cycle_predictor import BodyForecast
 from planner.decode_pool import DecodePool
 from planner.episode import SENSOR_COLUMNS, Episode
 from planner.exceptions import InvalidEpisodeError, NotFittedError
@@ -252,15 +251,14 @@ class PhysicsPredictor:
         """``MultiContextCyclePredictor``: ``predict_cycles`` from each of ``contexts``, the
         candidates decoded once (decoding, the balance filter's solve, costs about nine times
         a candidate's rollout)."""
-        return [readings for readings, _ in self.predict_cycles_with_body(contexts, cycles)]
+        return [readings for readings, _ in self.predict_cycles_travelled(contexts, cycles)]
 
-    def predict_cycles_with_body(self, contexts: Sequence[Episode],
+    def predict_cycles_travelled(self, contexts: Sequence[Episode],
                                  cycles: Sequence[np.ndarray]
-                                 ) -> list[tuple[list[np.ndarray], BodyForecast]]:
-        """``BodyReportingCyclePredictor``: for each of ``contexts``, ``predict_cycles``'s
-        readings and what the model's body does over each candidate (``BodyForecast``: the
-        trunk's travel, forward and left of its heading at the context's end, and the soles'
-        force totals)."""
+                                 ) -> list[tuple[list[np.ndarray], np.ndarray]]:
+        """``TravelReportingCyclePredictor``: for each of ``contexts``, ``predict_cycles``'s
+        readings and the (K, 2) m the model's trunk travels over each candidate, forward and
+        left of its heading at the context's end."""
         located = [self.locate(context) for context in contexts]
         decoded = self.decode_pool.map(self.decode, [np.asarray(c, dtype=float) for c in cycles])
         return [self._predict_targets(log, row, decoded, context, cycles)
@@ -297,12 +295,12 @@ class PhysicsPredictor:
     def _predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
                          context: Episode | None = None,
                          cycles: Sequence[np.ndarray] | None = None,
-                         width: int | None = None) -> tuple[list[np.ndarray], BodyForecast]:
-        """``predict_targets``'s readings, and the body's forecast over each target sequence:
-        the trunk's travel, forward and left of its heading at ``row`` (the estimated state's:
-        heading 0), and the soles' force totals."""
+                         width: int | None = None) -> tuple[list[np.ndarray], np.ndarray]:
+        """``predict_targets``'s readings, and the (K, 2) m the model's trunk travels over each
+        target sequence, forward and left of its heading at ``row`` (the estimated state's:
+        heading 0)."""
         if not targets:
-            return [], BodyForecast(np.zeros((0, 2)), [])
+            return [], np.zeros((0, 2))
         if width is None:
             width = GYRO_COLUMNS if context is None else context.states.shape[1]
         model = self.model
@@ -319,9 +317,8 @@ class PhysicsPredictor:
                                    np.repeat(controls, members, axis=0))
         # (K · members, T, ·) → the members' mean per candidate
         readings = np.concatenate([gyro + model.gyro_bias(log), feet], axis=2)
-        predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)
-        out = [predicted[k, :lengths[k], :width].copy() for k in range(len(targets))]
-        soles = predicted[..., GYRO_COLUMNS:].reshape(len(targets), longest, 2, -1).sum(axis=3)
+        predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)[..., :width]
+        out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
         trunk = model.last_trunk_xy.reshape(len(targets), members, longest, 2).mean(axis=1)
         travel = np.array([trunk[k, lengths[k] - 1] for k in range(len(targets))]) - state.qpos[:2]
         if self.residual is not None and context is not None and cycles is not None:
@@ -329,7 +326,7 @@ class PhysicsPredictor:
                 out[k][:, :GYRO_COLUMNS] += np.clip(
                     self._residual_rollout(log, row, context, cycle), -self.residual_bound,
                     self.residual_bound)
-        return out, BodyForecast(travel, [soles[k, :lengths[k]] for k in range(len(targets))])
+        return out, travel
 
     def _ensemble(self, state: EstimatedState) -> list[EstimatedState]:
         """The estimated state and, with ``ensemble_tilt``, the same with the trunk tilted by

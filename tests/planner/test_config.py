@@ -30,14 +30,14 @@ NEWER_DEFAULTS = {"robot": "sim", "tempo": "free", "acceleration_limit": 50.0,
                   "search": "greedy", "cycle_population": 12, "cycle_generations": 40,
                   "cycle_rate_knots": 4, "cycle_offset_knots": 8, "cycle_rollout_cycles": 2,
                   "cycle_rollout_starts": 1, "cycle_entry_factor": None, "heading_weight": 0.0,
-                  "travel_weight": 0.0, "cycle_offset_bound": 0.5, "stepping_weight": 0.0,
+                  "travel_weight": 0.0, "cycle_offset_bound": 0.5,
                   "physics_residual": "none",
                   "physics_coarse": True, "physics_runs": 3,
                   "identification_options": {}}
 """Settings added since ``SAVED`` was written, as a checkpoint reads them: at their defaults,
-but the tempo, the search, the rollouts' starts, the entry check, the travel cost, the offset
-profiles' bound and the stepping cost as the loop ran before they existed (unbounded, greedy,
-one, none, none, 0.5, none)."""
+but the tempo, the search, the rollouts' starts, the entry check, the travel cost and the
+offset profiles' bound as the loop ran before they existed (unbounded, greedy, one, none, none,
+0.5)."""
 
 
 def test_config_rejects_bad_settings_by_name():
@@ -66,8 +66,7 @@ def test_config_rejects_bad_settings_by_name():
     with pytest.raises(LearningError, match="cycle_generations"):
         LearningConfig(cycle_generations=0)
     for bad in (-1.0, float("nan")):
-        for name in ("heading_weight", "travel_weight", "cycle_offset_bound",
-                     "stepping_weight"):
+        for name in ("heading_weight", "travel_weight", "cycle_offset_bound"):
             with pytest.raises(LearningError, match=rf"{name} is .*expected >= 0"):
                 LearningConfig(**{name: bad})
 
@@ -105,7 +104,7 @@ def test_a_config_saved_before_the_split_loads_and_compares_equal():
     assert LearningConfig().to_dict() == {**SAVED, **NEWER_DEFAULTS, **{
         "tempo": "natural", "search": "cma", "cycle_rollout_starts": 3,
         "cycle_entry_factor": 4.0, "travel_weight": 0.5, "cycle_offset_bound": 2.0,
-        "stepping_weight": 0.5, "objective_weights": [2.5, 7.0, 1.0],
+        "objective_weights": [2.5, 7.0, 1.0],
         "mode": "full", "predictor": "physics", "predictor_options": {},
         "predictor_inputs": "points", "epsilon_phase_rule": "max", "optimiser": "fast",
         "scale_ladder": [0.3, 0.5, 0.7, 0.8, 1.0], "final_episodes": None,

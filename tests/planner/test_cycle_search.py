@@ -5,12 +5,11 @@ import numpy as np
 import pytest
 
 from planner.cycle_parameters import CycleParameterisation
-from planner.cycle_predictor import BodyForecast, RolloutCyclePredictor
+from planner.cycle_predictor import RolloutCyclePredictor
 from planner.cycle_search import CEM_MIN_SIGMA, CrossEntropy, CycleSearch
 from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
 from planner.objective import GyroObjective, HeadingChangeCost
-from planner.stepping import SteppingCost
 from planner.travel import TravelCost
 
 TWO_PI = 2 * np.pi
@@ -373,10 +372,9 @@ def test_without_the_zero_vectors_heading_the_search_ranks_by_gamma_alone(curve)
 
 
 class StandsWhenSlow:
-    """A ``BodyReportingCyclePredictor`` whose Γ is least at ``calm_steps`` commands a
-    cycle, where the robot also travels least, 0.05 m per cycle at the nominal 60 commands
-    falling to 0 at ``calm_steps``, and lifts its right sole least; the same from every
-    context. Each candidate arrives tiled
+    """A ``TravelReportingCyclePredictor`` whose Γ is least at ``calm_steps`` commands a
+    cycle, where the robot also travels least: 0.05 m per cycle at the nominal 60 commands,
+    falling to 0 at ``calm_steps``; the same from every context. Each candidate arrives tiled
     over ``repeats`` cycles."""
 
     def __init__(self, calm_steps: int, repeats: int) -> None:
@@ -393,22 +391,10 @@ class StandsWhenSlow:
     def predict_cycles_from(self, contexts, cycles):
         return [self.predict_cycles(c, cycles) for c in contexts]
 
-    def right_lift(self, steps: int) -> int:
-        """Commands a cycle the right sole is lifted: a fifth of the nominal 60, none at
-        ``calm_steps``; the left sole's is always a fifth of the cycle."""
-        return round(12 * max(0.0, (self.calm_steps - steps) / (self.calm_steps - 60)))
-
-    def sole_forces(self, steps: int) -> np.ndarray:
-        cycle = np.full((steps, 2), 100.0)
-        cycle[:steps // 5, 0] = 0.0
-        cycle[steps // 2:steps // 2 + self.right_lift(steps), 1] = 0.0
-        return np.tile(cycle, (self.repeats, 1))
-
-    def predict_cycles_with_body(self, contexts, cycles):
+    def predict_cycles_travelled(self, contexts, cycles):
         travels = np.array([[self.travel(len(c) / self.repeats) * self.repeats, 0.0]
                             for c in cycles])
-        loads = [self.sole_forces(len(c) // self.repeats) for c in cycles]
-        return [(self.predict_cycles(c, cycles), BodyForecast(travels, loads)) for c in contexts]
+        return [(self.predict_cycles(c, cycles), travels) for c in contexts]
 
 
 def test_a_travel_cost_keeps_the_search_from_a_cycle_that_stands(curve):
@@ -440,35 +426,3 @@ def test_a_travel_cost_keeps_the_search_from_a_cycle_that_stands(curve):
     assert meta["best_predicted_cost"] == pytest.approx(gamma + meta["travel_cost"])
     assert meta["travel"]["kind"] == "TravelCost"
     assert alone.metadata["travel"] is None and alone.metadata["travel_cost"] == 0.0
-
-
-def test_a_stepping_cost_keeps_the_search_from_a_cycle_that_keeps_a_sole_down(curve):
-    """Γ alone picks the cycle of 75 commands, where the right sole stays on the floor; with
-    the stepping cost, a lift shorter than a tenth of the cycle costs more than Γ gains and
-    the plan keeps the lift (67 commands or fewer). The metadata gives the term and the
-    shortfalls apart from Γ."""
-    base = _even_cycle(curve, 60)
-    parameters = CycleParameterisation(base, 40, 60, 100, rate_knots=0)
-    context = Episode(np.zeros((5, 3)), base[:5])
-    predictor = StandsWhenSlow(75, repeats=2)
-    plans = {}
-    for weight in (None, 50.0):
-        stepping = None if weight is None else SteppingCost(weight)
-        plans[weight] = CycleSearch(predictor, parameters, GyroObjective(), curve.to_joints,
-                                    curve.joint_names, population=8, generations=30,
-                                    rollout_cycles=2, stepping=stepping, seed=2).plan(context,
-                                                                                       0.01)
-    alone, kept = plans[None], plans[50.0]
-    assert alone.n_steps >= 72
-    assert kept.n_steps <= 67
-    meta = kept.metadata
-    shortfall = SteppingCost(50.0).shortfall(predictor.sole_forces(kept.n_steps), kept.n_steps)
-    assert meta["predicted_lift_shortfall"] == pytest.approx(shortfall)
-    assert meta["zero_predicted_lift_shortfall"] == 0.0
-    zero_gamma = GyroObjective()(np.array([[(60 - 75) / 75, 0.0, 0.0]]))[0]
-    assert meta["stepping_cost"] == pytest.approx(50.0 * zero_gamma * shortfall)
-    gamma = GyroObjective()(np.array([[(kept.n_steps - 75) / 75, 0.0, 0.0]]))[0]
-    assert meta["best_predicted_cost"] == pytest.approx(gamma + meta["stepping_cost"])
-    assert meta["stepping"] == {"kind": "SteppingCost", "weight": 50.0, "lift_share": 0.1}
-    assert alone.metadata["stepping"] is None and alone.metadata["stepping_cost"] == 0.0
-    assert alone.metadata["predicted_lift_shortfall"] is None

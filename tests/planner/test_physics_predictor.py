@@ -108,7 +108,7 @@ def test_predictions_from_several_contexts_decode_each_candidate_once(nominal):
 
 
 def test_the_travel_predicted_over_a_cycle_is_the_trunks_on_the_robot(nominal):
-    """``predict_cycles_with_body``: its readings are ``predict_cycles``'s, and the trunk's
+    """``predict_cycles_travelled``: its readings are ``predict_cycles``'s, and the trunk's
     travel the model predicts over each recorded cycle, from its start, is the simulator's
     (the truth's trunk pose, in the heading at the cycle's start); the cycle run backwards is
     predicted to travel backwards."""
@@ -122,9 +122,8 @@ def test_the_travel_predicted_over_a_cycle_is_the_trunks_on_the_robot(nominal):
         rows = cycle * length
         context = type(run.episode)(run.episode.states[:rows], run.episode.actions[:rows],
                                     run.episode.state_names)
-        (readings, body), = predictor.predict_cycles_with_body(
+        (readings, travel), = predictor.predict_cycles_travelled(
             [context], [run.coords, run.coords[::-1].copy()])
-        travel = body.travel
         np.testing.assert_array_equal(readings[0],
                                       predictor.predict_cycles(context, [run.coords])[0])
         pose = run.truth.base_pose[start + rows - 1], run.truth.base_pose[start + rows - 1 + length]
@@ -140,34 +139,6 @@ def test_the_travel_predicted_over_a_cycle_is_the_trunks_on_the_robot(nominal):
     assert np.abs(predicted[:, 0] - measured).max() < 0.02
     assert np.abs(predicted[:, 0] - measured).mean() < 0.008
     assert np.all(predicted[:, 1, 0] < 0)
-
-
-def test_the_sole_loads_predicted_over_a_cycle_lift_each_sole_as_the_robot_did(nominal):
-    """``predict_cycles_with_body``'s sole forces: each sole's lifted share of each recorded
-    cycle (``SteppingCost.lifted_shares``), predicted from the cycle's start, is the robot's
-    within a few of the cycle's commands, whatever columns the readings have."""
-    from planner.stepping import SteppingCost
-
-    run = nominal.runs[1]
-    predictor = fitted(nominal.runs, nominal.runner)
-    start, length = run.log.metadata["cycle_start"], run.log.metadata["cycle_length"]
-    shares = SteppingCost(1.0).lifted_shares
-    predicted, measured = [], []
-    for cycle in range(1, CYCLES):
-        rows = cycle * length
-        context = type(run.episode)(run.episode.states[:rows], run.episode.actions[:rows],
-                                    run.episode.state_names)
-        (_, body), = predictor.predict_cycles_with_body([context], [run.coords])
-        assert body.sole_forces[0].shape == (length, 2)
-        predicted.append(shares(body.sole_forces[0], length)[0])
-        begin = start + rows
-        measured.append(shares(run.log.foot_force_totals[begin:begin + length], length)[0])
-    predicted, measured = np.array(predicted), np.array(measured)
-    # lifted 3–14 of the 112 commands, each predicted within 8 (the nominal model, not
-    # identified), 4 on average
-    assert np.all(measured > 0) and np.all(predicted > 0)
-    assert np.abs(predicted - measured).max() * length <= 10
-    assert np.abs(predicted - measured).mean() * length <= 5
 
 
 def test_residual_is_fitted_on_the_models_errors(nominal):
