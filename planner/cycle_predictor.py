@@ -58,10 +58,10 @@ class TravelReportingCyclePredictor(MultiContextCyclePredictor, Protocol):
 
     def predict_cycles_travelled(self, contexts: Sequence[Episode],
                                  cycles: Sequence[np.ndarray]
-                                 ) -> list[tuple[list[np.ndarray], np.ndarray]]:
-        """For each of ``contexts``: ``predict_cycles(context, cycles)``, and (K, 2) the metres
-        the robot travels over each candidate, forward and left of its heading at the
-        context's end."""
+                                 ) -> list[tuple[list[np.ndarray], list[np.ndarray]]]:
+        """For each of ``contexts``: ``predict_cycles(context, cycles)``, and K (L_k, 2) paths
+        of the robot's trunk over the candidates, m after each command, forward and left of
+        where it was at the context's end, in its heading then."""
 
 
 ENTRY_FACTOR = 4.0

@@ -3,22 +3,23 @@ cross-entropy method (``CrossEntropy``) over the few parameters of a cycle
 (``planner.cycle_parameters.CycleParameterisation``), each candidate judged by a model rollout
 over the whole cycle (``planner.cycle_predictor.CyclePredictor``).
 
-A candidate's cost is the objective Γ (``planner.objective``: the gyro term, plus the
-centre-of-pressure term when it is on) averaged over the predicted states of ``rollout_cycles``
+A candidate's cost is the objective Γ (``planner.objective``: the gyro term, plus the centre-
+of-pressure term when it is on) averaged over the predicted states of ``rollout_cycles``
 repetitions of its cycle, the measure the loop applies to a run (``measured_cost``), plus
 ``out_of_range_cost`` per predictor input outside its training range, averaged likewise, where
-the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``heading`` cost,
-its weight × the squared difference between the candidate's predicted heading change per cycle
-and the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
-duration), so that a cycle that turns the robot more than the unoptimised one costs more than
-Γ alone says, plus, with a ``travel`` cost and a predictor that predicts the robot's travel
-(``TravelReportingCyclePredictor``), the ``TravelCost`` of the candidate's predicted travel
-per cycle against the zero vector's predicted Γ, so that a cycle calmed by no longer walking
-costs what it gives up. Given several contexts (recorded walks cut at the ends of a few
-cycles), a candidate is rolled out from each and its cost is the mean over them: a walk near its
-stability limit, replayed open loop, falls in the model from some recorded states and not
-from others, and a plan judged from one start is fitted to that start. The tempo bound is in
-the parameterisation: its duration variable cannot leave the bound (bounded, not penalised).
+the predictor reports it (``RangeReportingCyclePredictor``), plus, with a ``heading`` cost, its
+weight × the squared difference between the candidate's predicted heading change per cycle and
+the zero vector's (``HeadingChangeCost``: the mean yaw rate over the rollout × the cycle's
+duration), so that a cycle that turns the robot more than the unoptimised one costs more than Γ
+alone says, plus, with a ``travel`` cost and a predictor that predicts the robot's travel
+(``TravelReportingCyclePredictor``), the ``TravelCost`` of the candidate's predicted travel in
+the rollout's last cycle (``steady_travel``) against the zero vector's predicted Γ, so that a
+cycle calmed by no longer walking costs what it gives up. Given several contexts (recorded
+walks cut at the ends of a few cycles), a candidate is rolled out from each and its cost is the
+mean over them: a walk near its stability limit, replayed open loop, falls in the model from
+some recorded states and not from others, and a plan judged from one start is fitted to that
+start. The tempo bound is in the parameterisation: its duration variable cannot leave the bound
+(bounded, not penalised).
 
 Every run enters its cycle from rest, through a blend into the cycle's first posture, and the
 steady rollouts never see that step. With ``entry_factor`` and a predictor that predicts it
@@ -56,7 +57,7 @@ from planner.episode import Episode
 from planner.exceptions import PredictionDivergedError, SearchSpaceError
 from planner.objective import HeadingChangeCost, Objective
 from planner.plan import Plan
-from planner.travel import TravelCost
+from planner.travel import TravelCost, steady_travel
 
 SIGMA0 = 0.3
 """The initial step size (CMA-ES's σ, the cross-entropy method's standard deviation per
@@ -172,30 +173,31 @@ class CycleSearch:
         cycles = [np.tile(c, (self.rollout_cycles, 1)) for c in coords]
         heading = self.heading or HeadingChangeCost(0.0)
         values, headings, travels = [], [], []
-        for states, outside, travel in self._rollouts(contexts, cycles):
+        for states, outside, paths in self._rollouts(contexts, cycles):
             with np.errstate(all="ignore"):
                 headings.append([heading.heading_change(s, len(c) * command_period)
                                  for s, c in zip(states, coords, strict=True)])
                 values.append([float(np.mean(self.objective(s))) + o
                                for s, o in zip(states, outside, strict=True)])
-            if travel is not None:
-                travels.append(travel / self.rollout_cycles)
+            if paths is not None:
+                travels.append([steady_travel(p, len(c)) for p, c in zip(paths, coords,
+                                                                          strict=True)])
         predicted = Predicted(np.mean(values, axis=0), np.mean(headings, axis=0),
                               np.mean(travels, axis=0) if travels else None)
         return predicted, len(contexts) * sum(len(c) for c in cycles)
 
     def _rollouts(self, contexts: list[Episode], cycles: list[np.ndarray]
-                  ) -> list[tuple[list[np.ndarray], list[float], np.ndarray | None]]:
+                  ) -> list[tuple[list[np.ndarray], list[float], list[np.ndarray] | None]]:
         """For each context, the predicted states of ``cycles``, their out-of-range costs and,
-        where the predictor predicts it, their (K, 2) travel, m (else None)."""
+        where the predictor predicts it, their (L_k, 2) trunk paths, m (else None)."""
         predictor = self.predictor
         if isinstance(predictor, RangeReportingCyclePredictor):
             return [([r.states for r in rollouts],
                      [self.out_of_range_cost * r.out_of_range.mean() for r in rollouts], None)
                     for rollouts in (predictor.rollout_cycles(c, cycles) for c in contexts)]
         if isinstance(predictor, TravelReportingCyclePredictor):
-            return [(states, [0.0] * len(cycles), travel)
-                    for states, travel in predictor.predict_cycles_travelled(contexts, cycles)]
+            return [(states, [0.0] * len(cycles), paths)
+                    for states, paths in predictor.predict_cycles_travelled(contexts, cycles)]
         predicted = (predictor.predict_cycles_from(contexts, cycles)
                      if isinstance(predictor, MultiContextCyclePredictor)
                      else [predictor.predict_cycles(c, cycles) for c in contexts])
@@ -380,8 +382,8 @@ class Predicted:
     """What the model predicts of K candidate cycles, averaged over the contexts.
 
     values: (K,) Γ plus the out-of-range cost.  headings: (K,) heading change per cycle, rad.
-    travels: (K, 2) travel per cycle, m, forward and left; None where the predictor does not
-    predict travel."""
+    travels: (K, 2) travel in the rollout's last cycle, m, forward and left; None where the
+    predictor does not predict travel."""
 
     values: np.ndarray
     headings: np.ndarray

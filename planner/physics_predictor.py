@@ -257,8 +257,8 @@ class PhysicsPredictor:
                                  cycles: Sequence[np.ndarray]
                                  ) -> list[tuple[list[np.ndarray], np.ndarray]]:
         """``TravelReportingCyclePredictor``: for each of ``contexts``, ``predict_cycles``'s
-        readings and the (K, 2) m the model's trunk travels over each candidate, forward and
-        left of its heading at the context's end."""
+        readings and K (L_k, 2) paths of the model's trunk over each candidate, m after each
+        command, forward and left of where it was at the context's end, in its heading then."""
         located = [self.locate(context) for context in contexts]
         decoded = self.decode_pool.map(self.decode, [np.asarray(c, dtype=float) for c in cycles])
         return [self._predict_targets(log, row, decoded, context, cycles)
@@ -295,12 +295,12 @@ class PhysicsPredictor:
     def _predict_targets(self, log: SensorLog, row: int, targets: Sequence[np.ndarray],
                          context: Episode | None = None,
                          cycles: Sequence[np.ndarray] | None = None,
-                         width: int | None = None) -> tuple[list[np.ndarray], np.ndarray]:
-        """``predict_targets``'s readings, and the (K, 2) m the model's trunk travels over each
-        target sequence, forward and left of its heading at ``row`` (the estimated state's:
-        heading 0)."""
+                         width: int | None = None) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """``predict_targets``'s readings, and K (L_k, 2) paths of the model's trunk over each
+        target sequence, m after each command, forward and left of where it was at ``row``, in
+        its heading there (the estimated state's: heading 0)."""
         if not targets:
-            return [], np.zeros((0, 2))
+            return [], []
         if width is None:
             width = GYRO_COLUMNS if context is None else context.states.shape[1]
         model = self.model
@@ -320,13 +320,13 @@ class PhysicsPredictor:
         predicted = readings.reshape(len(targets), members, longest, -1).mean(axis=1)[..., :width]
         out = [predicted[k, :lengths[k]].copy() for k in range(len(targets))]
         trunk = model.last_trunk_xy.reshape(len(targets), members, longest, 2).mean(axis=1)
-        travel = np.array([trunk[k, lengths[k] - 1] for k in range(len(targets))]) - state.qpos[:2]
+        paths = [trunk[k, :lengths[k]] - state.qpos[:2] for k in range(len(targets))]
         if self.residual is not None and context is not None and cycles is not None:
             for k, cycle in enumerate(cycles):
                 out[k][:, :GYRO_COLUMNS] += np.clip(
                     self._residual_rollout(log, row, context, cycle), -self.residual_bound,
                     self.residual_bound)
-        return out, travel
+        return out, paths
 
     def _ensemble(self, state: EstimatedState) -> list[EstimatedState]:
         """The estimated state and, with ``ensemble_tilt``, the same with the trunk tilted by

@@ -1,5 +1,6 @@
-"""How far a cycle travels: what its commands say (``commanded_travel``) and the whole-cycle
-search's cost on a plan the model predicts to travel less (``TravelCost``).
+"""How far a cycle travels: what its commands say (``commanded_travel``), what a rollout of it
+travels once past its first cycle (``steady_travel``), and the whole-cycle search's cost on a
+plan the model predicts to travel less (``TravelCost``).
 
 Γ alone is lowest for a robot that stands: a search that only calms the gyro shrinks the
 cycle's steps until the walk shuffles on the spot (the reference gait at 0.8 without the
@@ -41,6 +42,20 @@ def commanded_travel(cycle: np.ndarray, joint_names: Sequence[str]) -> np.ndarra
     rows = np.flatnonzero(support[:-1] == support[1:])
     moves = soles[rows + 1, support[rows], :2] - soles[rows, support[rows], :2]
     return -moves.sum(axis=0)
+
+
+def steady_travel(path: np.ndarray, cycle_length: int) -> np.ndarray:
+    """(2,) m: what a rollout of whole cycles of ``cycle_length`` commands travels in its last
+    cycle, from its (T, 2) trunk ``path`` (m after each command, from where the rollout began;
+    T a multiple of the cycle). The first cycle after a switch carries the previous cycle's
+    momentum: on ``sim-gap:3`` a plan predicted 0.043 m in its first cycle and 0.026–0.028 in
+    the five after, and the robot walked 0.030 a cycle with it
+    (docs/experiments/2026-12-18-stepping-and-spread.md); with one cycle, that one's."""
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 2 or not 1 <= cycle_length <= len(path):
+        raise ShapeError(f"trunk path has shape {path.shape}, expected (T ≥ {cycle_length}, 2) m")
+    start = path[-1 - cycle_length] if len(path) > cycle_length else np.zeros(2)
+    return path[-1] - start
 
 
 class TravelCost:

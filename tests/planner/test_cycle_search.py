@@ -392,9 +392,11 @@ class StandsWhenSlow:
         return [self.predict_cycles(c, cycles) for c in contexts]
 
     def predict_cycles_travelled(self, contexts, cycles):
-        travels = np.array([[self.travel(len(c) / self.repeats) * self.repeats, 0.0]
-                            for c in cycles])
-        return [(self.predict_cycles(c, cycles), travels) for c in contexts]
+        # a steady walk: the trunk moves on evenly, command by command
+        paths = [np.outer(np.arange(1, len(c) + 1), [self.travel(len(c) / self.repeats)
+                                                      * self.repeats / len(c), 0.0])
+                 for c in cycles]
+        return [(self.predict_cycles(c, cycles), paths) for c in contexts]
 
 
 def test_a_travel_cost_keeps_the_search_from_a_cycle_that_stands(curve):

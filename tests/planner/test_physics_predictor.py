@@ -122,8 +122,10 @@ def test_the_travel_predicted_over_a_cycle_is_the_trunks_on_the_robot(nominal):
         rows = cycle * length
         context = type(run.episode)(run.episode.states[:rows], run.episode.actions[:rows],
                                     run.episode.state_names)
-        (readings, travel), = predictor.predict_cycles_travelled(
+        (readings, paths), = predictor.predict_cycles_travelled(
             [context], [run.coords, run.coords[::-1].copy()])
+        assert [p.shape for p in paths] == [(length, 2)] * 2
+        travel = np.array([p[-1] for p in paths])
         np.testing.assert_array_equal(readings[0],
                                       predictor.predict_cycles(context, [run.coords])[0])
         pose = run.truth.base_pose[start + rows - 1], run.truth.base_pose[start + rows - 1 + length]

@@ -9,7 +9,7 @@ from hoap2_description.poses import home_pose
 from planner.exceptions import SearchSpaceError, ShapeError
 from planner.pipeline import load_motion, prepare_motion
 from planner.reference_gait import GaitParameters
-from planner.travel import MIN_COMMANDED_TRAVEL, TravelCost, commanded_travel
+from planner.travel import MIN_COMMANDED_TRAVEL, TravelCost, commanded_travel, steady_travel
 
 
 @pytest.fixture(scope="module")
@@ -50,3 +50,17 @@ def test_the_travel_cost_is_the_squared_shortfall_of_the_commanded_travel():
         TravelCost(-1.0, np.zeros(2))
     with pytest.raises(ShapeError, match="commanded travel"):
         TravelCost(1.0, np.zeros(3))
+
+
+def test_the_steady_travel_is_the_last_cycles():
+    """A rollout's travel per cycle is its last cycle's: a first cycle that carries the
+    previous cycle's momentum does not count; a one-cycle rollout is its own."""
+    first = np.outer(np.arange(1, 11), [0.004, 0.001])          # 0.04 m forward, 1 cm left
+    second = first[-1] + np.outer(np.arange(1, 11), [0.002, 0.0])  # then 0.02 m forward
+    path = np.vstack([first, second])
+    np.testing.assert_allclose(steady_travel(path, 10), [0.02, 0.0])
+    np.testing.assert_allclose(steady_travel(first, 10), [0.04, 0.01])
+    with pytest.raises(ShapeError, match="trunk path"):
+        steady_travel(path, 21)
+    with pytest.raises(ShapeError, match="trunk path"):
+        steady_travel(path[:, :1], 10)
