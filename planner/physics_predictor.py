@@ -255,7 +255,7 @@ class PhysicsPredictor:
 
     def predict_cycles_travelled(self, contexts: Sequence[Episode],
                                  cycles: Sequence[np.ndarray]
-                                 ) -> list[tuple[list[np.ndarray], np.ndarray]]:
+                                 ) -> list[tuple[list[np.ndarray], list[np.ndarray]]]:
         """``TravelReportingCyclePredictor``: for each of ``contexts``, ``predict_cycles``'s
         readings and K (L_k, 2) paths of the model's trunk over each candidate, m after each
         command, forward and left of where it was at the context's end, in its heading then."""
