@@ -31,7 +31,7 @@ from hoap2_description.joints import index_of
 from hoap2_description.poses import home_pose
 from hoap2_description.sensors import SensorFrame, SensorLog
 from hoap2_description.trajectory import minimum_jerk_profile
-from hoap2_description.walk import analyse_walk, first_fall, is_stepping, slice_log
+from hoap2_description.walk import WalkAnalysis, analyse_walk, first_fall, is_stepping, slice_log
 from hw.exceptions import RobotError
 from hw.robot import Robot, execute
 from planner.balance import BalanceFilter, ContactSchedule
@@ -321,11 +321,13 @@ def run_summary(sensor_log: SensorLog, targets: RunTargets,
     evaluated = sensor_log if truth is None else truth
     fall = detected if truth is None else first_fall(truth)
     before_cycle = fall is not None and fall <= targets.cycle_start
-    walk = analyse_walk(slice_log(evaluated, 0 if before_cycle else targets.cycle_start,
-                                  len(evaluated)))
+
+    def measured(log: SensorLog) -> WalkAnalysis:
+        return analyse_walk(slice_log(log, 0 if before_cycle else targets.cycle_start, len(log)))
+
+    walk = measured(evaluated)
+    reported = walk if truth is None else measured(sensor_log)
     cycle_duration = targets.cycle_length * sensor_log.command_period
-    reported = walk if truth is None else analyse_walk(slice_log(
-        sensor_log, 0 if before_cycle else targets.cycle_start, len(sensor_log)))
     return {
         "gyro_rms": list(reported.gyro_rms), "fell": fall is not None,
         "fall_time": None if fall is None else float(evaluated.time[fall]),
